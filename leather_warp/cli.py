@@ -1,0 +1,126 @@
+"""Command line: ``leather-warp generate`` and ``leather-warp presets``.
+
+``main(argv=None)`` runs in-process and returns the exit code: 0 on success, 2 on bad input
+(one line on stderr, no traceback, no output file touched).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from .params import ParamError, parse_assignment, preset_descriptions, resolve
+
+__all__ = ["main"]
+
+QUICK = {"mesh.side": 16, "maps.size": 128}
+"""What ``--quick`` sets: a small mesh and map, for tests and smoke runs."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse's default also prints usage)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="leather-warp", description="Grow leather textures with a mass-spring model.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    gen = sub.add_parser("generate", help="grow a mesh and write height, normal and preview maps")
+    gen.add_argument("--preset", default=None, help="preset name (default: 'default'); see 'leather-warp presets'")
+    gen.add_argument("--config", default=None, help="TOML file of parameters, e.g. an earlier out/params.toml")
+    gen.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                     help="override one parameter, e.g. --set crista.alpha=1.3 (repeatable)")
+    gen.add_argument("--size", type=int, default=None, help="map size in pixels (maps.size)")
+    gen.add_argument("--seed", type=int, default=None, help="random seed")
+    gen.add_argument("--out", default="out", help="output folder (default: ./out)")
+    gen.add_argument("--device", default=None, help="Warp device: cpu (default) or cuda:0")
+    gen.add_argument("--quick", action="store_true", help="tiny mesh and map, for smoke tests")
+    gen.add_argument("--no-progress", action="store_true", help="no progress bar")
+    gen.add_argument("--verbose", action="store_true", help="show Warp's start-up and compile messages")
+
+    sub.add_parser("presets", help="list the presets with a one-line description")
+    return parser
+
+
+def _check_out_dir(path: Path) -> None:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ParamError(f"--out = {str(path)!r} is not a writable folder: {exc.strerror or exc}") from None
+
+
+def _pick_device(name: str | None):
+    import warp as wp
+
+    if name is None:
+        return "cpu"
+    try:
+        return wp.get_device(name)
+    except (ValueError, RuntimeError, TypeError):
+        known = ", ".join(str(d) for d in wp.get_devices())
+        raise ParamError(f"--device = {name!r} is not available: allowed {known}") from None
+
+
+def _generate(args) -> int:
+    overrides = dict(parse_assignment(s) for s in args.sets)
+    if args.quick:
+        overrides = {**QUICK, **overrides}
+    if args.size is not None:
+        overrides["maps.size"] = args.size
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    preset = args.preset if args.preset is not None else (None if args.config else "default")
+    params = resolve(preset=preset, config=args.config, overrides=overrides)
+
+    from .generate import check_memory, generate, write_outputs
+
+    check_memory(params)
+    out = Path(args.out)
+    _check_out_dir(out)
+
+    import warp as wp
+
+    if not args.verbose:
+        wp.config.log_level = wp.LOG_ERROR
+    device = _pick_device(args.device)
+    leather = generate(params, device=device, progress=False if args.no_progress else None)
+    paths = write_outputs(leather, out, device=device)
+    g = leather.growth
+    state = "steady state" if g.converged else "step limit reached"
+    print(f"growth: {g.steps} steps, max speed {g.residual:.2e} ({state})")
+    print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    parser = _build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+        return int(exc.code or 0)
+    try:
+        if args.command == "presets":
+            for name, text in preset_descriptions().items():
+                print(f"{name:12s} {text}")
+            return 0
+        return _generate(args)
+    except ParamError as exc:
+        print(f"leather-warp: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def main_entry() -> None:
+    """Console-script entry point."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main_entry()

@@ -1,0 +1,140 @@
+"""The whole pipeline: params → mesh → growth → synthesis → maps, and writing an output folder."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+
+from . import io
+from .growth import GrowthResult, grow
+from .maps import encode_normals, normal_map, shaded_relief
+from .mesh import Mesh, build_mesh
+from .params import Border, LeatherParams, ParamError
+from .synthesis import synthesize_height
+
+__all__ = ["Leather", "generate", "write_outputs", "memory_estimate", "OUTPUT_FILES"]
+
+OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "preview.png", "params.toml")
+"""The files :func:`write_outputs` writes into an output folder."""
+
+_BYTES_PER_PIXEL = 64
+"""Peak host memory of one run per output pixel [bytes]: the two splat layers, the height, the
+float normals, their encoding and the preview, with NumPy copies (measured ≈ 50 at 2048²)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Leather:
+    """A generated leather texture: the maps and the meshes they came from."""
+
+    params: LeatherParams
+    """The parameters that made it."""
+    height: np.ndarray
+    """``(size, size)`` float32 heights [a], row 0 at the top (v = 1)."""
+    normal: np.ndarray
+    """``(size, size, 3)`` float32 unit tangent-space normals (see :mod:`leather_warp.maps`)."""
+    initial_mesh: Mesh
+    """The jittered lattice before growth."""
+    growth: GrowthResult
+    """The grown mesh (``growth.mesh``), steps and residual."""
+
+    @property
+    def mesh(self) -> Mesh:
+        """The grown mesh."""
+        return self.growth.mesh
+
+
+def memory_estimate(params: LeatherParams) -> int:
+    """Approximate peak host memory of :func:`generate` [bytes]."""
+    size = params.maps.size
+    fine = size * params.maps.supersample
+    mesh_bytes = 400 * params.mesh.side**2
+    return _BYTES_PER_PIXEL * size * size + 8 * fine * fine + mesh_bytes
+
+
+def _available_memory() -> int | None:
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(params: LeatherParams) -> None:
+    """Raise :class:`ParamError` if the run would need more memory than the machine has free."""
+    need = memory_estimate(params)
+    have = _available_memory()
+    if have is not None and need > have:
+        raise ParamError(
+            f"maps.size = {params.maps.size} needs about {need / 2**30:.1f} GiB but "
+            f"{have / 2**30:.1f} GiB are available: choose a smaller size"
+        )
+
+
+def generate(
+    params: LeatherParams | None = None,
+    *,
+    device: wp.context.Devicelike = None,
+    progress: bool | None = None,
+) -> Leather:
+    """Grow the mesh and synthesise the maps, without touching the disk.
+
+    Args:
+        params: Parameters (default: ``LeatherParams()``, the ``default`` preset).
+        device: Warp device, e.g. ``"cpu"`` or ``"cuda:0"``; default: Warp's current device.
+        progress: Show a growth progress bar (default: when stderr is a terminal).
+
+    Returns:
+        A :class:`Leather` with height, normal and the meshes.
+
+    Example:
+        >>> from leather_warp import generate, load_preset
+        >>> p = load_preset("default").replace({"mesh.side": 16, "maps.size": 64})
+        >>> leather = generate(p)
+        >>> leather.height.shape, leather.normal.shape
+        ((64, 64), (64, 64, 3))
+    """
+    params = params if params is not None else LeatherParams()
+    rng = np.random.default_rng(params.seed)
+    initial = build_mesh(params.mesh.side, jitter=params.mesh.jitter, border=params.mesh.border.value, rng=rng)
+    grown = grow(initial, params.growth, device=device, progress=progress)
+    height = synthesize_height(initial, grown.mesh, params, supersample=params.maps.supersample, device=device)
+    normal = normal_map(
+        height,
+        extent=initial.extent[0],
+        strength=params.maps.normal_strength,
+        convention=params.maps.normal_convention,
+        periodic=params.mesh.border is Border.PERIODIC,
+        device=device,
+    )
+    return Leather(params=params, height=height, normal=normal, initial_mesh=initial, growth=grown)
+
+
+def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.Devicelike = None) -> dict[str, Path]:
+    """Write the maps and the resolved parameters into ``out_dir`` (created if needed).
+
+    Files: ``height.exr`` (float32 heights [a]), ``height.png`` (16-bit, normalised, range in its
+    text chunks), ``normal.png`` (RGB, ``maps.normal_bits`` per channel), ``preview.png`` (shaded
+    relief) and ``params.toml`` (the fully resolved parameters). Each is written atomically.
+    """
+    out = Path(out_dir)
+    p = leather.params
+    paths = {name: out / name for name in OUTPUT_FILES}
+    io.write_exr(paths["height.exr"], leather.height)
+    io.write_height_png(paths["height.png"], leather.height)
+    io.write_png(paths["normal.png"], encode_normals(leather.normal, p.maps.normal_bits))
+    io.write_png(
+        paths["preview.png"],
+        shaded_relief(leather.height, extent=leather.initial_mesh.extent[0], device=device),
+    )
+    io.write_text(paths["params.toml"], p.to_toml())
+    return paths

@@ -1,0 +1,122 @@
+"""Writing and reading the maps: float EXR, 16-bit PNG, normal PNG, the params sidecar.
+
+Every file is written atomically: to a temporary file in the same folder, then renamed over the
+target, so an interrupted run never leaves a half-written map behind.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+import OpenEXR
+from PIL import Image, PngImagePlugin
+
+__all__ = [
+    "atomic_path",
+    "write_exr",
+    "read_exr",
+    "write_png",
+    "write_height_png",
+    "read_png",
+    "write_text",
+]
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` if the block succeeds."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
+        os.replace(tmp_path, path)
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+
+
+def write_exr(path: str | Path, image: np.ndarray, *, channel: str = "Y") -> None:
+    """Write a float32 single-channel EXR (ZIP compression), row 0 at the top."""
+    data = np.ascontiguousarray(image, dtype=np.float32)
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with atomic_path(path) as tmp:
+        OpenEXR.File(header, {channel: data}).write(str(tmp))
+
+
+def read_exr(path: str | Path, *, channel: str = "Y") -> np.ndarray:
+    """Read one channel of an EXR as float32."""
+    with OpenEXR.File(str(path)) as f:
+        return np.array(f.channels()[channel].pixels, dtype=np.float32)
+
+
+def write_png(path: str | Path, image: np.ndarray, *, text: dict[str, str] | None = None) -> None:
+    """Write an 8-bit (uint8) or 16-bit (uint16) grey or RGB PNG, with optional text chunks."""
+    img = np.ascontiguousarray(image)
+    info = PngImagePlugin.PngInfo()
+    for k, v in (text or {}).items():
+        info.add_text(k, v)
+    if img.dtype == np.uint16 and img.ndim == 3:
+        # Pillow cannot save 16-bit RGB: write that mode with the small encoder below
+        h, w, _ = img.shape
+        with atomic_path(path) as tmp:
+            _write_png16_rgb(tmp, img.astype(">u2").tobytes(), w, h, text or {})
+        return
+    with atomic_path(path) as tmp:
+        Image.fromarray(img).save(tmp, format="PNG", pnginfo=info, compress_level=6)
+
+
+def _write_png16_rgb(path: Path, raw: bytes, width: int, height: int, text: dict[str, str]) -> None:
+    """Minimal PNG writer for 16-bit RGB (Pillow cannot save that mode)."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    stride = width * 6
+    rows = b"".join(b"\0" + raw[r * stride:(r + 1) * stride] for r in range(height))
+    out = [b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 16, 2, 0, 0, 0))]
+    for k, v in text.items():
+        out.append(chunk(b"tEXt", k.encode("latin-1") + b"\0" + v.encode("latin-1")))
+    out.append(chunk(b"IDAT", zlib.compress(rows, 6)))
+    out.append(chunk(b"IEND", b""))
+    path.write_bytes(b"".join(out))
+
+
+def write_height_png(path: str | Path, height: np.ndarray) -> tuple[float, float]:
+    """16-bit grey PNG of ``height`` normalised to its range; returns (min, max) [a].
+
+    The range is stored in the PNG's text chunks ``height_min`` / ``height_max`` so the true
+    heights can be recovered: ``h = min + (max − min) · value / 65535``.
+    """
+    lo, hi = float(np.min(height)), float(np.max(height))
+    span = hi - lo if hi > lo else 1.0
+    q = np.rint((height - lo) / span * 65535.0).astype(np.uint16)
+    write_png(path, q, text={"height_min": repr(lo), "height_max": repr(hi), "height_unit": "lattice spacing"})
+    return lo, hi
+
+
+def read_png(path: str | Path) -> np.ndarray:
+    """Read an 8-bit or 16-bit grey PNG, or an 8-bit RGB PNG, as a NumPy array."""
+    with Image.open(path) as im:
+        return np.array(im)
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Write a UTF-8 text file atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")

@@ -1,0 +1,363 @@
+"""Height-field splatting kernels: rounded triangles, blobby pits and fading-cosine grooves.
+
+Nothing here knows about leather. The kernels rasterise shapes given by plain arrays (points,
+triangles, edges) into a square height image, optionally on a periodic domain.
+
+Image ↔ domain mapping (shared by every kernel): the image has ``size × size`` pixels covering
+the domain square ``[0, extent)²`` [L]; pixel ``(row, col)`` samples the domain point
+
+    x = (col + 0.5) / scale,    y = (size − row − 0.5) / scale,    scale = size / extent,
+
+so column 0 is at the left (u = 0) and row 0 at the *top* (v = 1): the OpenGL/Blender/Mitsuba
+convention with v pointing up. On a periodic domain a shape that crosses the border wraps into
+the opposite side of the image; otherwise samples outside the image are dropped.
+
+Heights and lengths share the unit of the points [L].
+"""
+
+import warp as wp
+
+from .mass_spring import cross2, periodic_delta
+
+__all__ = [
+    "hermite_point",
+    "hermite_tangent",
+    "rounded_corner_radius",
+    "crista_profile",
+    "blobby_pit_depth",
+    "fading_cosine",
+    "place_blobs",
+    "splat_rounded_triangles",
+    "splat_grooves",
+    "combine_layers",
+]
+
+
+@wp.func
+def hermite_point(p0: wp.vec2, p1: wp.vec2, t0: wp.vec2, t1: wp.vec2, s: float):
+    """Cubic Hermite curve H(s) from ``p0`` to ``p1`` with end tangents ``t0``, ``t1`` (paper 4.3)."""
+    s2 = s * s
+    s3 = s2 * s
+    return (
+        (2.0 * s3 - 3.0 * s2 + 1.0) * p0
+        + (s3 - 2.0 * s2 + s) * t0
+        + (-2.0 * s3 + 3.0 * s2) * p1
+        + (s3 - s2) * t1
+    )
+
+
+@wp.func
+def hermite_tangent(p0: wp.vec2, p1: wp.vec2, t0: wp.vec2, t1: wp.vec2, s: float):
+    """dH/ds of :func:`hermite_point`."""
+    s2 = s * s
+    return (
+        (6.0 * s2 - 6.0 * s) * p0
+        + (3.0 * s2 - 4.0 * s + 1.0) * t0
+        + (-6.0 * s2 + 6.0 * s) * p1
+        + (3.0 * s2 - 2.0 * s) * t1
+    )
+
+
+@wp.func
+def rounded_corner_radius(corner: wp.vec2, m0: wp.vec2, m1: wp.vec2, c: wp.vec2, u: wp.vec2, alpha: float):
+    """Distance from ``c`` to the rounded outline along the ray ``c + t·u`` (t > 0) [L].
+
+    The outline near ``corner`` is the Hermite arc from ``m0`` (midpoint of one edge at the
+    corner) to ``m1`` (midpoint of the other) with tangents ``α(corner − m0)`` and
+    ``α(m1 − corner)`` (paper fig. 4.3.1a; α = 2 is the quadratic Bézier with control point at the
+    corner). The caller makes sure the ray lies in the sector between ``m0 − c`` and ``m1 − c``.
+    The crossing ``cross(H(s) − c, u) = 0`` is found by a secant start and safeguarded Newton.
+    """
+    t0 = alpha * (corner - m0)
+    t1 = alpha * (m1 - corner)
+    g0 = cross2(m0 - c, u)
+    g1 = cross2(m1 - c, u)
+    lo = float(0.0)
+    hi = float(1.0)
+    s = float(0.5)
+    if g0 != g1:
+        s = wp.clamp(g0 / (g0 - g1), 0.0, 1.0)
+    for _ in range(6):
+        h = hermite_point(m0, m1, t0, t1, s)
+        g = cross2(h - c, u)
+        # g decreases from g0 >= 0 to g1 <= 0 along the arc: keep a bracket
+        if g > 0.0:
+            lo = s
+        else:
+            hi = s
+        dg = cross2(hermite_tangent(m0, m1, t0, t1, s), u)
+        sn = s - g / wp.where(dg == 0.0, -1.0e-12, dg)
+        if sn <= lo or sn >= hi:
+            sn = 0.5 * (lo + hi)
+        s = sn
+    h = hermite_point(m0, m1, t0, t1, s)
+    return wp.length(h - c)
+
+
+@wp.func
+def crista_profile(r: float, height: float, exponent: float):
+    """Eq. (3): ``β (1 − r^n)`` for ``0 ≤ r < 1`` (``r`` = 0 at the centroid, 1 on the outline), else 0."""
+    if r >= 1.0:
+        return 0.0
+    return height * (1.0 - wp.pow(r, exponent))
+
+
+@wp.func
+def blobby_pit_depth(field: float, depth: float):
+    """Depth carved by the set difference with a Gaussian blobby solid [L].
+
+    ``field = Σ exp(−|q − b_j|²/ρ²)`` is the blobby field at the sample; the solid is the
+    region where it exceeds the iso level ``e^{-1}``, so one isolated blob cuts a pit of radius
+    ``ρ``. With the blob centres on the surface, the solid's lower boundary lies
+    ``depth·sqrt(1 + ln field)`` below it (depth of an isolated pit = ``depth``); overlapping
+    blobs merge into one wider pit, as in Blinn's blobby model, instead of stacking.
+    Never negative: a set difference only removes material.
+    """
+    if field <= 0.36787944117:
+        return 0.0
+    return depth * wp.sqrt(1.0 + wp.log(field))
+
+
+@wp.func
+def fading_cosine(d: float, depth: float, frequency: int, norm: float):
+    """Bounded form of eq. (4), the groove profile at normalised distance ``d = dist/w`` [L].
+
+    ``−γ · E(d) · R(d) / N`` for ``0 ≤ d < 1``, 0 beyond, with
+
+    * ``E(d) = 1 / sqrt(1 + (n d)²)``: bounded at the centre line, ``≈ 1/(n d)`` away from it,
+      the ``γ/d`` envelope of the printed equation;
+    * ``R(d) = ½ (1 − (−1)^n cos(nπ d))``: ``n`` fine grooves across the full width ``−1 < d < 1``
+      (a groove on the centre line for odd ``n``, two beside it for even ``n``); ``R(1) = R'(1) = 0``,
+      so the profile meets the surface with zero slope at the band's edge;
+    * ``N = max E·R`` (1 for odd ``n``), so the deepest point is exactly ``γ`` below the surface.
+    """
+    if d >= 1.0:
+        return 0.0
+    n = float(frequency)
+    sign = -1.0  # −(−1)^n: a groove on the centre line for odd n, a ridge for even n
+    if frequency % 2 == 1:
+        sign = 1.0
+    env = 1.0 / wp.sqrt(1.0 + n * n * d * d)
+    ripple = 0.5 * (1.0 + sign * wp.cos(n * wp.pi * d))
+    return -depth * env * ripple / norm
+
+
+@wp.func
+def sample_point(row: int, col: int, size: int, scale: float):
+    """Domain point sampled by pixel (row, col), see the module docstring."""
+    return wp.vec2((float(col) + 0.5) / scale, (float(size - row) - 0.5) / scale)
+
+
+@wp.func
+def wrap_index(i: int, size: int, periodic: int):
+    """Wrap a pixel index into [0, size) on a periodic domain; -1 if outside otherwise."""
+    if periodic != 0:
+        r = i % size
+        if r < 0:
+            r = r + size
+        return r
+    if i < 0 or i >= size:
+        return -1
+    return i
+
+
+@wp.kernel
+def place_blobs(
+    x: wp.array(dtype=wp.vec2),
+    triangles: wp.array(dtype=wp.vec3i),
+    count: int,
+    shrink: float,
+    seed: int,
+    period: wp.vec2,
+    blobs: wp.array(dtype=wp.vec2),
+):
+    """Uniformly random blob centres inside each triangle, ``count`` per triangle.
+
+    Points are drawn uniformly in the triangle, then pulled towards its centroid by ``shrink``
+    (0 < shrink ≤ 1) so they fall inside the rounded outline. The random stream of triangle ``t``
+    depends only on ``(seed, t)``: the same on every device.
+
+    Args:
+        x: Vertex positions [L]. triangles: vertex indices, CCW.
+        count: Blobs per triangle. shrink: scale towards the centroid [1]. seed: random seed.
+        period: Domain period per axis [L], 0 where it does not wrap.
+        blobs: Output, ``count`` centres per triangle, triangle-major [L] (not wrapped).
+    """
+    t = wp.tid()
+    pa = x[triangles[t][0]]
+    ab = periodic_delta(x[triangles[t][1]] - pa, period)
+    ac = periodic_delta(x[triangles[t][2]] - pa, period)
+    c = pa + (ab + ac) / 3.0
+    state = wp.rand_init(seed, t)
+    for j in range(count):
+        r1 = wp.sqrt(wp.randf(state))
+        r2 = wp.randf(state)
+        p = pa + r1 * (1.0 - r2) * ab + r1 * r2 * ac
+        blobs[t * count + j] = c + shrink * (p - c)
+
+
+@wp.kernel
+def splat_rounded_triangles(
+    x: wp.array(dtype=wp.vec2),
+    triangles: wp.array(dtype=wp.vec3i),
+    blobs: wp.array(dtype=wp.vec2),
+    alpha: float,
+    height: float,
+    exponent: float,
+    blob_count: int,
+    blob_radius: float,
+    blob_depth: float,
+    scale: float,
+    period: wp.vec2,
+    out: wp.array2d(dtype=float),
+):
+    """Raised, Hermite-rounded triangles with blobby pits carved into them (eq. 3 and fig. 4.3.1).
+
+    One thread per triangle walks the pixels of its bounding box. For a sample ``q`` in the
+    triangle's rounded outline, ``r = |q − c| / |h − c|`` (``c`` the centroid, ``h`` the outline
+    point on the ray from ``c`` through ``q``) and the height is ``β(1 − r^n)`` minus the pit depth
+    of the triangle's own blobs (:func:`blobby_pit_depth`), never below 0. Outlines of different
+    triangles do not overlap, so each pixel is written by at most one triangle; pixels outside
+    every outline keep the value already in ``out``.
+
+    Args:
+        x, triangles: The mesh [L], CCW triangles.
+        blobs: ``blob_count`` blob centres per triangle [L] (see :func:`place_blobs`).
+        alpha: Hermite tangent scale α [1]. height: β [L]. exponent: n [1].
+        blob_count: Blobs per triangle. blob_radius: ρ [L]. blob_depth: depth of one pit [L].
+        scale: Pixels per unit length [1/L]; the image covers ``out.shape[0] / scale``.
+        period: Domain period per axis [L], 0 where it does not wrap.
+        out: Height image ``size × size`` [L] (output).
+    """
+    t = wp.tid()
+    size = out.shape[0]
+    periodic = int(0)
+    if period[0] > 0.0:
+        periodic = 1
+    a = x[triangles[t][0]]
+    b = a + periodic_delta(x[triangles[t][1]] - a, period)
+    c3 = a + periodic_delta(x[triangles[t][2]] - a, period)
+    c = (a + b + c3) / 3.0
+    mab = 0.5 * (a + b)
+    mbc = 0.5 * (b + c3)
+    mca = 0.5 * (c3 + a)
+
+    lo = wp.min(wp.min(a, b), c3)
+    hi = wp.max(wp.max(a, b), c3)
+    col0 = int(wp.floor(lo[0] * scale - 0.5))
+    col1 = int(wp.ceil(hi[0] * scale - 0.5))
+    # y = (size - row - 0.5)/scale  →  row = size - 0.5 - y·scale
+    row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
+    row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
+    inv_r2 = 1.0 / wp.max(blob_radius * blob_radius, 1.0e-12)
+
+    for row in range(row0, row1 + 1):
+        rr = wrap_index(row, size, periodic)
+        if rr < 0:
+            continue
+        for col in range(col0, col1 + 1):
+            cc = wrap_index(col, size, periodic)
+            if cc < 0:
+                continue
+            q = sample_point(row, col, size, scale)
+            u = q - c
+            dist = wp.length(u)
+            if dist <= 0.0:
+                out[rr, cc] = height
+                continue
+            # sector of the corner whose arc the ray crosses (midpoints in CCW order mab, mbc, mca)
+            radius = float(0.0)
+            if cross2(mca - c, u) >= 0.0 and cross2(u, mab - c) >= 0.0:
+                radius = rounded_corner_radius(a, mca, mab, c, u, alpha)
+            elif cross2(mab - c, u) >= 0.0 and cross2(u, mbc - c) >= 0.0:
+                radius = rounded_corner_radius(b, mab, mbc, c, u, alpha)
+            else:
+                radius = rounded_corner_radius(c3, mbc, mca, c, u, alpha)
+            r = dist / wp.max(radius, 1.0e-12)
+            if r >= 1.0:
+                continue
+            h = crista_profile(r, height, exponent)
+            if blob_count > 0 and blob_depth > 0.0:
+                field = float(0.0)
+                for j in range(blob_count):
+                    dq = q - blobs[t * blob_count + j]
+                    field += wp.exp(-wp.dot(dq, dq) * inv_r2)
+                h = wp.max(h - blobby_pit_depth(field, blob_depth), 0.0)
+            out[rr, cc] = h
+
+
+@wp.kernel
+def splat_grooves(
+    x: wp.array(dtype=wp.vec2),
+    edges: wp.array(dtype=wp.vec2i),
+    half_width: wp.array(dtype=float),
+    depth: float,
+    frequency: int,
+    norm: float,
+    scale: float,
+    period: wp.vec2,
+    out: wp.array2d(dtype=float),
+):
+    """Fading-cosine grooves along segments (eq. 4), combined by taking the deepest value.
+
+    One thread per edge walks the pixels within ``half_width[e]`` of the segment (a capsule);
+    ``d = distance to the segment / half_width`` and the value :func:`fading_cosine` is merged
+    with ``wp.atomic_min``, so grooves meeting at a vertex join without doubling their depth.
+    Initialise ``out`` with 0.
+
+    Args:
+        x, edges: Vertex positions [L] and the segments' vertex pairs.
+        half_width: Half-width w per segment [L].
+        depth: γ [L]. frequency: n, grooves across one band. norm: see :func:`fading_cosine`.
+        scale: Pixels per unit length [1/L].
+        period: Domain period per axis [L], 0 where it does not wrap.
+        out: Groove image ``size × size`` [L] (output, merged with min).
+    """
+    e = wp.tid()
+    size = out.shape[0]
+    periodic = int(0)
+    if period[0] > 0.0:
+        periodic = 1
+    p = x[edges[e][0]]
+    d = periodic_delta(x[edges[e][1]] - p, period)
+    w = half_width[e]
+    if w <= 0.0:
+        return
+    q_end = p + d
+    lo = wp.min(p, q_end) - wp.vec2(w, w)
+    hi = wp.max(p, q_end) + wp.vec2(w, w)
+    col0 = int(wp.floor(lo[0] * scale - 0.5))
+    col1 = int(wp.ceil(hi[0] * scale - 0.5))
+    row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
+    row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
+    dd = wp.max(wp.dot(d, d), 1.0e-12)
+    for row in range(row0, row1 + 1):
+        rr = wrap_index(row, size, periodic)
+        if rr < 0:
+            continue
+        for col in range(col0, col1 + 1):
+            cc = wrap_index(col, size, periodic)
+            if cc < 0:
+                continue
+            q = sample_point(row, col, size, scale)
+            s = wp.clamp(wp.dot(q - p, d) / dd, 0.0, 1.0)
+            dist = wp.length(q - (p + s * d))
+            if dist < w:
+                v = fading_cosine(dist / w, depth, frequency, norm)
+                wp.atomic_min(out, rr, cc, v)
+
+
+@wp.kernel
+def combine_layers(
+    a: wp.array2d(dtype=float),
+    b: wp.array2d(dtype=float),
+    factor: int,
+    out: wp.array2d(dtype=float),
+):
+    """``out = box-average over factor×factor blocks of (a + b)``; factor 1 is a plain sum."""
+    i, j = wp.tid()
+    acc = float(0.0)
+    for k in range(factor):
+        for m in range(factor):
+            acc += a[i * factor + k, j * factor + m] + b[i * factor + k, j * factor + m]
+    out[i, j] = acc / float(factor * factor)

@@ -1,0 +1,222 @@
+"""The initial mesh: a jittered, near-equilateral triangle lattice (paper section 4.1).
+
+Lengths are in units of the lattice spacing ``a``: the horizontal distance between two
+neighbouring vertices of a row. The domain is the square ``[0, L)²`` with ``L = side · a``.
+
+Rows: a square domain holds ``side`` vertices per row, and ``rows`` rows where ``rows`` is the
+even integer nearest ``side · 2/√3`` (even, so that the alternately offset rows close up across
+the periodic border). The row spacing is then ``L / rows``, which differs from the equilateral
+``√3/2 · a`` by at most one row in ``rows``: a vertical stretch or squash of at most
+``0.87 / side`` (1.8 % at side 48, 0.6 % at 140), and most sides do far better (140: 0.2 %).
+The diagonal edges change length by half that, so ``a`` equals the mean initial edge length
+to within about 1 %; the package uses ``a`` as its unit of length.
+
+Borders: ``periodic`` wraps both axes (a torus, so the texture tiles); ``free`` and ``clamped``
+build the lattice on the closed square with boundary vertices, either moving freely or held.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Mesh", "build_mesh", "lattice_rows", "min_image", "triangle_areas", "edge_lengths"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Mesh:
+    """A 2D triangle mesh, optionally on a periodic domain. Plain NumPy arrays."""
+
+    points: np.ndarray
+    """Vertex positions, shape (V, 2), float32 [lattice spacings]."""
+    triangles: np.ndarray
+    """Vertex indices of each triangle, shape (T, 3), int32, counter-clockwise."""
+    edges: np.ndarray
+    """Vertex indices of each unique edge, shape (E, 2), int32, ``i < j``."""
+    period: tuple[float, float]
+    """Domain period per axis [lattice spacings]; 0 where the axis does not wrap."""
+    extent: tuple[float, float]
+    """Size of the domain the texture covers [lattice spacings]."""
+    fixed: np.ndarray
+    """True for vertices held in place (clamped border), shape (V,), bool."""
+
+    @property
+    def vertex_count(self) -> int:
+        return int(self.points.shape[0])
+
+    @property
+    def triangle_count(self) -> int:
+        return int(self.triangles.shape[0])
+
+    @property
+    def edge_count(self) -> int:
+        return int(self.edges.shape[0])
+
+    def with_points(self, points: np.ndarray) -> "Mesh":
+        """The same topology with other vertex positions."""
+        return Mesh(
+            points=np.asarray(points, dtype=np.float32),
+            triangles=self.triangles,
+            edges=self.edges,
+            period=self.period,
+            extent=self.extent,
+            fixed=self.fixed,
+        )
+
+
+def lattice_rows(side: int) -> int:
+    """Even row count that keeps a ``side``-wide lattice on a square near-equilateral."""
+    return max(2, 2 * int(round(side / np.sqrt(3.0))))
+
+
+def min_image(d: np.ndarray, period: tuple[float, float]) -> np.ndarray:
+    """Shortest periodic image of difference vectors ``d`` (..., 2); axes with period 0 unchanged."""
+    d = np.array(d, dtype=np.float64, copy=True)
+    for axis, p in enumerate(period):
+        if p > 0.0:
+            d[..., axis] -= p * np.round(d[..., axis] / p)
+    return d
+
+
+def triangle_areas(points: np.ndarray, triangles: np.ndarray, period: tuple[float, float]) -> np.ndarray:
+    """Signed area of each triangle (positive when counter-clockwise) [lattice spacings²]."""
+    p = np.asarray(points, dtype=np.float64)
+    a = p[triangles[:, 0]]
+    ab = min_image(p[triangles[:, 1]] - a, period)
+    ac = min_image(p[triangles[:, 2]] - a, period)
+    return 0.5 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
+
+
+def edge_lengths(points: np.ndarray, edges: np.ndarray, period: tuple[float, float]) -> np.ndarray:
+    """Length of each edge under the minimum-image convention [lattice spacings]."""
+    p = np.asarray(points, dtype=np.float64)
+    d = min_image(p[edges[:, 1]] - p[edges[:, 0]], period)
+    return np.sqrt((d * d).sum(axis=1))
+
+
+def build_mesh(
+    side: int,
+    *,
+    jitter: float = 0.1,
+    border: str = "periodic",
+    rng: np.random.Generator | int | None = None,
+) -> Mesh:
+    """Build the jittered initial lattice.
+
+    Args:
+        side: Vertices per row (the paper's "mesh side", 140 in its figures).
+        jitter: Half-width of the uniform per-axis vertex noise [lattice spacings]
+            (paper: 0.1). Must stay below 0.25 so no triangle starts inverted.
+        border: ``"periodic"``, ``"free"`` or ``"clamped"``.
+        rng: Seed or generator for the jitter.
+
+    Returns:
+        The mesh, its vertices in ``[0, L)²`` (periodic) or ``[0, L]²`` (free, clamped).
+
+    Example:
+        >>> m = build_mesh(8, jitter=0.0)
+        >>> m.vertex_count, m.triangle_count, m.edge_count
+        (80, 160, 240)
+    """
+    rng = np.random.default_rng(rng)
+    if side < 4:
+        raise ValueError(f"side = {side} is too small: allowed side >= 4")
+    if border not in ("periodic", "free", "clamped"):
+        raise ValueError(f"border = {border!r} is not one of 'periodic', 'free', 'clamped'")
+    periodic = border == "periodic"
+    rows = lattice_rows(side)
+    length = float(side)
+    dy = length / rows
+    if periodic:
+        points, triangles = _periodic_lattice(side, rows, dy)
+    else:
+        points, triangles = _bounded_lattice(side, rows, dy)
+
+    period = (length, length) if periodic else (0.0, 0.0)
+    # Orient every triangle counter-clockwise.
+    area = triangle_areas(points, triangles, period)
+    flip = area < 0
+    triangles[flip] = triangles[flip][:, [0, 2, 1]]
+
+    edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+    edges = np.unique(np.sort(edges, axis=1), axis=0).astype(np.int32)
+
+    if not periodic:
+        on_border = (
+            (points[:, 0] <= 1e-9)
+            | (points[:, 0] >= length - 1e-9)
+            | (points[:, 1] <= 1e-9)
+            | (points[:, 1] >= rows * dy - 1e-9)
+        )
+    else:
+        on_border = np.zeros(len(points), dtype=bool)
+
+    noise = rng.uniform(-jitter, jitter, size=points.shape)
+    if not periodic:
+        noise[on_border] = 0.0  # keep the border straight so the square stays covered
+    points = points + noise
+    if periodic:
+        points = np.mod(points, length)
+
+    return Mesh(
+        points=points.astype(np.float32),
+        triangles=triangles,
+        edges=edges,
+        period=period,
+        extent=(length, length),
+        fixed=on_border if border == "clamped" else np.zeros(len(points), dtype=bool),
+    )
+
+
+def _periodic_lattice(side: int, rows: int, dy: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles of the lattice on the torus (odd rows shifted by half a spacing)."""
+    j, i = np.meshgrid(np.arange(rows), np.arange(side), indexing="ij")
+    points = np.stack([(i + 0.5 * (j % 2)).ravel(), (j * dy).ravel()], axis=1).astype(np.float64)
+
+    def vid(ii, jj):
+        return (jj % rows) * side + (ii % side)
+
+    ii = np.arange(side)
+    tris = []
+    for jj in range(rows):
+        if jj % 2 == 0:  # row jj unshifted, row jj+1 shifted right
+            tris.append(np.stack([vid(ii, jj), vid(ii + 1, jj), vid(ii, jj + 1)], 1))
+            tris.append(np.stack([vid(ii + 1, jj), vid(ii + 1, jj + 1), vid(ii, jj + 1)], 1))
+        else:
+            tris.append(np.stack([vid(ii, jj), vid(ii + 1, jj), vid(ii + 1, jj + 1)], 1))
+            tris.append(np.stack([vid(ii, jj), vid(ii + 1, jj + 1), vid(ii, jj + 1)], 1))
+    return points, np.concatenate(tris).astype(np.int32)
+
+
+def _bounded_lattice(side: int, rows: int, dy: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles of the lattice on the closed square.
+
+    Shifted rows get an extra vertex on each side border so the square is covered exactly;
+    each strip between two rows is zipped by always advancing the row whose next vertex
+    lies further left.
+    """
+    length = float(side)
+    row_x = []
+    for jj in range(rows + 1):
+        if jj % 2 == 0:
+            row_x.append(np.arange(side + 1, dtype=np.float64))
+        else:
+            row_x.append(np.concatenate([[0.0], np.arange(side) + 0.5, [length]]))
+    starts = np.cumsum([0] + [len(r) for r in row_x])
+    points = np.concatenate(
+        [np.stack([r, np.full_like(r, jj * dy)], axis=1) for jj, r in enumerate(row_x)]
+    )
+    tris = []
+    for jj in range(rows):
+        lo, hi = row_x[jj], row_x[jj + 1]
+        a, b = 0, 0
+        while a < len(lo) - 1 or b < len(hi) - 1:
+            advance_lo = b == len(hi) - 1 or (a < len(lo) - 1 and lo[a + 1] <= hi[b + 1])
+            if advance_lo:
+                tris.append([starts[jj] + a, starts[jj] + a + 1, starts[jj + 1] + b])
+                a += 1
+            else:
+                tris.append([starts[jj] + a, starts[jj + 1] + b + 1, starts[jj + 1] + b])
+                b += 1
+    return points, np.asarray(tris, dtype=np.int32)

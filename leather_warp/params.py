@@ -1,0 +1,419 @@
+"""Parameters: one frozen, validated :class:`LeatherParams` made of documented sub-dataclasses.
+
+Units. Lengths are in *lattice spacings* ``a``, the spacing of the initial mesh (equal to the
+mean initial edge length within 0.3 %, see :mod:`leather_warp.mesh`); heights use the same unit,
+so a height map is a true-to-scale relief of a square ``side·a`` wide. Time is counted in
+integration steps [step], mass in vertex masses [M].
+
+Resolution order: preset → config file → ``--set`` flags (:func:`resolve`). Every field is
+checked on construction; a bad value raises :class:`ParamError` naming the field, the value and
+what is allowed.
+
+Example:
+    >>> p = load_preset("paper-5.2")
+    >>> p.crista.alpha, p.growth.area_cap
+    (2.3, 1.5)
+    >>> p.replace({"crista.alpha": 1.3}).crista.alpha
+    1.3
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import tomli_w
+
+__all__ = [
+    "ParamError",
+    "Border",
+    "NormalConvention",
+    "MeshParams",
+    "GrowthParams",
+    "CristaParams",
+    "DentParams",
+    "SulcusParams",
+    "MapParams",
+    "LeatherParams",
+    "preset_names",
+    "preset_descriptions",
+    "load_preset",
+    "load_config",
+    "resolve",
+]
+
+
+class ParamError(ValueError):
+    """A parameter has a wrong type or lies outside its valid range. The message is one line."""
+
+
+class Border(str, enum.Enum):
+    """How the growth domain ends."""
+
+    PERIODIC = "periodic"
+    """A torus: the texture tiles in both directions, total area is conserved."""
+    FREE = "free"
+    """A square whose border vertices move freely (does not tile)."""
+    CLAMPED = "clamped"
+    """A square whose border vertices are held in place (does not tile)."""
+
+
+class NormalConvention(str, enum.Enum):
+    """Green-channel convention of the tangent-space normal map."""
+
+    OPENGL = "opengl"
+    """+Y up (green = up), as Blender, Mitsuba and glTF expect."""
+    DIRECTX = "directx"
+    """-Y (green = down), as DirectX engines and Unreal expect."""
+
+
+def _spec(default, lo=None, hi=None, *, lo_open=False, hi_open=False, choices=None):
+    return field(
+        default=default,
+        metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "choices": choices},
+    )
+
+
+def _allowed(f: dataclasses.Field) -> str:
+    m = f.metadata
+    if m.get("choices"):
+        return "one of " + ", ".join(repr(c.value if isinstance(c, enum.Enum) else c) for c in m["choices"])
+    lo, hi = m.get("lo"), m.get("hi")
+    lo_op = "<" if m.get("lo_open") else "<="
+    hi_op = "<" if m.get("hi_open") else "<="
+    if lo is not None and hi is not None:
+        return f"{lo} {lo_op} {f.name} {hi_op} {hi}"
+    if lo is not None:
+        return f"{f.name} {'>' if m.get('lo_open') else '>='} {lo}"
+    if hi is not None:
+        return f"{f.name} {hi_op} {hi}"
+    return "any value"
+
+
+class _Validated:
+    """Checks types and ranges of every field on construction; coerces ints to floats, str to Enum."""
+
+    _section = ""
+
+    def __post_init__(self):
+        hints = {f.name: f for f in dataclasses.fields(self)}
+        for name, f in hints.items():
+            value = getattr(self, name)
+            where = f"{self._section}.{name}" if self._section else name
+            default = f.default
+            if isinstance(default, enum.Enum):
+                enum_type = type(default)
+                if isinstance(value, enum_type):
+                    continue
+                try:
+                    value = enum_type(value)
+                except (ValueError, TypeError):
+                    raise ParamError(f"{where} = {value!r} is not allowed: {_allowed(f)}") from None
+                object.__setattr__(self, name, value)
+                continue
+            if isinstance(default, bool):
+                if not isinstance(value, bool):
+                    raise ParamError(f"{where} = {value!r} is not a boolean: allowed true or false")
+                continue
+            if isinstance(default, int):
+                if isinstance(value, bool) or not isinstance(value, int):
+                    if isinstance(value, float) and value.is_integer():
+                        value = int(value)
+                        object.__setattr__(self, name, value)
+                    else:
+                        raise ParamError(f"{where} = {value!r} is not an integer: allowed {_allowed(f)}")
+            elif isinstance(default, float):
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise ParamError(f"{where} = {value!r} is not a number: allowed {_allowed(f)}")
+                value = float(value)
+                if not math.isfinite(value):
+                    raise ParamError(f"{where} = {value!r} is not finite: allowed {_allowed(f)}")
+                object.__setattr__(self, name, value)
+            m = f.metadata
+            lo, hi = m.get("lo"), m.get("hi")
+            bad = (
+                (lo is not None and (value < lo or (m.get("lo_open") and value == lo)))
+                or (hi is not None and (value > hi or (m.get("hi_open") and value == hi)))
+            )
+            if bad:
+                raise ParamError(f"{where} = {value!r} is out of range: allowed {_allowed(f)}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MeshParams(_Validated):
+    """The initial jittered lattice (paper 4.1)."""
+
+    _section = "mesh"
+    side: int = _spec(48, 8, 1024)
+    """Vertices per lattice row, the paper's mesh side (140) [1]; the square is side·a wide."""
+    jitter: float = _spec(0.1, 0.0, 0.24)
+    """Half-width of the uniform per-axis vertex noise (paper 0.1) [a]."""
+    border: Border = _spec(Border.PERIODIC, choices=list(Border))
+    """Domain border: periodic (tiles), free or clamped."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class GrowthParams(_Validated):
+    """The mass-spring growth model, eq. (2): G + m x'' + d x' + k x = 0 (paper 4.2)."""
+
+    _section = "growth"
+    spring_stiffness: float = _spec(0.1, 0.0, 10.0, lo_open=True)
+    """Edge spring constant k (paper 0.1) [M/step²]."""
+    vertex_mass: float = _spec(1.0, 0.0, 100.0, lo_open=True)
+    """Mass m of each vertex [M]."""
+    damping: float = _spec(0.6, 0.0, 100.0)
+    """Velocity damping d [M/step]."""
+    gain: float = _spec(0.04, 0.0, 1.0)
+    """Growth gain: G = gain·(x_v − centroid) while a cell is below its cap [M/step²]."""
+    area_cap: float = _spec(1.5, 1.0, 4.0, lo_open=True)
+    """Area ratio A/A0 at which a cell stops growing (paper 1.5; 1.7 for fig. 5.4) [1]."""
+    cap_ramp: float = _spec(0.05, 0.001, 0.5)
+    """Width of the ramp below the cap over which growth fades out [1]."""
+    area_floor: float = _spec(0.4, 0.0, 1.0, hi_open=True)
+    """Area ratio below which the compression barrier pushes back (method.md) [1]."""
+    barrier_stiffness: float = _spec(0.5, 0.0, 2.0)
+    """Stiffness of the area barrier at the floor and the cap [M/(a²·step²)]."""
+    time_step: float = _spec(1.0, 0.0, 1.5, lo_open=True)
+    """Integration step dt [step]."""
+    tolerance: float = _spec(1.0e-4, 0.0, 1.0, lo_open=True)
+    """Steady state: largest vertex speed below this [a/step]."""
+    max_steps: int = _spec(30000, 1, 10_000_000)
+    """Step limit if steady state is not reached first [1]."""
+    check_interval: int = _spec(50, 1, 100_000)
+    """Steps between two steady-state checks [1]."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class CristaParams(_Validated):
+    """The raised cell plateau: Hermite-rounded outline, profile β(1 − r^n), eq. (3) (paper 4.3)."""
+
+    _section = "crista"
+    alpha: float = _spec(2.0, 0.5, 3.0)
+    """Hermite tangent scale α: 2 is the quadratic Bézier, larger more triangular (paper 2.3) [1]."""
+    height: float = _spec(0.12, 0.0, 2.0)
+    """Crista height β above the base level (paper 0.03) [a]."""
+    exponent: float = _spec(5.0, 1.0, 50.0)
+    """Profile exponent n of β(1 − r^n): larger gives flatter tops and steeper sides (paper 5, 7) [1]."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class DentParams(_Validated):
+    """Fine pits on the cristae: set difference of a Gaussian blobby model (paper 4.3)."""
+
+    _section = "dent"
+    count: int = _spec(10, 0, 64)
+    """Blobs per triangle (paper 10, 25) [1]."""
+    radius: float = _spec(0.1, 0.0, 1.0)
+    """Radius of one blob's pit (paper 0.1) [a]."""
+    depth: float = _spec(0.02, 0.0, 1.0)
+    """Depth of one isolated pit [a]."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class SulcusParams(_Validated):
+    """The groove between cristae along each edge: a bounded fading cosine, eq. (4) (paper 4.4)."""
+
+    _section = "sulcus"
+    depth: float = _spec(0.1, 0.0, 2.0)
+    """Largest groove depth γ below the base level [a]."""
+    frequency: int = _spec(3, 1, 16)
+    """Number of fine grooves across one sulcus, n of eq. (4) [1]."""
+    width: float = _spec(0.12, 0.0, 1.0, lo_open=True)
+    """Half-width coefficient w: half-width = w · (edge length after / before growth) (paper 0.05) [a]."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class MapParams(_Validated):
+    """The output maps."""
+
+    _section = "maps"
+    size: int = _spec(1024, 16, 65536)
+    """Width and height of the square maps [pixels]."""
+    normal_strength: float = _spec(1.0, 0.0, 100.0)
+    """Multiplier on the height slopes before the normal map is built [1]."""
+    normal_convention: NormalConvention = _spec(NormalConvention.OPENGL, choices=list(NormalConvention))
+    """Green channel convention of normal.png: opengl (+Y) or directx (-Y)."""
+    normal_bits: int = _spec(8, 8, 16)
+    """Bits per channel of normal.png: 8 or 16."""
+    supersample: int = _spec(1, 1, 8)
+    """Samples per pixel along each axis, box-averaged (anti-aliasing of fine grooves) [1]."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.normal_bits not in (8, 16):
+            raise ParamError(f"maps.normal_bits = {self.normal_bits!r} is not allowed: one of 8, 16")
+
+
+_SECTIONS = {
+    "mesh": MeshParams,
+    "growth": GrowthParams,
+    "crista": CristaParams,
+    "dent": DentParams,
+    "sulcus": SulcusParams,
+    "maps": MapParams,
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class LeatherParams:
+    """Everything that determines a leather texture. Same parameters → same bytes."""
+
+    seed: int = 0
+    """Seed of the mesh jitter and the dent positions [1], 0 ≤ seed < 2³²."""
+    mesh: MeshParams = field(default_factory=MeshParams)
+    growth: GrowthParams = field(default_factory=GrowthParams)
+    crista: CristaParams = field(default_factory=CristaParams)
+    dent: DentParams = field(default_factory=DentParams)
+    sulcus: SulcusParams = field(default_factory=SulcusParams)
+    maps: MapParams = field(default_factory=MapParams)
+
+    def __post_init__(self):
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
+            raise ParamError(f"seed = {self.seed!r} is out of range: allowed an integer 0 <= seed < 4294967296")
+        for name, cls in _SECTIONS.items():
+            if not isinstance(getattr(self, name), cls):
+                raise ParamError(f"{name} = {getattr(self, name)!r} is not a {cls.__name__}")
+
+    # -- conversion -------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (enums as strings), the shape of the TOML file."""
+        out: dict[str, Any] = {"seed": self.seed}
+        for name in _SECTIONS:
+            sec = getattr(self, name)
+            out[name] = {
+                f.name: (getattr(sec, f.name).value if isinstance(getattr(sec, f.name), enum.Enum) else getattr(sec, f.name))
+                for f in dataclasses.fields(sec)
+            }
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, base: "LeatherParams | None" = None) -> "LeatherParams":
+        """Build from a nested dict; missing keys come from ``base`` (default: the defaults).
+
+        Unknown sections or keys raise :class:`ParamError`.
+        """
+        base = base if base is not None else cls()
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key == "description":
+                continue
+            if key == "seed":
+                kwargs["seed"] = value
+                continue
+            if key not in _SECTIONS:
+                raise ParamError(f"{key} is not a parameter section: allowed seed, {', '.join(_SECTIONS)}")
+            if not isinstance(value, Mapping):
+                raise ParamError(f"{key} = {value!r} must be a table of parameters")
+            sec_cls = _SECTIONS[key]
+            names = {f.name for f in dataclasses.fields(sec_cls)}
+            for k in value:
+                if k not in names:
+                    raise ParamError(f"{key}.{k} is not a parameter: allowed {', '.join(sorted(names))}")
+            kwargs[key] = dataclasses.replace(getattr(base, key), **value)
+        return dataclasses.replace(base, **kwargs)
+
+    def replace(self, overrides: Mapping[str, Any]) -> "LeatherParams":
+        """Copy with dotted overrides, e.g. ``{"crista.alpha": 1.3, "seed": 4}``."""
+        nested: dict[str, Any] = {}
+        for key, value in overrides.items():
+            if key == "seed":
+                nested["seed"] = value
+                continue
+            sec, _, name = key.partition(".")
+            if not name or "." in name:
+                raise ParamError(f"{key} is not a parameter: use section.name, e.g. crista.alpha")
+            nested.setdefault(sec, {})[name] = value
+        return LeatherParams.from_dict(nested, base=self)
+
+    def to_toml(self) -> str:
+        """The fully resolved parameters as TOML; :func:`load_config` reads it back exactly."""
+        return tomli_w.dumps(self.to_dict())
+
+
+def describe_fields() -> list[tuple[str, Any, str]]:
+    """(dotted name, default, allowed) for every parameter, for documentation and ``--help``."""
+    rows = [("seed", 0, "0 <= seed < 2**32")]
+    for name, cls in _SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            d = f.default.value if isinstance(f.default, enum.Enum) else f.default
+            rows.append((f"{name}.{f.name}", d, _allowed(f)))
+    return rows
+
+
+# -- presets and files ------------------------------------------------------------------------
+def _preset_dir():
+    return resources.files("leather_warp") / "presets"
+
+
+def preset_names() -> list[str]:
+    """Names of the presets shipped with the package."""
+    return sorted(p.name[:-5] for p in _preset_dir().iterdir() if p.name.endswith(".toml"))
+
+
+def _read_toml_text(text: str, where: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParamError(f"{where} is not valid TOML: {exc}") from None
+
+
+def preset_descriptions() -> dict[str, str]:
+    """Preset name → its one-line description."""
+    out = {}
+    for name in preset_names():
+        data = _read_toml_text((_preset_dir() / f"{name}.toml").read_text(encoding="utf-8"), name)
+        out[name] = str(data.get("description", ""))
+    return out
+
+
+def load_preset(name: str) -> LeatherParams:
+    """Parameters of a shipped preset (``default``, ``paper-5.2``, ...)."""
+    names = preset_names()
+    if name not in names:
+        raise ParamError(f"preset = {name!r} is not known: allowed {', '.join(names)}")
+    text = (_preset_dir() / f"{name}.toml").read_text(encoding="utf-8")
+    return LeatherParams.from_dict(_read_toml_text(text, f"preset {name}"))
+
+
+def load_config(path: str | Path, *, base: LeatherParams | None = None) -> LeatherParams:
+    """Parameters from a TOML file (e.g. an output folder's ``params.toml``) over ``base``."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParamError(f"config = {str(path)!r} cannot be read: {exc.strerror}") from None
+    return LeatherParams.from_dict(_read_toml_text(text, f"config {path}"), base=base)
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``"crista.alpha=1.3"`` → ``("crista.alpha", 1.3)``; the value is read as a TOML value."""
+    key, sep, raw = text.partition("=")
+    key, raw = key.strip(), raw.strip()
+    if not sep or not key:
+        raise ParamError(f"--set {text!r} is not of the form section.name=value")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw  # bare words such as directx or free
+    return key, value
+
+
+def resolve(
+    *,
+    preset: str | None = "default",
+    config: str | Path | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> LeatherParams:
+    """Preset → config file → overrides, each on top of the previous."""
+    params = load_preset(preset) if preset else LeatherParams()
+    if config is not None:
+        params = load_config(config, base=params)
+    if overrides:
+        params = params.replace(overrides)
+    return params

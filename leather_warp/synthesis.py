@@ -1,0 +1,111 @@
+"""From the grown mesh to one height map: cristae, dents and sulci (paper 4.3, 4.4).
+
+``height = crista(q) − dents(q) + sulcus(q)`` where
+
+* ``crista`` is ``β(1 − r^n)`` inside each triangle's Hermite-rounded outline, 0 outside (eq. 3);
+* ``dents`` carve each crista by the set difference with a Gaussian blobby solid made of
+  ``dent.count`` blobs per triangle (never raising the surface, never below the base level 0);
+* ``sulcus`` is the deepest of the bounded fading-cosine grooves (eq. 4) along every edge, with
+  half-width ``w · (edge length after / before growth)``: squeezed edges get narrow sulci.
+
+The map is square, ``size × size`` pixels over the mesh's extent, row 0 at the top (v = 1,
+see :mod:`leather_warp.kernels.splat`); heights are in lattice spacings [a].
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import warp as wp
+
+from .kernels import splat
+from .mesh import Mesh, edge_lengths
+from .params import LeatherParams
+
+__all__ = ["synthesize_height", "sulcus_half_widths", "fading_cosine_norm", "BLOB_SHRINK"]
+
+BLOB_SHRINK = 0.8
+"""Blob centres are drawn in the triangle, then pulled this far towards the centroid [1]."""
+
+
+@lru_cache(maxsize=64)
+def fading_cosine_norm(frequency: int) -> float:
+    """``N = max_d E(d)·R(d)`` of :func:`leather_warp.kernels.splat.fading_cosine` (1 for odd n)."""
+    if frequency % 2 == 1:
+        return 1.0
+    d = np.linspace(0.0, 1.0, 20001)
+    env = 1.0 / np.sqrt(1.0 + (frequency * d) ** 2)
+    ripple = 0.5 * (1.0 - np.cos(frequency * np.pi * d))
+    return float((env * ripple).max())
+
+
+def sulcus_half_widths(initial: Mesh, grown: Mesh, width: float) -> np.ndarray:
+    """Half-width of each edge's sulcus, ``w · l_after / l_before`` [a] (paper 4.4, method.md)."""
+    before = edge_lengths(initial.points, initial.edges, initial.period)
+    after = edge_lengths(grown.points, grown.edges, grown.period)
+    return (width * after / np.maximum(before, 1e-12)).astype(np.float32)
+
+
+def synthesize_height(
+    initial: Mesh,
+    grown: Mesh,
+    params: LeatherParams,
+    *,
+    size: int | None = None,
+    supersample: int = 1,
+    device: wp.context.Devicelike = None,
+) -> np.ndarray:
+    """Splat cristae, dents and sulci of the grown mesh into a float32 height map [a].
+
+    Args:
+        initial: The mesh before growth (for the edge length ratios).
+        grown: The mesh at steady state.
+        params: All parameters; ``maps.size`` unless ``size`` is given.
+        size: Map width and height [pixels].
+        supersample: Evaluate ``supersample²`` samples per pixel and box-average them.
+        device: Warp device; default: Warp's current device.
+
+    Returns:
+        ``(size, size)`` float32 array, row 0 at the top.
+    """
+    size = int(size if size is not None else params.maps.size)
+    factor = int(supersample)
+    fine = size * factor
+    extent = grown.extent[0]
+    scale = fine / extent
+    c, d, s = params.crista, params.dent, params.sulcus
+    period = wp.vec2(*grown.period)
+    half = sulcus_half_widths(initial, grown, s.width)
+    with wp.ScopedDevice(device):
+        x = wp.array(grown.points, dtype=wp.vec2)
+        tris = wp.array(grown.triangles, dtype=wp.vec3i)
+        edges = wp.array(grown.edges, dtype=wp.vec2i)
+        blob_count = d.count if d.depth > 0.0 and d.radius > 0.0 else 0
+        blobs = wp.zeros(max(1, grown.triangle_count * blob_count), dtype=wp.vec2)
+        if blob_count:
+            wp.launch(
+                splat.place_blobs,
+                grown.triangle_count,
+                inputs=[x, tris, blob_count, BLOB_SHRINK, params.seed & 0x7FFFFFFF, period],
+                outputs=[blobs],
+            )
+        crista = wp.zeros((fine, fine), dtype=float)
+        wp.launch(
+            splat.splat_rounded_triangles,
+            grown.triangle_count,
+            inputs=[x, tris, blobs, c.alpha, c.height, c.exponent, blob_count, d.radius, d.depth, scale, period],
+            outputs=[crista],
+        )
+        groove = wp.zeros((fine, fine), dtype=float)
+        if s.depth > 0.0:
+            wp.launch(
+                splat.splat_grooves,
+                grown.edge_count,
+                inputs=[x, edges, wp.array(half, dtype=float), s.depth, s.frequency,
+                        fading_cosine_norm(s.frequency), scale, period],
+                outputs=[groove],
+            )
+        out = wp.empty((size, size), dtype=float)
+        wp.launch(splat.combine_layers, (size, size), inputs=[crista, groove, factor], outputs=[out])
+        return out.numpy()

@@ -1,0 +1,43 @@
+"""Regenerate the pictures shown in README.md (into scripts/readme/).
+
+    python3 scripts/readme_images.py            # all presets, about a minute on 2 cores
+    python3 scripts/readme_images.py default    # just one
+
+Each picture is the preset's shaded-relief preview: the whole tile scaled to 512² and a
+256² crop of its top-left corner shown at 2× (nearest neighbour, so pixels stay honest).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import warp as wp
+from PIL import Image
+
+from leather_warp import generate, load_preset, preset_names
+from leather_warp.maps import shaded_relief
+
+HERE = Path(__file__).resolve().parent / "readme"
+
+
+def main(names: list[str]) -> None:
+    wp.config.log_level = wp.LOG_ERROR
+    HERE.mkdir(exist_ok=True)
+    for name in names or preset_names():
+        p = load_preset(name)
+        size = min(p.maps.size, 1024)
+        leather = generate(p.replace({"maps.size": size}), progress=False)
+        shade = shaded_relief(leather.height, extent=leather.initial_mesh.extent[0])
+        whole = Image.fromarray(shade).resize((512, 512), Image.LANCZOS)
+        crop = Image.fromarray(shade[:256, :256]).resize((512, 512), Image.NEAREST)
+        sheet = Image.new("L", (1024 + 8, 512), 255)
+        sheet.paste(whole, (0, 0))
+        sheet.paste(crop, (512 + 8, 0))
+        sheet.save(HERE / f"{name}.png", optimize=True)
+        g = leather.growth
+        print(f"{name}: {size}² map, growth {g.steps} steps, residual {g.residual:.1e} -> {HERE / (name + '.png')}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,34 @@
+import numpy as np
+import pytest
+import warp as wp
+
+wp.config.log_level = wp.LOG_ERROR
+
+from leather_warp.growth import grow  # noqa: E402
+from leather_warp.mesh import build_mesh  # noqa: E402
+from leather_warp.params import LeatherParams  # noqa: E402
+
+
+def pytest_addoption(parser):
+    parser.addoption("--device", default="cpu", help="Warp device for the tests, e.g. cuda:0")
+
+
+@pytest.fixture(scope="session")
+def device(request):
+    name = request.config.getoption("--device")
+    if name.startswith("cuda") and not wp.is_cuda_available():
+        pytest.skip(f"--device {name}: no CUDA device on this machine")
+    return name
+
+
+@pytest.fixture(scope="session")
+def small_params():
+    """A small but fully grown texture: 24 cells across, 256² map."""
+    return LeatherParams().replace({"mesh.side": 24, "maps.size": 256})
+
+
+@pytest.fixture(scope="session")
+def small_growth(small_params, device):
+    p = small_params
+    mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, rng=np.random.default_rng(p.seed))
+    return mesh, grow(mesh, p.growth, device=device, progress=False)

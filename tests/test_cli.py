@@ -1,0 +1,90 @@
+import os
+import stat
+
+import numpy as np
+import pytest
+
+from leather_warp import io
+from leather_warp.cli import main
+from leather_warp.generate import OUTPUT_FILES
+from leather_warp.params import load_config
+
+
+@pytest.fixture(scope="module")
+def quick_out(tmp_path_factory, device):
+    out = tmp_path_factory.mktemp("quick")
+    assert main(["generate", "--quick", "--out", str(out), "--no-progress", "--device", device]) == 0
+    return out
+
+
+def test_generate_writes_every_map_and_the_params(quick_out):
+    assert sorted(p.name for p in quick_out.iterdir()) == sorted(OUTPUT_FILES)
+    h = io.read_exr(quick_out / "height.exr")
+    assert h.shape == (128, 128) and h.dtype == np.float32 and h.std() > 0
+    n = io.read_png(quick_out / "normal.png")
+    assert n.shape == (128, 128, 3) and n.dtype == np.uint8
+    assert io.read_png(quick_out / "preview.png").shape == (128, 128)
+    p = load_config(quick_out / "params.toml")
+    assert (p.mesh.side, p.maps.size) == (16, 128)
+    mode = stat.S_IMODE(os.stat(quick_out / "height.exr").st_mode)
+    assert mode & stat.S_IRGRP  # not the 0600 of a temp file
+
+
+def test_params_toml_reproduces_the_same_bytes(quick_out, tmp_path, device):
+    again = tmp_path / "again"
+    rc = main(["generate", "--config", str(quick_out / "params.toml"), "--out", str(again), "--no-progress",
+               "--device", device])
+    assert rc == 0
+    for name in OUTPUT_FILES:
+        assert (again / name).read_bytes() == (quick_out / name).read_bytes(), name
+
+
+def test_sixteen_bit_directx_normals_on_request(tmp_path, device):
+    rc = main(["generate", "--quick", "--out", str(tmp_path), "--no-progress", "--device", device,
+               "--set", "maps.normal_bits=16", "--set", "maps.normal_convention=directx"])
+    assert rc == 0
+    import png
+
+    w, h, _, meta = png.Reader(filename=str(tmp_path / "normal.png")).read()
+    assert meta["bitdepth"] == 16 and meta["planes"] == 3
+
+
+def test_presets_lists_names_and_descriptions(capsys):
+    assert main(["presets"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    names = [line.split()[0] for line in out]
+    assert {"default", "paper-5.2", "paper-5.3a", "paper-5.3b", "paper-5.4"} <= set(names)
+    assert all(len(line.split(maxsplit=1)) == 2 for line in out)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--preset", "suede"], "preset = 'suede' is not known"),
+        (["--set", "crista.alpha=9"], "crista.alpha = 9.0 is out of range"),
+        (["--set", "crista.alfa=2"], "crista.alfa is not a parameter"),
+        (["--set", "nonsense"], "is not of the form section.name=value"),
+        (["--size", "8"], "maps.size = 8 is out of range"),
+        (["--size", "60000"], "maps.size = 60000 needs about"),
+        (["--seed", "-3"], "seed = -3 is out of range"),
+        (["--config", "/nonexistent/params.toml"], "cannot be read"),
+        (["--device", "tpu:7"], "--device = 'tpu:7' is not available"),
+        (["--size", "big"], "invalid int value"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(args, message, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["generate", "--quick", "--out", str(out), "--no-progress", *args])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert message in err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert not out.exists() or not any(out.iterdir())  # nothing half-written
+
+
+def test_unwritable_folder_is_a_clear_error(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    rc = main(["generate", "--quick", "--out", str(blocker / "sub"), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "is not a writable folder" in err and len(err.splitlines()) == 1

@@ -1,0 +1,107 @@
+"""Invariants of the growth model (paper 4.2) and the paper's observations 1 and 3."""
+
+import numpy as np
+import pytest
+
+from leather_warp.growth import grow
+from leather_warp.mesh import build_mesh, triangle_areas
+from leather_warp.params import load_preset, preset_names
+
+
+def triangle_adjacency(triangles):
+    """Pairs of triangles sharing an edge."""
+    t = len(triangles)
+    e = np.concatenate([np.sort(triangles[:, [0, 1]], 1), np.sort(triangles[:, [1, 2]], 1),
+                        np.sort(triangles[:, [2, 0]], 1)])
+    owner = np.tile(np.arange(t), 3)
+    key = e[:, 0].astype(np.int64) * (triangles.max() + 1) + e[:, 1]
+    order = np.argsort(key, kind="stable")
+    k, o = key[order], owner[order]
+    same = k[1:] == k[:-1]
+    return o[:-1][same], o[1:][same]
+
+
+def morans_i(values, pairs):
+    """Moran's I with binary weights over the given neighbour pairs."""
+    a, b = pairs
+    z = values - values.mean()
+    return len(values) / (2 * len(a)) * (2 * np.sum(z[a] * z[b])) / np.sum(z * z)
+
+
+def _ratios(mesh, grown):
+    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    return triangle_areas(grown.points, grown.triangles, grown.period) / a0
+
+
+def test_total_area_is_conserved_on_the_torus(small_growth):
+    mesh, g = small_growth
+    a = triangle_areas(g.mesh.points, mesh.triangles, mesh.period)
+    assert a.sum() == pytest.approx(mesh.extent[0] * mesh.extent[1], rel=1e-5)
+
+
+def test_no_triangle_inverts_and_none_exceeds_its_cap(small_growth, small_params):
+    mesh, g = small_growth
+    r = _ratios(mesh, g.mesh)
+    assert r.min() > 0.15  # the compression barrier keeps every cell valid
+    assert r.max() <= small_params.growth.area_cap + 0.01
+
+
+def test_growth_reaches_steady_state(small_growth, small_params):
+    _, g = small_growth
+    assert g.converged and g.residual < small_params.growth.tolerance
+    assert g.steps < small_params.growth.max_steps
+
+
+def test_cells_compete_into_a_correlated_coarse_pattern(small_growth):
+    """Observation 1 (neighbours alike) and 3 (a coarse pattern): area ratios are spatially
+    correlated and far more spread than the jitter alone makes them."""
+    mesh, g = small_growth
+    r = _ratios(mesh, g.mesh)
+    pairs = triangle_adjacency(mesh.triangles)
+    assert morans_i(r, pairs) > 0.1
+    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    a1 = r * a0
+    spread0 = a0.std() / a0.mean()
+    assert a1.std() / a1.mean() > 2.0 * spread0
+
+
+def test_moran_is_near_zero_for_shuffled_ratios(small_growth):
+    """The statistic itself can tell: the same values without their places are uncorrelated."""
+    mesh, g = small_growth
+    r = np.random.default_rng(0).permutation(_ratios(mesh, g.mesh))
+    assert abs(morans_i(r, triangle_adjacency(mesh.triangles))) < 0.05
+
+
+def test_below_the_growth_threshold_cells_barely_change(small_params):
+    p = small_params.replace({"growth.gain": 0.01})
+    mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, rng=0)
+    g = grow(mesh, p.growth, progress=False)
+    r = _ratios(mesh, g.mesh)
+    assert g.converged and r.max() < 1.2 and r.min() > 0.8
+
+
+@pytest.mark.parametrize("border", ["free", "clamped"])
+def test_bounded_borders_grow_without_inversions(small_params, border):
+    p = small_params
+    mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, border=border, rng=0)
+    g = grow(mesh, p.growth, progress=False)
+    r = _ratios(mesh, g.mesh)
+    assert r.min() > 0.1
+    if border == "clamped":
+        assert g.converged and r.max() <= p.growth.area_cap + 0.01
+        assert np.array_equal(g.mesh.points[mesh.fixed], mesh.points[mesh.fixed])
+    else:
+        # a free sheet expands as a whole and its border keeps creeping (see README, limits)
+        assert r.max() <= p.growth.area_cap + 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", preset_names())
+def test_every_preset_reaches_steady_state(name, device):
+    p = load_preset(name)
+    mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, rng=np.random.default_rng(p.seed))
+    g = grow(mesh, p.growth, device=device, progress=False)
+    assert g.converged, f"{name}: {g.steps} steps, residual {g.residual:.2e}"
+    r = _ratios(mesh, g.mesh)
+    assert r.min() > 0.15 and r.max() <= p.growth.area_cap + 0.01
+    assert morans_i(r, triangle_adjacency(mesh.triangles)) > 0.1

@@ -1,0 +1,50 @@
+import numpy as np
+import png  # pypng: an independent PNG reader for the 16-bit RGB files
+import pytest
+
+from leather_warp import io
+
+
+def test_exr_round_trip_is_exact(tmp_path):
+    a = np.random.default_rng(0).normal(size=(33, 17)).astype(np.float32)
+    io.write_exr(tmp_path / "h.exr", a)
+    assert np.array_equal(io.read_exr(tmp_path / "h.exr"), a)
+
+
+def test_height_png_is_16_bit_and_carries_its_range(tmp_path):
+    h = np.linspace(-0.1, 0.2, 64 * 32, dtype=np.float32).reshape(32, 64)
+    lo, hi = io.write_height_png(tmp_path / "h.png", h)
+    q = io.read_png(tmp_path / "h.png")
+    assert q.dtype in (np.uint16, np.int32) and q.max() == 65535 and q.min() == 0
+    from PIL import Image
+
+    info = Image.open(tmp_path / "h.png").info
+    back = float(info["height_min"]) + (float(info["height_max"]) - float(info["height_min"])) * q / 65535
+    assert np.abs(back - h).max() < 0.3 / 65535 * 1.01
+
+
+def test_16_bit_rgb_png_is_a_valid_png(tmp_path):
+    rgb = (np.random.default_rng(1).random((5, 7, 3)) * 65535).astype(np.uint16)
+    io.write_png(tmp_path / "n.png", rgb)
+    w, h, rows, meta = png.Reader(filename=str(tmp_path / "n.png")).read()
+    assert (w, h, meta["bitdepth"], meta["planes"]) == (7, 5, 16, 3)
+    assert np.array_equal(np.vstack([np.asarray(r, np.uint16) for r in rows]).reshape(5, 7, 3), rgb)
+
+
+def test_failed_write_leaves_neither_target_nor_temp_file(tmp_path):
+    target = tmp_path / "map.exr"
+    with pytest.raises(RuntimeError):
+        with io.atomic_path(target) as tmp:
+            tmp.write_bytes(b"half a file")
+            raise RuntimeError("interrupted")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_write_keeps_the_previous_file(tmp_path):
+    target = tmp_path / "params.toml"
+    io.write_text(target, "old")
+    with pytest.raises(RuntimeError):
+        with io.atomic_path(target) as tmp:
+            tmp.write_text("new, half")
+            raise RuntimeError("interrupted")
+    assert target.read_text() == "old" and len(list(tmp_path.iterdir())) == 1

@@ -1,0 +1,115 @@
+import dataclasses
+
+import pytest
+
+from leather_warp.params import (
+    LeatherParams,
+    NormalConvention,
+    ParamError,
+    load_config,
+    load_preset,
+    parse_assignment,
+    preset_descriptions,
+    preset_names,
+    resolve,
+)
+
+# method.md, "The paper's parameter sets (section 5)"
+PAPER = {
+    "paper-5.2": dict(cap=1.5, k=0.1, alpha=2.3, beta=0.03, n=5, blobs=10, radius=0.1, w=0.05),
+    "paper-5.3a": dict(cap=1.5, k=0.1, alpha=1.3, beta=0.06, n=5, blobs=10, radius=0.1, w=0.1),
+    "paper-5.3b": dict(cap=1.5, k=0.1, alpha=2.3, beta=0.01, n=7, blobs=25, radius=0.1, w=0.05),
+    "paper-5.4": dict(cap=1.7, k=0.1, alpha=2.3, beta=0.03, n=5, blobs=10, radius=0.1, w=0.05),
+}
+
+
+def test_presets_are_shipped_with_descriptions():
+    assert set(preset_names()) >= {"default", *PAPER}
+    for name, text in preset_descriptions().items():
+        assert text and "\n" not in text, name
+
+
+def test_default_preset_is_the_dataclass_default():
+    assert load_preset("default") == LeatherParams()
+
+
+@pytest.mark.parametrize("name", sorted(PAPER))
+def test_paper_presets_carry_the_paper_values(name):
+    p, ref = load_preset(name), PAPER[name]
+    assert (p.mesh.side, p.mesh.jitter) == (140, 0.1)
+    assert p.growth.area_cap == ref["cap"] and p.growth.spring_stiffness == ref["k"]
+    assert (p.crista.alpha, p.crista.height, p.crista.exponent) == (ref["alpha"], ref["beta"], ref["n"])
+    assert (p.dent.count, p.dent.radius, p.sulcus.width) == (ref["blobs"], ref["radius"], ref["w"])
+
+
+@pytest.mark.parametrize(
+    "key, value, expected",
+    [
+        ("crista.alpha", 7.0, "crista.alpha = 7.0 is out of range: allowed 0.5 <= alpha <= 3.0"),
+        ("growth.area_cap", 1.0, "growth.area_cap = 1.0 is out of range: allowed 1.0 < area_cap <= 4.0"),
+        ("mesh.side", 2.5, "mesh.side = 2.5 is not an integer"),
+        ("sulcus.width", "wide", "sulcus.width = 'wide' is not a number"),
+        ("mesh.border", "round", "mesh.border = 'round' is not allowed: one of 'periodic', 'free', 'clamped'"),
+        ("maps.normal_bits", 12, "maps.normal_bits = 12 is not allowed: one of 8, 16"),
+        ("dent.count", True, "dent.count = True is not an integer"),
+        ("seed", -1, "seed = -1 is out of range"),
+    ],
+)
+def test_bad_values_give_one_line_naming_field_value_and_range(key, value, expected):
+    with pytest.raises(ParamError) as info:
+        LeatherParams().replace({key: value})
+    msg = str(info.value)
+    assert msg.startswith(expected)
+    assert "\n" not in msg
+
+
+def test_unknown_keys_are_rejected():
+    with pytest.raises(ParamError, match=r"crista.alfa is not a parameter: allowed alpha, exponent, height"):
+        LeatherParams().replace({"crista.alfa": 2.0})
+    with pytest.raises(ParamError, match="colour is not a parameter section"):
+        LeatherParams.from_dict({"colour": {"r": 1}})
+
+
+def test_params_are_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        LeatherParams().crista.alpha = 1.0  # type: ignore[misc]
+
+
+def test_toml_round_trip_is_exact(tmp_path):
+    p = load_preset("paper-5.3a").replace({"seed": 12345, "maps.normal_convention": "directx"})
+    path = tmp_path / "params.toml"
+    path.write_text(p.to_toml())
+    q = load_config(path)
+    assert q == p
+    assert q.maps.normal_convention is NormalConvention.DIRECTX
+
+
+def test_resolution_order_preset_then_config_then_overrides(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[crista]\nalpha = 1.5\nheight = 0.2\n")
+    p = resolve(preset="paper-5.2", config=cfg, overrides={"crista.height": 0.3})
+    assert p.crista.alpha == 1.5  # config over preset
+    assert p.crista.height == 0.3  # override over config
+    assert p.mesh.side == 140  # untouched preset value
+
+
+def test_parse_assignment_reads_toml_values_and_bare_words():
+    assert parse_assignment("crista.alpha=1.3") == ("crista.alpha", 1.3)
+    assert parse_assignment("dent.count = 4") == ("dent.count", 4)
+    assert parse_assignment("mesh.border=free") == ("mesh.border", "free")
+    with pytest.raises(ParamError, match="is not of the form"):
+        parse_assignment("crista.alpha")
+
+
+def test_unknown_preset_lists_the_known_ones():
+    with pytest.raises(ParamError, match="preset = 'suede' is not known: allowed default, paper-5.2"):
+        load_preset("suede")
+
+
+def test_malformed_config_is_one_clear_error(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[crista\nalpha = 1")
+    with pytest.raises(ParamError, match="is not valid TOML"):
+        load_config(bad)
+    with pytest.raises(ParamError, match="cannot be read"):
+        load_config(tmp_path / "missing.toml")

@@ -1,0 +1,92 @@
+"""The height map as a whole: tiling, resolution independence, determinism, the sulcus width."""
+
+import numpy as np
+import pytest
+
+from leather_warp.mesh import edge_lengths
+from leather_warp.synthesis import sulcus_half_widths, synthesize_height
+
+
+@pytest.fixture(scope="module")
+def height_512(small_growth, small_params, device):
+    mesh, g = small_growth
+    return synthesize_height(mesh, g.mesh, small_params, size=512, device=device)
+
+
+def _seam_is_typical(h, axis):
+    """Mean |jump| across the wrap vs. the mean |jump| between every other pair of neighbours."""
+    steps = np.abs(np.diff(h, axis=axis)).mean(axis=1 - axis)
+    first = np.take(h, 0, axis=axis)
+    last = np.take(h, -1, axis=axis)
+    seam = np.abs(first - last).mean()
+    return seam, steps
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_map_tiles_seamlessly(height_512, axis):
+    seam, steps = _seam_is_typical(height_512, axis)
+    assert seam <= np.percentile(steps, 99)  # the seam is no outlier among the 511 interior joins
+    assert seam <= 1.5 * steps.mean()
+
+
+def test_seam_test_would_see_a_seam(height_512):
+    """The same check on a map cut out of the middle of the texture (not tileable) fails."""
+    h = np.tile(height_512, (2, 2))[100:612, 100:612]
+    cut = np.roll(h, 0, axis=1)
+    shifted = np.concatenate([cut[:, :256], np.roll(cut[:, 256:], 37, axis=0)], axis=1)
+    seam = np.abs(shifted[:, 255] - shifted[:, 256]).mean()
+    steps = np.abs(np.diff(height_512, axis=1)).mean(axis=0)
+    assert seam > 1.5 * steps.mean()
+
+
+def test_512_agrees_with_box_downsampled_2048(small_growth, small_params, height_512, device):
+    """The same texture sampled at two rates. Point sampling at 512² aliases the thinnest features
+    a little (measured: mean |Δ| 2.9 % of the height range, correlation 0.990); the bounds leave
+    room for that and nothing more. Supersampling 4× at 512² equals the 2048² box filter."""
+    mesh, g = small_growth
+    h2k = synthesize_height(mesh, g.mesh, small_params, size=2048, device=device)
+    down = h2k.reshape(512, 4, 512, 4).mean(axis=(1, 3))
+    span = float(h2k.max() - h2k.min())
+    diff = np.abs(height_512 - down)
+    assert diff.mean() < 0.04 * span
+    assert np.corrcoef(height_512.ravel(), down.ravel())[0, 1] > 0.98
+    ss = synthesize_height(mesh, g.mesh, small_params, size=512, supersample=4, device=device)
+    assert np.abs(ss - down).max() < 1e-5 * span
+
+
+def test_same_seed_same_bytes_other_seed_other_map(small_params, device):
+    from leather_warp import generate
+
+    p = small_params.replace({"maps.size": 128})
+    a = generate(p, device=device, progress=False)
+    b = generate(p, device=device, progress=False)
+    c = generate(p.replace({"seed": 1}), device=device, progress=False)
+    assert a.height.tobytes() == b.height.tobytes()
+    assert a.normal.tobytes() == b.normal.tobytes()
+    assert np.abs(a.height - c.height).mean() > 0.1 * a.height.std()
+
+
+def test_dent_positions_follow_the_seed(small_growth, small_params, device):
+    mesh, g = small_growth
+    a = synthesize_height(mesh, g.mesh, small_params, size=256, device=device)
+    b = synthesize_height(mesh, g.mesh, small_params.replace({"seed": 9}), size=256, device=device)
+    assert not np.array_equal(a, b)  # same mesh, other seed: only the blobs moved
+    # the deepest a blobby pit can get: all of a triangle's blobs on one spot, field = count
+    d = small_params.dent
+    assert np.abs(a - b).max() <= d.depth * np.sqrt(1 + np.log(d.count)) + 1e-6
+
+
+def test_sulcus_width_follows_the_edge_growth(small_growth):
+    mesh, g = small_growth
+    w = sulcus_half_widths(mesh, g.mesh, 0.1)
+    ratio = edge_lengths(g.mesh.points, mesh.edges, mesh.period) / edge_lengths(mesh.points, mesh.edges, mesh.period)
+    order = np.argsort(ratio)
+    assert np.all(np.diff(w[order]) >= -1e-6)  # monotone in the length ratio
+    assert w[order[0]] < 0.1 < w[order[-1]]  # squeezed edges narrower, stretched wider
+
+
+def test_heights_stay_within_their_bounds(height_512, small_params):
+    c, s = small_params.crista, small_params.sulcus
+    assert height_512.max() <= c.height + 1e-6
+    assert height_512.min() >= -s.depth - 1e-6
+    assert height_512.dtype == np.float32
