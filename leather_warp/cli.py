@@ -1,4 +1,4 @@
-"""Command line: ``leather-warp generate`` and ``leather-warp presets``.
+"""Command line: ``leather-warp generate``, ``leather-warp render`` and ``leather-warp presets``.
 
 ``main(argv=None)`` runs in-process and returns the exit code: 0 on success, 2 on bad input
 (one line on stderr, no traceback, no output file touched).
@@ -41,6 +41,20 @@ def _build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--quick", action="store_true", help="tiny mesh and map, for smoke tests")
     gen.add_argument("--no-progress", action="store_true", help="no progress bar")
     gen.add_argument("--verbose", action="store_true", help="show Warp's start-up and compile messages")
+
+    ren = sub.add_parser("render", help="render the maps on the car-dashboard sample with Mitsuba 3")
+    ren.add_argument("--maps", required=True, help="folder written by 'leather-warp generate'")
+    ren.add_argument("--mode", default="bump", help="plain | normal | bump | displace (default: bump)")
+    ren.add_argument("--camera", default="overview", help="overview | closeup (default: overview)")
+    ren.add_argument("--spp", type=int, default=64, help="samples per pixel (default: 64)")
+    ren.add_argument("--size", default=None, metavar="WxH", help="image size (default: 960x540 overview, 720x720 closeup)")
+    ren.add_argument("--out", default=None, help="output PNG (default: <maps>/render_<camera>_<mode>.png)")
+    ren.add_argument("--exr", action="store_true", help="also write the linear render as EXR beside the PNG")
+    ren.add_argument("--tile-cm", type=float, default=8.0, help="physical size of one texture tile in cm (default: 8)")
+    ren.add_argument("--exposure", type=float, default=1.0, help="linear exposure before the sRGB curve (default: 1)")
+    ren.add_argument("--seed", type=int, default=0, help="sampler seed (default: 0)")
+    ren.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb; cuda for cuda_ad_rgb)")
+    ren.add_argument("--density", type=float, default=None, help="displace mode: vertices per cm")
 
     sub.add_parser("presets", help="list the presets with a one-line description")
     return parser
@@ -99,6 +113,41 @@ def _generate(args) -> int:
     return 0
 
 
+def _parse_size(text: str) -> tuple[int, int]:
+    w, sep, h = text.lower().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit():
+        raise ParamError(f"--size = {text!r} is not of the form WIDTHxHEIGHT, e.g. 960x540")
+    return int(w), int(h)
+
+
+def _render(args) -> int:
+    from . import io
+    from .render import read_maps, render, tonemap
+
+    default_size = {"closeup": (720, 720)}.get(args.camera, (960, 540))
+    size = _parse_size(args.size) if args.size else default_size
+    if not 0.0 < args.exposure <= 1e6:
+        raise ParamError(f"--exposure = {args.exposure!r} is out of range: allowed 0 < exposure <= 1e6")
+    maps = read_maps(args.maps)
+    out = Path(args.out) if args.out else Path(args.maps) / f"render_{args.camera}_{args.mode}.png"
+    if out.suffix.lower() != ".png":
+        raise ParamError(f"--out = {str(out)!r} must end in .png")
+    _check_out_dir(out.parent if str(out.parent) else Path("."))
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_ERROR
+    image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=args.tile_cm,
+                   seed=args.seed, variant=args.variant, displace_density=args.density)
+    io.write_png(out, tonemap(image, args.exposure))
+    written = [out]
+    if args.exr:
+        exr = out.with_suffix(".exr")
+        io.write_exr_rgb(exr, image)
+        written.append(exr)
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = _build_parser()
@@ -111,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
             for name, text in preset_descriptions().items():
                 print(f"{name:12s} {text}")
             return 0
+        if args.command == "render":
+            return _render(args)
         return _generate(args)
     except ParamError as exc:
         print(f"leather-warp: error: {exc}", file=sys.stderr)

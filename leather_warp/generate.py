@@ -11,14 +11,14 @@ import warp as wp
 
 from . import io
 from .growth import GrowthResult, grow
-from .maps import encode_normals, normal_map, shaded_relief
+from .maps import cavity_map, encode_normals, normal_map, shaded_relief
 from .mesh import Mesh, build_mesh
 from .params import Border, LeatherParams, ParamError
 from .synthesis import synthesize_height
 
 __all__ = ["Leather", "generate", "write_outputs", "memory_estimate", "OUTPUT_FILES"]
 
-OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "preview.png", "params.toml")
+OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml")
 """The files :func:`write_outputs` writes into an output folder."""
 
 _BYTES_PER_PIXEL = 64
@@ -123,15 +123,17 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     """Write the maps and the resolved parameters into ``out_dir`` (created if needed).
 
     Files: ``height.exr`` (float32 heights [a]), ``height.png`` (16-bit, normalised, range in its
-    text chunks), ``normal.png`` (RGB, ``maps.normal_bits`` per channel), ``preview.png`` (shaded
-    relief) and ``params.toml`` (the fully resolved parameters). Each is written atomically.
+    text chunks), ``normal.png`` (RGB, ``maps.normal_bits`` per channel), ``cavity.png`` (8-bit,
+    1 in the sulci, for renders), ``preview.png`` (shaded relief) and ``params.toml`` (the fully resolved parameters). Each is written atomically.
     """
     out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     p = leather.params
     paths = {name: out / name for name in OUTPUT_FILES}
     io.write_exr(paths["height.exr"], leather.height)
     io.write_height_png(paths["height.png"], leather.height)
     io.write_png(paths["normal.png"], encode_normals(leather.normal, p.maps.normal_bits))
+    io.write_png(paths["cavity.png"], np.rint(cavity_map(leather.height) * 255.0).astype(np.uint8))
     io.write_png(
         paths["preview.png"],
         shaded_relief(leather.height, extent=leather.initial_mesh.extent[0], device=device),

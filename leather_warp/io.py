@@ -19,6 +19,7 @@ from PIL import Image, PngImagePlugin
 __all__ = [
     "atomic_path",
     "write_exr",
+    "write_exr_rgb",
     "read_exr",
     "write_png",
     "write_height_png",
@@ -55,6 +56,15 @@ def write_exr(path: str | Path, image: np.ndarray, *, channel: str = "Y") -> Non
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with atomic_path(path) as tmp:
         OpenEXR.File(header, {channel: data}).write(str(tmp))
+
+
+def write_exr_rgb(path: str | Path, image: np.ndarray) -> None:
+    """Write a float32 RGB EXR (ZIP compression) from an ``(H, W, 3)`` array."""
+    data = np.ascontiguousarray(image, dtype=np.float32)
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    channels = {name: np.ascontiguousarray(data[..., i]) for i, name in enumerate("RGB")}
+    with atomic_path(path) as tmp:
+        OpenEXR.File(header, channels).write(str(tmp))
 
 
 def read_exr(path: str | Path, *, channel: str = "Y") -> np.ndarray:

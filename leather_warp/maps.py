@@ -89,3 +89,19 @@ def shaded_relief(
     # a flat surface comes out at 0.68: room above for slopes facing the light
     shade = 0.08 + 0.6 * lam / max(float(np.sin(el)), 1e-6)
     return np.rint(np.clip(shade, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def cavity_map(height: np.ndarray) -> np.ndarray:
+    """How deep in a groove each texel lies: 0 on the cristae, 1 at the bottom of the sulci.
+
+    ``smoothstep`` from the base level plus a quarter of the crista height (``0.25·max h``, still
+    on the flanks) down to half the deepest groove (``0.5·min h``). Used to make the sulci darker
+    and rougher in renders. Returns float32 in [0, 1].
+    """
+    h = np.asarray(height, dtype=np.float32)
+    hi = 0.25 * max(float(h.max()), 0.0)
+    lo = 0.5 * min(float(h.min()), 0.0)
+    if hi - lo <= 0.0:
+        return np.zeros_like(h)
+    t = np.clip((hi - h) / (hi - lo), 0.0, 1.0)
+    return (t * t * (3.0 - 2.0 * t)).astype(np.float32)

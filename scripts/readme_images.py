@@ -5,6 +5,8 @@
 
 Each picture is the preset's shaded-relief preview: the whole tile scaled to 512² and a
 256² crop of its top-left corner shown at 2× (nearest neighbour, so pixels stay honest).
+For the ``default`` preset it also renders the dashboard overview (960×540) and close-up
+(540×540) in bump mode at 64 spp, as ``leather-warp render`` does.
 """
 
 from __future__ import annotations
@@ -35,6 +37,17 @@ def main(names: list[str]) -> None:
         sheet.paste(whole, (0, 0))
         sheet.paste(crop, (512 + 8, 0))
         sheet.save(HERE / f"{name}.png", optimize=True)
+        if name == "default":
+            import tempfile
+
+            from leather_warp import write_outputs
+            from leather_warp.render import render, tonemap
+
+            with tempfile.TemporaryDirectory() as tmp:
+                write_outputs(leather, tmp)
+                for camera, res in (("overview", (960, 540)), ("closeup", (540, 540))):
+                    img = tonemap(render(tmp, mode="bump", camera=camera, spp=64, size=res))
+                    Image.fromarray(img).save(HERE / f"{name}_{camera}.png", optimize=True)
         g = leather.growth
         print(f"{name}: {size}² map, growth {g.steps} steps, residual {g.residual:.1e} -> {HERE / (name + '.png')}")
 

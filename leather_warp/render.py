@@ -1,0 +1,277 @@
+"""Look-development renders with Mitsuba 3: the maps on a car instrument-panel sample.
+
+The scene is ``scenes/dashboard.xml`` (with its ``fragments/``); this module picks a variant,
+fills in the scene's ``<default>`` parameters from a maps folder, builds the displaced mesh for
+``mode="displace"``, renders, and tone-maps to sRGB.
+
+Modes: ``plain`` (material only, the flat reference), ``normal`` (normalmap BSDF fed by
+normal.png), ``bump`` (bumpmap BSDF fed by height.exr in world units) and ``displace`` (a
+tessellated copy of the panel moved along its normals by the height map).
+
+Variants: ``cuda_ad_rgb`` when asked for and a GPU is there, else ``llvm_ad_rgb`` (needs a system
+libLLVM ≥ 16: ``apt-get install -y libllvm19`` on Debian/Ubuntu), else ``scalar_rgb`` with a
+one-line warning. Renders use a fixed seed, a box filter and an independent sampler, so the same
+call on the same variant gives the same image.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import io
+from .params import ParamError, load_config
+
+__all__ = [
+    "MODES",
+    "CAMERAS",
+    "MapsFolder",
+    "read_maps",
+    "select_variant",
+    "scene_file",
+    "render",
+    "tonemap",
+    "displaced_panel",
+    "CLOSEUP_REGION",
+]
+
+MODES = ("plain", "normal", "bump", "displace")
+CAMERAS = ("overview", "closeup")
+
+CLOSEUP_REGION = ((6.0, 14.0), (12.0, 20.0))
+"""(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
+displaced mesh for that camera covers only this patch."""
+
+DEFAULT_EXPOSURE = {"overview": 1.0, "closeup": 1.0}
+"""Linear exposure multiplier applied before the sRGB transfer, per camera."""
+
+_VARIANT: str | None = None
+
+
+def scene_file() -> Path:
+    """``scenes/dashboard.xml`` of this checkout (override the folder with $LEATHER_WARP_SCENES)."""
+    root = Path(os.environ.get("LEATHER_WARP_SCENES", Path(__file__).resolve().parent.parent / "scenes"))
+    path = root / "dashboard.xml"
+    if not path.is_file():
+        raise ParamError(f"scene = {str(path)!r} not found: run from a checkout of leather_warp or set LEATHER_WARP_SCENES")
+    return path
+
+
+def select_variant(preferred: str | None = None) -> str:
+    """Set and return the Mitsuba variant: ``preferred`` if it works, else LLVM, else scalar.
+
+    ``preferred`` may be a variant name, ``"cuda"`` or ``"cpu"``. A fallback to ``scalar_rgb``
+    prints one warning line that says what to install.
+    """
+    global _VARIANT
+    import mitsuba as mi
+
+    wanted = {None: "llvm_ad_rgb", "cpu": "llvm_ad_rgb", "cuda": "cuda_ad_rgb"}.get(preferred, preferred)
+    if wanted.startswith("cuda") and ":" in wanted:  # cuda:0 → cuda_ad_rgb
+        wanted = "cuda_ad_rgb"
+    if _VARIANT == wanted:
+        return _VARIANT
+    if wanted not in mi.variants():
+        raise ParamError(f"variant = {wanted!r} is not available: allowed {', '.join(mi.variants())}")
+    for name in dict.fromkeys([wanted, "llvm_ad_rgb", "scalar_rgb"]):
+        try:
+            mi.set_variant(name)
+            if name != "scalar_rgb":
+                import drjit as dr
+
+                dr.eval(mi.Float(1.0) + 1.0)  # the JIT backend is loaded lazily: probe it
+        except Exception:  # noqa: BLE001 - any failure means: try the next variant
+            continue
+        if name == "scalar_rgb" and wanted != "scalar_rgb":
+            print(
+                "leather-warp: warning: Mitsuba's LLVM backend is unavailable (it needs libLLVM >= 16: "
+                "apt-get install -y libllvm19); rendering with scalar_rgb, much slower",
+                file=sys.stderr,
+            )
+        _VARIANT = name
+        return name
+    raise ParamError("no Mitsuba variant could be set up")  # pragma: no cover
+
+
+@dataclass(frozen=True)
+class MapsFolder:
+    """A folder written by ``leather-warp generate``, checked."""
+
+    path: Path
+    height: np.ndarray
+    """float32 heights [a]."""
+    side: int
+    """mesh.side: the tile is this many lattice spacings wide."""
+
+
+REQUIRED = ("height.exr", "normal.png", "cavity.png", "params.toml")
+
+
+def read_maps(path: str | Path) -> MapsFolder:
+    """Check a maps folder and read what the renderer needs; one-line :class:`ParamError` if not."""
+    path = Path(path)
+    if not path.is_dir():
+        raise ParamError(f"--maps = {str(path)!r} is not a folder: give the --out folder of leather-warp generate")
+    missing = [name for name in REQUIRED if not (path / name).is_file()]
+    if missing:
+        raise ParamError(
+            f"--maps = {str(path)!r} lacks {', '.join(missing)}: run leather-warp generate --out {path} first"
+        )
+    try:
+        height = io.read_exr(path / "height.exr")
+    except Exception:  # noqa: BLE001 - OpenEXR raises several types
+        raise ParamError(f"--maps = {str(path)!r}: height.exr is not a readable single-channel EXR") from None
+    if height.ndim != 2 or height.shape[0] != height.shape[1] or not np.isfinite(height).all():
+        raise ParamError(f"--maps = {str(path)!r}: height.exr must be a square map of finite values, got {height.shape}")
+    for name in ("normal.png", "cavity.png"):
+        try:
+            img = io.read_png(path / name)
+        except Exception:  # noqa: BLE001
+            raise ParamError(f"--maps = {str(path)!r}: {name} is not a readable PNG") from None
+        if img.shape[:2] != height.shape:
+            raise ParamError(f"--maps = {str(path)!r}: {name} is {img.shape[:2]}, height.exr is {height.shape}")
+    params = load_config(path / "params.toml")
+    return MapsFolder(path=path, height=height, side=params.mesh.side)
+
+
+def _sample_height(height: np.ndarray, uv: np.ndarray, tile_cm: float) -> np.ndarray:
+    """Bilinear, wrapping lookup of the height map the way the scene's bitmap does it.
+
+    ``to_uv = scale(1/tile, −1/tile)``, and Mitsuba puts texel centres at ``(i + 0.5)/N`` with
+    image row 0 at texture v = 0.
+    """
+    n_rows, n_cols = height.shape
+    tu = uv[..., 0] / tile_cm
+    tv = -uv[..., 1] / tile_cm
+    fx = (tu - np.floor(tu)) * n_cols - 0.5
+    fy = (tv - np.floor(tv)) * n_rows - 0.5
+    x0, y0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
+    ax, ay = fx - x0, fy - y0
+    x0, y0 = x0 % n_cols, y0 % n_rows
+    x1, y1 = (x0 + 1) % n_cols, (y0 + 1) % n_rows
+    h = height.astype(np.float64)
+    return (h[y0, x0] * (1 - ax) * (1 - ay) + h[y0, x1] * ax * (1 - ay)
+            + h[y1, x0] * (1 - ax) * ay + h[y1, x1] * ax * ay)
+
+
+def displaced_panel(
+    height: np.ndarray,
+    *,
+    bump_scale: float,
+    tile_cm: float,
+    region: tuple[tuple[float, float], tuple[float, float]] | None,
+    density: float,
+):
+    """The panel (or a patch of it) tessellated at ``density`` vertices/cm and displaced.
+
+    Each vertex moves along the surface normal by ``bump_scale · h(uv)`` [cm]; normals are then
+    recomputed from the displaced grid.
+    """
+    from .dashboard import PANEL_WIDTH, Panel, _grid_normals, panel_grid, profile_length
+
+    (x0, x1), (s0, s1) = region if region is not None else ((-PANEL_WIDTH / 2, PANEL_WIDTH / 2), (0.0, profile_length()))
+    cols = max(2, int(round((x1 - x0) * density)) + 1)
+    rows = max(2, int(round((s1 - s0) * density)) + 1)
+    base = panel_grid(x_range=(x0, x1), s_range=(s0, s1), columns=cols, rows=rows)
+    h = _sample_height(height, base.uvs.astype(np.float64), tile_cm)
+    p = base.positions.astype(np.float64) + base.normals.astype(np.float64) * (bump_scale * h)[:, None]
+    n = _grid_normals(p.reshape(rows, cols, 3)).reshape(-1, 3)
+    return Panel(positions=p.astype(np.float32), normals=n.astype(np.float32), uvs=base.uvs, faces=base.faces,
+                 shape=(rows, cols))
+
+
+def render(
+    maps: str | Path | MapsFolder,
+    *,
+    mode: str = "bump",
+    camera: str = "overview",
+    spp: int = 64,
+    size: tuple[int, int] = (960, 540),
+    tile_cm: float = 8.0,
+    seed: int = 0,
+    variant: str | None = None,
+    displace_density: float | None = None,
+    max_depth: int = 5,
+    light_elevation: float | None = None,
+) -> np.ndarray:
+    """Render the panel with the leather maps; returns linear RGB, float32 ``(height, width, 3)``.
+
+    Args:
+        maps: A folder written by ``leather-warp generate`` (or a :class:`MapsFolder`).
+        mode: ``plain``, ``normal``, ``bump`` or ``displace``.
+        camera: ``overview`` (the whole panel) or ``closeup`` (about 4 cm across, grazing light).
+        spp: Samples per pixel.
+        size: (width, height) [pixels].
+        tile_cm: Physical size of one texture tile [cm].
+        seed: Sampler seed.
+        variant: Mitsuba variant or ``"cuda"``/``"cpu"`` (see :func:`select_variant`).
+        displace_density: Tessellation for ``displace`` [vertices/cm]; default 200 for the
+            close-up patch, 12 for the whole panel in the overview.
+        max_depth: Longest light path.
+        light_elevation: Close-up only: the grazing light's angle above the surface [degrees]
+            (default: the scene's 19°), keeping its azimuth.
+    """
+    if mode not in MODES:
+        raise ParamError(f"--mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
+    if camera not in CAMERAS:
+        raise ParamError(f"--camera = {camera!r} is not allowed: one of {', '.join(CAMERAS)}")
+    if not (isinstance(spp, int) and 1 <= spp <= 65536):
+        raise ParamError(f"--spp = {spp!r} is out of range: allowed 1 <= spp <= 65536")
+    width, height = size
+    if not (16 <= width <= 16384 and 16 <= height <= 16384):
+        raise ParamError(f"--size = {width}x{height} is out of range: allowed 16..16384 on each side")
+    if not 0.01 <= tile_cm <= 1000:
+        raise ParamError(f"--tile-cm = {tile_cm!r} is out of range: allowed 0.01 <= tile_cm <= 1000")
+    folder = maps if isinstance(maps, MapsFolder) else read_maps(maps)
+    scene_path = scene_file()
+    select_variant(variant)
+    import mitsuba as mi
+
+    bump_scale = tile_cm / folder.side  # cm per lattice spacing
+    params = dict(
+        spp=spp,
+        width=width,
+        height=height,
+        mode=mode,
+        camera=camera,
+        maps=str(folder.path.resolve()),
+        uv_scale=1.0 / tile_cm,
+        max_depth=max_depth,
+    )
+    # Mitsuba rejects parameters a scene does not use: pass each mode only its own
+    if mode == "bump":
+        params["bump_scale"] = bump_scale
+    if mode != "displace":
+        params["panel"] = str((scene_path.parent / "dashboard.ply").resolve())
+    if light_elevation is not None:
+        if camera != "closeup" or not 1.0 <= light_elevation <= 90.0:
+            raise ParamError(f"light_elevation = {light_elevation!r}: allowed 1..90 degrees, close-up camera only")
+        az = np.arctan2(0.1, -0.94)  # the scene's default azimuth of the grazing light
+        el = np.radians(light_elevation)
+        params.update(light_x=np.cos(el) * np.cos(az), light_y=np.cos(el) * np.sin(az), light_z=-np.sin(el))
+    with tempfile.TemporaryDirectory(prefix="leather-warp-") as tmp:
+        if mode == "displace":
+            closeup = camera == "closeup"
+            density = displace_density or (200.0 if closeup else 12.0)
+            from .dashboard import write_ply
+
+            mesh = displaced_panel(folder.height, bump_scale=bump_scale, tile_cm=tile_cm,
+                                   region=CLOSEUP_REGION if closeup else None, density=density)
+            ply = Path(tmp) / "displaced.ply"
+            write_ply(ply, mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
+            params["displaced"] = str(ply)
+        scene = mi.load_file(str(scene_path), **{k: str(v) for k, v in params.items()})
+        image = mi.render(scene, seed=seed, spp=spp)
+        return np.array(image, dtype=np.float32)[..., :3]
+
+
+def tonemap(linear: np.ndarray, exposure: float = 1.0) -> np.ndarray:
+    """Linear RGB → 8-bit sRGB (exposure multiplier, clamp, sRGB transfer curve)."""
+    c = np.clip(np.asarray(linear, np.float64) * exposure, 0.0, 1.0)
+    srgb = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
+    return np.rint(srgb * 255.0).astype(np.uint8)

@@ -1,0 +1,41 @@
+<?xml version="1.0" encoding="utf-8"?>
+<!-- leather_warp look-development scene: a car instrument-panel sample (units: cm, z up).
+
+     Load from Python:   mi.load_file("scenes/dashboard.xml", mode="bump", camera="closeup", ...)
+     or the command line: mitsuba -D mode=normal -D maps=/abs/path/to/out scenes/dashboard.xml
+     `leather-warp render` fills in every default below from the maps folder and its options.
+
+     mode:    plain | normal | bump | displace   (how the leather maps are applied)
+     camera:  overview | closeup
+     maps:    folder written by `leather-warp generate` (height.exr, normal.png, cavity.png)
+     uv_scale:   1 / (size of one texture tile in cm); the panel's UVs are in cm
+     bump_scale: cm of displacement per unit of height.exr = tile_cm / mesh.side
+     displaced:  PLY of the displaced panel (mode=displace), made by `leather-warp render` -->
+<scene version="3.0.0">
+    <default name="spp" value="64"/>
+    <default name="width" value="960"/>
+    <default name="height" value="540"/>
+    <default name="mode" value="bump"/>
+    <default name="camera" value="overview"/>
+    <default name="maps" value="../out"/>
+    <default name="uv_scale" value="0.125"/>
+    <default name="bump_scale" value="0.1667"/>
+    <default name="panel" value="dashboard.ply"/>
+    <default name="displaced" value="dashboard.ply"/>
+    <default name="max_depth" value="5"/>
+    <default name="sun_x" value="0.25"/>
+    <default name="sun_y" value="-0.80"/>
+    <default name="sun_z" value="0.55"/>
+    <default name="light_x" value="-0.94"/>
+    <default name="light_y" value="0.1"/>
+    <default name="light_z" value="-0.32"/>
+
+    <integrator type="path">
+        <integer name="max_depth" value="$max_depth"/>
+    </integrator>
+
+    <include filename="fragments/camera_$camera.xml"/>
+    <include filename="fragments/lights.xml"/>
+    <include filename="fragments/leather.xml"/>
+    <include filename="fragments/panel_$mode.xml"/>
+</scene>

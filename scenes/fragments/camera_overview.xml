@@ -1,0 +1,18 @@
+<scene version="3.0.0">
+    <!-- the whole panel from the driver's side, slightly above -->
+    <sensor type="perspective">
+        <float name="fov" value="50"/>
+        <string name="fov_axis" value="x"/>
+        <transform name="to_world">
+            <lookat origin="-12, 58, 44" target="-1, -8, 5" up="0, 0, 1"/>
+        </transform>
+        <sampler type="independent">
+            <integer name="sample_count" value="$spp"/>
+        </sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="$width"/>
+            <integer name="height" value="$height"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+</scene>

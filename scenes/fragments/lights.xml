@@ -1,0 +1,29 @@
+<scene version="3.0.0">
+    <!-- daylight through the windshield: Mitsuba's built-in sun and sky, sun in front of the car -->
+    <emitter type="sunsky">
+        <vector name="sun_direction" x="$sun_x" y="$sun_y" z="$sun_z"/>
+        <float name="turbidity" value="3"/>
+        <float name="sun_scale" value="0.6"/>
+        <float name="sky_scale" value="1.5"/>
+    </emitter>
+    <!-- a soft area light above and behind the viewer -->
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale x="40" y="25"/>
+            <lookat origin="0, 70, 90" target="0, -5, 5" up="0, 0, 1"/>
+        </transform>
+        <emitter type="area">
+            <rgb name="radiance" value="25, 25, 26"/>
+        </emitter>
+    </shape>
+    <!-- a neutral grey floor under the sample, so it does not float in black -->
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale x="200" y="200"/>
+            <translate z="-1.0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.18, 0.18, 0.18"/>
+        </bsdf>
+    </shape>
+</scene>

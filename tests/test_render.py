@@ -1,0 +1,225 @@
+"""Look-development renders: each mode runs, the map conventions hold, the modes agree."""
+
+import numpy as np
+import pytest
+
+mi = pytest.importorskip("mitsuba")
+
+from leather_warp import generate, io, write_outputs  # noqa: E402
+from leather_warp.dashboard import closeup_target, panel_grid, write_ply  # noqa: E402
+from leather_warp.maps import cavity_map, encode_normals, normal_map  # noqa: E402
+from leather_warp.params import LeatherParams, ParamError  # noqa: E402
+from leather_warp.render import MODES, read_maps, render, select_variant, tonemap  # noqa: E402
+
+TILE_CM = 8.0
+
+
+@pytest.fixture(scope="module")
+def variant():
+    return select_variant("llvm_ad_rgb")
+
+
+@pytest.fixture(scope="module")
+def maps_dir(tmp_path_factory, device):
+    """A small, well-resolved, shallow leather (bump mapping is the first-order approximation of
+    displacement, so the modes should agree for a shallow relief)."""
+    out = tmp_path_factory.mktemp("maps")
+    p = LeatherParams().replace({
+        "mesh.side": 24, "maps.size": 512, "maps.supersample": 2,
+        "crista.height": 0.04, "sulcus.depth": 0.033, "dent.depth": 0.007,
+    })
+    write_outputs(generate(p, device=device, progress=False), out)
+    return out
+
+
+def _write_maps(folder, height, side=24):
+    folder.mkdir(parents=True, exist_ok=True)
+    io.write_exr(folder / "height.exr", height)
+    io.write_png(folder / "normal.png", encode_normals(normal_map(height, extent=side, periodic=False)))
+    io.write_png(folder / "cavity.png", np.rint(cavity_map(np.zeros_like(height)) * 255).astype(np.uint8))
+    io.write_text(folder / "params.toml", LeatherParams().replace({"mesh.side": side}).to_toml())
+    return folder
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_every_mode_renders_a_finite_lit_image(maps_dir, variant, mode):
+    for camera in ("closeup", "overview"):
+        img = render(maps_dir, mode=mode, camera=camera, spp=4, size=(48, 32), displace_density=20, max_depth=2)
+        assert img.shape == (32, 48, 3) and np.isfinite(img).all()
+        assert img.mean() > 0.01
+
+
+def test_renders_repeat_exactly(maps_dir, variant):
+    a = render(maps_dir, mode="bump", camera="closeup", spp=4, size=(32, 32))
+    b = render(maps_dir, mode="bump", camera="closeup", spp=4, size=(32, 32))
+    c = render(maps_dir, mode="bump", camera="closeup", spp=4, size=(32, 32), seed=1)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_flat_height_map_renders_exactly_like_the_plain_material(tmp_path, variant):
+    flat = _write_maps(tmp_path / "flat", np.zeros((64, 64), np.float32))
+    plain = render(flat, mode="plain", camera="closeup", spp=8, size=(32, 32))
+    bump = render(flat, mode="bump", camera="closeup", spp=8, size=(32, 32))
+    # the same light paths up to the float rounding of the bump BSDF's rebuilt shading frame,
+    # which lets a few paths branch differently (measured: mean |Δ| 3e-5 of a mean 0.16)
+    diff = np.abs(plain - bump)
+    assert diff.mean() < 1e-3 * plain.mean()
+    assert np.percentile(diff / np.maximum(plain, 1e-6), 99) < 5e-3
+    disp = render(flat, mode="displace", camera="closeup", spp=8, size=(32, 32), displace_density=10)
+    assert np.abs(disp - plain).mean() < 0.02 * plain.mean()  # another tessellation of the same surface
+    bumpy = _write_maps(tmp_path / "bumpy", np.random.default_rng(0).random((64, 64)).astype(np.float32))
+    assert np.abs(render(bumpy, mode="bump", camera="closeup", spp=8, size=(32, 32)) - plain).mean() > 0.01
+
+
+def _plane_scene_images(tmp_path, slope, axis):
+    """A flat square at the close-up target with a ramp map vs the same square tilted."""
+    side, n = 24, 256
+    t = (np.arange(n) + 0.5) / n * side
+    if axis == "u":
+        height = np.tile(slope * t[None, :], (n, 1))  # rises along u (+x)
+    else:
+        height = np.tile(slope * t[::-1][:, None], (1, n))  # rises along v (towards image row 0)
+    maps = _write_maps(tmp_path / f"ramp_{axis}", height.astype(np.float32), side)
+    target, normal, _, _ = closeup_target()
+    # a 3 × 3 cm square around the target, u = +x, v = +y, UVs inside one tile (no wrap)
+    g = np.linspace(-1.5, 1.5, 2)
+    x, y = np.meshgrid(g, g)
+    flat = np.stack([x.ravel(), y.ravel(), np.zeros(4)], 1)
+    uv = np.stack([x.ravel() + 4.0, y.ravel() + 4.0], 1)  # cm, the middle of the tile
+    faces = np.array([[0, 1, 3], [0, 3, 2]], np.int32)
+    theta = np.arctan(slope)
+    if axis == "u":  # normal (−s, 0, 1): rotate about +y by −θ
+        rot = np.array([[np.cos(theta), 0, -np.sin(theta)], [0, 1, 0], [np.sin(theta), 0, np.cos(theta)]])
+    else:  # normal (0, −s, 1): rotate about +x by +θ
+        rot = np.array([[1, 0, 0], [0, np.cos(theta), -np.sin(theta)], [0, np.sin(theta), np.cos(theta)]])
+    up = np.tile([0.0, 0.0, 1.0], (4, 1))
+    write_ply(tmp_path / "flat.ply", flat + target, up, uv, faces)
+    write_ply(tmp_path / "tilted.ply", flat @ rot.T + target, up @ rot.T, uv, faces)
+    import leather_warp.render as R
+
+    # light the plane across the tilt axis, so that the tilt changes the shading
+    light = {"light_x": "-0.94", "light_y": "0.1", "light_z": "-0.32"} if axis == "u" else \
+        {"light_x": "0.1", "light_y": "0.94", "light_z": "-0.32"}
+
+    def shade(mode, ply):
+        scene = mi.load_file(str(R.scene_file()), mode=mode, camera="closeup", spp="64", width="24", height="24",
+                             maps=str(maps), uv_scale=str(1 / TILE_CM), panel=str(ply), max_depth="2",
+                             **light, **({"bump_scale": str(TILE_CM / side)} if mode == "bump" else {}))
+        return np.array(mi.render(scene, seed=0))[8:16, 8:16, :3].mean()
+
+    return shade("normal", tmp_path / "flat.ply"), shade("bump", tmp_path / "flat.ply"), \
+        shade("plain", tmp_path / "tilted.ply"), shade("plain", tmp_path / "flat.ply")
+
+
+@pytest.mark.parametrize("axis", ["u", "v"])
+def test_ramp_map_shades_like_the_physically_tilted_plane(tmp_path, variant, axis):
+    """Proves the conventions end to end through the scene's own fragments: OpenGL normal map
+    (+Y = +v), image row 0 at v = 1, and the bump map's height in world units."""
+    normal, bump, tilted, flat = _plane_scene_images(tmp_path, 0.4, axis)
+    assert abs(tilted - flat) > 0.1 * flat  # the tilt is visible at all
+    assert normal == pytest.approx(tilted, rel=0.03)
+    assert bump == pytest.approx(tilted, rel=0.03)
+
+
+def _flip(a, b):
+    import flip_evaluator as flip
+
+    return float(flip.evaluate(tonemap(a).astype(np.float32) / 255, tonemap(b).astype(np.float32) / 255, "LDR")[1])
+
+
+def test_bump_normal_and_displace_agree_in_the_closeup(maps_dir, variant):
+    """FLIP mean errors at 128², 128 spp, max_depth 3. Measured when written: bump–plain 0.111,
+    bump–displace 0.050, bump–normal 0.049, and 0.044 between two seeds of the same bump render:
+    the three ways of applying the maps differ from each other by little more than the sampling
+    noise, less than half of what separates them from the flat surface."""
+    kw = dict(camera="closeup", spp=128, size=(128, 128), max_depth=3)
+    img = {m: render(maps_dir, mode=m, displace_density=100, **kw) for m in MODES}
+    flat = _flip(img["bump"], img["plain"])
+    assert flat > 0.09
+    assert _flip(img["bump"], img["displace"]) < 0.7 * flat
+    assert _flip(img["bump"], img["normal"]) < 0.6 * flat
+
+
+def test_missing_or_malformed_maps_folder_is_one_clear_error(tmp_path, maps_dir):
+    with pytest.raises(ParamError, match="is not a folder"):
+        read_maps(tmp_path / "nope")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ParamError, match="lacks height.exr, normal.png, cavity.png, params.toml"):
+        read_maps(tmp_path / "empty")
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for name in ("normal.png", "cavity.png", "params.toml"):
+        (bad / name).write_bytes((maps_dir / name).read_bytes())
+    (bad / "height.exr").write_bytes(b"not an exr")
+    with pytest.raises(ParamError, match="height.exr is not a readable single-channel EXR"):
+        read_maps(bad)
+
+
+def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_path, capsys, variant):
+    from leather_warp.cli import main
+
+    out = tmp_path / "r.png"
+    rc = main(["render", "--maps", str(maps_dir), "--camera", "closeup", "--spp", "2", "--size", "40x30",
+               "--out", str(out), "--exr"])
+    assert rc == 0
+    assert io.read_png(out).shape == (30, 40, 3)
+    assert io.read_exr(out.with_suffix(".exr"), channel="RGB").shape == (30, 40, 3)
+    for args, message in [
+        (["--mode", "emboss"], "--mode = 'emboss' is not allowed"),
+        (["--size", "big"], "is not of the form WIDTHxHEIGHT"),
+        (["--spp", "0"], "--spp = 0 is out of range"),
+        (["--maps", str(tmp_path / "none")], "is not a folder"),
+    ]:
+        base = ["render", "--maps", str(maps_dir), "--out", str(tmp_path / "x.png")]
+        rc = main(base + args)
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_panel_uvs_are_at_physical_scale():
+    """Texture space follows the surface: UV edge lengths match surface edge lengths."""
+    panel = panel_grid(columns=121, rows=81)
+    p, t = panel.positions[panel.faces], panel.uvs[panel.faces]
+    ratio = np.concatenate([np.linalg.norm(t[:, i] - t[:, j], axis=1) / np.linalg.norm(p[:, i] - p[:, j], axis=1)
+                            for i, j in ((0, 1), (1, 2), (2, 0))])
+    # measured: median 0.4 %, 99th percentile 3.4 %, largest 4.1 % (over the cowl, which curves
+    # in two directions and so cannot be flattened exactly)
+    assert np.percentile(np.abs(ratio - 1), 99) < 0.04 and np.abs(ratio - 1).max() < 0.05
+    extent = panel.positions.max(0) - panel.positions.min(0)
+    assert extent[0] == pytest.approx(60, abs=0.1) and 22 < extent[1] < 28
+
+
+def test_panel_uv_frame_is_right_handed():
+    """∂p/∂u × ∂p/∂v points along the outward normal everywhere: normal maps keep their handedness."""
+    panel = panel_grid(columns=61, rows=41)
+    p, t = panel.positions[panel.faces].astype(np.float64), panel.uvs[panel.faces].astype(np.float64)
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    dpdu = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) / det[:, None]
+    dpdv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) / det[:, None]
+    n = panel.normals[panel.faces].mean(axis=1)
+    assert (np.einsum("ij,ij->i", np.cross(dpdu, dpdv), n) > 0).all()
+
+
+def test_fallback_to_scalar_warns_once_with_what_to_install(monkeypatch, capsys):
+    import leather_warp.render as R
+
+    real = mi.set_variant
+
+    def no_llvm(name, *a, **k):
+        if name.startswith("llvm") or name.startswith("cuda"):
+            raise ImportError("libLLVM not found")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(mi, "set_variant", no_llvm)
+    monkeypatch.setattr(R, "_VARIANT", None)
+    try:
+        assert R.select_variant(None) == "scalar_rgb"
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "apt-get install -y libllvm19" in err[0] and "scalar_rgb" in err[0]
+    finally:
+        monkeypatch.undo()
+        R._VARIANT = None
+        R.select_variant("llvm_ad_rgb")
