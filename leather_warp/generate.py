@@ -85,6 +85,7 @@ def generate(
     *,
     device: wp.context.Devicelike = None,
     progress: bool | None = None,
+    growth: GrowthResult | None = None,
 ) -> Leather:
     """Grow the mesh and synthesise the maps, without touching the disk.
 
@@ -92,6 +93,8 @@ def generate(
         params: Parameters (default: ``LeatherParams()``, the ``default`` preset).
         device: Warp device, e.g. ``"cpu"`` or ``"cuda:0"``; default: Warp's current device.
         progress: Show a growth progress bar (default: when stderr is a terminal).
+        growth: A growth already computed for the same ``mesh``, ``growth`` parameters and seed
+            (e.g. to synthesise one grown mesh at several sizes); skips the simulation.
 
     Returns:
         A :class:`Leather` with height, normal and the meshes.
@@ -106,7 +109,12 @@ def generate(
     params = params if params is not None else LeatherParams()
     rng = np.random.default_rng(params.seed)
     initial = build_mesh(params.mesh.side, jitter=params.mesh.jitter, border=params.mesh.border.value, rng=rng)
-    grown = grow(initial, params.growth, device=device, progress=progress)
+    if growth is not None:
+        if growth.mesh.triangles.shape != initial.triangles.shape:
+            raise ValueError("growth was computed for another mesh: its topology does not match params.mesh")
+        grown = growth
+    else:
+        grown = grow(initial, params.growth, device=device, progress=progress)
     height = synthesize_height(initial, grown.mesh, params, supersample=params.maps.supersample, device=device)
     normal = normal_map(
         height,

@@ -23,7 +23,7 @@ from .kernels import splat
 from .mesh import Mesh, edge_lengths
 from .params import LeatherParams
 
-__all__ = ["synthesize_height", "sulcus_half_widths", "fading_cosine_norm", "BLOB_SHRINK"]
+__all__ = ["synthesize_height", "sulcus_half_widths", "fading_cosine_norm", "blob_centres", "BLOB_SHRINK"]
 
 BLOB_SHRINK = 0.8
 """Blob centres are drawn in the triangle, then pulled this far towards the centroid [1]."""
@@ -45,6 +45,22 @@ def sulcus_half_widths(initial: Mesh, grown: Mesh, width: float) -> np.ndarray:
     before = edge_lengths(initial.points, initial.edges, initial.period)
     after = edge_lengths(grown.points, grown.edges, grown.period)
     return (width * after / np.maximum(before, 1e-12)).astype(np.float32)
+
+
+def blob_centres(grown: Mesh, params: LeatherParams, *, device: wp.context.Devicelike = None) -> np.ndarray:
+    """The dent blob centres ``synthesize_height`` uses, ``(T, dent.count, 2)`` [a]."""
+    count = params.dent.count
+    with wp.ScopedDevice(device):
+        blobs = wp.zeros(max(1, grown.triangle_count * count), dtype=wp.vec2)
+        if count:
+            wp.launch(
+                splat.place_blobs,
+                grown.triangle_count,
+                inputs=[wp.array(grown.points, dtype=wp.vec2), wp.array(grown.triangles, dtype=wp.vec3i), count,
+                        BLOB_SHRINK, params.seed & 0x7FFFFFFF, wp.vec2(*grown.period)],
+                outputs=[blobs],
+            )
+        return blobs.numpy()[: grown.triangle_count * count].reshape(grown.triangle_count, count, 2)
 
 
 def synthesize_height(

@@ -6,7 +6,7 @@ wp.config.log_level = wp.LOG_ERROR
 
 from leather_warp.growth import grow  # noqa: E402
 from leather_warp.mesh import build_mesh  # noqa: E402
-from leather_warp.params import LeatherParams  # noqa: E402
+from leather_warp.params import LeatherParams, load_preset  # noqa: E402
 
 
 def pytest_addoption(parser):
@@ -32,3 +32,20 @@ def small_growth(small_params, device):
     p = small_params
     mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, rng=np.random.default_rng(p.seed))
     return mesh, grow(mesh, p.growth, device=device, progress=False)
+
+
+@pytest.fixture(scope="session")
+def preset_growth(device):
+    """``get(name) -> (initial mesh, GrowthResult)`` for a preset, each grown once per session
+    (the paper presets take half a minute each on 2 cores; several test files need them)."""
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            p = load_preset(name)
+            mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, border=p.mesh.border.value,
+                              rng=np.random.default_rng(p.seed))
+            cache[name] = (mesh, grow(mesh, p.growth, device=device, progress=False))
+        return cache[name]
+
+    return get

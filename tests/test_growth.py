@@ -97,10 +97,9 @@ def test_bounded_borders_grow_without_inversions(small_params, border):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", preset_names())
-def test_every_preset_reaches_steady_state(name, device):
+def test_every_preset_reaches_steady_state(name, preset_growth):
     p = load_preset(name)
-    mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, rng=np.random.default_rng(p.seed))
-    g = grow(mesh, p.growth, device=device, progress=False)
+    mesh, g = preset_growth(name)
     assert g.converged, f"{name}: {g.steps} steps, residual {g.residual:.2e}"
     r = _ratios(mesh, g.mesh)
     assert r.min() > 0.15 and r.max() <= p.growth.area_cap + 0.01

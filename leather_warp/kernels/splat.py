@@ -66,7 +66,8 @@ def rounded_corner_radius(corner: wp.vec2, m0: wp.vec2, m1: wp.vec2, c: wp.vec2,
     corner) to ``m1`` (midpoint of the other) with tangents ``α(corner − m0)`` and
     ``α(m1 − corner)`` (paper fig. 4.3.1a; α = 2 is the quadratic Bézier with control point at the
     corner). The caller makes sure the ray lies in the sector between ``m0 − c`` and ``m1 − c``.
-    The crossing ``cross(H(s) − c, u) = 0`` is found by a secant start and safeguarded Newton.
+    The crossing ``cross(H(s) − c, u) = 0`` is found by a secant start and Newton steps kept
+    inside a shrinking bracket (bisection when a step leaves it), to a relative tolerance of 1e-6.
     """
     t0 = alpha * (corner - m0)
     t1 = alpha * (m1 - corner)
@@ -77,18 +78,23 @@ def rounded_corner_radius(corner: wp.vec2, m0: wp.vec2, m1: wp.vec2, c: wp.vec2,
     s = float(0.5)
     if g0 != g1:
         s = wp.clamp(g0 / (g0 - g1), 0.0, 1.0)
-    for _ in range(6):
+    tol = 1.0e-6 * wp.length(u) * wp.length(m1 - m0)
+    for _it in range(16):
         h = hermite_point(m0, m1, t0, t1, s)
         g = cross2(h - c, u)
-        # g decreases from g0 >= 0 to g1 <= 0 along the arc: keep a bracket
+        if wp.abs(g) <= tol:
+            break
+        # g falls from g0 >= 0 to g1 <= 0 along the arc: keep a bracket around the root
         if g > 0.0:
             lo = s
         else:
             hi = s
         dg = cross2(hermite_tangent(m0, m1, t0, t1, s), u)
-        sn = s - g / wp.where(dg == 0.0, -1.0e-12, dg)
-        if sn <= lo or sn >= hi:
-            sn = 0.5 * (lo + hi)
+        sn = 0.5 * (lo + hi)
+        if dg < 0.0:
+            sn = s - g / dg
+            if sn <= lo or sn >= hi:
+                sn = 0.5 * (lo + hi)  # Newton left the bracket: bisect
         s = sn
     h = hermite_point(m0, m1, t0, t1, s)
     return wp.length(h - c)

@@ -1,0 +1,70 @@
+"""The project's golden regression set: what is in ``tests/golden/`` and how it is made.
+
+* ``maps/<preset>_height.exr`` and ``maps/<preset>_normal.png``: every preset at 256².
+* ``renders/closeup_<mode>.png``: the ``default`` preset's 256² maps on the dashboard close-up,
+  64×64, 32 spp, ``llvm_ad_rgb``, in every render mode.
+* ``manifest.toml``: the settings above, the versions that made them, and the measured render
+  noise floor from which the test thresholds come.
+
+``python3 scripts/update_goldens.py`` regenerates them and prints what changed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .generate import Leather, generate, write_outputs
+from .growth import GrowthResult
+from .maps import encode_normals
+from .params import LeatherParams, load_preset
+
+__all__ = [
+    "GOLDEN_DIR",
+    "MAP_SIZE",
+    "RENDER_SIZE",
+    "RENDER_SPP",
+    "RENDER_VARIANT",
+    "RENDER_DENSITY",
+    "golden_params",
+    "golden_leather",
+    "render_golden",
+]
+
+GOLDEN_DIR = Path(__file__).resolve().parent.parent / "tests" / "golden"
+MAP_SIZE = 256
+RENDER_SIZE = (64, 64)
+RENDER_SPP = 32
+RENDER_VARIANT = "llvm_ad_rgb"
+RENDER_DENSITY = 40.0
+"""Displacement tessellation of the golden close-up [vertices/cm]."""
+
+
+def golden_params(preset: str) -> LeatherParams:
+    """The preset at the golden map size."""
+    return load_preset(preset).replace({"maps.size": MAP_SIZE})
+
+
+def golden_leather(preset: str, *, growth: GrowthResult | None = None, device=None) -> Leather:
+    """Maps of ``preset`` at the golden size; pass ``growth`` to reuse an already grown mesh."""
+    return generate(golden_params(preset), device=device, progress=False, growth=growth)
+
+
+def encoded_normals(leather: Leather) -> np.ndarray:
+    return encode_normals(leather.normal, leather.params.maps.normal_bits)
+
+
+def render_golden(maps_dir: str | Path, mode: str, *, seed: int = 0) -> np.ndarray:
+    """The golden close-up of a maps folder in ``mode``, tone-mapped to uint8 sRGB."""
+    from .render import render, tonemap
+
+    img = render(maps_dir, mode=mode, camera="closeup", spp=RENDER_SPP, size=RENDER_SIZE, seed=seed,
+                 variant=RENDER_VARIANT, displace_density=RENDER_DENSITY, max_depth=3)
+    return tonemap(img)
+
+
+def write_maps_folder(leather: Leather, folder: str | Path) -> Path:
+    """All output files of ``leather`` in ``folder`` (what the renderer reads)."""
+    write_outputs(leather, folder)
+    return Path(folder)

@@ -1,0 +1,176 @@
+"""A NumPy reference of the synthesis and of one growth step, written from the equations.
+
+It is the correctness oracle for the Warp kernels (``tests/test_reference.py``) and the speed
+baseline of ``scripts/bench.py``. It shares no code with the kernels: the crista outline is found
+by densely sampling the Hermite arcs and interpolating their polar radius, instead of the
+kernels' per-pixel Newton solve. Only the blob centres are taken as an input (they come from
+Warp's random stream), so that both implementations carve the same pits.
+
+Same conventions as :mod:`leather_warp.kernels.splat`: pixel ``(row, col)`` samples
+``((col + 0.5)/scale, (size − row − 0.5)/scale)``, lengths and heights in the mesh's unit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .mesh import Mesh, min_image
+
+__all__ = ["reference_height", "reference_growth_step", "hermite_outline"]
+
+
+def hermite_outline(a, b, c, alpha: float, samples: int = 512) -> np.ndarray:
+    """Points of the rounded outline of triangle abc: three cubic Hermite arcs (paper 4.3).
+
+    At corner A the arc runs from the midpoint of CA to the midpoint of AB with tangents
+    ``α(A − M_ca)`` and ``α(M_ab − A)``; likewise at B and C. Returns ``(3·samples, 2)``.
+    """
+    s = np.linspace(0.0, 1.0, samples, endpoint=False)[:, None]
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    pts = []
+    for corner, prev, nxt in ((a, c, b), (b, a, c), (c, b, a)):
+        m0, m1 = 0.5 * (prev + corner), 0.5 * (corner + nxt)
+        pts.append(h00 * m0 + h10 * alpha * (corner - m0) + h01 * m1 + h11 * alpha * (m1 - corner))
+    return np.concatenate(pts)
+
+
+def _fading_cosine(d: np.ndarray, depth: float, n: int) -> np.ndarray:
+    """Eq. (4), bounded (see :func:`leather_warp.kernels.splat.fading_cosine`)."""
+    env = 1.0 / np.sqrt(1.0 + (n * d) ** 2)
+    ripple = 0.5 * (1.0 - (-1.0) ** n * np.cos(n * np.pi * d))
+    if n % 2 == 1:
+        norm = 1.0
+    else:
+        x = np.linspace(0.0, 1.0, 20001)
+        norm = float((0.5 * (1.0 - np.cos(n * np.pi * x)) / np.sqrt(1.0 + (n * x) ** 2)).max())
+    return np.where(d < 1.0, -depth * env * ripple / norm, 0.0)
+
+
+def _bbox_pixels(lo, hi, size, scale, periodic):
+    cols = np.arange(int(np.floor(lo[0] * scale - 0.5)), int(np.ceil(hi[0] * scale - 0.5)) + 1)
+    rows = np.arange(int(np.floor(size - 0.5 - hi[1] * scale)), int(np.ceil(size - 0.5 - lo[1] * scale)) + 1)
+    rr, cc = np.meshgrid(rows, cols, indexing="ij")
+    q = np.stack([(cc + 0.5) / scale, (size - rr - 0.5) / scale], axis=-1).reshape(-1, 2)
+    rr, cc = rr.ravel(), cc.ravel()
+    if periodic:
+        return q, rr % size, cc % size
+    keep = (rr >= 0) & (rr < size) & (cc >= 0) & (cc < size)
+    return q[keep], rr[keep], cc[keep]
+
+
+def reference_height(
+    initial: Mesh,
+    grown: Mesh,
+    *,
+    size: int,
+    alpha: float,
+    crista_height: float,
+    exponent: float,
+    blobs: np.ndarray,
+    blob_radius: float,
+    blob_depth: float,
+    sulcus_depth: float,
+    sulcus_frequency: int,
+    sulcus_width: float,
+) -> np.ndarray:
+    """Height map of the grown mesh: crista (eq. 3) − blobby pits + sulcus (eq. 4) [mesh units].
+
+    ``blobs`` is ``(T, count, 2)``: the pit centres of each triangle.
+    """
+    period = grown.period
+    periodic = period[0] > 0
+    scale = size / grown.extent[0]
+    p = grown.points.astype(np.float64)
+    crista = np.zeros((size, size))
+    count = blobs.shape[1] if blobs.ndim == 3 else 0
+    for t, (ia, ib, ic) in enumerate(grown.triangles):
+        a = p[ia]
+        b = a + min_image(p[ib] - a, period)
+        c3 = a + min_image(p[ic] - a, period)
+        cen = (a + b + c3) / 3.0
+        outline = hermite_outline(a, b, c3, alpha) - cen
+        theta = np.arctan2(outline[:, 1], outline[:, 0])
+        rho = np.hypot(outline[:, 0], outline[:, 1])
+        order = np.argsort(theta)
+        q, rr, cc = _bbox_pixels(np.minimum(np.minimum(a, b), c3), np.maximum(np.maximum(a, b), c3),
+                                 size, scale, periodic)
+        u = q - cen
+        dist = np.hypot(u[:, 0], u[:, 1])
+        radius = np.interp(np.arctan2(u[:, 1], u[:, 0]), theta[order], rho[order], period=2 * np.pi)
+        r = dist / radius
+        inside = r < 1.0
+        h = crista_height * (1.0 - r[inside] ** exponent)
+        if count and blob_depth > 0:
+            dq = q[inside][:, None, :] - blobs[t][None, :, :]
+            field = np.exp(-(dq**2).sum(-1) / blob_radius**2).sum(-1)
+            pit = np.where(field > np.exp(-1.0), blob_depth * np.sqrt(np.maximum(1.0 + np.log(field), 0.0)), 0.0)
+            h = np.maximum(h - pit, 0.0)
+        crista[rr[inside], cc[inside]] = h
+
+    groove = np.zeros((size, size))
+    before = np.linalg.norm(min_image(initial.points[initial.edges[:, 1]] - initial.points[initial.edges[:, 0]],
+                                      period), axis=1)
+    for e, (i, j) in enumerate(grown.edges):
+        a = p[i]
+        d = min_image(p[j] - a, period)
+        w = sulcus_width * np.linalg.norm(d) / before[e]
+        q, rr, cc = _bbox_pixels(np.minimum(a, a + d) - w, np.maximum(a, a + d) + w, size, scale, periodic)
+        s = np.clip(((q - a) @ d) / max(d @ d, 1e-12), 0.0, 1.0)
+        dist = np.linalg.norm(q - (a + s[:, None] * d), axis=1)
+        near = dist < w
+        np.minimum.at(groove, (rr[near], cc[near]), _fading_cosine(dist[near] / w, sulcus_depth, sulcus_frequency))
+    return (crista + groove).astype(np.float32)
+
+
+def reference_growth_step(
+    x: np.ndarray,
+    v: np.ndarray,
+    mesh: Mesh,
+    rest_length: np.ndarray,
+    rest_area: np.ndarray,
+    inv_mass: np.ndarray,
+    *,
+    k: float,
+    gain: float,
+    cap: float,
+    ramp: float,
+    lower: float,
+    barrier: float,
+    damping: float,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One step of eq. (2): springs, growth force, area barrier, semi-implicit damped Euler."""
+    period = mesh.period
+    x = x.astype(np.float64)
+    f = np.zeros_like(x)
+    i, j = mesh.edges[:, 0], mesh.edges[:, 1]
+    d = min_image(x[j] - x[i], period)
+    length = np.linalg.norm(d, axis=1)
+    fs = (k * (length - rest_length) / length)[:, None] * d
+    np.add.at(f, i, fs)
+    np.add.at(f, j, -fs)
+
+    ta, tb, tc = mesh.triangles.T
+    ab = min_image(x[tb] - x[ta], period)
+    ac = min_image(x[tc] - x[ta], period)
+    ratio = 0.5 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]) / rest_area
+    cen = (ab + ac) / 3.0  # relative to a
+    s = np.clip((cap - ratio) / ramp, 0.0, 1.0)[:, None] * gain
+    np.add.at(f, ta, s * (-cen))
+    np.add.at(f, tb, s * (ab - cen))
+    np.add.at(f, tc, s * (ac - cen))
+
+    excess = (np.maximum(ratio - cap, 0.0) - np.maximum(lower - ratio, 0.0))[:, None]
+    perp = lambda w: np.stack([w[:, 1], -w[:, 0]], axis=1)  # noqa: E731
+    kb = -barrier * excess * 0.5
+    np.add.at(f, ta, kb * perp(ab - ac))
+    np.add.at(f, tb, kb * perp(ac))
+    np.add.at(f, tc, kb * perp(-ab))
+
+    w = inv_mass[:, None]
+    v_new = (v + dt * w * f) / (1.0 + dt * w * damping)
+    x_new = x + dt * v_new
+    for axis, per in enumerate(period):
+        if per > 0:
+            x_new[:, axis] -= per * np.floor(x_new[:, axis] / per)
+    return x_new, v_new

@@ -1,0 +1,204 @@
+"""Benchmarks, side by side in one run: Warp against the NumPy reference, scaling, memory, compile
+time, the whole command, the preview render.
+
+    python3 scripts/bench.py                 # the full table (several minutes on 2 cores)
+    python3 scripts/bench.py --quick         # tiny sizes, one repeat: checks the script runs
+    python3 scripts/bench.py --device cuda:0 # the same table on a GPU
+
+Prints a markdown table and writes ``bench.json`` (``--json PATH``). Every timing is repeated
+(``--repeat``, default 3) and reported as the median with its spread (min–max). Peak memory is
+the process's resident high-water mark during the case (``/proc/self/clear_refs`` resets it
+before each case; Linux only), so it includes NumPy and Warp allocations alike.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _reset_peak() -> None:
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        pass
+
+
+def _peak_mib() -> float | None:
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        return None
+    return None
+
+
+def timed(fn, repeat: int, warmup: bool = True):
+    """(median s, min s, max s, peak MiB) of ``repeat`` calls of ``fn`` after one warm-up call."""
+    if warmup:
+        fn()
+    times = []
+    _reset_peak()
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), min(times), max(times), _peak_mib()
+
+
+def _cpu_name() -> str:
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description="leather_warp benchmarks")
+    ap.add_argument("--quick", action="store_true", help="tiny sizes, one repeat (CI smoke test)")
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--json", default="bench.json")
+    args = ap.parse_args()
+
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_ERROR
+    from leather_warp import generate, load_preset
+    from leather_warp.growth import grow
+    from leather_warp.mesh import build_mesh, edge_lengths, triangle_areas
+    from leather_warp.reference import reference_growth_step, reference_height
+    from leather_warp.synthesis import blob_centres, synthesize_height
+
+    quick = args.quick
+    repeat = 1 if quick else args.repeat
+    device = args.device
+    rows: list[dict] = []
+
+    def row(case, median, lo, hi, peak=None, note=""):
+        rows.append({"case": case, "median_s": median, "min_s": lo, "max_s": hi, "peak_mib": peak, "note": note})
+        spread = f"{lo:.3g}–{hi:.3g}"
+        mem = f"{peak:.0f}" if peak is not None else "–"
+        print(f"| {case} | {median:.4g} | {spread} | {mem} | {note} |", flush=True)
+
+    print(f"machine: {_cpu_name()}, {os.cpu_count()} logical CPUs; Python {platform.python_version()}, "
+          f"Warp {wp.__version__}, device {device}")
+    print("\n| case | median [s] | spread [s] | peak RSS [MiB] | note |\n|---|---|---|---|---|")
+
+    base = load_preset("default")
+    side_ref = 24 if quick else 140
+    p = base.replace({"mesh.side": side_ref})
+    mesh = build_mesh(side_ref, jitter=p.mesh.jitter, rng=np.random.default_rng(0))
+
+    # --- one growth step: Warp vs NumPy, same state --------------------------------------------
+    g = p.growth
+    mid = grow(mesh, type(g)(**{**g.__dict__, "max_steps": 200, "tolerance": 1e-12}), device=device, progress=False)
+    x = mid.mesh.points.astype(np.float64)
+    v = np.zeros_like(x)
+    l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
+    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    w = np.ones(len(x))
+    kw = dict(k=g.spring_stiffness, gain=g.gain, cap=g.area_cap, ramp=g.cap_ramp, lower=g.area_floor,
+              barrier=g.barrier_stiffness, damping=g.damping, dt=g.time_step)
+    np_step = timed(lambda: reference_growth_step(x, v, mesh, l0, a0, w, **kw), repeat)
+    steps = 2 if quick else 200
+    one = type(g)(**{**g.__dict__, "max_steps": steps, "tolerance": 1e-12, "check_interval": steps})
+    wp_run = timed(lambda: grow(mid.mesh, one, device=device, progress=False), repeat)
+    wp_step = tuple(t / steps for t in wp_run[:3]) + (wp_run[3],)
+    row(f"growth step, NumPy reference, side {side_ref}", *np_step)
+    row(f"growth step, Warp, side {side_ref}", *wp_step, note=f"{np_step[0] / wp_step[0]:.1f}× the reference")
+
+    # --- synthesis: Warp vs NumPy at the same size -----------------------------------------------
+    size_ref = 128 if quick else 512
+    sp = p.replace({"maps.size": size_ref})
+    full = grow(mesh, g, device=device, progress=False) if not quick else mid
+    blobs = blob_centres(full.mesh, sp, device=device).astype(np.float64)
+    ref_kw = dict(size=size_ref, alpha=sp.crista.alpha, crista_height=sp.crista.height, exponent=sp.crista.exponent,
+                  blobs=blobs, blob_radius=sp.dent.radius, blob_depth=sp.dent.depth, sulcus_depth=sp.sulcus.depth,
+                  sulcus_frequency=sp.sulcus.frequency, sulcus_width=sp.sulcus.width)
+    np_syn = timed(lambda: reference_height(mesh, full.mesh, **ref_kw), 1, warmup=False)
+    wp_syn = timed(lambda: synthesize_height(mesh, full.mesh, sp, size=size_ref, device=device), repeat)
+    row(f"synthesis {size_ref}², NumPy reference, side {side_ref}", *np_syn)
+    row(f"synthesis {size_ref}², Warp, side {side_ref}", *wp_syn, note=f"{np_syn[0] / wp_syn[0]:.1f}× the reference")
+
+    # --- growth to steady state ----------------------------------------------------------------
+    for side in ([16] if quick else [64, 140, 256]):
+        m = build_mesh(side, jitter=0.1, rng=np.random.default_rng(0))
+        result = {}
+
+        def run():
+            result["g"] = grow(m, g, device=device, progress=False)
+
+        t = timed(run, 1 if side >= 256 else repeat)
+        r = result["g"]
+        row(f"growth to steady state, side {side}", *t,
+            note=f"{r.steps} steps, residual {r.residual:.1e}{'' if r.converged else ' (step limit)'}")
+
+    # --- synthesis scaling -----------------------------------------------------------------------
+    grown48 = grow(build_mesh(base.mesh.side, jitter=0.1, rng=np.random.default_rng(0)), g, device=device,
+                   progress=False)
+    init48 = build_mesh(base.mesh.side, jitter=0.1, rng=np.random.default_rng(0))
+    for size in ([64, 128] if quick else [512, 1024, 2048, 4096, 8192]):
+        t = timed(lambda: synthesize_height(init48, grown48.mesh, base, size=size, device=device),
+                  1 if size >= 4096 else repeat)
+        row(f"synthesis {size}², default preset", *t)
+
+    # --- compile time, whole command, render: in fresh processes ------------------------------
+    def sub(cmd, env=None):
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, **(env or {})}, cwd=ROOT)
+        return time.perf_counter() - t
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cache = os.path.join(tmp, "kernels")
+        probe = ("import warp as wp, time; wp.config.log_level = wp.LOG_ERROR; "
+                 f"wp.config.kernel_cache_dir = {cache!r}; wp.init(); "
+                 "import leather_warp.kernels as k; t = time.perf_counter(); "
+                 "[wp.load_module(m, device='cpu') for m in (k.mass_spring, k.splat, k.fields)]; "
+                 "print(time.perf_counter() - t)")
+        cold = float(subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True).stdout)
+        warm = float(subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True).stdout)
+        row("kernel compile, cold cache", cold, cold, cold)
+        row("kernel load, warm cache", warm, warm, warm, note=f"{cold / max(warm, 1e-9):.0f}× faster")
+
+        out = os.path.join(tmp, "out")
+        cmd = [sys.executable, "-m", "leather_warp.cli", "generate", "--out", out, "--no-progress", "--device", device]
+        cmd += ["--quick"] if quick else ["--size", "2048"]
+        sub(cmd)  # warm the caches
+        times = [sub(cmd) for _ in range(repeat)]
+        row("leather-warp generate " + ("--quick" if quick else "--size 2048"), statistics.median(times), min(times),
+            max(times), note="end to end, warm kernel cache")
+
+        rcmd = [sys.executable, "-m", "leather_warp.cli", "render", "--maps", out, "--out", os.path.join(tmp, "r.png")]
+        rcmd += ["--size", "96x54", "--spp", "4"] if quick else ["--size", "960x540", "--spp", "64"]
+        sub(rcmd)
+        times = [sub(rcmd) for _ in range(repeat)]
+        row("leather-warp render overview " + ("96x54, 4 spp" if quick else "960x540, 64 spp"),
+            statistics.median(times), min(times), max(times), note="end to end, llvm_ad_rgb")
+
+    Path(args.json).write_text(json.dumps({"machine": _cpu_name(), "cpus": os.cpu_count(), "device": device,
+                                           "quick": quick, "rows": rows}, indent=2))
+    print(f"\nwrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,138 @@
+"""Golden-image regression suite: maps of every preset, close-up renders of every mode.
+
+Regenerate with ``python3 scripts/update_goldens.py`` (it prints what changed). Failures write
+``<name>_test.png``, ``<name>_ref.png`` and ``<name>_diff.png`` into ``$LEATHER_WARP_ARTIFACTS``
+(default ``./artifacts``).
+"""
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from leather_warp import goldens as G
+from leather_warp import io
+from leather_warp.params import preset_names
+from leather_warp.testing import assert_heights_close, assert_images_close, assert_normals_close
+
+HEIGHT_RTOL = 1e-5
+"""Heights: the generator is deterministic on the CPU, so a rerun gives 0; 1e-5 of the height range
+leaves room only for float rounding."""
+NORMAL_DEGREES = 0.5
+"""Normals: a rerun gives 0°; one 8-bit step of one channel is about 0.45°."""
+
+MANIFEST = tomllib.loads((G.GOLDEN_DIR / "manifest.toml").read_text())
+NOISE = MANIFEST["noise_floor"]
+
+
+def render_limits(mode):
+    """Half the measured noise floor (FLIP between two sampler seeds of the same close-up, from
+    manifest.toml): a same-seed rerun on the same variant gives exactly 0, so anything above
+    half of what a sampling change makes is a real change."""
+    return 0.5 * NOISE[mode]["flip_mean"], 0.5 * NOISE[mode]["flip_p99"]
+
+
+def _slow_unless_default(name):
+    return pytest.param(name, marks=() if name == "default" else pytest.mark.slow)
+
+
+@pytest.fixture(scope="module")
+def golden_default(preset_growth):
+    return G.golden_leather("default", growth=preset_growth("default")[1])
+
+
+@pytest.mark.parametrize("name", [_slow_unless_default(n) for n in preset_names()])
+def test_maps_match_their_goldens(name, preset_growth, tmp_path):
+    leather = G.golden_leather(name, growth=preset_growth(name)[1])
+    assert_heights_close(leather.height, G.GOLDEN_DIR / "maps" / f"{name}_height.exr", rtol=HEIGHT_RTOL,
+                         artifacts_dir=tmp_path / "artifacts", name=f"{name}_height")
+    assert_normals_close(G.encoded_normals(leather), G.GOLDEN_DIR / "maps" / f"{name}_normal.png",
+                         max_degrees=NORMAL_DEGREES, artifacts_dir=tmp_path / "artifacts", name=f"{name}_normal")
+
+
+@pytest.fixture(scope="module")
+def render_variant():
+    from leather_warp.render import select_variant
+
+    variant = select_variant(G.RENDER_VARIANT)
+    if variant != G.RENDER_VARIANT:
+        pytest.skip(f"render goldens were made with {G.RENDER_VARIANT}; this run has only {variant} "
+                    "(install libLLVM >= 16, e.g. apt-get install -y libllvm19): no threshold is loosened")
+    return variant
+
+
+@pytest.fixture(scope="module")
+def default_maps(golden_default, tmp_path_factory):
+    return G.write_maps_folder(golden_default, tmp_path_factory.mktemp("golden_maps"))
+
+
+@pytest.mark.parametrize("mode", ["plain", "normal", "bump", "displace"])
+def test_closeup_renders_match_their_goldens(mode, default_maps, render_variant, tmp_path):
+    mean, p99 = render_limits(mode)
+    assert_images_close(G.render_golden(default_maps, mode), G.GOLDEN_DIR / "renders" / f"closeup_{mode}.png",
+                        threshold=mean, percentile_threshold=p99, artifacts_dir=tmp_path, name=f"closeup_{mode}")
+
+
+# --- the comparisons can fail ---------------------------------------------------------------
+
+
+def test_a_few_percent_more_crista_height_is_caught(golden_default, preset_growth, tmp_path):
+    p = golden_default.params.replace({"crista.height": golden_default.params.crista.height * 1.03})
+    from leather_warp import generate
+
+    changed = generate(p, progress=False, growth=preset_growth("default")[1])
+    with pytest.raises(AssertionError, match="max \\|Δh\\|") as info:
+        assert_heights_close(changed.height, G.GOLDEN_DIR / "maps" / "default_height.exr", rtol=HEIGHT_RTOL,
+                             artifacts_dir=tmp_path, name="beta")
+    for suffix in ("test", "ref", "diff"):  # the artifacts are written and named
+        assert (tmp_path / f"beta_{suffix}.png").is_file() and f"beta_{suffix}.png" in str(info.value)
+
+
+def test_another_seed_is_caught(tmp_path):
+    from leather_warp import generate
+
+    other = generate(G.golden_params("default").replace({"seed": 1}), progress=False)
+    with pytest.raises(AssertionError):
+        assert_heights_close(other.height, G.GOLDEN_DIR / "maps" / "default_height.exr", rtol=HEIGHT_RTOL,
+                             artifacts_dir=tmp_path)
+
+
+def test_flipped_normal_y_is_caught(golden_default, tmp_path):
+    flipped = G.encoded_normals(golden_default).copy()
+    flipped[..., 1] = 255 - flipped[..., 1]
+    with pytest.raises(AssertionError, match="normals differ by up to"):
+        assert_normals_close(flipped, G.GOLDEN_DIR / "maps" / "default_normal.png", max_degrees=NORMAL_DEGREES,
+                             artifacts_dir=tmp_path)
+
+
+@pytest.mark.parametrize("mode, swapped", [("bump", "plain"), ("normal", "plain"), ("bump", "displace")])
+def test_a_swapped_mode_is_caught(mode, swapped, render_variant, tmp_path):
+    """Compare the golden of one mode against the golden of another: they must not pass."""
+    mean, p99 = render_limits(mode)
+    with pytest.raises(AssertionError, match="flip mean"):
+        assert_images_close(G.GOLDEN_DIR / "renders" / f"closeup_{swapped}.png",
+                            G.GOLDEN_DIR / "renders" / f"closeup_{mode}.png",
+                            threshold=mean, percentile_threshold=p99, artifacts_dir=tmp_path)
+
+
+def test_flipped_normal_y_is_caught_in_the_render(golden_default, render_variant, tmp_path):
+    maps = G.write_maps_folder(golden_default, tmp_path / "maps")
+    n = io.read_png(maps / "normal.png")
+    n[..., 1] = 255 - n[..., 1]
+    io.write_png(maps / "normal.png", n)
+    mean, p99 = render_limits("normal")
+    with pytest.raises(AssertionError):
+        assert_images_close(G.render_golden(maps, "normal"), G.GOLDEN_DIR / "renders" / "closeup_normal.png",
+                            threshold=mean, percentile_threshold=p99, artifacts_dir=tmp_path)
+
+
+def test_golden_folder_stays_small():
+    total = sum(p.stat().st_size for p in G.GOLDEN_DIR.rglob("*") if p.is_file())
+    assert total < 4 * 2**20
+
+
+def test_helpers_pass_identical_inputs_and_report_scores():
+    img = (np.random.default_rng(0).random((32, 32, 3)) * 255).astype(np.uint8)
+    d = assert_images_close(img, img.copy(), threshold=1e-9)
+    assert d.mean == 0.0 and d.max == 0.0
+    assert assert_heights_close(np.ones((4, 4)), np.ones((4, 4))) == 0.0
