@@ -58,6 +58,13 @@ def _bbox_pixels(lo, hi, size, scale, periodic):
     return q[keep], rr[keep], cc[keep]
 
 
+def _in_triangle(q, a, b, c):
+    def side(p0, p1):
+        return (p1[0] - p0[0]) * (q[:, 1] - p0[1]) - (p1[1] - p0[1]) * (q[:, 0] - p0[0])
+
+    return (side(a, b) >= 0) & (side(b, c) >= 0) & (side(c, a) >= 0)
+
+
 def reference_height(
     initial: Mesh,
     grown: Mesh,
@@ -72,16 +79,21 @@ def reference_height(
     sulcus_depth: float,
     sulcus_frequency: int,
     sulcus_width: float,
-) -> np.ndarray:
+    return_ambiguous: bool = False,
+):
     """Height map of the grown mesh: crista (eq. 3) − blobby pits + sulcus (eq. 4) [mesh units].
 
-    ``blobs`` is ``(T, count, 2)``: the pit centres of each triangle.
+    ``blobs`` is ``(T, count, 2)``: the pit centres of each triangle. With ``return_ambiguous``
+    also returns a boolean map of the pixels of cells whose outline is not star-shaped about the
+    centroid (strongly compressed slivers): there a ray from the centroid crosses the outline more
+    than once, eq. (3)'s ``r`` has no single value, and implementations may differ.
     """
     period = grown.period
     periodic = period[0] > 0
     scale = size / grown.extent[0]
     p = grown.points.astype(np.float64)
     crista = np.zeros((size, size))
+    ambiguous = np.zeros((size, size), dtype=bool)
     count = blobs.shape[1] if blobs.ndim == 3 else 0
     for t, (ia, ib, ic) in enumerate(grown.triangles):
         a = p[ia]
@@ -92,6 +104,7 @@ def reference_height(
         theta = np.arctan2(outline[:, 1], outline[:, 0])
         rho = np.hypot(outline[:, 0], outline[:, 1])
         order = np.argsort(theta)
+        star = bool(np.all(np.diff(np.unwrap(np.append(theta, theta[0]))) > 0))
         q, rr, cc = _bbox_pixels(np.minimum(np.minimum(a, b), c3), np.maximum(np.maximum(a, b), c3),
                                  size, scale, periodic)
         u = q - cen
@@ -106,6 +119,9 @@ def reference_height(
             pit = np.where(field > np.exp(-1.0), blob_depth * np.sqrt(np.maximum(1.0 + np.log(field), 0.0)), 0.0)
             h = np.maximum(h - pit, 0.0)
         crista[rr[inside], cc[inside]] = h
+        if not star:
+            tri = _in_triangle(q, a, b, c3)
+            ambiguous[rr[tri], cc[tri]] = True
 
     groove = np.zeros((size, size))
     before = np.linalg.norm(min_image(initial.points[initial.edges[:, 1]] - initial.points[initial.edges[:, 0]],
@@ -119,7 +135,8 @@ def reference_height(
         dist = np.linalg.norm(q - (a + s[:, None] * d), axis=1)
         near = dist < w
         np.minimum.at(groove, (rr[near], cc[near]), _fading_cosine(dist[near] / w, sulcus_depth, sulcus_frequency))
-    return (crista + groove).astype(np.float32)
+    height = (crista + groove).astype(np.float32)
+    return (height, ambiguous) if return_ambiguous else height
 
 
 def reference_growth_step(

@@ -14,6 +14,8 @@ see :mod:`leather_warp.kernels.splat`); heights are in lattice spacings [a].
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 
 import numpy as np
@@ -63,6 +65,17 @@ def blob_centres(grown: Mesh, params: LeatherParams, *, device: wp.context.Devic
         return blobs.numpy()[: grown.triangle_count * count].reshape(grown.triangle_count, count, 2)
 
 
+_BAND_BYTES = 128 * 2**20
+"""Largest splat band buffer [bytes]: bounds peak memory at any map size (8192² included)."""
+
+
+def _threads(device) -> int:
+    """Threads for CPU launches (Warp runs one CPU launch on one thread): up to 4 cores."""
+    if wp.get_device(device).is_cuda:
+        return 1
+    return max(1, min(4, os.cpu_count() or 1))
+
+
 def synthesize_height(
     initial: Mesh,
     grown: Mesh,
@@ -73,6 +86,11 @@ def synthesize_height(
     device: wp.context.Devicelike = None,
 ) -> np.ndarray:
     """Splat cristae, dents and sulci of the grown mesh into a float32 height map [a].
+
+    The image is computed in bands of rows, each band's crista and groove layers at
+    ``supersample`` × the resolution, then box-averaged into the result. On the CPU the bands run
+    on parallel threads (Warp executes one CPU launch on one thread; bands write disjoint rows);
+    the band size also bounds the memory beyond the result itself (``_BAND_BYTES`` per thread).
 
     Args:
         initial: The mesh before growth (for the edge length ratios).
@@ -88,40 +106,51 @@ def synthesize_height(
     size = int(size if size is not None else params.maps.size)
     factor = int(supersample)
     fine = size * factor
-    extent = grown.extent[0]
-    scale = fine / extent
+    scale = fine / grown.extent[0]
     c, d, s = params.crista, params.dent, params.sulcus
     period = wp.vec2(*grown.period)
+    device = wp.get_device(device)
     half = sulcus_half_widths(initial, grown, s.width)
+    blob_count = d.count if d.depth > 0.0 and d.radius > 0.0 else 0
+    norm = fading_cosine_norm(s.frequency)
     with wp.ScopedDevice(device):
         x = wp.array(grown.points, dtype=wp.vec2)
         tris = wp.array(grown.triangles, dtype=wp.vec3i)
         edges = wp.array(grown.edges, dtype=wp.vec2i)
-        blob_count = d.count if d.depth > 0.0 and d.radius > 0.0 else 0
+        widths = wp.array(half, dtype=float)
+        outline = wp.empty((grown.triangle_count, 3 * splat.OUTLINE_SAMPLES), dtype=float)
+        wp.launch(splat.tabulate_outlines, (grown.triangle_count, 3), inputs=[x, tris, c.alpha, period], outputs=[outline])
         blobs = wp.zeros(max(1, grown.triangle_count * blob_count), dtype=wp.vec2)
         if blob_count:
-            wp.launch(
-                splat.place_blobs,
-                grown.triangle_count,
-                inputs=[x, tris, blob_count, BLOB_SHRINK, params.seed & 0x7FFFFFFF, period],
-                outputs=[blobs],
-            )
-        crista = wp.zeros((fine, fine), dtype=float)
-        wp.launch(
-            splat.splat_rounded_triangles,
-            grown.triangle_count,
-            inputs=[x, tris, blobs, c.alpha, c.height, c.exponent, blob_count, d.radius, d.depth, scale, period],
-            outputs=[crista],
-        )
-        groove = wp.zeros((fine, fine), dtype=float)
-        if s.depth > 0.0:
-            wp.launch(
-                splat.splat_grooves,
-                grown.edge_count,
-                inputs=[x, edges, wp.array(half, dtype=float), s.depth, s.frequency,
-                        fading_cosine_norm(s.frequency), scale, period],
-                outputs=[groove],
-            )
-        out = wp.empty((size, size), dtype=float)
-        wp.launch(splat.combine_layers, (size, size), inputs=[crista, groove, factor], outputs=[out])
-        return out.numpy()
+            wp.launch(splat.place_blobs, grown.triangle_count,
+                      inputs=[x, tris, blob_count, BLOB_SHRINK, params.seed & 0x7FFFFFFF, period], outputs=[blobs])
+
+    threads = _threads(device)
+    # rows of the result per band: a multiple of nothing in particular, bounded by memory
+    band = max(1, min(-(-size // threads), _BAND_BYTES // (8 * fine * factor)))
+    bands = [(r, min(r + band, size)) for r in range(0, size, band)]
+    result = np.empty((size, size), dtype=np.float32)
+
+    def run(rows: tuple[int, int]) -> None:
+        r0, r1 = rows
+        with wp.ScopedDevice(device):
+            crista = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
+            groove = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
+            wp.launch(splat.splat_rounded_triangles, grown.triangle_count,
+                      inputs=[x, tris, outline, blobs, c.alpha, c.height, c.exponent, blob_count, d.radius, d.depth,
+                              scale, period, fine, r0 * factor], outputs=[crista])
+            if s.depth > 0.0:
+                wp.launch(splat.splat_grooves, grown.edge_count,
+                          inputs=[x, edges, widths, s.depth, s.frequency, norm, scale, period, fine, r0 * factor],
+                          outputs=[groove])
+            out = wp.empty((r1 - r0, size), dtype=float)
+            wp.launch(splat.combine_layers, out.shape, inputs=[crista, groove, factor], outputs=[out])
+            result[r0:r1] = out.numpy()
+
+    if threads > 1 and len(bands) > 1:
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            list(pool.map(run, bands))
+    else:
+        for b in bands:
+            run(b)
+    return result

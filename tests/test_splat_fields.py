@@ -61,11 +61,14 @@ def _splat_one_triangle(device, tri_pts, *, alpha=2.0, height=1.0, exponent=5.0,
     x = np.asarray(tri_pts, np.float32)
     with wp.ScopedDevice(device):
         blob_arr = wp.array(np.asarray(blobs if blobs is not None else [[0.0, 0.0]], np.float32), dtype=wp.vec2)
+        xw, tw = wp.array(x, dtype=wp.vec2), wp.array([[0, 1, 2]], dtype=wp.vec3i)
+        table = wp.zeros((1, 3 * splat.OUTLINE_SAMPLES), dtype=float)
+        wp.launch(splat.tabulate_outlines, (1, 3), inputs=[xw, tw, alpha, wp.vec2(0.0, 0.0)], outputs=[table])
         out = wp.zeros((size, size), dtype=float)
         wp.launch(
             splat.splat_rounded_triangles, 1,
-            inputs=[wp.array(x, dtype=wp.vec2), wp.array([[0, 1, 2]], dtype=wp.vec3i), blob_arr, alpha, height,
-                    exponent, 0 if blobs is None else len(blobs), radius, depth, size / extent, wp.vec2(0.0, 0.0)],
+            inputs=[xw, tw, table, blob_arr, alpha, height, exponent, 0 if blobs is None else len(blobs), radius,
+                    depth, size / extent, wp.vec2(0.0, 0.0), size, 0],
             outputs=[out],
         )
         return out.numpy()

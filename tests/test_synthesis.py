@@ -90,3 +90,15 @@ def test_heights_stay_within_their_bounds(height_512, small_params):
     assert height_512.max() <= c.height + 1e-6
     assert height_512.min() >= -s.depth - 1e-6
     assert height_512.dtype == np.float32
+
+
+def test_bands_and_threads_do_not_change_a_single_bit(small_growth, small_params, device, monkeypatch):
+    """The map is computed in row bands on parallel threads; any split gives the same bytes."""
+    import leather_warp.synthesis as S
+
+    mesh, g = small_growth
+    whole = S.synthesize_height(mesh, g.mesh, small_params, size=192, supersample=2, device=device)
+    monkeypatch.setattr(S, "_BAND_BYTES", 8 * 384 * 2 * 7)  # bands of 7 rows
+    monkeypatch.setattr(S, "_threads", lambda device: 3)
+    banded = S.synthesize_height(mesh, g.mesh, small_params, size=192, supersample=2, device=device)
+    assert whole.tobytes() == banded.tobytes()

@@ -2,6 +2,10 @@
 
 import warp as wp
 
+from ._options import DETERMINISTIC_CPU
+
+wp.set_module_options(DETERMINISTIC_CPU)
+
 __all__ = ["normals_from_height"]
 
 

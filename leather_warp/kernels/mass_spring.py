@@ -21,6 +21,10 @@ Forces are accumulated with ``wp.atomic_add`` into an array the caller zeroes ea
 
 import warp as wp
 
+from ._options import DETERMINISTIC_CPU
+
+wp.set_module_options(DETERMINISTIC_CPU)
+
 __all__ = [
     "periodic_delta",
     "triangle_signed_area",

@@ -17,7 +17,10 @@ Heights and lengths share the unit of the points [L].
 
 import warp as wp
 
+from ._options import DETERMINISTIC_CPU
 from .mass_spring import cross2, periodic_delta
+
+wp.set_module_options(DETERMINISTIC_CPU)
 
 __all__ = [
     "hermite_point",
@@ -27,6 +30,9 @@ __all__ = [
     "blobby_pit_depth",
     "fading_cosine",
     "place_blobs",
+    "OUTLINE_SAMPLES",
+    "sector_lambda",
+    "tabulate_outlines",
     "splat_rounded_triangles",
     "splat_grooves",
     "combine_layers",
@@ -202,10 +208,135 @@ def place_blobs(
         blobs[t * count + j] = c + shrink * (p - c)
 
 
+OUTLINE_SAMPLES = 33
+"""Samples per corner arc in the outline table of :func:`tabulate_outlines`."""
+
+
+@wp.func
+def sector_lambda(m0: wp.vec2, m1: wp.vec2, c: wp.vec2, u: wp.vec2):
+    """Where the ray ``c + t·u`` crosses the chord m0→m1, as a fraction λ ∈ [0, 1] of the chord.
+
+    ``u = (1 − λ)(m0 − c) + λ(m1 − c)`` up to scale, so λ labels the ray's direction within the
+    corner's sector with two cross products (no trigonometry).
+    """
+    g0 = cross2(m0 - c, u)
+    g1 = cross2(m1 - c, u)
+    den = g0 - g1
+    if den == 0.0:
+        return 0.5
+    return wp.clamp(g0 / den, 0.0, 1.0)
+
+
+@wp.kernel
+def tabulate_outlines(
+    x: wp.array(dtype=wp.vec2),
+    triangles: wp.array(dtype=wp.vec3i),
+    alpha: float,
+    period: wp.vec2,
+    table: wp.array2d(dtype=float),
+):
+    """Where each triangle's rounded outline crosses the rays of its corner sectors (paper 4.3).
+
+    ``table[t, k·n + i]`` (``n = table.shape[1] / 3``) is the Hermite parameter ``s`` of the arc of
+    corner k (k = 0, 1, 2 for the vertices a, b, c) at which it crosses the ray at
+    ``λ = i/(n − 1)`` (:func:`sector_lambda`). One thread per (triangle, corner) walks the arc at
+    4n parameter values, where λ grows along the arc, and interpolates ``s`` at the n uniform λ.
+    Splatting interpolates this table per pixel as the start of a Newton step on the arc.
+    """
+    t, k = wp.tid()
+    n = table.shape[1] / 3
+    a = x[triangles[t][0]]
+    b = a + periodic_delta(x[triangles[t][1]] - a, period)
+    c3 = a + periodic_delta(x[triangles[t][2]] - a, period)
+    c = (a + b + c3) / 3.0
+    corner = a
+    m0 = 0.5 * (c3 + a)
+    m1 = 0.5 * (a + b)
+    if k == 1:
+        corner = b
+        m0 = 0.5 * (a + b)
+        m1 = 0.5 * (b + c3)
+    elif k == 2:
+        corner = c3
+        m0 = 0.5 * (b + c3)
+        m1 = 0.5 * (c3 + a)
+    t0 = alpha * (corner - m0)
+    t1 = alpha * (m1 - corner)
+    samples = 4 * (n - 1)
+    lam_prev = float(0.0)
+    s_prev = float(0.0)
+    table[t, k * n] = 0.0
+    i = int(1)
+    for j in range(1, samples + 1):
+        sj = float(j) / float(samples)
+        h = hermite_point(m0, m1, t0, t1, sj) - c
+        lam = wp.max(sector_lambda(m0, m1, c, h), lam_prev)  # guard against round-off
+        while i < n and float(i) / float(n - 1) <= lam:
+            target = float(i) / float(n - 1)
+            w = float(1.0)
+            if lam > lam_prev:
+                w = (target - lam_prev) / (lam - lam_prev)
+            table[t, k * n + i] = s_prev + w * (sj - s_prev)
+            i += 1
+        lam_prev = lam
+        s_prev = sj
+    while i < n:  # λ = 1 is the end of the arc
+        table[t, k * n + i] = 1.0
+        i += 1
+
+
+@wp.func
+def outline_radius(
+    table: wp.array2d(dtype=float), t: int, k: int, corner: wp.vec2, m0: wp.vec2, m1: wp.vec2, c: wp.vec2,
+    u: wp.vec2, alpha: float,
+):
+    """Distance from ``c`` to the outline arc of corner ``k`` along ``u``: the tabulated ``s`` as a
+    start, then one Newton step on ``cross(H(s) − c, u) = 0`` (see :func:`rounded_corner_radius`)."""
+    n = table.shape[1] / 3
+    f = sector_lambda(m0, m1, c, u) * float(n - 1)
+    i = wp.min(int(f), n - 2)
+    w = f - float(i)
+    s = (1.0 - w) * table[t, k * n + i] + w * table[t, k * n + i + 1]
+    t0 = alpha * (corner - m0)
+    t1 = alpha * (m1 - corner)
+    g = cross2(hermite_point(m0, m1, t0, t1, s) - c, u)
+    dg = cross2(hermite_tangent(m0, m1, t0, t1, s), u)
+    if dg < 0.0:
+        s = wp.clamp(s - g / dg, 0.0, 1.0)
+    return wp.length(hermite_point(m0, m1, t0, t1, s) - c)
+
+
+@wp.func
+def triangle_row_span(a: wp.vec2, b: wp.vec2, c: wp.vec2, y: float):
+    """(x_min, x_max) where the horizontal line at ``y`` crosses triangle abc; x_min > x_max if not."""
+    lo = float(1.0e30)
+    hi = float(-1.0e30)
+    for k in range(3):
+        p = a
+        q = b
+        if k == 1:
+            p = b
+            q = c
+        elif k == 2:
+            p = c
+            q = a
+        if (p[1] - y) * (q[1] - y) <= 0.0:
+            xs = p[0]
+            if q[1] != p[1]:
+                xs = p[0] + (y - p[1]) / (q[1] - p[1]) * (q[0] - p[0])
+            else:
+                lo = wp.min(lo, wp.min(p[0], q[0]))
+                hi = wp.max(hi, wp.max(p[0], q[0]))
+            lo = wp.min(lo, xs)
+            hi = wp.max(hi, xs)
+    return wp.vec2(lo, hi)
+
+
 @wp.kernel
 def splat_rounded_triangles(
     x: wp.array(dtype=wp.vec2),
     triangles: wp.array(dtype=wp.vec3i),
+    outline: wp.array2d(dtype=float),
     blobs: wp.array(dtype=wp.vec2),
     alpha: float,
     height: float,
@@ -215,28 +346,38 @@ def splat_rounded_triangles(
     blob_depth: float,
     scale: float,
     period: wp.vec2,
+    size: int,
+    row_begin: int,
     out: wp.array2d(dtype=float),
 ):
-    """Raised, Hermite-rounded triangles with blobby pits carved into them (eq. 3 and fig. 4.3.1).
+    """Raised, rounded triangles with blobby pits carved into them (eq. 3 and fig. 4.3.1).
 
-    One thread per triangle walks the pixels of its bounding box. For a sample ``q`` in the
-    triangle's rounded outline, ``r = |q − c| / |h − c|`` (``c`` the centroid, ``h`` the outline
-    point on the ray from ``c`` through ``q``) and the height is ``β(1 − r^n)`` minus the pit depth
-    of the triangle's own blobs (:func:`blobby_pit_depth`), never below 0. Outlines of different
-    triangles do not overlap, so each pixel is written by at most one triangle; pixels outside
-    every outline keep the value already in ``out``.
+    One thread per triangle walks the pixels of its bounding box. For a sample ``q`` inside the
+    triangle's rounded outline (``outline``, from :func:`tabulate_outlines`),
+    ``r = |q − c| / |h − c|`` (``c`` the centroid, ``h`` the outline point on the ray from ``c``
+    through ``q``) and the height is ``β(1 − r^n)`` minus the pit depth of the triangle's own
+    blobs (:func:`blobby_pit_depth`; blobs further than 3ρ are skipped, their Gaussian is below
+    1.3e-4), never below 0. Outlines of different triangles do not overlap, so each pixel is
+    written by at most one triangle; pixels outside every outline keep the value in ``out``.
+    ``out`` holds the band of image rows ``row_begin … row_begin + out.shape[0] − 1`` of a
+    ``size × size`` image (the whole image when ``row_begin = 0`` and ``out`` is square), so
+    threads and memory-bounded tiles can split the work by rows.
 
     Args:
         x, triangles: The mesh [L], CCW triangles.
+        outline: Outline table, see :func:`tabulate_outlines`.
         blobs: ``blob_count`` blob centres per triangle [L] (see :func:`place_blobs`).
-        alpha: Hermite tangent scale α [1]. height: β [L]. exponent: n [1].
+        alpha: Hermite tangent scale α, as given to :func:`tabulate_outlines` [1].
+        height: β [L]. exponent: n [1].
         blob_count: Blobs per triangle. blob_radius: ρ [L]. blob_depth: depth of one pit [L].
         scale: Pixels per unit length [1/L]; the image covers ``out.shape[0] / scale``.
         period: Domain period per axis [L], 0 where it does not wrap.
-        out: Height image ``size × size`` [L] (output).
+        size: Width and height of the whole image [pixels].
+        row_begin: First image row held by ``out``.
+        out: Band of the height image [L] (output).
     """
     t = wp.tid()
-    size = out.shape[0]
+    row_end = row_begin + out.shape[0]
     periodic = int(0)
     if period[0] > 0.0:
         periodic = 1
@@ -256,29 +397,37 @@ def splat_rounded_triangles(
     row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
     row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
     inv_r2 = 1.0 / wp.max(blob_radius * blob_radius, 1.0e-12)
+    cut2 = 9.0 * blob_radius * blob_radius
 
     for row in range(row0, row1 + 1):
         rr = wrap_index(row, size, periodic)
-        if rr < 0:
+        if rr < row_begin or rr >= row_end:
             continue
-        for col in range(col0, col1 + 1):
+        # columns where this row crosses the triangle (the outline lies inside it)
+        y = (float(size - row) - 0.5) / scale
+        span = triangle_row_span(a, b, c3, y)
+        if span[0] > span[1]:
+            continue
+        ca = wp.max(col0, int(wp.floor(span[0] * scale - 0.5)))
+        cb = wp.min(col1, int(wp.ceil(span[1] * scale - 0.5)))
+        for col in range(ca, cb + 1):
             cc = wrap_index(col, size, periodic)
             if cc < 0:
                 continue
-            q = sample_point(row, col, size, scale)
+            q = wp.vec2((float(col) + 0.5) / scale, y)
             u = q - c
             dist = wp.length(u)
             if dist <= 0.0:
-                out[rr, cc] = height
+                out[rr - row_begin, cc] = height
                 continue
             # sector of the corner whose arc the ray crosses (midpoints in CCW order mab, mbc, mca)
             radius = float(0.0)
             if cross2(mca - c, u) >= 0.0 and cross2(u, mab - c) >= 0.0:
-                radius = rounded_corner_radius(a, mca, mab, c, u, alpha)
+                radius = outline_radius(outline, t, 0, a, mca, mab, c, u, alpha)
             elif cross2(mab - c, u) >= 0.0 and cross2(u, mbc - c) >= 0.0:
-                radius = rounded_corner_radius(b, mab, mbc, c, u, alpha)
+                radius = outline_radius(outline, t, 1, b, mab, mbc, c, u, alpha)
             else:
-                radius = rounded_corner_radius(c3, mbc, mca, c, u, alpha)
+                radius = outline_radius(outline, t, 2, c3, mbc, mca, c, u, alpha)
             r = dist / wp.max(radius, 1.0e-12)
             if r >= 1.0:
                 continue
@@ -287,9 +436,11 @@ def splat_rounded_triangles(
                 field = float(0.0)
                 for j in range(blob_count):
                     dq = q - blobs[t * blob_count + j]
-                    field += wp.exp(-wp.dot(dq, dq) * inv_r2)
+                    d2 = wp.dot(dq, dq)
+                    if d2 < cut2:
+                        field += wp.exp(-d2 * inv_r2)
                 h = wp.max(h - blobby_pit_depth(field, blob_depth), 0.0)
-            out[rr, cc] = h
+            out[rr - row_begin, cc] = h
 
 
 @wp.kernel
@@ -302,14 +453,18 @@ def splat_grooves(
     norm: float,
     scale: float,
     period: wp.vec2,
+    size: int,
+    row_begin: int,
     out: wp.array2d(dtype=float),
 ):
     """Fading-cosine grooves along segments (eq. 4), combined by taking the deepest value.
 
-    One thread per edge walks the pixels within ``half_width[e]`` of the segment (a capsule);
-    ``d = distance to the segment / half_width`` and the value :func:`fading_cosine` is merged
-    with ``wp.atomic_min``, so grooves meeting at a vertex join without doubling their depth.
-    Initialise ``out`` with 0.
+    One thread per edge walks, row by row, only the columns where the row can meet the capsule
+    of radius ``half_width[e]`` around the segment; ``d = distance to the segment / half_width``
+    and the value :func:`fading_cosine` is merged with ``wp.atomic_min``, so grooves meeting at a
+    vertex join without doubling their depth. Initialise ``out`` with 0. ``out`` holds a band of
+    rows as in :func:`splat_rounded_triangles`; Warp's CPU atomics are not atomic across
+    threads, so threads must split the image by rows, never by edges.
 
     Args:
         x, edges: Vertex positions [L] and the segments' vertex pairs.
@@ -317,10 +472,12 @@ def splat_grooves(
         depth: γ [L]. frequency: n, grooves across one band. norm: see :func:`fading_cosine`.
         scale: Pixels per unit length [1/L].
         period: Domain period per axis [L], 0 where it does not wrap.
-        out: Groove image ``size × size`` [L] (output, merged with min).
+        size: Width and height of the whole image [pixels].
+        row_begin: First image row held by ``out``.
+        out: Band of the groove image [L] (output, merged with min).
     """
     e = wp.tid()
-    size = out.shape[0]
+    row_end = row_begin + out.shape[0]
     periodic = int(0)
     if period[0] > 0.0:
         periodic = 1
@@ -332,25 +489,36 @@ def splat_grooves(
     q_end = p + d
     lo = wp.min(p, q_end) - wp.vec2(w, w)
     hi = wp.max(p, q_end) + wp.vec2(w, w)
-    col0 = int(wp.floor(lo[0] * scale - 0.5))
-    col1 = int(wp.ceil(hi[0] * scale - 0.5))
     row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
     row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
     dd = wp.max(wp.dot(d, d), 1.0e-12)
     for row in range(row0, row1 + 1):
         rr = wrap_index(row, size, periodic)
-        if rr < 0:
+        if rr < row_begin or rr >= row_end:
             continue
+        y = (float(size - row) - 0.5) / scale
+        # x-range of the capsule on this row: the segment points within w of y, widened by w
+        x0 = lo[0]
+        x1 = hi[0]
+        if wp.abs(d[1]) > 1.0e-9:
+            s0 = wp.clamp((y - w - p[1]) / d[1], 0.0, 1.0)
+            s1 = wp.clamp((y + w - p[1]) / d[1], 0.0, 1.0)
+            xa = p[0] + s0 * d[0]
+            xb = p[0] + s1 * d[0]
+            x0 = wp.min(xa, xb) - w
+            x1 = wp.max(xa, xb) + w
+        col0 = int(wp.floor(x0 * scale - 0.5))
+        col1 = int(wp.ceil(x1 * scale - 0.5))
         for col in range(col0, col1 + 1):
             cc = wrap_index(col, size, periodic)
             if cc < 0:
                 continue
-            q = sample_point(row, col, size, scale)
+            q = wp.vec2((float(col) + 0.5) / scale, y)
             s = wp.clamp(wp.dot(q - p, d) / dd, 0.0, 1.0)
             dist = wp.length(q - (p + s * d))
             if dist < w:
                 v = fading_cosine(dist / w, depth, frequency, norm)
-                wp.atomic_min(out, rr, cc, v)
+                wp.atomic_min(out, rr - row_begin, cc, v)
 
 
 @wp.kernel
