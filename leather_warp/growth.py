@@ -1,11 +1,14 @@
 """Growth of the cell mesh to steady state (paper 4.2), driven by the kernels in
 :mod:`leather_warp.kernels.mass_spring`.
 
-Every step accumulates the spring forces (``k x``), the growth force ``G`` of each cell below its
-area cap, and the area barrier (which resists compression below ``area_floor`` and passive
-stretching above the cap), then advances positions and velocities with a semi-implicit Euler
-step with implicit damping. State is double-buffered. On CUDA the ``check_interval`` steps
-between two steady-state checks are captured once as a graph and replayed.
+Every step sums, per vertex, the spring forces (``k x``), the growth force ``G`` of each of its
+cells below the area cap, and the area barrier (which resists compression below ``area_floor``
+and passive stretching above the cap), then advances positions and velocities with a
+semi-implicit Euler step with implicit damping: one gather kernel, ``step_vertices``, with no
+atomics. State is double-buffered. On the CPU the vertices are split across up to four threads
+(Warp runs one CPU launch on one thread); the result does not depend on the split, since each
+vertex's sum is the same. On CUDA the ``check_interval`` steps between two steady-state checks
+are captured once as a graph and replayed.
 
 Steady state: every ``check_interval`` steps the largest vertex speed is read back; the run
 stops when it falls below ``tolerance`` or after ``max_steps``.
@@ -13,7 +16,9 @@ stops when it falls below ``tolerance`` or after ``max_steps``.
 
 from __future__ import annotations
 
+import os
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +43,22 @@ class GrowthResult:
     """Largest vertex speed at the last check [a/step]."""
     converged: bool
     """True if the residual fell below the tolerance before the step limit."""
+
+
+def _vertex_lists(mesh: Mesh, rest_length: np.ndarray):
+    """CSR lists of each vertex's edges (other end, rest length) and triangles, for the gather step."""
+    v = mesh.vertex_count
+    ends = np.concatenate([mesh.edges[:, 0], mesh.edges[:, 1]])
+    other = np.concatenate([mesh.edges[:, 1], mesh.edges[:, 0]])
+    rest = np.concatenate([rest_length, rest_length])
+    order = np.argsort(ends, kind="stable")
+    edge_offsets = np.concatenate([[0], np.cumsum(np.bincount(ends, minlength=v))]).astype(np.int32)
+    corners = mesh.triangles.ravel()
+    tri_of = np.repeat(np.arange(mesh.triangle_count), 3)
+    torder = np.argsort(corners, kind="stable")
+    tri_offsets = np.concatenate([[0], np.cumsum(np.bincount(corners, minlength=v))]).astype(np.int32)
+    return (edge_offsets, other[order].astype(np.int32), rest[order].astype(np.float32), tri_offsets,
+            tri_of[torder].astype(np.int32))
 
 
 def _progress(total: int, enabled: bool):
@@ -75,40 +96,39 @@ def grow(
     rest_area = triangle_areas(mesh.points, mesh.triangles, mesh.period).astype(np.float32)
     inv_mass = np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32)
 
+    edge_offsets, edge_other, edge_rest, tri_offsets, tri_ids = _vertex_lists(mesh, rest_length)
+    threads = 1 if device.is_cuda else max(1, min(4, os.cpu_count() or 1, mesh.vertex_count // 2048))
+    bounds = np.linspace(0, mesh.vertex_count, threads + 1).astype(int)
+    ranges = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:])]
+    pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
+
     with wp.ScopedDevice(device):
         x0 = wp.array(mesh.points, dtype=wp.vec2)
         x1 = wp.empty_like(x0)
         v0 = wp.zeros_like(x0)
         v1 = wp.zeros_like(x0)
-        f = wp.zeros_like(x0)
-        edges = wp.array(mesh.edges, dtype=wp.vec2i)
         tris = wp.array(mesh.triangles, dtype=wp.vec3i)
-        l0 = wp.array(rest_length, dtype=float)
         a0 = wp.array(rest_area, dtype=float)
         w = wp.array(inv_mass, dtype=float)
+        lists = [wp.array(a, dtype=int) for a in (edge_offsets, edge_other)] + [wp.array(edge_rest, dtype=float)]
+        lists += [wp.array(a, dtype=int) for a in (tri_offsets, tri_ids)]
         speed = wp.zeros(1, dtype=float)
 
-        def step(xa, va, xb, vb):
-            f.zero_()
-            wp.launch(ms.eval_springs, mesh.edge_count, inputs=[xa, edges, l0, p.spring_stiffness, period], outputs=[f])
+        def launch(xa, va, xb, vb, begin, count):
             wp.launch(
-                ms.eval_triangle_growth,
-                mesh.triangle_count,
-                inputs=[xa, tris, a0, p.gain, p.area_cap, p.cap_ramp, period],
-                outputs=[f],
-            )
-            wp.launch(
-                ms.eval_area_limits,
-                mesh.triangle_count,
-                inputs=[xa, tris, a0, p.area_floor, p.area_cap, p.barrier_stiffness, period],
-                outputs=[f],
-            )
-            wp.launch(
-                ms.integrate_damped,
-                mesh.vertex_count,
-                inputs=[xa, va, f, w, p.damping, p.time_step, period],
+                ms.step_vertices,
+                count,
+                inputs=[xa, va, w, *lists, tris, a0, p.spring_stiffness, p.gain, p.area_cap, p.cap_ramp,
+                        p.area_floor, p.barrier_stiffness, p.damping, p.time_step, period, begin],
                 outputs=[xb, vb],
+                device=device,
             )
+
+        def step(xa, va, xb, vb):
+            if pool is None:
+                launch(xa, va, xb, vb, 0, mesh.vertex_count)
+            else:  # Warp runs a CPU launch on one thread: split the vertices across threads
+                list(pool.map(lambda r: launch(xa, va, xb, vb, *r), ranges))
 
         def chunk(n):
             # an even number of steps keeps the result in x0/v0
@@ -148,5 +168,7 @@ def grow(
         finally:
             if bar is not None:
                 bar.close()
+            if pool is not None:
+                pool.shutdown()
         points = x0.numpy()
     return GrowthResult(mesh=mesh.with_points(points), steps=steps, residual=residual, converged=converged)

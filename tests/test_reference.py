@@ -74,3 +74,35 @@ def test_warp_growth_step_matches_the_numpy_reference(device):
     dx = np.abs(xw1 - xr)
     dx = np.minimum(dx, 16.0 - dx)  # a vertex may wrap on one side and not the other
     assert dx.max() < 1e-5
+
+
+def test_gather_step_equals_the_scatter_kernels(device):
+    """step_vertices (one launch, no atomics, used by grow) computes what the four scatter
+    kernels compute, up to float summation order."""
+    from leather_warp.growth import _vertex_lists
+
+    p = load_preset("default").growth
+    mesh = build_mesh(12, jitter=0.1, rng=4)
+    mid = grow(mesh, dataclasses.replace(p, max_steps=300, tolerance=1e-12), device=device, progress=False)
+    x = mid.mesh.points.astype(np.float64)
+    v = np.random.default_rng(2).normal(0, 1e-3, x.shape)
+    l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
+    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    inv_mass = np.ones(len(x))
+    xr, vr = reference_growth_step(x, v, mesh, l0, a0, inv_mass, k=p.spring_stiffness, gain=p.gain,
+                                   cap=p.area_cap, ramp=p.cap_ramp, lower=p.area_floor,
+                                   barrier=p.barrier_stiffness, damping=p.damping, dt=p.time_step)
+    lists = _vertex_lists(mesh, l0.astype(np.float32))
+    with wp.ScopedDevice(device):
+        xw = wp.array(x.astype(np.float32), dtype=wp.vec2)
+        vw = wp.array(v.astype(np.float32), dtype=wp.vec2)
+        x1, v1 = wp.empty_like(xw), wp.empty_like(xw)
+        arrays = [wp.array(lists[0], dtype=int), wp.array(lists[1], dtype=int), wp.array(lists[2], dtype=float),
+                  wp.array(lists[3], dtype=int), wp.array(lists[4], dtype=int)]
+        wp.launch(ms.step_vertices, mesh.vertex_count,
+                  inputs=[xw, vw, wp.array(inv_mass.astype(np.float32)), *arrays,
+                          wp.array(mesh.triangles, dtype=wp.vec3i), wp.array(a0.astype(np.float32)),
+                          p.spring_stiffness, p.gain, p.area_cap, p.cap_ramp, p.area_floor, p.barrier_stiffness,
+                          p.damping, p.time_step, wp.vec2(*mesh.period), 0],
+                  outputs=[x1, v1])
+        assert np.abs(v1.numpy() - vr).max() < 1e-6

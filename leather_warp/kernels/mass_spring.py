@@ -14,7 +14,8 @@ Units: length [L] is whatever the caller uses (leather_warp uses the lattice spa
 counted in integration steps of size ``dt`` [step], mass in [M]. Forces are [M·L/step²].
 
 Periodic domains use the minimum-image convention: ``period`` holds the domain size per axis,
-0 for an axis that does not wrap. Edges must stay shorter than half a period.
+0 for an axis that does not wrap. Edges must stay shorter than half a period, and positions
+inside the domain (the integrators wrap them back each step).
 
 Forces are accumulated with ``wp.atomic_add`` into an array the caller zeroes each step.
 """
@@ -27,23 +28,53 @@ wp.set_module_options(DETERMINISTIC_CPU)
 
 __all__ = [
     "periodic_delta",
+    "wrap_into",
     "triangle_signed_area",
     "eval_springs",
     "eval_triangle_growth",
     "eval_area_limits",
     "integrate_damped",
     "reduce_max_speed",
+    "step_vertices",
 ]
 
 
 @wp.func
-def periodic_delta(d: wp.vec2, period: wp.vec2):
-    """Shortest image of the difference vector ``d`` on a domain of size ``period`` (0: no wrap)."""
+def _wrap_half(d: float, p: float):
     r = d
+    if p > 0.0:
+        if r > 0.5 * p:
+            r = r - p
+        elif r < -0.5 * p:
+            r = r + p
+    return r
+
+
+@wp.func
+def periodic_delta(d: wp.vec2, period: wp.vec2):
+    """Shortest image of the difference vector ``d`` on a domain of size ``period`` (0: no wrap).
+
+    For differences of two points inside the domain (``|d| < period``, which the integrator keeps
+    true by wrapping positions), one conditional shift per axis: no division or rounding, which
+    on a generic CPU target would be library calls.
+    """
+    return wp.vec2(_wrap_half(d[0], period[0]), _wrap_half(d[1], period[1]))
+
+
+@wp.func
+def wrap_into(p: wp.vec2, period: wp.vec2):
+    """``p`` moved by whole periods into ``[0, period)`` per wrapping axis (for ``|p| < 2·period``)."""
+    r = p
     if period[0] > 0.0:
-        r = wp.vec2(r[0] - period[0] * wp.round(r[0] / period[0]), r[1])
+        if r[0] >= period[0]:
+            r = wp.vec2(r[0] - period[0], r[1])
+        elif r[0] < 0.0:
+            r = wp.vec2(r[0] + period[0], r[1])
     if period[1] > 0.0:
-        r = wp.vec2(r[0], r[1] - period[1] * wp.round(r[1] / period[1]))
+        if r[1] >= period[1]:
+            r = wp.vec2(r[0], r[1] - period[1])
+        elif r[1] < 0.0:
+            r = wp.vec2(r[0], r[1] + period[1])
     return r
 
 
@@ -213,12 +244,7 @@ def integrate_damped(
     i = wp.tid()
     w = inv_mass[i]
     vn = (v[i] + dt * w * f[i]) / (1.0 + dt * w * damping)
-    p = x[i] + dt * vn
-    if period[0] > 0.0:
-        p = wp.vec2(p[0] - period[0] * wp.floor(p[0] / period[0]), p[1])
-    if period[1] > 0.0:
-        p = wp.vec2(p[0], p[1] - period[1] * wp.floor(p[1] / period[1]))
-    x_out[i] = p
+    x_out[i] = wrap_into(x[i] + dt * vn, period)
     v_out[i] = vn
 
 
@@ -227,3 +253,75 @@ def reduce_max_speed(v: wp.array(dtype=wp.vec2), out: wp.array(dtype=float)):
     """``out[0] = max(out[0], max_i |v_i|)``; zero ``out`` first [L/step]."""
     i = wp.tid()
     wp.atomic_max(out, 0, wp.length(v[i]))
+
+
+@wp.kernel
+def step_vertices(
+    x: wp.array(dtype=wp.vec2),
+    v: wp.array(dtype=wp.vec2),
+    inv_mass: wp.array(dtype=float),
+    edge_offsets: wp.array(dtype=int),
+    edge_other: wp.array(dtype=int),
+    edge_rest: wp.array(dtype=float),
+    tri_offsets: wp.array(dtype=int),
+    tri_ids: wp.array(dtype=int),
+    triangles: wp.array(dtype=wp.vec3i),
+    rest_area: wp.array(dtype=float),
+    stiffness: float,
+    gain: float,
+    cap: float,
+    ramp: float,
+    lower: float,
+    barrier: float,
+    damping: float,
+    dt: float,
+    period: wp.vec2,
+    vertex_begin: int,
+    x_out: wp.array(dtype=wp.vec2),
+    v_out: wp.array(dtype=wp.vec2),
+):
+    """One whole step of eq. (2) for vertex ``vertex_begin + tid``, gathering instead of scattering.
+
+    The force is the sum of the same terms as :func:`eval_springs`, :func:`eval_triangle_growth`
+    and :func:`eval_area_limits`, read from the vertex's own edges and triangles (CSR lists:
+    ``edge_offsets[i] … edge_offsets[i+1]`` index ``edge_other`` / ``edge_rest``, likewise
+    ``tri_offsets`` / ``tri_ids``), followed by :func:`integrate_damped`. No atomics and one
+    launch per step; each thread writes only its own vertex, so disjoint vertex ranges can run on
+    parallel CPU threads. Units and arguments as in those kernels; ``upper`` of the area limits
+    is ``cap``.
+    """
+    i = vertex_begin + wp.tid()
+    xi = x[i]
+    f = wp.vec2(0.0, 0.0)
+    for k in range(edge_offsets[i], edge_offsets[i + 1]):
+        d = periodic_delta(x[edge_other[k]] - xi, period)
+        length = wp.length(d)
+        if length > 1.0e-12:
+            f += stiffness * (length - edge_rest[k]) / length * d
+    for k in range(tri_offsets[i], tri_offsets[i + 1]):
+        t = tri_ids[k]
+        ia = triangles[t][0]
+        ib = triangles[t][1]
+        ic = triangles[t][2]
+        pa = x[ia]
+        ab = periodic_delta(x[ib] - pa, period)
+        ac = periodic_delta(x[ic] - pa, period)
+        ratio = triangle_signed_area(ab, ac) / rest_area[t]
+        c = (ab + ac) / 3.0
+        # this vertex relative to vertex a, and the area gradient's opposite edge
+        rel = wp.vec2(0.0, 0.0)
+        opp = ab - ac  # b - c, for corner a
+        if i == ib:
+            rel = ab
+            opp = ac  # c - a
+        elif i == ic:
+            rel = ac
+            opp = -ab  # a - b
+        s = wp.clamp((cap - ratio) / wp.max(ramp, 1.0e-6), 0.0, 1.0)
+        f += gain * s * (rel - c)
+        excess = wp.max(ratio - cap, 0.0) - wp.max(lower - ratio, 0.0)
+        f += (-barrier * excess * 0.5) * wp.vec2(opp[1], -opp[0])
+    w = inv_mass[i]
+    vn = (v[i] + dt * w * f) / (1.0 + dt * w * damping)
+    x_out[i] = wrap_into(xi + dt * vn, period)
+    v_out[i] = vn
