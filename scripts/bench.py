@@ -119,7 +119,7 @@ def main() -> int:
     kw = dict(k=g.spring_stiffness, gain=g.gain, cap=g.area_cap, ramp=g.cap_ramp, lower=g.area_floor,
               barrier=g.barrier_stiffness, damping=g.damping, dt=g.time_step)
     np_step = timed(lambda: reference_growth_step(x, v, mesh, l0, a0, w, **kw), repeat)
-    steps = 2 if quick else 200
+    steps = 2 if quick else 1000
     one = type(g)(**{**g.__dict__, "max_steps": steps, "tolerance": 1e-12, "check_interval": steps})
     wp_run = timed(lambda: grow(mid.mesh, one, device=device, progress=False), repeat)
     wp_step = tuple(t / steps for t in wp_run[:3]) + (wp_run[3],)
@@ -147,7 +147,7 @@ def main() -> int:
         def run():
             result["g"] = grow(m, g, device=device, progress=False)
 
-        t = timed(run, 1 if side >= 256 else repeat)
+        t = timed(run, 1, warmup=False)  # tens of seconds each: one run
         r = result["g"]
         row(f"growth to steady state, side {side}", *t,
             note=f"{r.steps} steps, residual {r.residual:.1e}{'' if r.converged else ' (step limit)'}")
