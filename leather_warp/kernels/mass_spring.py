@@ -30,6 +30,7 @@ __all__ = [
     "periodic_delta",
     "wrap_into",
     "triangle_signed_area",
+    "triangle_edges_and_ratio",
     "eval_springs",
     "eval_triangle_growth",
     "eval_area_limits",
@@ -87,6 +88,21 @@ def cross2(a: wp.vec2, b: wp.vec2):
 def triangle_signed_area(ab: wp.vec2, ac: wp.vec2):
     """Signed area of the triangle spanned by edge vectors ``ab`` and ``ac`` [L²] (CCW > 0)."""
     return 0.5 * cross2(ab, ac)
+
+
+@wp.func
+def triangle_edges_and_ratio(
+    x: wp.array(dtype=wp.vec2),
+    triangles: wp.array(dtype=wp.vec3i),
+    rest_area: wp.array(dtype=float),
+    t: int,
+    period: wp.vec2,
+):
+    """Edge vectors ``ab``, ``ac`` of triangle ``t`` (minimum image) and its area ratio ``A/A0``."""
+    pa = x[triangles[t][0]]
+    ab = periodic_delta(x[triangles[t][1]] - pa, period)
+    ac = periodic_delta(x[triangles[t][2]] - pa, period)
+    return ab, ac, triangle_signed_area(ab, ac) / rest_area[t]
 
 
 @wp.kernel
@@ -153,10 +169,7 @@ def eval_triangle_growth(
     ia = triangles[t][0]
     ib = triangles[t][1]
     ic = triangles[t][2]
-    pa = x[ia]
-    ab = periodic_delta(x[ib] - pa, period)
-    ac = periodic_delta(x[ic] - pa, period)
-    ratio = triangle_signed_area(ab, ac) / rest_area[t]
+    ab, ac, ratio = triangle_edges_and_ratio(x, triangles, rest_area, t, period)
     s = wp.clamp((cap - ratio) / wp.max(ramp, 1.0e-6), 0.0, 1.0)
     if s > 0.0:
         # positions relative to vertex a; the centroid is (ab + ac)/3 from a
@@ -199,10 +212,7 @@ def eval_area_limits(
     ia = triangles[t][0]
     ib = triangles[t][1]
     ic = triangles[t][2]
-    pa = x[ia]
-    ab = periodic_delta(x[ib] - pa, period)
-    ac = periodic_delta(x[ic] - pa, period)
-    ratio = triangle_signed_area(ab, ac) / rest_area[t]
+    ab, ac, ratio = triangle_edges_and_ratio(x, triangles, rest_area, t, period)
     excess = wp.max(ratio - upper, 0.0) - wp.max(lower - ratio, 0.0)
     if excess != 0.0:
         k = -stiffness * excess * 0.5
@@ -300,13 +310,9 @@ def step_vertices(
             f += stiffness * (length - edge_rest[k]) / length * d
     for k in range(tri_offsets[i], tri_offsets[i + 1]):
         t = tri_ids[k]
-        ia = triangles[t][0]
         ib = triangles[t][1]
         ic = triangles[t][2]
-        pa = x[ia]
-        ab = periodic_delta(x[ib] - pa, period)
-        ac = periodic_delta(x[ic] - pa, period)
-        ratio = triangle_signed_area(ab, ac) / rest_area[t]
+        ab, ac, ratio = triangle_edges_and_ratio(x, triangles, rest_area, t, period)
         c = (ab + ac) / 3.0
         # this vertex relative to vertex a, and the area gradient's opposite edge
         rel = wp.vec2(0.0, 0.0)
