@@ -79,27 +79,30 @@ def write_png(path: str | Path, image: np.ndarray, *, text: dict[str, str] | Non
     info = PngImagePlugin.PngInfo()
     for k, v in (text or {}).items():
         info.add_text(k, v)
-    if img.dtype == np.uint16 and img.ndim == 3:
-        # Pillow cannot save 16-bit RGB: write that mode with the small encoder below
-        h, w, _ = img.shape
+    if img.dtype == np.uint16:
+        # Pillow cannot save 16-bit RGB and saves 16-bit grey slowly (seconds at 2048²):
+        # both go through the small encoder below
+        h, w = img.shape[:2]
+        planes = 1 if img.ndim == 2 else img.shape[2]
         with atomic_path(path) as tmp:
-            _write_png16_rgb(tmp, img.astype(">u2").tobytes(), w, h, text or {})
+            _write_png16(tmp, img.astype(">u2").tobytes(), w, h, planes, text or {})
         return
     with atomic_path(path) as tmp:
         Image.fromarray(img).save(tmp, format="PNG", pnginfo=info, compress_level=6)
 
 
-def _write_png16_rgb(path: Path, raw: bytes, width: int, height: int, text: dict[str, str]) -> None:
-    """Minimal PNG writer for 16-bit RGB (Pillow cannot save that mode)."""
+def _write_png16(path: Path, raw: bytes, width: int, height: int, planes: int, text: dict[str, str]) -> None:
+    """Minimal PNG writer for 16-bit grey (1 plane) or RGB (3 planes), filter type 0."""
     import struct
     import zlib
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
 
-    stride = width * 6
+    stride = width * 2 * planes
+    color_type = {1: 0, 3: 2}[planes]
     rows = b"".join(b"\0" + raw[r * stride:(r + 1) * stride] for r in range(height))
-    out = [b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 16, 2, 0, 0, 0))]
+    out = [b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 16, color_type, 0, 0, 0))]
     for k, v in text.items():
         out.append(chunk(b"tEXt", k.encode("latin-1") + b"\0" + v.encode("latin-1")))
     out.append(chunk(b"IDAT", zlib.compress(rows, 6)))
