@@ -135,6 +135,8 @@ def test_bump_normal_and_displace_agree_in_the_closeup(maps_dir, variant):
     kw = dict(camera="closeup", spp=128, size=(128, 128), max_depth=3)
     img = {m: render(maps_dir, mode=m, displace_density=100, **kw) for m in MODES}
     flat = _flip(img["bump"], img["plain"])
+    print(f"FLIP bump–plain {flat:.3f}, bump–displace {_flip(img['bump'], img['displace']):.3f}, "
+          f"bump–normal {_flip(img['bump'], img['normal']):.3f}")
     assert flat > 0.09
     assert _flip(img["bump"], img["displace"]) < 0.7 * flat
     assert _flip(img["bump"], img["normal"]) < 0.6 * flat

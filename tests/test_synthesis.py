@@ -48,6 +48,8 @@ def test_512_agrees_with_box_downsampled_2048(small_growth, small_params, height
     down = h2k.reshape(512, 4, 512, 4).mean(axis=(1, 3))
     span = float(h2k.max() - h2k.min())
     diff = np.abs(height_512 - down)
+    print(f"512² vs 2048² box-downsampled: mean |Δ| {diff.mean() / span:.2%} of the range, "
+          f"correlation {np.corrcoef(height_512.ravel(), down.ravel())[0, 1]:.3f}")
     assert diff.mean() < 0.04 * span
     assert np.corrcoef(height_512.ravel(), down.ravel())[0, 1] > 0.98
     ss = synthesize_height(mesh, g.mesh, small_params, size=512, supersample=4, device=device)
