@@ -22,8 +22,8 @@ OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview
 """The files :func:`write_outputs` writes into an output folder."""
 
 _BYTES_PER_PIXEL = 64
-"""Peak host memory of one run per output pixel [bytes]: the two splat layers, the height, the
-float normals, their encoding and the preview, with NumPy copies (measured ≈ 50 at 2048²)."""
+"""Upper estimate of host memory per output pixel [bytes]: height (4), float normals (12) and
+their NumPy copies, the encoded maps and the preview; the splat layers are counted separately."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -47,9 +47,6 @@ CLOSEUP_REGION = ((6.0, 14.0), (12.0, 20.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
 displaced mesh for that camera covers only this patch."""
 
-DEFAULT_EXPOSURE = {"overview": 1.0, "closeup": 1.0}
-"""Linear exposure multiplier applied before the sRGB transfer, per camera."""
-
 _VARIANT: str | None = None
 
 

@@ -49,19 +49,20 @@ def sulcus_half_widths(initial: Mesh, grown: Mesh, width: float) -> np.ndarray:
     return (width * after / np.maximum(before, 1e-12)).astype(np.float32)
 
 
+def _place_blobs(x: wp.array, tris: wp.array, count: int, seed: int, period: wp.vec2) -> wp.array:
+    blobs = wp.zeros(max(1, tris.shape[0] * count), dtype=wp.vec2)
+    if count:
+        wp.launch(splat.place_blobs, tris.shape[0], inputs=[x, tris, count, BLOB_SHRINK, seed & 0x7FFFFFFF, period],
+                  outputs=[blobs])
+    return blobs
+
+
 def blob_centres(grown: Mesh, params: LeatherParams, *, device: wp.context.Devicelike = None) -> np.ndarray:
     """The dent blob centres ``synthesize_height`` uses, ``(T, dent.count, 2)`` [a]."""
     count = params.dent.count
     with wp.ScopedDevice(device):
-        blobs = wp.zeros(max(1, grown.triangle_count * count), dtype=wp.vec2)
-        if count:
-            wp.launch(
-                splat.place_blobs,
-                grown.triangle_count,
-                inputs=[wp.array(grown.points, dtype=wp.vec2), wp.array(grown.triangles, dtype=wp.vec3i), count,
-                        BLOB_SHRINK, params.seed & 0x7FFFFFFF, wp.vec2(*grown.period)],
-                outputs=[blobs],
-            )
+        blobs = _place_blobs(wp.array(grown.points, dtype=wp.vec2), wp.array(grown.triangles, dtype=wp.vec3i),
+                             count, params.seed, wp.vec2(*grown.period))
         return blobs.numpy()[: grown.triangle_count * count].reshape(grown.triangle_count, count, 2)
 
 
@@ -120,10 +121,7 @@ def synthesize_height(
         widths = wp.array(half, dtype=float)
         outline = wp.empty((grown.triangle_count, 3 * splat.OUTLINE_SAMPLES), dtype=float)
         wp.launch(splat.tabulate_outlines, (grown.triangle_count, 3), inputs=[x, tris, c.alpha, period], outputs=[outline])
-        blobs = wp.zeros(max(1, grown.triangle_count * blob_count), dtype=wp.vec2)
-        if blob_count:
-            wp.launch(splat.place_blobs, grown.triangle_count,
-                      inputs=[x, tris, blob_count, BLOB_SHRINK, params.seed & 0x7FFFFFFF, period], outputs=[blobs])
+        blobs = _place_blobs(x, tris, blob_count, params.seed, period)
 
     threads = _threads(device)
     # rows of the result per band: a multiple of nothing in particular, bounded by memory

@@ -14,6 +14,7 @@ before each case; Linux only), so it includes NumPy and Warp allocations alike.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -110,7 +111,7 @@ def main() -> int:
 
     # --- one growth step: Warp vs NumPy, same state --------------------------------------------
     g = p.growth
-    mid = grow(mesh, type(g)(**{**g.__dict__, "max_steps": 200, "tolerance": 1e-12}), device=device, progress=False)
+    mid = grow(mesh, dataclasses.replace(g, max_steps=200, tolerance=1e-12), device=device, progress=False)
     x = mid.mesh.points.astype(np.float64)
     v = np.zeros_like(x)
     l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
@@ -120,7 +121,7 @@ def main() -> int:
               barrier=g.barrier_stiffness, damping=g.damping, dt=g.time_step)
     np_step = timed(lambda: reference_growth_step(x, v, mesh, l0, a0, w, **kw), repeat)
     steps = 2 if quick else 1000
-    one = type(g)(**{**g.__dict__, "max_steps": steps, "tolerance": 1e-12, "check_interval": steps})
+    one = dataclasses.replace(g, max_steps=steps, tolerance=1e-12, check_interval=steps)
     wp_run = timed(lambda: grow(mid.mesh, one, device=device, progress=False), repeat)
     wp_step = tuple(t / steps for t in wp_run[:3]) + (wp_run[3],)
     row(f"growth step, NumPy reference, side {side_ref}", *np_step)

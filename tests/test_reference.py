@@ -38,15 +38,20 @@ def test_warp_synthesis_matches_the_numpy_reference(preset, seed, device):
     assert diff.mean() <= 1e-5 * span
 
 
-def test_warp_growth_step_matches_the_numpy_reference(device):
+def _partly_grown(device, side, seed, steps):
+    """A state where springs, growth, cap and barrier all act, with small random velocities."""
     p = load_preset("default").growth
-    mesh = build_mesh(16, jitter=0.1, rng=0)
-    # start from a partly grown state, so that springs, growth, cap and barrier all act
-    mid = grow(mesh, dataclasses.replace(p, max_steps=400, tolerance=1e-12), device=device, progress=False)
+    mesh = build_mesh(side, jitter=0.1, rng=seed)
+    mid = grow(mesh, dataclasses.replace(p, max_steps=steps, tolerance=1e-12), device=device, progress=False)
     x = mid.mesh.points.astype(np.float64)
-    v = np.random.default_rng(1).normal(0, 1e-3, x.shape)
+    v = np.random.default_rng(seed + 1).normal(0, 1e-3, x.shape)
     l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
     a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    return p, mesh, x, v, l0, a0
+
+
+def test_warp_growth_step_matches_the_numpy_reference(device):
+    p, mesh, x, v, l0, a0 = _partly_grown(device, 16, 0, 400)
     ratio = triangle_areas(x, mesh.triangles, mesh.period) / a0
     assert ratio.min() < p.area_floor + 0.1 or ratio.max() > p.area_cap - p.cap_ramp  # limits are in play
     inv_mass = np.ones(len(x))
@@ -81,13 +86,7 @@ def test_gather_step_equals_the_scatter_kernels(device):
     kernels compute, up to float summation order."""
     from leather_warp.growth import _vertex_lists
 
-    p = load_preset("default").growth
-    mesh = build_mesh(12, jitter=0.1, rng=4)
-    mid = grow(mesh, dataclasses.replace(p, max_steps=300, tolerance=1e-12), device=device, progress=False)
-    x = mid.mesh.points.astype(np.float64)
-    v = np.random.default_rng(2).normal(0, 1e-3, x.shape)
-    l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
-    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    p, mesh, x, v, l0, a0 = _partly_grown(device, 12, 4, 300)
     inv_mass = np.ones(len(x))
     xr, vr = reference_growth_step(x, v, mesh, l0, a0, inv_mass, k=p.spring_stiffness, gain=p.gain,
                                    cap=p.area_cap, ramp=p.cap_ramp, lower=p.area_floor,
