@@ -108,7 +108,7 @@ def _generate(args) -> int:
     paths = write_outputs(leather, out, device=device)
     g = leather.growth
     state = "steady state" if g.converged else "step limit reached"
-    print(f"growth: {g.steps} steps, max speed {g.residual:.2e} ({state})")
+    print(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state})")
     print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/")
     return 0
 

@@ -3,15 +3,26 @@
 
 Every step sums, per vertex, the spring forces (``k x``), the growth force ``G`` of each of its
 cells below the area cap, and the area barrier (which resists compression below ``area_floor``
-and passive stretching above the cap), then advances positions and velocities with a
-semi-implicit Euler step with implicit damping: one gather kernel, ``step_vertices``, with no
-atomics. State is double-buffered. On the CPU the vertices are split across up to four threads
-(Warp runs one CPU launch on one thread); the result does not depend on the split, since each
-vertex's sum is the same. On CUDA the ``check_interval`` steps between two steady-state checks
-are captured once as a graph and replayed.
+and passive stretching above the cap). Each edge and each triangle corner writes its
+contribution to a slot of its vertex, and a gather kernel sums the slots: no atomics, and the
+sums come out in the same order however the work is split. On the CPU each pass
+is split across up to four threads (Warp runs one CPU launch on one thread). On CUDA the
+``check_interval`` steps between two steady-state checks are captured once as a graph.
 
-Steady state: every ``check_interval`` steps the largest vertex speed is read back; the run
-stops when it falls below ``tolerance`` or after ``max_steps``.
+Two ways to steady state (``growth.settle``):
+
+* ``dynamics``: semi-implicit Euler of eq. (2) with implicit damping all the way. Steady state:
+  every ``check_interval`` steps the largest vertex speed is read back, and the run stops when it
+  falls below ``tolerance``.
+* ``fire`` (default): the same dynamics for ``settle_after`` steps, while the cells grow and
+  compete, then FIRE until the largest residual force, as the speed ``|f|/d`` it would drive in
+  the damped dynamics, falls below ``tolerance``. FIRE keeps inertia while the mesh moves
+  downhill and stops it when it does not, so the slow creep of the over-damped dynamics takes a
+  fraction of the steps.
+
+In both, a vertex whose stiffness would make the explicit step unstable (one squeezed by several
+compressed cells) is made heavier by just enough; the steady state does not depend on masses.
+Either way the run stops after ``max_steps`` steps in all.
 """
 
 from __future__ import annotations
@@ -26,9 +37,16 @@ import warp as wp
 
 from .kernels import mass_spring as ms
 from .mesh import Mesh, edge_lengths, triangle_areas
-from .params import GrowthParams
+from .params import GrowthParams, Settle
 
 __all__ = ["GrowthResult", "grow"]
+
+FIRE_CONSTANTS = {"n_min": 5, "f_inc": 1.1, "f_dec": 0.5, "alpha_start": 0.1, "f_alpha": 0.99}
+"""FIRE's control constants, the values of Bitzek et al. (2006)."""
+FIRE_MAX_MOVE = 0.1
+"""Largest move of a vertex in one FIRE step [a]."""
+FIRE_BLOCK = 1024
+"""Vertices per block of FIRE's reductions (fixed, so the sums do not depend on threads)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -38,27 +56,43 @@ class GrowthResult:
     mesh: Mesh
     """The mesh at steady state (same topology as the initial one)."""
     steps: int
-    """Integration steps taken [1]."""
+    """Integration steps taken, both phases [1]."""
     residual: float
-    """Largest vertex speed at the last check [a/step]."""
+    """At the last check: the largest vertex speed (dynamics) or residual force as a speed,
+    ``|f|/d`` (FIRE) [a/step]."""
     converged: bool
     """True if the residual fell below the tolerance before the step limit."""
+    fire_steps: int = 0
+    """Of ``steps``, those taken by FIRE [1]."""
 
 
-def _vertex_lists(mesh: Mesh, rest_length: np.ndarray):
-    """CSR lists of each vertex's edges (other end, rest length) and triangles, for the gather step."""
-    v = mesh.vertex_count
-    ends = np.concatenate([mesh.edges[:, 0], mesh.edges[:, 1]])
-    other = np.concatenate([mesh.edges[:, 1], mesh.edges[:, 0]])
-    rest = np.concatenate([rest_length, rest_length])
-    order = np.argsort(ends, kind="stable")
-    edge_offsets = np.concatenate([[0], np.cumsum(np.bincount(ends, minlength=v))]).astype(np.int32)
+def slot_layout(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Where each triangle corner writes its force, for :func:`~.mass_spring.triangle_forces_to_slots`.
+
+    Returns ``(slot_offsets[V+1], corner_slots[T, 3])``: the slots of vertex ``i`` are
+    ``slot_offsets[i] … slot_offsets[i+1]``, one per triangle it is a corner of.
+    """
     corners = mesh.triangles.ravel()
-    tri_of = np.repeat(np.arange(mesh.triangle_count), 3)
-    torder = np.argsort(corners, kind="stable")
-    tri_offsets = np.concatenate([[0], np.cumsum(np.bincount(corners, minlength=v))]).astype(np.int32)
-    return (edge_offsets, other[order].astype(np.int32), rest[order].astype(np.float32), tri_offsets,
-            tri_of[torder].astype(np.int32))
+    order = np.argsort(corners, kind="stable")
+    slot = np.empty_like(order)
+    slot[order] = np.arange(len(order))
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(corners, minlength=mesh.vertex_count))])
+    return offsets.astype(np.int32), slot.reshape(-1, 3).astype(np.int32)
+
+
+def triangle_springs(mesh: Mesh, stiffness: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rest lengths and stiffness shares of each triangle's edges ``(bc, ca, ab)``.
+
+    An edge of two triangles gives each of them half of ``stiffness``; a border edge (one
+    triangle) gives it all, so the springs sum to one ``stiffness`` per edge.
+    """
+    t = mesh.triangles
+    pairs = np.stack([t[:, [1, 2]], t[:, [2, 0]], t[:, [0, 1]]], axis=1).reshape(-1, 2)
+    rest = edge_lengths(mesh.points, pairs, mesh.period).reshape(-1, 3)
+    key = np.sort(pairs, axis=1)
+    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    share = (stiffness / counts[inverse.ravel()]).reshape(-1, 3)
+    return rest.astype(np.float32), share.astype(np.float32)
 
 
 def _progress(total: int, enabled: bool):
@@ -67,6 +101,11 @@ def _progress(total: int, enabled: bool):
     from tqdm import tqdm
 
     return tqdm(total=total, unit="step", desc="growth", leave=False, file=sys.stderr, dynamic_ncols=True)
+
+
+def _ranges(count: int, parts: int) -> list[tuple[int, int]]:
+    bounds = np.linspace(0, count, parts + 1).astype(int)
+    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
 def grow(
@@ -85,83 +124,116 @@ def grow(
         progress: Show a progress bar; default: only when stderr is a terminal.
 
     Returns:
-        A :class:`GrowthResult` with the final mesh, the steps taken and the residual speed.
+        A :class:`GrowthResult` with the final mesh, the steps taken and the residual.
     """
     if progress is None:
         progress = sys.stderr.isatty()
     device = wp.get_device(device)
     p = params
     period = wp.vec2(*mesh.period)
-    rest_length = edge_lengths(mesh.points, mesh.edges, mesh.period).astype(np.float32)
     rest_area = triangle_areas(mesh.points, mesh.triangles, mesh.period).astype(np.float32)
     inv_mass = np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32)
+    offsets, corner_slots = slot_layout(mesh)
+    spring_rest, spring_share = triangle_springs(mesh, p.spring_stiffness)
+    nv, nt = mesh.vertex_count, mesh.triangle_count
 
-    edge_offsets, edge_other, edge_rest, tri_offsets, tri_ids = _vertex_lists(mesh, rest_length)
-    threads = 1 if device.is_cuda else max(1, min(4, os.cpu_count() or 1, mesh.vertex_count // 2048))
-    bounds = np.linspace(0, mesh.vertex_count, threads + 1).astype(int)
-    ranges = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:])]
+    threads = 1 if device.is_cuda else max(1, min(4, os.cpu_count() or 1, nv // 2048))
     pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
+    fire = p.settle == Settle.FIRE
+    dynamics_steps = min(p.settle_after, p.max_steps) if fire else p.max_steps
+    blocks = -(-nv // FIRE_BLOCK)
 
     with wp.ScopedDevice(device):
-        x0 = wp.array(mesh.points, dtype=wp.vec2)
-        x1 = wp.empty_like(x0)
-        v0 = wp.zeros_like(x0)
-        v1 = wp.zeros_like(x0)
+        x = wp.array(mesh.points, dtype=wp.vec2)
+        v = wp.zeros_like(x)
+        l0 = wp.array(spring_rest, dtype=wp.vec3)
+        ks = wp.array(spring_share, dtype=wp.vec3)
         tris = wp.array(mesh.triangles, dtype=wp.vec3i)
         a0 = wp.array(rest_area, dtype=float)
         w = wp.array(inv_mass, dtype=float)
-        lists = [wp.array(a, dtype=int) for a in (edge_offsets, edge_other)] + [wp.array(edge_rest, dtype=float)]
-        lists += [wp.array(a, dtype=int) for a in (tri_offsets, tri_ids)]
+        slot_offsets = wp.array(offsets, dtype=int)
+        cslots = wp.array(corner_slots, dtype=wp.vec3i)
+        slot_force = wp.zeros(3 * nt, dtype=wp.vec2)
+        slot_k = wp.zeros(slot_force.shape[0], dtype=float)
         speed = wp.zeros(1, dtype=float)
+        f = wp.zeros_like(x)
+        w_fire = wp.zeros_like(w)
+        sums = wp.zeros((blocks, 4), dtype=float)
+        state = wp.array([p.time_step, FIRE_CONSTANTS["alpha_start"], 0, 0, 0, 0, np.inf, 0], dtype=float)
 
-        def launch(xa, va, xb, vb, begin, count):
-            wp.launch(
-                ms.step_vertices,
-                count,
-                inputs=[xa, va, w, *lists, tris, a0, p.spring_stiffness, p.gain, p.area_cap, p.cap_ramp,
-                        p.area_floor, p.barrier_stiffness, p.damping, p.time_step, period, begin],
-                outputs=[xb, vb],
-                device=device,
-            )
+        def split(count, kernel, make_args):
+            """Recorded launches of ``kernel`` over disjoint ranges of ``count`` items (one per thread);
+            the arrays are fixed and updated in place, so the commands are replayed every step."""
+            return [wp.launch(kernel, b - a, inputs=make_args(a, b), record_cmd=True)
+                    for a, b in _ranges(count, threads)]
 
-        def step(xa, va, xb, vb):
-            if pool is None:
-                launch(xa, va, xb, vb, 0, mesh.vertex_count)
-            else:  # Warp runs a CPU launch on one thread: split the vertices across threads
-                list(pool.map(lambda r: launch(xa, va, xb, vb, *r), ranges))
+        cells = split(nt, ms.triangle_forces_to_slots, lambda a, b: [
+            x, tris[a:b], l0[a:b], ks[a:b], a0[a:b], p.gain, p.area_cap, p.cap_ramp, p.area_floor, p.area_cap, p.barrier_stiffness,
+            period, cslots[a:b], slot_force, slot_k])
+        damped = split(nv, ms.gather_integrate_damped, lambda a, b: [
+            x[a:b], v[a:b], w[a:b], slot_offsets[a:b + 1], slot_force, slot_k, p.damping, p.time_step, period])
+        gather = split(nv, ms.gather_forces, lambda a, b: [
+            w[a:b], slot_offsets[a:b + 1], slot_force, slot_k, p.time_step, f[a:b], w_fire[a:b]])
+        block_sums = split(blocks, ms.fire_block_sums, lambda a, b: [
+            f[a * FIRE_BLOCK:], v[a * FIRE_BLOCK:], w_fire[a * FIRE_BLOCK:], state, p.damping, p.time_step,
+            FIRE_BLOCK, sums[a:b]])
+        control = [wp.launch(ms.fire_control, 1, record_cmd=True,
+                             inputs=[sums, p.time_step, *FIRE_CONSTANTS.values(), state])]
+        move = split(nv, ms.fire_integrate, lambda a, b: [
+            x[a:b], v[a:b], f[a:b], w_fire[a:b], state, FIRE_MAX_MOVE, period])
+        dynamics_pass = [cells, damped]
+        fire_pass = [cells, gather, block_sums, control, move]
 
-        def chunk(n):
-            # an even number of steps keeps the result in x0/v0
-            for _ in range(n // 2):
-                step(x0, v0, x1, v1)
-                step(x1, v1, x0, v0)
+        def replay(passes, n):
+            for _ in range(n):
+                for cmds in passes:
+                    if pool is None or len(cmds) == 1:
+                        for c in cmds:
+                            c.launch()
+                    else:  # Warp runs a CPU launch on one thread: the ranges run side by side
+                        list(pool.map(lambda c: c.launch(), cmds))
+
+        def dynamics_chunk(n):
+            replay(dynamics_pass, n)
             speed.zero_()
-            wp.launch(ms.reduce_max_speed, mesh.vertex_count, inputs=[v0], outputs=[speed])
+            wp.launch(ms.reduce_max_speed, nv, inputs=[v], outputs=[speed])
 
-        interval = max(2, p.check_interval + (p.check_interval % 2))
-        graph = None
-        if device.is_cuda:
-            with wp.ScopedCapture() as capture:
-                chunk(interval)
-            graph = capture.graph
+        def fire_chunk(n):
+            replay(fire_pass, n)
+
+        interval = max(1, p.check_interval)
+        graphs = {}
+
+        def run(chunk, n):
+            if not device.is_cuda or n != interval:
+                return chunk(n)
+            if chunk not in graphs:
+                with wp.ScopedCapture() as capture:
+                    chunk(n)
+                graphs[chunk] = capture.graph
+            wp.capture_launch(graphs[chunk])
 
         bar = _progress(p.max_steps, progress)
-        steps = 0
+        steps = fire_steps = 0
         residual = float("inf")
         converged = False
         try:
             while steps < p.max_steps:
-                n = min(interval, p.max_steps - steps)
-                n += n % 2
-                if graph is not None and n == interval:
-                    wp.capture_launch(graph)
+                in_fire = fire and steps >= dynamics_steps
+                limit = p.max_steps if in_fire else dynamics_steps
+                n = min(interval, limit - steps)
+                if in_fire:
+                    run(fire_chunk, n)
+                    # the residual refers to the forces at the start of the last step
+                    residual = float(state.numpy()[6])
+                    fire_steps += n
                 else:
-                    chunk(n)
+                    run(dynamics_chunk, n)
+                    residual = float(speed.numpy()[0])
                 steps += n
-                residual = float(speed.numpy()[0])
                 if bar is not None:
                     bar.update(n)
-                    bar.set_postfix(speed=f"{residual:.2e}")
+                    bar.set_postfix(phase="fire" if in_fire else "dynamics", residual=f"{residual:.2e}")
                 if residual < p.tolerance:
                     converged = True
                     break
@@ -170,5 +242,6 @@ def grow(
                 bar.close()
             if pool is not None:
                 pool.shutdown()
-        points = x0.numpy()
-    return GrowthResult(mesh=mesh.with_points(points), steps=steps, residual=residual, converged=converged)
+        points = x.numpy()
+    return GrowthResult(mesh=mesh.with_points(points), steps=steps, residual=residual, converged=converged,
+                        fire_steps=fire_steps)

@@ -33,6 +33,7 @@ import tomli_w
 __all__ = [
     "ParamError",
     "Border",
+    "Settle",
     "NormalConvention",
     "MeshParams",
     "GrowthParams",
@@ -62,6 +63,17 @@ class Border(str, enum.Enum):
     """A square whose border vertices move freely (does not tile)."""
     CLAMPED = "clamped"
     """A square whose border vertices are held in place (does not tile)."""
+
+
+class Settle(str, enum.Enum):
+    """How the growth reaches steady state."""
+
+    FIRE = "fire"
+    """The damped dynamics for ``settle_after`` steps (the cells grow and compete), then FIRE
+    (Bitzek et al. 2006) until the forces balance: the same kind of steady state, in a fraction of
+    the steps."""
+    DYNAMICS = "dynamics"
+    """The damped dynamics of eq. (2) all the way, as the paper integrates it."""
 
 
 class NormalConvention(str, enum.Enum):
@@ -187,6 +199,10 @@ class GrowthParams(_Validated):
     """Step limit if steady state is not reached first [1]."""
     check_interval: int = _spec(50, 1, 100_000)
     """Steps between two steady-state checks [1]."""
+    settle: Settle = _spec(Settle.FIRE, choices=list(Settle))
+    """How steady state is reached: 'fire' (dynamics, then FIRE) or 'dynamics' (eq. 2 throughout)."""
+    settle_after: int = _spec(1000, 0, 10_000_000)
+    """With settle = 'fire': steps of the damped dynamics before FIRE takes over [1]."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .mesh import Mesh, min_image
 
-__all__ = ["reference_height", "reference_growth_step", "hermite_outline"]
+__all__ = ["reference_height", "reference_forces", "reference_growth_step", "hermite_outline"]
 
 
 def hermite_outline(a, b, c, alpha: float, samples: int = 512) -> np.ndarray:
@@ -139,6 +139,60 @@ def reference_height(
     return (height, ambiguous) if return_ambiguous else height
 
 
+def reference_forces(
+    x: np.ndarray,
+    mesh: Mesh,
+    rest_length: np.ndarray,
+    rest_area: np.ndarray,
+    *,
+    k: float,
+    gain: float,
+    cap: float,
+    ramp: float,
+    lower: float,
+    barrier: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The total force of eq. (2) on each vertex, and a bound on its diagonal stiffness."""
+    period = mesh.period
+    x = x.astype(np.float64)
+    f = np.zeros_like(x)
+    stiff = np.zeros(len(x))
+    i, j = mesh.edges[:, 0], mesh.edges[:, 1]
+    d = min_image(x[j] - x[i], period)
+    length = np.linalg.norm(d, axis=1)
+    fs = (k * (length - rest_length) / length)[:, None] * d
+    np.add.at(f, i, fs)
+    np.add.at(f, j, -fs)
+    np.add.at(stiff, i, k)
+    np.add.at(stiff, j, k)
+
+    ta, tb, tc = mesh.triangles.T
+    ab = min_image(x[tb] - x[ta], period)
+    ac = min_image(x[tc] - x[ta], period)
+    ratio = 0.5 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]) / rest_area
+    cen = (ab + ac) / 3.0  # relative to a
+    s1 = np.clip((cap - ratio) / ramp, 0.0, 1.0)
+    s = s1[:, None] * gain
+    np.add.at(f, ta, s * (-cen))
+    np.add.at(f, tb, s * (ab - cen))
+    np.add.at(f, tc, s * (ac - cen))
+
+    excess = np.maximum(ratio - cap, 0.0) - np.maximum(lower - ratio, 0.0)
+    perp = lambda w: np.stack([w[:, 1], -w[:, 0]], axis=1)  # noqa: E731
+    kb = -barrier * excess[:, None] * 0.5
+    np.add.at(f, ta, kb * perp(ab - ac))
+    np.add.at(f, tb, kb * perp(ac))
+    np.add.at(f, tc, kb * perp(-ab))
+
+    in_ramp = (s1 > 0) & (s1 < 1)
+    for corner, rel, opp in ((ta, -cen, ab - ac), (tb, ab - cen, ac), (tc, ac - cen, -ab)):
+        grad = 0.5 * np.linalg.norm(opp, axis=1)  # |∂A/∂x| at this corner
+        kd = gain * s1 * 2.0 / 3.0 + np.where(excess != 0, barrier * grad**2 / rest_area, 0.0)
+        kd += np.where(in_ramp, gain / ramp * np.linalg.norm(rel, axis=1) * grad / rest_area, 0.0)
+        np.add.at(stiff, corner, kd)
+    return f, stiff
+
+
 def reference_growth_step(
     x: np.ndarray,
     v: np.ndarray,
@@ -155,35 +209,22 @@ def reference_growth_step(
     barrier: float,
     damping: float,
     dt: float,
+    stable: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One step of eq. (2): springs, growth force, area barrier, semi-implicit damped Euler."""
-    period = mesh.period
+    """One step of eq. (2): springs, growth force, area barrier, semi-implicit damped Euler.
+
+    With ``stable`` (as ``grow`` steps), a vertex whose diagonal stiffness ``K`` would make the
+    step unstable is made heavier, ``m = (2 K dt² - 2 d dt)/3.2`` where that exceeds its mass
+    (``stable_inverse_mass``); without, the plain step of ``integrate_damped``.
+    """
+    f, stiffness = reference_forces(x, mesh, rest_length, rest_area, k=k, gain=gain, cap=cap, ramp=ramp,
+                                    lower=lower, barrier=barrier)
     x = x.astype(np.float64)
-    f = np.zeros_like(x)
-    i, j = mesh.edges[:, 0], mesh.edges[:, 1]
-    d = min_image(x[j] - x[i], period)
-    length = np.linalg.norm(d, axis=1)
-    fs = (k * (length - rest_length) / length)[:, None] * d
-    np.add.at(f, i, fs)
-    np.add.at(f, j, -fs)
-
-    ta, tb, tc = mesh.triangles.T
-    ab = min_image(x[tb] - x[ta], period)
-    ac = min_image(x[tc] - x[ta], period)
-    ratio = 0.5 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]) / rest_area
-    cen = (ab + ac) / 3.0  # relative to a
-    s = np.clip((cap - ratio) / ramp, 0.0, 1.0)[:, None] * gain
-    np.add.at(f, ta, s * (-cen))
-    np.add.at(f, tb, s * (ab - cen))
-    np.add.at(f, tc, s * (ac - cen))
-
-    excess = (np.maximum(ratio - cap, 0.0) - np.maximum(lower - ratio, 0.0))[:, None]
-    perp = lambda w: np.stack([w[:, 1], -w[:, 0]], axis=1)  # noqa: E731
-    kb = -barrier * excess * 0.5
-    np.add.at(f, ta, kb * perp(ab - ac))
-    np.add.at(f, tb, kb * perp(ac))
-    np.add.at(f, tc, kb * perp(-ab))
-
+    period = mesh.period
+    need = (2.0 * stiffness * dt * dt - 2.0 * damping * dt) / 3.2
+    if stable:
+        heavy = (inv_mass > 0) & (need * inv_mass > 1.0)
+        inv_mass = np.where(heavy, 1.0 / np.maximum(need, 1e-30), inv_mass)
     w = inv_mass[:, None]
     v_new = (v + dt * w * f) / (1.0 + dt * w * damping)
     x_new = x + dt * v_new

@@ -124,8 +124,13 @@ def main() -> int:
     one = dataclasses.replace(g, max_steps=steps, tolerance=1e-12, check_interval=steps)
     wp_run = timed(lambda: grow(mid.mesh, one, device=device, progress=False), repeat)
     wp_step = tuple(t / steps for t in wp_run[:3]) + (wp_run[3],)
+    fire_run = timed(lambda: grow(mid.mesh, dataclasses.replace(one, settle_after=0), device=device,
+                                  progress=False), repeat)
+    fire_step = tuple(t / steps for t in fire_run[:3]) + (fire_run[3],)
     row(f"growth step, NumPy reference, side {side_ref}", *np_step)
     row(f"growth step, Warp, side {side_ref}", *wp_step, note=f"{np_step[0] / wp_step[0]:.1f}× the reference")
+    row(f"growth step, Warp FIRE, side {side_ref}", *fire_step,
+        note=f"{fire_step[0] / wp_step[0]:.2f}× the damped step")
 
     # --- synthesis: Warp vs NumPy at the same size -----------------------------------------------
     size_ref = 128 if quick else 512
@@ -141,17 +146,24 @@ def main() -> int:
     row(f"synthesis {size_ref}², Warp, side {side_ref}", *wp_syn, note=f"{np_syn[0] / wp_syn[0]:.1f}× the reference")
 
     # --- growth to steady state ----------------------------------------------------------------
-    for side in ([16] if quick else [64, 140, 256]):
+    cases = [(16, "fire")] if quick else [(64, "fire"), (140, "fire"), (140, "dynamics"), (256, "fire")]
+    settled = {}
+    for side, settle in cases:
         m = build_mesh(side, jitter=0.1, rng=np.random.default_rng(0))
+        gs = dataclasses.replace(g, settle=settle)
         result = {}
 
         def run():
-            result["g"] = grow(m, g, device=device, progress=False)
+            result["g"] = grow(m, gs, device=device, progress=False)
 
         t = timed(run, 1, warmup=False)  # tens of seconds each: one run
+        settled[side, settle] = t[0]
         r = result["g"]
-        row(f"growth to steady state, side {side}", *t,
-            note=f"{r.steps} steps, residual {r.residual:.1e}{'' if r.converged else ' (step limit)'}")
+        note = f"{r.steps} steps ({r.fire_steps} FIRE), residual {r.residual:.1e}"
+        note += "" if r.converged else " (step limit)"
+        if settle == "dynamics" and (side, "fire") in settled:
+            note += f"; FIRE is {t[0] / settled[side, 'fire']:.1f}× faster"
+        row(f"growth to steady state, side {side}, settle = {settle}", *t, note=note)
 
     # --- synthesis scaling -----------------------------------------------------------------------
     grown48 = grow(build_mesh(base.mesh.side, jitter=0.1, rng=np.random.default_rng(0)), g, device=device,

@@ -1,5 +1,7 @@
 """Invariants of the growth model (paper 4.2) and the paper's observations 1 and 3."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -50,6 +52,18 @@ def test_growth_reaches_steady_state(small_growth, small_params):
     _, g = small_growth
     assert g.converged and g.residual < small_params.growth.tolerance
     assert g.steps < small_params.growth.max_steps
+    assert 0 < g.fire_steps == g.steps - small_params.growth.settle_after  # FIRE took over
+
+
+@pytest.mark.parametrize("side", [64])
+def test_meshes_that_used_to_chatter_settle(side, small_params):
+    """Seed 0 at side 64 ended at the step limit with one vertex chattering at the area floor
+    (speed 8e-4 a/step, period 2) until the stiffness bound made such vertices heavier."""
+    p = small_params.growth
+    mesh = build_mesh(side, jitter=0.1, rng=0)
+    for settle in ("dynamics", "fire"):
+        g = grow(mesh, dataclasses.replace(p, settle=settle), progress=False)
+        assert g.converged, f"{settle}: {g.steps} steps, residual {g.residual:.2e}"
 
 
 def test_cells_compete_into_a_correlated_coarse_pattern(small_growth):
@@ -86,12 +100,13 @@ def test_bounded_borders_grow_without_inversions(small_params, border):
     mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, border=border, rng=0)
     g = grow(mesh, p.growth, progress=False)
     r = _ratios(mesh, g.mesh)
+    assert g.converged  # the free border used to creep to the step limit before the stiffness bound
     assert r.min() > 0.1
     if border == "clamped":
-        assert g.converged and r.max() <= p.growth.area_cap + 0.01
+        assert r.max() <= p.growth.area_cap + 0.01
         assert np.array_equal(g.mesh.points[mesh.fixed], mesh.points[mesh.fixed])
     else:
-        # a free sheet expands as a whole and its border keeps creeping (see README, limits)
+        # a free sheet expands as a whole, its border cells stretched a little past the cap
         assert r.max() <= p.growth.area_cap + 0.05
 
 

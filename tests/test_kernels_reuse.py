@@ -118,3 +118,32 @@ def test_periodic_delta_takes_the_shortest_image(device):
         out = wp.zeros(3, dtype=wp.vec2)
         wp.launch(probe, 3, inputs=[wp.array(d, dtype=wp.vec2)], outputs=[out])
     assert np.allclose(out.numpy(), [[-1.0, 9.0], [4.0, -7.0], [4.0, 1.0]])
+
+
+def test_fire_relaxes_a_chain_with_any_force_kernel(device):
+    """FIRE's kernels take a force array from anywhere: here eval_springs on a pinned, stretched
+    chain (nothing to do with leather) relaxes to its rest lengths, the pinned end untouched."""
+    n, k = 12, 0.5
+    x_np = np.stack([np.linspace(0.0, 16.5, n), np.sin(np.arange(n)) * 0.3], 1).astype(np.float32)
+    edges = np.stack([np.arange(n - 1), np.arange(1, n)], 1).astype(np.int32)
+    inv_mass = np.ones(n, np.float32)
+    inv_mass[0] = 0.0
+    period = wp.vec2(0.0, 0.0)
+    with wp.ScopedDevice(device):
+        x, v, f = wp.array(x_np, dtype=wp.vec2), wp.zeros(n, dtype=wp.vec2), wp.zeros(n, dtype=wp.vec2)
+        e, r, w = wp.array(edges, dtype=wp.vec2i), wp.ones(n - 1, dtype=float), wp.array(inv_mass)
+        sums = wp.zeros((1, 4), dtype=float)
+        state = wp.array([0.5, 0.1, 0, 0, 0, 0, 0, 0], dtype=float)
+        assert state.shape[0] == ms.FIRE_STATE_SIZE
+        for step in range(2000):
+            f.zero_()
+            wp.launch(ms.eval_springs, n - 1, inputs=[x, e, r, k, period], outputs=[f])
+            wp.launch(ms.fire_block_sums, 1, inputs=[f, v, w, state, 0.0, 0.5, 64], outputs=[sums])
+            wp.launch(ms.fire_control, 1, inputs=[sums, 0.5, 5, 1.1, 0.5, 0.1, 0.99], outputs=[state])
+            if state.numpy()[6] < 1e-6:  # the largest force, times dt/m (no damping here)
+                break
+            wp.launch(ms.fire_integrate, n, inputs=[x, v, f, w, state, 1.0, period])
+        xs = x.numpy()
+    assert step < 1999
+    assert np.allclose(np.linalg.norm(np.diff(xs, axis=0), axis=1), 1.0, atol=1e-4)
+    assert np.array_equal(xs[0], x_np[0])

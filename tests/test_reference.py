@@ -10,7 +10,7 @@ from leather_warp.growth import grow
 from leather_warp.kernels import mass_spring as ms
 from leather_warp.mesh import build_mesh, edge_lengths, triangle_areas
 from leather_warp.params import load_preset
-from leather_warp.reference import reference_growth_step, reference_height
+from leather_warp.reference import reference_forces, reference_growth_step, reference_height
 from leather_warp.synthesis import blob_centres, synthesize_height
 
 SIDE = 20  # the presets' synthesis parameters on a 20-cell mesh, so the Python reference stays quick
@@ -57,7 +57,7 @@ def test_warp_growth_step_matches_the_numpy_reference(device):
     inv_mass = np.ones(len(x))
     xr, vr = reference_growth_step(x, v, mesh, l0, a0, inv_mass, k=p.spring_stiffness, gain=p.gain,
                                    cap=p.area_cap, ramp=p.cap_ramp, lower=p.area_floor,
-                                   barrier=p.barrier_stiffness, damping=p.damping, dt=p.time_step)
+                                   barrier=p.barrier_stiffness, damping=p.damping, dt=p.time_step, stable=False)
     period = wp.vec2(*mesh.period)
     with wp.ScopedDevice(device):
         xw = wp.array(x.astype(np.float32), dtype=wp.vec2)
@@ -81,27 +81,78 @@ def test_warp_growth_step_matches_the_numpy_reference(device):
     assert dx.max() < 1e-5
 
 
-def test_gather_step_equals_the_scatter_kernels(device):
-    """step_vertices (one launch, no atomics, used by grow) computes what the four scatter
-    kernels compute, up to float summation order."""
-    from leather_warp.growth import _vertex_lists
+def _slot_forces(device, mesh, x, l0, a0, p):
+    """Forces and stiffness per vertex through triangle_forces_to_slots + gather_forces."""
+    from leather_warp.growth import slot_layout, triangle_springs
 
+    offsets, corner_slots = slot_layout(mesh)
+    rest, share = triangle_springs(mesh, p.spring_stiffness)
+    n = 3 * mesh.triangle_count
+    with wp.ScopedDevice(device):
+        xw = wp.array(x.astype(np.float32), dtype=wp.vec2)
+        sf, sk = wp.zeros(n, dtype=wp.vec2), wp.zeros(n, dtype=float)
+        wp.launch(ms.triangle_forces_to_slots, mesh.triangle_count,
+                  inputs=[xw, wp.array(mesh.triangles, dtype=wp.vec3i), wp.array(rest, dtype=wp.vec3),
+                          wp.array(share, dtype=wp.vec3), wp.array(a0.astype(np.float32)), p.gain, p.area_cap,
+                          p.cap_ramp, p.area_floor, p.area_cap, p.barrier_stiffness, wp.vec2(*mesh.period),
+                          wp.array(corner_slots, dtype=wp.vec3i)],
+                  outputs=[sf, sk])
+        f, w = wp.zeros_like(xw), wp.zeros(mesh.vertex_count, dtype=float)
+        wp.launch(ms.gather_forces, mesh.vertex_count,
+                  inputs=[wp.ones(mesh.vertex_count, dtype=float), wp.array(offsets, dtype=int), sf, sk, 1.0],
+                  outputs=[f, w])
+        return offsets, sf, sk, f.numpy(), w.numpy()
+
+
+def test_slot_forces_equal_the_reference_forces(device):
+    """triangle_forces_to_slots (each triangle: its share of three springs, growth, area limits)
+    summed by gather_forces gives eq. (2)'s force of the scatter formulation, and the stiffness
+    bound of the reference."""
+    p, mesh, x, v, l0, a0 = _partly_grown(device, 12, 4, 300)
+    f_ref, k_ref = reference_forces(x, mesh, l0, a0, k=p.spring_stiffness, gain=p.gain, cap=p.area_cap,
+                                    ramp=p.cap_ramp, lower=p.area_floor, barrier=p.barrier_stiffness)
+    *_, f, w = _slot_forces(device, mesh, x, l0, a0, p)
+    assert np.abs(f - f_ref).max() < 1e-6 * max(1.0, np.abs(f_ref).max()) + 1e-6
+    need = 2.0 * k_ref / 3.2  # the undamped stability bound gather_forces applies
+    assert np.allclose(w, np.where(need > 1.0, 1.0 / need, 1.0), rtol=1e-5)
+    assert (w < 1.0).any() or k_ref.max() < 1.6  # the state exercises the bound, or says why not
+
+
+def test_gather_step_matches_the_stable_reference_step(device):
+    """gather_integrate_damped (used by grow) takes the reference's step, heavier vertices and all."""
     p, mesh, x, v, l0, a0 = _partly_grown(device, 12, 4, 300)
     inv_mass = np.ones(len(x))
     xr, vr = reference_growth_step(x, v, mesh, l0, a0, inv_mass, k=p.spring_stiffness, gain=p.gain,
                                    cap=p.area_cap, ramp=p.cap_ramp, lower=p.area_floor,
                                    barrier=p.barrier_stiffness, damping=p.damping, dt=p.time_step)
-    lists = _vertex_lists(mesh, l0.astype(np.float32))
+    offsets, sf, sk, *_ = _slot_forces(device, mesh, x, l0, a0, p)
     with wp.ScopedDevice(device):
         xw = wp.array(x.astype(np.float32), dtype=wp.vec2)
         vw = wp.array(v.astype(np.float32), dtype=wp.vec2)
-        x1, v1 = wp.empty_like(xw), wp.empty_like(xw)
-        arrays = [wp.array(lists[0], dtype=int), wp.array(lists[1], dtype=int), wp.array(lists[2], dtype=float),
-                  wp.array(lists[3], dtype=int), wp.array(lists[4], dtype=int)]
-        wp.launch(ms.step_vertices, mesh.vertex_count,
-                  inputs=[xw, vw, wp.array(inv_mass.astype(np.float32)), *arrays,
-                          wp.array(mesh.triangles, dtype=wp.vec3i), wp.array(a0.astype(np.float32)),
-                          p.spring_stiffness, p.gain, p.area_cap, p.cap_ramp, p.area_floor, p.barrier_stiffness,
-                          p.damping, p.time_step, wp.vec2(*mesh.period), 0],
-                  outputs=[x1, v1])
-        assert np.abs(v1.numpy() - vr).max() < 1e-6
+        wp.launch(ms.gather_integrate_damped, mesh.vertex_count,
+                  inputs=[xw, vw, wp.ones(mesh.vertex_count, dtype=float), wp.array(offsets, dtype=int), sf, sk,
+                          p.damping, p.time_step, wp.vec2(*mesh.period)])
+        x1, v1 = xw.numpy(), vw.numpy()
+    assert np.abs(v1 - vr).max() < 1e-6
+    dx = np.abs(x1 - xr)
+    dx = np.minimum(dx, np.array(mesh.period) - dx)
+    assert dx.max() < 1e-5
+
+
+@pytest.mark.parametrize("settle", ["fire", "dynamics"])
+def test_steady_state_balances_the_reference_forces(settle, device):
+    """Whichever way grow settles, the NumPy reference finds the forces balanced at its result:
+    no vertex would move faster than the tolerance under the damped dynamics (|f|/d)."""
+    p = load_preset("default").growth
+    p = dataclasses.replace(p, settle=settle, settle_after=300)
+    mesh = build_mesh(24, jitter=0.1, rng=2)
+    g = grow(mesh, p, device=device, progress=False)
+    assert g.converged
+    assert (g.fire_steps > 0) == (settle == "fire")
+    l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
+    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    f, _ = reference_forces(g.mesh.points, mesh, l0, a0, k=p.spring_stiffness, gain=p.gain, cap=p.area_cap,
+                            ramp=p.cap_ramp, lower=p.area_floor, barrier=p.barrier_stiffness)
+    speed = np.linalg.norm(f, axis=1) / p.damping
+    # FIRE checks exactly this; the dynamics check the speed, which lags the force a little
+    assert speed.max() < (1.05 if settle == "fire" else 3.0) * p.tolerance

@@ -17,7 +17,19 @@ Periodic domains use the minimum-image convention: ``period`` holds the domain s
 0 for an axis that does not wrap. Edges must stay shorter than half a period, and positions
 inside the domain (the integrators wrap them back each step).
 
-Forces are accumulated with ``wp.atomic_add`` into an array the caller zeroes each step.
+Two ways to sum forces:
+
+* ``eval_*`` kernels scatter with ``wp.atomic_add`` into an array the caller zeroes each step:
+  simple, and the way to combine them with other force terms.
+* :func:`triangle_forces_to_slots` computes every force a triangle exerts (its share of its
+  edge springs, growth, area limits) and writes each corner's to its own precomputed slot (the
+  corners of a vertex laid out one after another); ``gather_*`` kernels sum a vertex's slots.
+  No atomics: the sums come out in a fixed order (the same bits on every run and any thread
+  split), and disjoint ranges of triangles or vertices can run on parallel CPU threads.
+
+Steady state can be reached by integrating the damped dynamics (``gather_integrate_damped``) or,
+faster, with FIRE (``fire_*``, Bitzek et al. 2006, *Structural relaxation made simple*, PRL 97
+170201), which keeps inertia while the motion goes downhill and stops it when it does not.
 """
 
 import warp as wp
@@ -36,7 +48,14 @@ __all__ = [
     "eval_area_limits",
     "integrate_damped",
     "reduce_max_speed",
-    "step_vertices",
+    "stable_inverse_mass",
+    "triangle_forces_to_slots",
+    "gather_integrate_damped",
+    "gather_forces",
+    "fire_block_sums",
+    "fire_control",
+    "fire_integrate",
+    "FIRE_STATE_SIZE",
 ]
 
 
@@ -265,69 +284,369 @@ def reduce_max_speed(v: wp.array(dtype=wp.vec2), out: wp.array(dtype=float)):
     wp.atomic_max(out, 0, wp.length(v[i]))
 
 
+FIRE_STATE_SIZE = 8
+"""Floats in the FIRE state array: ``dt, alpha, downhill steps, mix_keep, mix_force, reset,
+residual, power`` (:func:`fire_control`)."""
+
+
+@wp.func
+def stable_inverse_mass(inv_mass: float, stiffness: float, damping: float, dt: float):
+    """The inverse mass for which a semi-implicit damped Euler step is stable at this vertex.
+
+    For a vertex of mass ``m`` on a spring of stiffness ``K`` the step ``v' = (v + dt f/m)/(1 +
+    dt d/m)``, ``x' = x + dt v'`` is stable while ``K dt² < 4 m + 2 d dt``. ``stiffness`` is the
+    diagonal of the stiffness matrix at the vertex; twice it bounds the largest eigenvalue it
+    takes part in (Gershgorin). Where ``2 K dt² - 2 d dt`` exceeds ``4·0.8 m`` the vertex is
+    made heavier by just enough, as in dynamic relaxation: the steady state (``f = 0``) does not
+    depend on the mass, and vertices with ordinary stiffness keep their mass. Without this, a
+    vertex squeezed between several compressed triangles chatters at the area floor forever.
+
+    Args:
+        inv_mass: 1/m [1/M]; 0 (a fixed vertex) stays 0.
+        stiffness: Diagonal stiffness at the vertex [M/step²].
+        damping: Velocity damping d [M/step].
+        dt: Step size [step].
+    """
+    need = (2.0 * stiffness * dt * dt - 2.0 * damping * dt) / 3.2
+    w = inv_mass
+    if w > 0.0 and need * w > 1.0:
+        w = 1.0 / need
+    return w
+
+
+@wp.func
+def _spring(d: wp.vec2, rest: float, k: float):
+    length = wp.length(d)
+    fs = wp.vec2(0.0, 0.0)
+    if length > 1.0e-12:
+        fs = k * (length - rest) / length * d
+    return fs
+
+
 @wp.kernel
-def step_vertices(
+def triangle_forces_to_slots(
     x: wp.array(dtype=wp.vec2),
-    v: wp.array(dtype=wp.vec2),
-    inv_mass: wp.array(dtype=float),
-    edge_offsets: wp.array(dtype=int),
-    edge_other: wp.array(dtype=int),
-    edge_rest: wp.array(dtype=float),
-    tri_offsets: wp.array(dtype=int),
-    tri_ids: wp.array(dtype=int),
     triangles: wp.array(dtype=wp.vec3i),
+    edge_rest: wp.array(dtype=wp.vec3),
+    edge_stiffness: wp.array(dtype=wp.vec3),
     rest_area: wp.array(dtype=float),
-    stiffness: float,
     gain: float,
     cap: float,
     ramp: float,
     lower: float,
+    upper: float,
     barrier: float,
+    period: wp.vec2,
+    slots: wp.array(dtype=wp.vec3i),
+    slot_force: wp.array(dtype=wp.vec2),
+    slot_stiffness: wp.array(dtype=float),
+):
+    """All the forces of eq. (2) a triangle exerts, per corner, written to per-vertex slots.
+
+    The triangle's three edge springs (``k x``, as :func:`eval_springs`), its growth force ``G``
+    (:func:`eval_triangle_growth`) and its area limits (:func:`eval_area_limits`); see those
+    kernels for the formulas. An edge shared by two triangles is a spring of each with half the
+    stiffness, which the caller sets in ``edge_stiffness``, so one pass over the triangles
+    computes every force. Corner ``c`` of triangle ``t`` writes its force to
+    ``slot_force[slots[t][c]]`` and a bound on its diagonal stiffness to
+    ``slot_stiffness[slots[t][c]]``: the springs' ``k``, the barrier's ``kb |∂A/∂x|²/A0`` where
+    it acts, the ramp's ``gain/ramp · |x - centroid| |∂A/∂x|/A0`` inside it, and ``2/3 gain s``
+    for the growth force itself (see :func:`stable_inverse_mass`).
+
+    Args:
+        x: Vertex positions [L].
+        triangles: Vertex indices ``(a, b, c)`` per triangle, counter-clockwise (a slice of the
+            triangle arrays may be passed).
+        edge_rest: Rest lengths of the edges ``(bc, ca, ab)`` (each opposite its corner) [L].
+        edge_stiffness: Spring constants of those edges, this triangle's share [M/step²].
+        rest_area: Initial area per triangle A0 [L²].
+        gain: Growth gain [M/step²].
+        cap: Area ratio at which growth stops [1].
+        ramp: Width of the switch-off ramp below ``cap`` [1].
+        lower, upper: Area-ratio band left free by the barrier [1].
+        barrier: Barrier stiffness kb [M/(L²·step²)].
+        period: Domain period per axis [L], 0 where it does not wrap.
+        slots: Per triangle, the slot of each corner.
+        slot_force: Force per slot [M·L/step²] (output).
+        slot_stiffness: Diagonal stiffness per slot [M/step²] (output).
+    """
+    t = wp.tid()
+    pa = x[triangles[t][0]]
+    ab = periodic_delta(x[triangles[t][1]] - pa, period)
+    ac = periodic_delta(x[triangles[t][2]] - pa, period)
+    bc = ac - ab
+    a0 = rest_area[t]
+    ratio = triangle_signed_area(ab, ac) / a0
+    c = (ab + ac) / 3.0
+    r = wp.max(ramp, 1.0e-6)
+    s = wp.clamp((cap - ratio) / r, 0.0, 1.0)
+    excess = wp.max(ratio - upper, 0.0) - wp.max(lower - ratio, 0.0)
+    kb = -barrier * excess * 0.5
+    l0 = edge_rest[t]
+    ke = edge_stiffness[t]
+    f_bc = _spring(bc, l0[0], ke[0])
+    f_ca = _spring(ac, l0[1], ke[1])  # pulls a towards c
+    f_ab = _spring(ab, l0[2], ke[2])
+    # per corner: position relative to the centroid, and the edge opposite it (∂A/∂x = ½ perp)
+    rel_a = -c
+    rel_b = ab - c
+    rel_c = ac - c
+    opp_a = -bc  # b - c
+    opp_b = ac
+    opp_c = -ab
+    k_self = gain * s * (2.0 / 3.0)
+    k_bar = float(0.0)
+    if excess != 0.0:
+        k_bar = barrier * 0.25 / a0
+    k_ramp = float(0.0)
+    if s > 0.0 and s < 1.0:
+        k_ramp = gain / r * 0.5 / a0
+    sl = slots[t]
+    slot_force[sl[0]] = f_ab + f_ca + gain * s * rel_a + kb * wp.vec2(opp_a[1], -opp_a[0])
+    slot_force[sl[1]] = f_bc - f_ab + gain * s * rel_b + kb * wp.vec2(opp_b[1], -opp_b[0])
+    slot_force[sl[2]] = -f_bc - f_ca + gain * s * rel_c + kb * wp.vec2(opp_c[1], -opp_c[0])
+    la = wp.length(opp_a)
+    lb = wp.length(opp_b)
+    lc = wp.length(opp_c)
+    slot_stiffness[sl[0]] = ke[2] + ke[1] + k_self + k_bar * la * la + k_ramp * wp.length(rel_a) * la
+    slot_stiffness[sl[1]] = ke[2] + ke[0] + k_self + k_bar * lb * lb + k_ramp * wp.length(rel_b) * lb
+    slot_stiffness[sl[2]] = ke[0] + ke[1] + k_self + k_bar * lc * lc + k_ramp * wp.length(rel_c) * lc
+
+
+@wp.func
+def _slot_sums(
+    slot_offsets: wp.array(dtype=int),
+    slot_force: wp.array(dtype=wp.vec2),
+    slot_stiffness: wp.array(dtype=float),
+    i: int,
+):
+    f = wp.vec2(0.0, 0.0)
+    k = float(0.0)
+    for s in range(slot_offsets[i], slot_offsets[i + 1]):
+        f += slot_force[s]
+        k += slot_stiffness[s]
+    return f, k
+
+
+@wp.kernel
+def gather_integrate_damped(
+    x: wp.array(dtype=wp.vec2),
+    v: wp.array(dtype=wp.vec2),
+    inv_mass: wp.array(dtype=float),
+    slot_offsets: wp.array(dtype=int),
+    slot_force: wp.array(dtype=wp.vec2),
+    slot_stiffness: wp.array(dtype=float),
     damping: float,
     dt: float,
     period: wp.vec2,
-    vertex_begin: int,
-    x_out: wp.array(dtype=wp.vec2),
-    v_out: wp.array(dtype=wp.vec2),
 ):
-    """One whole step of eq. (2) for vertex ``vertex_begin + tid``, gathering instead of scattering.
+    """Sum each vertex's slots and take one damped semi-implicit Euler step, in place.
 
-    The force is the sum of the same terms as :func:`eval_springs`, :func:`eval_triangle_growth`
-    and :func:`eval_area_limits`, read from the vertex's own edges and triangles (CSR lists:
-    ``edge_offsets[i] … edge_offsets[i+1]`` index ``edge_other`` / ``edge_rest``, likewise
-    ``tri_offsets`` / ``tri_ids``), followed by :func:`integrate_damped`. No atomics and one
-    launch per step; each thread writes only its own vertex, so disjoint vertex ranges can run on
-    parallel CPU threads. Units and arguments as in those kernels; ``upper`` of the area limits
-    is ``cap``.
+    ``f = Σ slot_force``, ``K = Σ slot_stiffness`` over ``slot_offsets[i] … slot_offsets[i+1]``;
+    then :func:`integrate_damped`'s step (eq. 2, ``m x'' + d x' = f``) with the inverse mass of
+    :func:`stable_inverse_mass`. Each thread reads and writes only its own vertex, so ``x``,
+    ``v``, ``inv_mass`` and ``slot_offsets`` may be slices (``slot_offsets`` one longer) and
+    disjoint slices can run on parallel threads.
+
+    Args:
+        x, v: Positions [L] and velocities [L/step] (updated in place).
+        inv_mass: 1/m per vertex [1/M]; 0 holds a vertex in place.
+        slot_offsets: Start of each vertex's slots, plus the end of the last one.
+        slot_force, slot_stiffness: As written by :func:`triangle_forces_to_slots`.
+        damping: Velocity damping d [M/step].
+        dt: Step size [step].
+        period: Domain period per axis [L], 0 where it does not wrap.
     """
-    i = vertex_begin + wp.tid()
-    xi = x[i]
-    f = wp.vec2(0.0, 0.0)
-    for k in range(edge_offsets[i], edge_offsets[i + 1]):
-        d = periodic_delta(x[edge_other[k]] - xi, period)
-        length = wp.length(d)
-        if length > 1.0e-12:
-            f += stiffness * (length - edge_rest[k]) / length * d
-    for k in range(tri_offsets[i], tri_offsets[i + 1]):
-        t = tri_ids[k]
-        ib = triangles[t][1]
-        ic = triangles[t][2]
-        ab, ac, ratio = triangle_edges_and_ratio(x, triangles, rest_area, t, period)
-        c = (ab + ac) / 3.0
-        # this vertex relative to vertex a, and the area gradient's opposite edge
-        rel = wp.vec2(0.0, 0.0)
-        opp = ab - ac  # b - c, for corner a
-        if i == ib:
-            rel = ab
-            opp = ac  # c - a
-        elif i == ic:
-            rel = ac
-            opp = -ab  # a - b
-        s = wp.clamp((cap - ratio) / wp.max(ramp, 1.0e-6), 0.0, 1.0)
-        f += gain * s * (rel - c)
-        excess = wp.max(ratio - cap, 0.0) - wp.max(lower - ratio, 0.0)
-        f += (-barrier * excess * 0.5) * wp.vec2(opp[1], -opp[0])
-    w = inv_mass[i]
+    i = wp.tid()
+    f, k = _slot_sums(slot_offsets, slot_force, slot_stiffness, i)
+    w = stable_inverse_mass(inv_mass[i], k, damping, dt)
     vn = (v[i] + dt * w * f) / (1.0 + dt * w * damping)
-    x_out[i] = wrap_into(xi + dt * vn, period)
-    v_out[i] = vn
+    x[i] = wrap_into(x[i] + dt * vn, period)
+    v[i] = vn
+
+
+@wp.kernel
+def gather_forces(
+    inv_mass: wp.array(dtype=float),
+    slot_offsets: wp.array(dtype=int),
+    slot_force: wp.array(dtype=wp.vec2),
+    slot_stiffness: wp.array(dtype=float),
+    dt: float,
+    f_out: wp.array(dtype=wp.vec2),
+    inv_mass_out: wp.array(dtype=float),
+):
+    """Sum each vertex's slots into a force, and the inverse mass that keeps an undamped step of
+    ``dt`` stable there (:func:`stable_inverse_mass` with ``d = 0``), for :func:`fire_integrate`.
+
+    Args:
+        inv_mass: 1/m per vertex [1/M]; 0 holds a vertex in place.
+        slot_offsets: Start of each vertex's slots, plus the end of the last one.
+        slot_force, slot_stiffness: As written by :func:`triangle_forces_to_slots`.
+        dt: The largest step FIRE will take [step].
+        f_out: Force per vertex [M·L/step²] (output).
+        inv_mass_out: Inverse mass per vertex [1/M] (output).
+    """
+    i = wp.tid()
+    f, k = _slot_sums(slot_offsets, slot_force, slot_stiffness, i)
+    f_out[i] = f
+    inv_mass_out[i] = stable_inverse_mass(inv_mass[i], k, 0.0, dt)
+
+
+@wp.kernel
+def fire_block_sums(
+    f: wp.array(dtype=wp.vec2),
+    v: wp.array(dtype=wp.vec2),
+    inv_mass: wp.array(dtype=float),
+    state: wp.array(dtype=float),
+    damping: float,
+    dt: float,
+    block_size: int,
+    sums: wp.array2d(dtype=float),
+):
+    """Per block of ``block_size`` vertices: power ``Σ f·v``, ``Σ |f|²``, ``Σ |v + dt f/m|²``
+    (the speed after the coming step's force kick, ``dt`` from ``state``) and the residual ``max |f|/d`` (the speed the damped dynamics would settle to under this force;
+    ``|f|·dt/m`` when ``d = 0``). Movable vertices only.
+
+    One thread sums one block in index order, so the totals do not depend on how the caller
+    splits other launches across threads. Launch ``ceil(n / block_size)`` threads.
+
+    Args:
+        f: Force per vertex [M·L/step²].
+        v: Velocity per vertex [L/step].
+        inv_mass: 1/m per vertex [1/M]; vertices with 0 are skipped.
+        state: FIRE state (:func:`fire_control`), for its current ``dt``.
+        damping: The damping d of the dynamics the residual refers to [M/step].
+        dt: Step size used when ``d = 0`` [step].
+        block_size: Vertices per block.
+        sums: ``[blocks, 4]``: power, force², speed², residual (output).
+    """
+    b = wp.tid()
+    dt_now = state[0]
+    begin = b * block_size
+    end = wp.min(begin + block_size, f.shape[0])
+    power = float(0.0)
+    ff = float(0.0)
+    vv = float(0.0)
+    res = float(0.0)
+    for i in range(begin, end):
+        if inv_mass[i] > 0.0:
+            fi = f[i]
+            vi = v[i]
+            power += wp.dot(fi, vi)
+            ff += wp.dot(fi, fi)
+            vm = vi + dt_now * inv_mass[i] * fi
+            vv += wp.dot(vm, vm)
+            if damping > 0.0:
+                res = wp.max(res, wp.length(fi) / damping)
+            else:
+                res = wp.max(res, wp.length(fi) * dt * inv_mass[i])
+    sums[b, 0] = power
+    sums[b, 1] = ff
+    sums[b, 2] = vv
+    sums[b, 3] = res
+
+
+@wp.kernel
+def fire_control(
+    sums: wp.array2d(dtype=float),
+    dt_max: float,
+    n_min: int,
+    f_inc: float,
+    f_dec: float,
+    alpha_start: float,
+    f_alpha: float,
+    state: wp.array(dtype=float),
+):
+    """FIRE's step-size and mixing control (Bitzek et al. 2006), one thread.
+
+    From the block sums: if the power ``P = Σ f·v`` is positive the velocities, after the step's
+    force kick, are mixed towards the force, ``v ← (1 - α) v + α |v| f/|f|``, and after ``n_min`` downhill steps in a row ``dt``
+    grows by ``f_inc`` (up to ``dt_max``) and ``α`` shrinks by ``f_alpha``; otherwise the motion
+    is stopped (the vertices step back by ``dt v/2`` and ``v = 0``), ``dt`` shrinks by ``f_dec``
+    (down to ``dt_max/50``) and ``α`` returns to ``alpha_start``.
+    The paper's values: ``n_min = 5, f_inc = 1.1, f_dec = 0.5, alpha_start = 0.1, f_alpha = 0.99``.
+
+    Args:
+        sums: Block sums from :func:`fire_block_sums`, added up in block order.
+        dt_max: Largest step [step].
+        n_min, f_inc, f_dec, alpha_start, f_alpha: FIRE's constants.
+        state: ``FIRE_STATE_SIZE`` floats, updated in place: ``dt, alpha, downhill steps,
+            mix_keep, mix_force, reset, residual, power``. Start with ``dt, alpha_start, 0, …``.
+    """
+    power = float(0.0)
+    ff = float(0.0)
+    vv = float(0.0)
+    res = float(0.0)
+    for b in range(sums.shape[0]):
+        power += sums[b, 0]
+        ff += sums[b, 1]
+        vv += sums[b, 2]
+        res = wp.max(res, sums[b, 3])
+    dt = state[0]
+    alpha = state[1]
+    downhill = state[2]
+    if power > 0.0:
+        state[3] = 1.0 - alpha
+        state[4] = 0.0
+        if ff > 0.0:
+            state[4] = alpha * wp.sqrt(vv / ff)
+        state[5] = 0.0
+        downhill += 1.0
+        if downhill > float(n_min):
+            dt = wp.min(dt * f_inc, dt_max)
+            alpha = alpha * f_alpha
+    else:
+        state[3] = 0.0
+        state[4] = 0.0
+        state[5] = 1.0
+        downhill = 0.0
+        dt = wp.max(dt * f_dec, 0.02 * dt_max)
+        alpha = alpha_start
+    state[0] = dt
+    state[1] = alpha
+    state[2] = downhill
+    state[6] = res
+    state[7] = power
+
+
+@wp.kernel
+def fire_integrate(
+    x: wp.array(dtype=wp.vec2),
+    v: wp.array(dtype=wp.vec2),
+    f: wp.array(dtype=wp.vec2),
+    inv_mass: wp.array(dtype=float),
+    state: wp.array(dtype=float),
+    max_move: float,
+    period: wp.vec2,
+):
+    """One FIRE step, in place: ``v += dt f/m``, then the mixing ``v ← keep·v + mix·f`` from
+    :func:`fire_control`'s ``state`` (after an uphill step: ``x -= dt v/2``, ``v = dt f/m``), then
+    ``x += dt v`` with the move capped at ``max_move``. Per-vertex arrays may be slices; disjoint slices can run on parallel threads.
+
+    Args:
+        x, v: Positions [L] and velocities [L/step] (updated in place).
+        f: Force per vertex [M·L/step²].
+        inv_mass: 1/m per vertex [1/M] (e.g. from :func:`gather_forces`).
+        state: FIRE state from :func:`fire_control`.
+        max_move: Largest displacement of a vertex in one step [L].
+        period: Domain period per axis [L], 0 where it does not wrap.
+    """
+    i = wp.tid()
+    if inv_mass[i] == 0.0:
+        return
+    dt = state[0]
+    xi = x[i]
+    vi = v[i]
+    if state[5] != 0.0:  # uphill: step back half a step and stop
+        xi = xi - 0.5 * dt * vi
+        vi = wp.vec2(0.0, 0.0)
+    vi = vi + dt * inv_mass[i] * f[i]
+    vi = state[3] * vi + state[4] * f[i]
+    if state[5] != 0.0:
+        vi = dt * inv_mass[i] * f[i]
+    dx = dt * vi
+    n = wp.length(dx)
+    if n > max_move:
+        dx = dx * (max_move / n)
+    x[i] = wrap_into(xi + dx, period)
+    v[i] = vi
