@@ -34,6 +34,7 @@ __all__ = [
     "ParamError",
     "Border",
     "Settle",
+    "Cells",
     "NormalConvention",
     "MeshParams",
     "GrowthParams",
@@ -74,6 +75,15 @@ class Settle(str, enum.Enum):
     the steps."""
     DYNAMICS = "dynamics"
     """The damped dynamics of eq. (2) all the way, as the paper integrates it."""
+
+
+class Cells(str, enum.Enum):
+    """What the cristae are."""
+
+    TRIANGLES = "triangles"
+    """The grown triangles, as in the paper: nearly triangular cristae."""
+    POLYGONS = "polygons"
+    """The polygon around each vertex of the grown mesh, short sides merged: 4 to 6 corners."""
 
 
 class NormalConvention(str, enum.Enum):
@@ -216,6 +226,10 @@ class CristaParams(_Validated):
     """Crista height β above the base level (paper 0.03) [a]."""
     exponent: float = _spec(5.0, 1.0, 50.0)
     """Profile exponent n of β(1 − r^n): larger gives flatter tops and steeper sides (paper 5, 7) [1]."""
+    cells: Cells = _spec(Cells.TRIANGLES, choices=list(Cells))
+    """'triangles' (the paper's cells) or 'polygons' (the cell around each vertex, see leather_warp.cells)."""
+    merge: float = _spec(0.6, 0.0, 0.95)
+    """With cells = 'polygons': sides shorter than merge × the median side collapse into one corner [1]."""
 
 
 @dataclass(frozen=True, kw_only=True)

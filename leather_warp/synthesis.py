@@ -8,6 +8,9 @@
 * ``sulcus`` is the deepest of the bounded fading-cosine grooves (eq. 4) along every edge, with
   half-width ``w · (edge length after / before growth)``: squeezed edges get narrow sulci.
 
+With ``crista.cells = "polygons"`` the cristae and sulci are those of the polygonal cells of
+:mod:`leather_warp.cells` (dents: :func:`sector_blob_count` blobs per polygon sector).
+
 The map is square, ``size × size`` pixels over the mesh's extent, row 0 at the top (v = 1,
 see :mod:`leather_warp.kernels.splat`); heights are in lattice spacings [a].
 """
@@ -22,10 +25,12 @@ import numpy as np
 import warp as wp
 
 from .kernels import splat
+from .cells import polygon_cells
 from .mesh import Mesh, edge_lengths
-from .params import LeatherParams
+from .params import Cells, LeatherParams
 
-__all__ = ["synthesize_height", "sulcus_half_widths", "fading_cosine_norm", "blob_centres", "BLOB_SHRINK"]
+__all__ = ["synthesize_height", "sulcus_half_widths", "fading_cosine_norm", "blob_centres", "BLOB_SHRINK",
+           "sector_blob_count"]
 
 BLOB_SHRINK = 0.8
 """Blob centres are drawn in the triangle, then pulled this far towards the centroid [1]."""
@@ -64,6 +69,12 @@ def blob_centres(grown: Mesh, params: LeatherParams, *, device: wp.context.Devic
         blobs = _place_blobs(wp.array(grown.points, dtype=wp.vec2), wp.array(grown.triangles, dtype=wp.vec3i),
                              count, params.seed, wp.vec2(*grown.period))
         return blobs.numpy()[: grown.triangle_count * count].reshape(grown.triangle_count, count, 2)
+
+
+def sector_blob_count(count: int) -> int:
+    """Blobs per polygon sector for ``count`` per triangle: a lattice vertex's cell has the area
+    of two triangles and six sectors, so a third of them keeps the paper's density."""
+    return 0 if count <= 0 else max(1, round(count / 3))
 
 
 _BAND_BYTES = 128 * 2**20
@@ -111,17 +122,36 @@ def synthesize_height(
     c, d, s = params.crista, params.dent, params.sulcus
     period = wp.vec2(*grown.period)
     device = wp.get_device(device)
-    half = sulcus_half_widths(initial, grown, s.width)
+    half = sulcus_half_widths(initial, grown, s.width) if params.crista.cells == Cells.TRIANGLES else None
     blob_count = d.count if d.depth > 0.0 and d.radius > 0.0 else 0
     norm = fading_cosine_norm(s.frequency)
+    polygons = c.cells == Cells.POLYGONS
     with wp.ScopedDevice(device):
-        x = wp.array(grown.points, dtype=wp.vec2)
-        tris = wp.array(grown.triangles, dtype=wp.vec3i)
-        edges = wp.array(grown.edges, dtype=wp.vec2i)
-        widths = wp.array(half, dtype=float)
-        outline = wp.empty((grown.triangle_count, 3 * splat.OUTLINE_SAMPLES), dtype=float)
-        wp.launch(splat.tabulate_outlines, (grown.triangle_count, 3), inputs=[x, tris, c.alpha, period], outputs=[outline])
-        blobs = _place_blobs(x, tris, blob_count, params.seed, period)
+        if polygons:
+            cells = polygon_cells(initial, grown, merge=c.merge, sulcus_width=s.width)
+            x = wp.array(cells.groove_points, dtype=wp.vec2)
+            edges = wp.array(cells.groove_edges, dtype=wp.vec2i)
+            widths = wp.array(cells.groove_half_width, dtype=float)
+            sectors = [wp.array(a, dtype=wp.vec2) for a in (cells.corner, cells.m0, cells.m1, cells.center)]
+            sector_cell = wp.array(cells.sector_cell, dtype=int)
+            cell_offsets = wp.array(cells.cell_offsets, dtype=int)
+            n_sectors = len(cells.sector_cell)
+            outline = wp.empty((n_sectors, splat.OUTLINE_SAMPLES), dtype=float)
+            wp.launch(splat.tabulate_sector_outlines, n_sectors, inputs=[*sectors, c.alpha], outputs=[outline])
+            blob_count = sector_blob_count(blob_count)
+            blobs = wp.zeros(max(1, n_sectors * blob_count), dtype=wp.vec2)
+            if blob_count:
+                wp.launch(splat.place_sector_blobs, n_sectors,
+                          inputs=[*sectors, blob_count, BLOB_SHRINK, params.seed & 0x7FFFFFFF], outputs=[blobs])
+        else:
+            x = wp.array(grown.points, dtype=wp.vec2)
+            tris = wp.array(grown.triangles, dtype=wp.vec3i)
+            edges = wp.array(grown.edges, dtype=wp.vec2i)
+            widths = wp.array(half, dtype=float)
+            outline = wp.empty((grown.triangle_count, 3 * splat.OUTLINE_SAMPLES), dtype=float)
+            wp.launch(splat.tabulate_outlines, (grown.triangle_count, 3), inputs=[x, tris, c.alpha, period],
+                      outputs=[outline])
+            blobs = _place_blobs(x, tris, blob_count, params.seed, period)
 
     threads = _threads(device)
     # rows of the result per band: a multiple of nothing in particular, bounded by memory
@@ -134,11 +164,16 @@ def synthesize_height(
         with wp.ScopedDevice(device):
             crista = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
             groove = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
-            wp.launch(splat.splat_rounded_triangles, grown.triangle_count,
-                      inputs=[x, tris, outline, blobs, c.alpha, c.height, c.exponent, blob_count, d.radius, d.depth,
-                              scale, period, fine, r0 * factor], outputs=[crista])
+            if polygons:
+                wp.launch(splat.splat_rounded_sectors, n_sectors,
+                          inputs=[*sectors, sector_cell, cell_offsets, outline, blobs, c.alpha, c.height, c.exponent,
+                                  blob_count, d.radius, d.depth, scale, period, fine, r0 * factor], outputs=[crista])
+            else:
+                wp.launch(splat.splat_rounded_triangles, grown.triangle_count,
+                          inputs=[x, tris, outline, blobs, c.alpha, c.height, c.exponent, blob_count, d.radius,
+                                  d.depth, scale, period, fine, r0 * factor], outputs=[crista])
             if s.depth > 0.0:
-                wp.launch(splat.splat_grooves, grown.edge_count,
+                wp.launch(splat.splat_grooves, edges.shape[0],
                           inputs=[x, edges, widths, s.depth, s.frequency, norm, scale, period, fine, r0 * factor],
                           outputs=[groove])
             out = wp.empty((r1 - r0, size), dtype=float)

@@ -1,7 +1,10 @@
 """Height-field splatting kernels: rounded triangles, blobby pits and fading-cosine grooves.
 
 Nothing here knows about leather. The kernels rasterise shapes given by plain arrays (points,
-triangles, edges) into a square height image, optionally on a periodic domain.
+triangles, edges) into a square height image, optionally on a periodic domain. Rounded cells
+come in two forms: triangles (``*_triangles``, the paper's cells), and *sectors*, one per corner
+of any star-shaped polygon (``*_sectors``): corner ``P``, the midpoints ``m0``, ``m1`` of its two
+edges and the polygon's centre ``c``, so cells of any number of corners share one kernel.
 
 Image ↔ domain mapping (shared by every kernel): the image has ``size × size`` pixels covering
 the domain square ``[0, extent)²`` [L]; pixel ``(row, col)`` samples the domain point
@@ -34,6 +37,11 @@ __all__ = [
     "sector_lambda",
     "tabulate_outlines",
     "splat_rounded_triangles",
+    "tabulate_arc",
+    "arc_radius",
+    "tabulate_sector_outlines",
+    "place_sector_blobs",
+    "splat_rounded_sectors",
     "splat_grooves",
     "combine_layers",
 ]
@@ -227,6 +235,41 @@ def sector_lambda(m0: wp.vec2, m1: wp.vec2, c: wp.vec2, u: wp.vec2):
     return wp.clamp(g0 / den, 0.0, 1.0)
 
 
+@wp.func
+def tabulate_arc(
+    table: wp.array2d(dtype=float), row: int, base: int, n: int, corner: wp.vec2, m0: wp.vec2, m1: wp.vec2,
+    c: wp.vec2, alpha: float,
+):
+    """Fill ``table[row, base … base + n − 1]`` with the Hermite parameter ``s`` at which the
+    corner's arc (m0 → m1 around ``corner``) crosses the ray at ``λ = i/(n − 1)`` of its sector
+    (:func:`sector_lambda`, seen from ``c``). Walks the arc at ``4(n − 1)`` parameter values,
+    where λ grows along the arc, and interpolates ``s`` at the ``n`` uniform λ."""
+    t0 = alpha * (corner - m0)
+    t1 = alpha * (m1 - corner)
+    samples = 4 * (n - 1)
+    lam_prev = float(0.0)
+    s_prev = float(0.0)
+    table[row, base] = 0.0
+    i = int(1)
+    for j in range(1, samples + 1):
+        sj = float(j) / float(samples)
+        h = hermite_point(m0, m1, t0, t1, sj) - c
+        lam = wp.max(sector_lambda(m0, m1, c, h), lam_prev)  # guard against round-off
+        while i < n and float(i) / float(n - 1) <= lam:
+            target = float(i) / float(n - 1)
+            w = float(1.0)
+            if lam > lam_prev:
+                w = (target - lam_prev) / (lam - lam_prev)
+            table[row, base + i] = s_prev + w * (sj - s_prev)
+            i += 1
+        lam_prev = lam
+        s_prev = sj
+    while i < n:  # λ = 1 is the end of the arc
+        table[row, base + i] = 1.0
+        i += 1
+    return 0
+
+
 @wp.kernel
 def tabulate_outlines(
     x: wp.array(dtype=wp.vec2),
@@ -239,9 +282,9 @@ def tabulate_outlines(
 
     ``table[t, k·n + i]`` (``n = table.shape[1] / 3``) is the Hermite parameter ``s`` of the arc of
     corner k (k = 0, 1, 2 for the vertices a, b, c) at which it crosses the ray at
-    ``λ = i/(n − 1)`` (:func:`sector_lambda`). One thread per (triangle, corner) walks the arc at
-    4n parameter values, where λ grows along the arc, and interpolates ``s`` at the n uniform λ.
-    Splatting interpolates this table per pixel as the start of a Newton step on the arc.
+    ``λ = i/(n − 1)`` (:func:`sector_lambda`); see :func:`tabulate_arc`. One thread per
+    (triangle, corner). Splatting interpolates this table per pixel as the start of a Newton
+    step on the arc.
     """
     t, k = wp.tid()
     n = table.shape[1] / 3
@@ -260,43 +303,21 @@ def tabulate_outlines(
         corner = c3
         m0 = 0.5 * (b + c3)
         m1 = 0.5 * (c3 + a)
-    t0 = alpha * (corner - m0)
-    t1 = alpha * (m1 - corner)
-    samples = 4 * (n - 1)
-    lam_prev = float(0.0)
-    s_prev = float(0.0)
-    table[t, k * n] = 0.0
-    i = int(1)
-    for j in range(1, samples + 1):
-        sj = float(j) / float(samples)
-        h = hermite_point(m0, m1, t0, t1, sj) - c
-        lam = wp.max(sector_lambda(m0, m1, c, h), lam_prev)  # guard against round-off
-        while i < n and float(i) / float(n - 1) <= lam:
-            target = float(i) / float(n - 1)
-            w = float(1.0)
-            if lam > lam_prev:
-                w = (target - lam_prev) / (lam - lam_prev)
-            table[t, k * n + i] = s_prev + w * (sj - s_prev)
-            i += 1
-        lam_prev = lam
-        s_prev = sj
-    while i < n:  # λ = 1 is the end of the arc
-        table[t, k * n + i] = 1.0
-        i += 1
+    tabulate_arc(table, t, k * n, n, corner, m0, m1, c, alpha)
 
 
 @wp.func
-def outline_radius(
-    table: wp.array2d(dtype=float), t: int, k: int, corner: wp.vec2, m0: wp.vec2, m1: wp.vec2, c: wp.vec2,
-    u: wp.vec2, alpha: float,
+def arc_radius(
+    table: wp.array2d(dtype=float), row: int, base: int, n: int, corner: wp.vec2, m0: wp.vec2, m1: wp.vec2,
+    c: wp.vec2, u: wp.vec2, alpha: float,
 ):
-    """Distance from ``c`` to the outline arc of corner ``k`` along ``u``: the tabulated ``s`` as a
-    start, then one Newton step on ``cross(H(s) − c, u) = 0`` (see :func:`rounded_corner_radius`)."""
-    n = table.shape[1] / 3
+    """Distance from ``c`` to a corner's outline arc along ``u``: the tabulated ``s``
+    (:func:`tabulate_arc`) as a start, then one Newton step on ``cross(H(s) − c, u) = 0`` (see
+    :func:`rounded_corner_radius`)."""
     f = sector_lambda(m0, m1, c, u) * float(n - 1)
     i = wp.min(int(f), n - 2)
     w = f - float(i)
-    s = (1.0 - w) * table[t, k * n + i] + w * table[t, k * n + i + 1]
+    s = (1.0 - w) * table[row, base + i] + w * table[row, base + i + 1]
     t0 = alpha * (corner - m0)
     t1 = alpha * (m1 - corner)
     g = cross2(hermite_point(m0, m1, t0, t1, s) - c, u)
@@ -304,6 +325,16 @@ def outline_radius(
     if dg < 0.0:
         s = wp.clamp(s - g / dg, 0.0, 1.0)
     return wp.length(hermite_point(m0, m1, t0, t1, s) - c)
+
+
+@wp.func
+def outline_radius(
+    table: wp.array2d(dtype=float), t: int, k: int, corner: wp.vec2, m0: wp.vec2, m1: wp.vec2, c: wp.vec2,
+    u: wp.vec2, alpha: float,
+):
+    """:func:`arc_radius` for corner ``k`` of triangle ``t`` in a :func:`tabulate_outlines` table."""
+    n = table.shape[1] / 3
+    return arc_radius(table, t, k * n, n, corner, m0, m1, c, u, alpha)
 
 
 @wp.func
@@ -436,6 +467,178 @@ def splat_rounded_triangles(
                 field = float(0.0)
                 for j in range(blob_count):
                     dq = q - blobs[t * blob_count + j]
+                    d2 = wp.dot(dq, dq)
+                    if d2 < cut2:
+                        field += wp.exp(-d2 * inv_r2)
+                h = wp.max(h - blobby_pit_depth(field, blob_depth), 0.0)
+            out[rr - row_begin, cc] = h
+
+
+@wp.kernel
+def tabulate_sector_outlines(
+    corner: wp.array(dtype=wp.vec2),
+    m0: wp.array(dtype=wp.vec2),
+    m1: wp.array(dtype=wp.vec2),
+    center: wp.array(dtype=wp.vec2),
+    alpha: float,
+    table: wp.array2d(dtype=float),
+):
+    """The outline table of polygon sectors: ``table[s, i]`` for the arc of sector ``s`` (its
+    corner rounded from ``m0[s]`` to ``m1[s]``, seen from ``center[s]``), see
+    :func:`tabulate_arc`. One thread per sector; ``n = table.shape[1]``.
+
+    Args:
+        corner, m0, m1, center: Per sector: the corner, the midpoints of the edges before and
+            after it (counter-clockwise) and the centre of its polygon, unwrapped near each other [L].
+        alpha: Hermite tangent scale α [1].
+        table: ``[sectors, n]`` (output).
+    """
+    k = wp.tid()
+    tabulate_arc(table, k, 0, table.shape[1], corner[k], m0[k], m1[k], center[k], alpha)
+
+
+@wp.kernel
+def place_sector_blobs(
+    corner: wp.array(dtype=wp.vec2),
+    m0: wp.array(dtype=wp.vec2),
+    m1: wp.array(dtype=wp.vec2),
+    center: wp.array(dtype=wp.vec2),
+    count: int,
+    shrink: float,
+    seed: int,
+    blobs: wp.array(dtype=wp.vec2),
+):
+    """``count`` blob centres per sector, uniform over its quadrilateral ``c, m0, P, m1`` (one of
+    its two triangles picked by area), then pulled towards ``c`` by ``shrink``. Random numbers
+    from ``wp.rand_init(seed, sector)``, so the same inputs give the same centres on any device.
+
+    Args:
+        corner, m0, m1, center: Per sector, as in :func:`tabulate_sector_outlines` [L].
+        count: Blobs per sector. shrink: Pull towards the centre [1].
+        seed: Random seed.
+        blobs: ``sectors × count`` centres [L] (output).
+    """
+    k = wp.tid()
+    c = center[k]
+    p = corner[k]
+    a0 = wp.abs(cross2(m0[k] - c, p - c))
+    a1 = wp.abs(cross2(p - c, m1[k] - c))
+    state = wp.rand_init(seed, k)
+    for j in range(count):
+        pick = wp.randf(state) * (a0 + a1)
+        e0 = m0[k] - c
+        e1 = p - c
+        if pick >= a0:
+            e0 = p - c
+            e1 = m1[k] - c
+        r1 = wp.sqrt(wp.randf(state))
+        r2 = wp.randf(state)
+        q = r1 * (1.0 - r2) * e0 + r1 * r2 * e1
+        blobs[k * count + j] = c + shrink * q
+
+
+@wp.func
+def _span_union(span: wp.vec2, lo: float, hi: float):
+    return wp.vec2(wp.min(span[0], lo), wp.max(span[1], hi))
+
+
+@wp.kernel
+def splat_rounded_sectors(
+    corner: wp.array(dtype=wp.vec2),
+    m0: wp.array(dtype=wp.vec2),
+    m1: wp.array(dtype=wp.vec2),
+    center: wp.array(dtype=wp.vec2),
+    sector_cell: wp.array(dtype=int),
+    cell_offsets: wp.array(dtype=int),
+    outline: wp.array2d(dtype=float),
+    blobs: wp.array(dtype=wp.vec2),
+    alpha: float,
+    height: float,
+    exponent: float,
+    blob_count: int,
+    blob_radius: float,
+    blob_depth: float,
+    scale: float,
+    period: wp.vec2,
+    size: int,
+    row_begin: int,
+    out: wp.array2d(dtype=float),
+):
+    """Raised, rounded polygons with blobby pits (eq. 3 for cells of any number of corners).
+
+    One thread per sector rasterises the pixels of its angular sector (from the ray through
+    ``m0`` included to the ray through ``m1`` excluded, so each pixel of a cell belongs to one
+    sector) that lie inside the corner's rounded arc: ``r = |q − c| / |h − c|`` with ``h`` the
+    arc point on the ray (:func:`arc_radius`), height ``β(1 − r^n)`` minus the pit depth of all
+    blobs of the sector's cell (``blob_count`` per sector, sectors of cell ``g`` are
+    ``cell_offsets[g] … cell_offsets[g+1]``). Bands of rows and the other arguments as in
+    :func:`splat_rounded_triangles`; cells must not overlap.
+
+    Args:
+        corner, m0, m1, center: Per sector, as in :func:`tabulate_sector_outlines` [L].
+        sector_cell: The cell of each sector. cell_offsets: CSR offsets of each cell's sectors.
+        outline: From :func:`tabulate_sector_outlines`.
+        blobs: From :func:`place_sector_blobs` [L].
+        alpha, height, exponent, blob_count, blob_radius, blob_depth, scale, period, size,
+        row_begin, out: As in :func:`splat_rounded_triangles` (``blob_count`` per sector).
+    """
+    k = wp.tid()
+    row_end = row_begin + out.shape[0]
+    periodic = int(0)
+    if period[0] > 0.0:
+        periodic = 1
+    c = center[k]
+    p = corner[k]
+    a = m0[k]
+    b = m1[k]
+    lo = wp.min(wp.min(a, b), wp.min(c, p))
+    hi = wp.max(wp.max(a, b), wp.max(c, p))
+    col0 = int(wp.floor(lo[0] * scale - 0.5))
+    col1 = int(wp.ceil(hi[0] * scale - 0.5))
+    row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
+    row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
+    inv_r2 = 1.0 / wp.max(blob_radius * blob_radius, 1.0e-12)
+    cut2 = 9.0 * blob_radius * blob_radius
+    g = sector_cell[k]
+    first = cell_offsets[g] * blob_count
+    last = cell_offsets[g + 1] * blob_count
+    for row in range(row0, row1 + 1):
+        rr = wrap_index(row, size, periodic)
+        if rr < row_begin or rr >= row_end:
+            continue
+        y = (float(size - row) - 0.5) / scale
+        # the arc lies in triangle (m0, P, m1); with c the three triangles cover the hull
+        span = triangle_row_span(c, a, p, y)
+        s2 = triangle_row_span(c, p, b, y)
+        span = _span_union(span, s2[0], s2[1])
+        s3 = triangle_row_span(a, p, b, y)
+        span = _span_union(span, s3[0], s3[1])
+        if span[0] > span[1]:
+            continue
+        ca = wp.max(col0, int(wp.floor(span[0] * scale - 0.5)))
+        cb = wp.min(col1, int(wp.ceil(span[1] * scale - 0.5)))
+        for col in range(ca, cb + 1):
+            cc = wrap_index(col, size, periodic)
+            if cc < 0:
+                continue
+            q = wp.vec2((float(col) + 0.5) / scale, y)
+            u = q - c
+            dist = wp.length(u)
+            if dist <= 0.0:
+                if k == cell_offsets[g]:  # the centre itself: written once, by the cell's first sector
+                    out[rr - row_begin, cc] = height
+                continue
+            if cross2(a - c, u) < 0.0 or cross2(u, b - c) <= 0.0:
+                continue
+            radius = arc_radius(outline, k, 0, outline.shape[1], p, a, b, c, u, alpha)
+            r = dist / wp.max(radius, 1.0e-12)
+            if r >= 1.0:
+                continue
+            h = crista_profile(r, height, exponent)
+            if blob_count > 0 and blob_depth > 0.0:
+                field = float(0.0)
+                for j in range(first, last):
+                    dq = q - blobs[j]
                     d2 = wp.dot(dq, dq)
                     if d2 < cut2:
                         field += wp.exp(-d2 * inv_r2)

@@ -1,0 +1,87 @@
+"""Polygonal cristae (crista.cells = "polygons"): corners per crista, the sector kernel on its own,
+tiling and determinism of the polygon maps."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from leather_warp.cells import MIN_CORNERS, polygon_cells
+from leather_warp.kernels import splat
+from leather_warp.synthesis import synthesize_height
+
+
+@pytest.fixture(scope="module")
+def cells(small_growth, small_params):
+    mesh, g = small_growth
+    return polygon_cells(mesh, g.mesh, merge=small_params.crista.merge, sulcus_width=small_params.sulcus.width)
+
+
+def test_most_polygon_cristae_have_four_to_seven_corners(cells, small_growth):
+    """Over the whole map: every vertex of the periodic mesh gets a cell, most have 4-7 corners,
+    hardly any is a triangle. (In the paper's mode every crista is a triangle: 3 corners.)"""
+    mesh, _ = small_growth
+    counts = cells.corner_counts
+    assert len(counts) == mesh.vertex_count
+    share = np.bincount(counts, minlength=8) / len(counts)
+    print(f"\ncorners per crista (polygons, merge default): {dict(enumerate(np.round(share, 3)))}")
+    assert share[4:8].sum() >= 0.95
+    assert share[:4].sum() <= 0.05
+    assert counts.min() >= MIN_CORNERS
+    assert 0.1 < share[4:6].sum() < 0.95  # merging did happen, and not everywhere: a mix of shapes
+
+
+def test_merge_zero_gives_the_dual_hexagons(small_growth, small_params):
+    mesh, g = small_growth
+    c = polygon_cells(mesh, g.mesh, merge=0.0, sulcus_width=small_params.sulcus.width)
+    assert np.all(c.corner_counts == 6)  # six triangles around each lattice vertex
+    assert len(c.groove_edges) == mesh.edge_count  # one sulcus across every mesh edge
+
+
+def test_every_sector_is_convex_towards_its_centre(cells):
+    """Cells are star-shaped about their centre, so the ray construction of eq. 3 is well posed."""
+    d0 = cells.corner - cells.center
+    d1 = cells.m1 - cells.center
+    assert np.all(d0[:, 0] * d1[:, 1] - d0[:, 1] * d1[:, 0] > 0)
+
+
+def test_sector_kernel_rasterises_a_square_cell(device):
+    """The sector kernels know nothing of leather: a square of side 2 centred in a 4×4 domain,
+    α = 2, no blobs: the crest reaches β at the centre, the rounded outline passes through the
+    edge midpoints and stays inside the square, and the cell has the square's symmetry."""
+    sq = np.array([[1, 1], [3, 1], [3, 3], [1, 3]], np.float32)
+    prev, nxt = np.roll(sq, 1, 0), np.roll(sq, -1, 0)
+    arrays = [sq, 0.5 * (prev + sq), 0.5 * (sq + nxt), np.full_like(sq, 2.0)]
+    size, beta = 128, 0.5
+    with wp.ScopedDevice(device):
+        corner, m0, m1, center = (wp.array(a, dtype=wp.vec2) for a in arrays)
+        table = wp.empty((4, splat.OUTLINE_SAMPLES), dtype=float)
+        wp.launch(splat.tabulate_sector_outlines, 4, inputs=[corner, m0, m1, center, 2.0], outputs=[table])
+        out = wp.zeros((size, size), dtype=float)
+        wp.launch(splat.splat_rounded_sectors, 4,
+                  inputs=[corner, m0, m1, center, wp.zeros(4, dtype=int), wp.array([0, 4], dtype=int), table,
+                          wp.zeros(1, dtype=wp.vec2), 2.0, beta, 5.0, 0, 0.1, 0.0, size / 4.0,
+                          wp.vec2(4.0, 4.0), size, 0],
+                  outputs=[out])
+        h = out.numpy()
+    assert h.max() == pytest.approx(beta, rel=1e-3)
+    inside = np.zeros_like(h, dtype=bool)
+    inside[32:96, 32:96] = True
+    assert np.all(h[~inside] == 0.0)
+    assert h[64, 32] > 0.0 and h[64, 31] == 0.0  # the outline reaches the edge midpoint (x = 1)
+    assert h[34, 34] == 0.0  # the corner is rounded off
+    assert np.allclose(h, np.rot90(h), atol=1e-3 * beta)
+
+
+def test_polygon_map_tiles_and_repeats_bit_for_bit(small_growth, small_params, device):
+    mesh, g = small_growth
+    p = small_params.replace({"crista.cells": "polygons"})
+    h = synthesize_height(mesh, g.mesh, p, size=256, device=device)
+    again = synthesize_height(mesh, g.mesh, p, size=256, device=device)
+    assert np.array_equal(h, again)
+    for axis in (0, 1):
+        steps = np.abs(np.diff(h, axis=axis)).mean(axis=1 - axis)
+        seam = np.abs(np.take(h, 0, axis=axis) - np.take(h, -1, axis=axis)).mean()
+        assert seam <= np.percentile(steps, 99)
+    tri = synthesize_height(mesh, g.mesh, small_params, size=256, device=device)
+    assert not np.allclose(h, tri)  # the mode changes the map
+    assert h.max() <= p.crista.height + 1e-6 and h.min() >= -p.sulcus.depth - 1e-6
