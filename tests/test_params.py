@@ -64,7 +64,7 @@ def test_bad_values_give_one_line_naming_field_value_and_range(key, value, expec
 
 
 def test_unknown_keys_are_rejected():
-    with pytest.raises(ParamError, match=r"crista.alfa is not a parameter: allowed alpha, exponent, height"):
+    with pytest.raises(ParamError, match=r"crista.alfa is not a parameter: allowed alpha, cells, exponent, height, merge"):
         LeatherParams().replace({"crista.alfa": 2.0})
     with pytest.raises(ParamError, match="colour is not a parameter section"):
         LeatherParams.from_dict({"colour": {"r": 1}})
