@@ -10,6 +10,7 @@ import numpy as np
 import warp as wp
 
 from . import io
+from .grain import growth_axis
 from .growth import GrowthResult, grow
 from .maps import cavity_map, encode_normals, normal_map, shaded_relief
 from .mesh import Mesh, build_mesh
@@ -114,7 +115,8 @@ def generate(
             raise ValueError("growth was computed for another mesh: its topology does not match params.mesh")
         grown = growth
     else:
-        grown = grow(initial, params.growth, device=device, progress=progress)
+        grown = grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
+                     progress=progress)
     height = synthesize_height(initial, grown.mesh, params, supersample=params.maps.supersample, device=device)
     normal = normal_map(
         height,

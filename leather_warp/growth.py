@@ -112,6 +112,7 @@ def grow(
     mesh: Mesh,
     params: GrowthParams,
     *,
+    growth_axis: np.ndarray | None = None,
     device: wp.context.Devicelike = None,
     progress: bool | None = None,
 ) -> GrowthResult:
@@ -120,6 +121,9 @@ def grow(
     Args:
         mesh: The initial mesh; its edge lengths and triangle areas are the rest state.
         params: Growth parameters.
+        growth_axis: Optional anisotropy of the growth per triangle, ``a (cos 2θ, sin 2θ)``
+            (T, 2): ``1 + a`` along θ, ``1 − a`` across (see ``triangle_forces_to_slots``);
+            default isotropic, as in the paper.
         device: Warp device (``"cpu"``, ``"cuda:0"``); default: Warp's current device.
         progress: Show a progress bar; default: only when stderr is a terminal.
 
@@ -150,6 +154,8 @@ def grow(
         ks = wp.array(spring_share, dtype=wp.vec3)
         tris = wp.array(mesh.triangles, dtype=wp.vec3i)
         a0 = wp.array(rest_area, dtype=float)
+        axis = (wp.zeros(nt, dtype=wp.vec2) if growth_axis is None
+                else wp.array(np.ascontiguousarray(growth_axis, dtype=np.float32), dtype=wp.vec2))
         w = wp.array(inv_mass, dtype=float)
         slot_offsets = wp.array(offsets, dtype=int)
         cslots = wp.array(corner_slots, dtype=wp.vec3i)
@@ -168,7 +174,7 @@ def grow(
                     for a, b in _ranges(count, threads)]
 
         cells = split(nt, ms.triangle_forces_to_slots, lambda a, b: [
-            x, tris[a:b], l0[a:b], ks[a:b], a0[a:b], p.gain, p.area_cap, p.cap_ramp, p.area_floor, p.area_cap, p.barrier_stiffness,
+            x, tris[a:b], l0[a:b], ks[a:b], a0[a:b], axis[a:b], p.gain, p.area_cap, p.cap_ramp, p.area_floor, p.area_cap, p.barrier_stiffness,
             period, cslots[a:b], slot_force, slot_k])
         damped = split(nv, ms.gather_integrate_damped, lambda a, b: [
             x[a:b], v[a:b], w[a:b], slot_offsets[a:b + 1], slot_force, slot_k, p.damping, p.time_step, period])

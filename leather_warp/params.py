@@ -38,6 +38,7 @@ __all__ = [
     "NormalConvention",
     "MeshParams",
     "GrowthParams",
+    "GrainParams",
     "CristaParams",
     "DentParams",
     "SulcusParams",
@@ -139,6 +140,10 @@ class _Validated:
                     raise ParamError(f"{where} = {value!r} is not allowed: {_allowed(f)}") from None
                 object.__setattr__(self, name, value)
                 continue
+            if isinstance(default, str):
+                if not isinstance(value, str):
+                    raise ParamError(f"{where} = {value!r} is not a string: allowed a file path, or \"\" for none")
+                continue
             if isinstance(default, bool):
                 if not isinstance(value, bool):
                     raise ParamError(f"{where} = {value!r} is not a boolean: allowed true or false")
@@ -216,6 +221,21 @@ class GrowthParams(_Validated):
 
 
 @dataclass(frozen=True, kw_only=True)
+class GrainParams(_Validated):
+    """Grain direction: the growth is stretched along a direction, as leather from different parts
+    of a hide is (leather_warp.grain). The paper's growth is isotropic (amount 0)."""
+
+    _section = "grain"
+    amount: float = _spec(0.0, 0.0, 0.9)
+    """Anisotropy a of the growth force: 1 + a along the direction, 1 − a across it [1]."""
+    direction: float = _spec(0.0, -360.0, 360.0)
+    """Direction of the grain, counter-clockwise from the map's +u axis [degrees]."""
+    field: str = _spec("")
+    """Optional direction-field image over the map (grey: angle 0–180° per pixel; RGB: a flow
+    map, direction (2R − 1, 2G − 1) and its length scaling the amount); overrides direction."""
+
+
+@dataclass(frozen=True, kw_only=True)
 class CristaParams(_Validated):
     """The raised cell plateau: Hermite-rounded outline, profile β(1 − r^n), eq. (3) (paper 4.3)."""
 
@@ -283,6 +303,7 @@ class MapParams(_Validated):
 _SECTIONS = {
     "mesh": MeshParams,
     "growth": GrowthParams,
+    "grain": GrainParams,
     "crista": CristaParams,
     "dent": DentParams,
     "sulcus": SulcusParams,
@@ -298,6 +319,7 @@ class LeatherParams:
     """Seed of the mesh jitter and the dent positions [1], 0 ≤ seed < 2³²."""
     mesh: MeshParams = field(default_factory=MeshParams)
     growth: GrowthParams = field(default_factory=GrowthParams)
+    grain: GrainParams = field(default_factory=GrainParams)
     crista: CristaParams = field(default_factory=CristaParams)
     dent: DentParams = field(default_factory=DentParams)
     sulcus: SulcusParams = field(default_factory=SulcusParams)

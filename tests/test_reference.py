@@ -93,7 +93,8 @@ def _slot_forces(device, mesh, x, l0, a0, p):
         sf, sk = wp.zeros(n, dtype=wp.vec2), wp.zeros(n, dtype=float)
         wp.launch(ms.triangle_forces_to_slots, mesh.triangle_count,
                   inputs=[xw, wp.array(mesh.triangles, dtype=wp.vec3i), wp.array(rest, dtype=wp.vec3),
-                          wp.array(share, dtype=wp.vec3), wp.array(a0.astype(np.float32)), p.gain, p.area_cap,
+                          wp.array(share, dtype=wp.vec3), wp.array(a0.astype(np.float32)),
+                          wp.zeros(mesh.triangle_count, dtype=wp.vec2), p.gain, p.area_cap,
                           p.cap_ramp, p.area_floor, p.area_cap, p.barrier_stiffness, wp.vec2(*mesh.period),
                           wp.array(corner_slots, dtype=wp.vec3i)],
                   outputs=[sf, sk])

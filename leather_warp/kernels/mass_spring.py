@@ -330,6 +330,7 @@ def triangle_forces_to_slots(
     edge_rest: wp.array(dtype=wp.vec3),
     edge_stiffness: wp.array(dtype=wp.vec3),
     rest_area: wp.array(dtype=float),
+    growth_axis: wp.array(dtype=wp.vec2),
     gain: float,
     cap: float,
     ramp: float,
@@ -347,7 +348,10 @@ def triangle_forces_to_slots(
     (:func:`eval_triangle_growth`) and its area limits (:func:`eval_area_limits`); see those
     kernels for the formulas. An edge shared by two triangles is a spring of each with half the
     stiffness, which the caller sets in ``edge_stiffness``, so one pass over the triangles
-    computes every force. Corner ``c`` of triangle ``t`` writes its force to
+    computes every force. ``growth_axis[t] = a (cos 2θ, sin 2θ)`` makes the growth anisotropic:
+    ``G_v = gain · s · M (x_v − c)`` with ``M = I + a [[cos 2θ, sin 2θ], [sin 2θ, −cos 2θ]]``,
+    i.e. ``1 + a`` along the direction θ and ``1 − a`` across it (``(0, 0)``: the paper's
+    isotropic growth). Corner ``c`` of triangle ``t`` writes its force to
     ``slot_force[slots[t][c]]`` and a bound on its diagonal stiffness to
     ``slot_stiffness[slots[t][c]]``: the springs' ``k``, the barrier's ``kb |∂A/∂x|²/A0`` where
     it acts, the ramp's ``gain/ramp · |x - centroid| |∂A/∂x|/A0`` inside it, and ``2/3 gain s``
@@ -360,6 +364,7 @@ def triangle_forces_to_slots(
         edge_rest: Rest lengths of the edges ``(bc, ca, ab)`` (each opposite its corner) [L].
         edge_stiffness: Spring constants of those edges, this triangle's share [M/step²].
         rest_area: Initial area per triangle A0 [L²].
+        growth_axis: Anisotropy of the growth per triangle, ``a (cos 2θ, sin 2θ)``, ``a < 1`` [1].
         gain: Growth gain [M/step²].
         cap: Area ratio at which growth stops [1].
         ramp: Width of the switch-off ramp below ``cap`` [1].
@@ -391,10 +396,14 @@ def triangle_forces_to_slots(
     rel_a = -c
     rel_b = ab - c
     rel_c = ac - c
+    g = growth_axis[t]
+    push_a = rel_a + wp.vec2(g[0] * rel_a[0] + g[1] * rel_a[1], g[1] * rel_a[0] - g[0] * rel_a[1])
+    push_b = rel_b + wp.vec2(g[0] * rel_b[0] + g[1] * rel_b[1], g[1] * rel_b[0] - g[0] * rel_b[1])
+    push_c = rel_c + wp.vec2(g[0] * rel_c[0] + g[1] * rel_c[1], g[1] * rel_c[0] - g[0] * rel_c[1])
     opp_a = -bc  # b - c
     opp_b = ac
     opp_c = -ab
-    k_self = gain * s * (2.0 / 3.0)
+    k_self = gain * s * (2.0 / 3.0) * (1.0 + wp.length(g))
     k_bar = float(0.0)
     if excess != 0.0:
         k_bar = barrier * 0.25 / a0
@@ -402,9 +411,9 @@ def triangle_forces_to_slots(
     if s > 0.0 and s < 1.0:
         k_ramp = gain / r * 0.5 / a0
     sl = slots[t]
-    slot_force[sl[0]] = f_ab + f_ca + gain * s * rel_a + kb * wp.vec2(opp_a[1], -opp_a[0])
-    slot_force[sl[1]] = f_bc - f_ab + gain * s * rel_b + kb * wp.vec2(opp_b[1], -opp_b[0])
-    slot_force[sl[2]] = -f_bc - f_ca + gain * s * rel_c + kb * wp.vec2(opp_c[1], -opp_c[0])
+    slot_force[sl[0]] = f_ab + f_ca + gain * s * push_a + kb * wp.vec2(opp_a[1], -opp_a[0])
+    slot_force[sl[1]] = f_bc - f_ab + gain * s * push_b + kb * wp.vec2(opp_b[1], -opp_b[0])
+    slot_force[sl[2]] = -f_bc - f_ca + gain * s * push_c + kb * wp.vec2(opp_c[1], -opp_c[0])
     la = wp.length(opp_a)
     lb = wp.length(opp_b)
     lc = wp.length(opp_c)
