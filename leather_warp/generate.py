@@ -17,7 +17,7 @@ from .mesh import Mesh, build_mesh
 from .params import Border, LeatherParams, ParamError
 from .synthesis import synthesize_height
 
-__all__ = ["Leather", "generate", "write_outputs", "memory_estimate", "OUTPUT_FILES"]
+__all__ = ["Leather", "generate", "crease_network", "write_outputs", "memory_estimate", "OUTPUT_FILES"]
 
 OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml")
 """The files :func:`write_outputs` writes into an output folder."""
@@ -81,6 +81,18 @@ def check_memory(params: LeatherParams) -> None:
         )
 
 
+def crease_network(params: LeatherParams, *, device: wp.context.Devicelike = None) -> tuple[Mesh, Mesh]:
+    """The coarse mesh of the crease network, ``(initial, grown)``: ``mesh.side / crease.scale``
+    cells across (at least 8), grown with the same growth and grain parameters from its own
+    random stream of the seed."""
+    side = max(8, round(params.mesh.side / params.crease.scale))
+    rng = np.random.default_rng([params.seed, 1])
+    initial = build_mesh(side, jitter=params.mesh.jitter, border=params.mesh.border.value, rng=rng)
+    grown = grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
+                 progress=False)
+    return initial, grown.mesh
+
+
 def generate(
     params: LeatherParams | None = None,
     *,
@@ -117,7 +129,11 @@ def generate(
     else:
         grown = grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
                      progress=progress)
-    height = synthesize_height(initial, grown.mesh, params, supersample=params.maps.supersample, device=device)
+    creases = None
+    if params.crease.depth > 0.0:
+        creases = crease_network(params, device=device)
+    height = synthesize_height(initial, grown.mesh, params, supersample=params.maps.supersample, creases=creases,
+                               device=device)
     normal = normal_map(
         height,
         extent=initial.extent[0],

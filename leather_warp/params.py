@@ -42,6 +42,7 @@ __all__ = [
     "CristaParams",
     "DentParams",
     "SulcusParams",
+    "CreaseParams",
     "MapParams",
     "LeatherParams",
     "preset_names",
@@ -279,6 +280,22 @@ class SulcusParams(_Validated):
 
 
 @dataclass(frozen=True, kw_only=True)
+class CreaseParams(_Validated):
+    """A coarse crease network over the fine cells (the paper's observation 3, seen from afar): a
+    second, coarser mesh grown the same way, whose sulci are splatted deeper and wider."""
+
+    _section = "crease"
+    depth: float = _spec(0.0, 0.0, 2.0)
+    """Depth of the creases; 0 switches them off [a]."""
+    scale: float = _spec(4.0, 1.5, 32.0)
+    """Cells of the coarse network are this many times larger than the fine cells [1]."""
+    width: float = _spec(0.15, 0.0, 1.0)
+    """Half-width of a crease before growth, in coarse lattice spacings [1]."""
+    frequency: int = _spec(1, 1, 9)
+    """Grooves across one crease (the fading cosine's n) [1]."""
+
+
+@dataclass(frozen=True, kw_only=True)
 class MapParams(_Validated):
     """The output maps."""
 
@@ -307,6 +324,7 @@ _SECTIONS = {
     "crista": CristaParams,
     "dent": DentParams,
     "sulcus": SulcusParams,
+    "crease": CreaseParams,
     "maps": MapParams,
 }
 
@@ -323,6 +341,7 @@ class LeatherParams:
     crista: CristaParams = field(default_factory=CristaParams)
     dent: DentParams = field(default_factory=DentParams)
     sulcus: SulcusParams = field(default_factory=SulcusParams)
+    crease: CreaseParams = field(default_factory=CreaseParams)
     maps: MapParams = field(default_factory=MapParams)
 
     def __post_init__(self):

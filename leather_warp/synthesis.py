@@ -8,6 +8,9 @@
 * ``sulcus`` is the deepest of the bounded fading-cosine grooves (eq. 4) along every edge, with
   half-width ``w · (edge length after / before growth)``: squeezed edges get narrow sulci.
 
+A coarse crease network (``crease`` section) adds the sulci of a second, coarser grown mesh,
+deeper and wider, merged with the fine sulci by the same minimum.
+
 With ``crista.cells = "polygons"`` the cristae and sulci are those of the polygonal cells of
 :mod:`leather_warp.cells` (dents: :func:`sector_blob_count` blobs per polygon sector).
 
@@ -95,6 +98,7 @@ def synthesize_height(
     *,
     size: int | None = None,
     supersample: int = 1,
+    creases: tuple[Mesh, Mesh] | None = None,
     device: wp.context.Devicelike = None,
 ) -> np.ndarray:
     """Splat cristae, dents and sulci of the grown mesh into a float32 height map [a].
@@ -110,6 +114,9 @@ def synthesize_height(
         params: All parameters; ``maps.size`` unless ``size`` is given.
         size: Map width and height [pixels].
         supersample: Evaluate ``supersample²`` samples per pixel and box-average them.
+        creases: ``(initial, grown)`` coarse mesh of the crease network (``crease`` section), on
+            a domain of its own that is scaled onto this one; its sulci are splatted with depth
+            ``crease.depth`` and half-width ``crease.width · l_after/l_before`` coarse spacings.
         device: Warp device; default: Warp's current device.
 
     Returns:
@@ -153,6 +160,18 @@ def synthesize_height(
                       outputs=[outline])
             blobs = _place_blobs(x, tris, blob_count, params.seed, period)
 
+    crease = params.crease
+    if creases is not None and crease.depth > 0.0:
+        c_initial, c_grown = creases
+        stretch = grown.extent[0] / c_grown.extent[0]
+        with wp.ScopedDevice(device):
+            cx = wp.array(c_grown.points * np.float32(stretch), dtype=wp.vec2)
+            c_edges = wp.array(c_grown.edges, dtype=wp.vec2i)
+            c_widths = wp.array(sulcus_half_widths(c_initial, c_grown, crease.width) * np.float32(stretch), dtype=float)
+        c_norm = fading_cosine_norm(crease.frequency)
+    else:
+        creases = None
+
     threads = _threads(device)
     # rows of the result per band: a multiple of nothing in particular, bounded by memory
     band = max(1, min(-(-size // threads), _BAND_BYTES // (8 * fine * factor)))
@@ -175,6 +194,11 @@ def synthesize_height(
             if s.depth > 0.0:
                 wp.launch(splat.splat_grooves, edges.shape[0],
                           inputs=[x, edges, widths, s.depth, s.frequency, norm, scale, period, fine, r0 * factor],
+                          outputs=[groove])
+            if creases is not None:  # merged with the fine sulci by the same min: the deeper wins
+                wp.launch(splat.splat_grooves, c_edges.shape[0],
+                          inputs=[cx, c_edges, c_widths, crease.depth, crease.frequency, c_norm, scale, period, fine,
+                                  r0 * factor],
                           outputs=[groove])
             out = wp.empty((r1 - r0, size), dtype=float)
             wp.launch(splat.combine_layers, out.shape, inputs=[crista, groove, factor], outputs=[out])
