@@ -157,8 +157,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         if args.command == "presets":
-            for name, text in preset_descriptions().items():
-                print(f"{name:12s} {text}")
+            presets = preset_descriptions()
+            width = max(map(len, presets))
+            for name, text in presets.items():
+                print(f"{name:{width}s}  {text}")
             return 0
         if args.command == "render":
             return _render(args)

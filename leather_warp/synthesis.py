@@ -8,8 +8,9 @@
 * ``sulcus`` is the deepest of the bounded fading-cosine grooves (eq. 4) along every edge, with
   half-width ``w · (edge length after / before growth)``: squeezed edges get narrow sulci.
 
-A coarse crease network (``crease`` section) adds the sulci of a second, coarser grown mesh,
-deeper and wider, merged with the fine sulci by the same minimum.
+A coarse crease network (``crease`` section) adds the sulci of a second, coarser grown mesh
+(along the sides of its polygonal cells, :mod:`leather_warp.cells`), deeper and wider, merged
+with the fine sulci by the same minimum.
 
 With ``crista.cells = "polygons"`` the cristae and sulci are those of the polygonal cells of
 :mod:`leather_warp.cells` (dents: :func:`sector_blob_count` blobs per polygon sector).
@@ -80,6 +81,9 @@ def sector_blob_count(count: int) -> int:
     return 0 if count <= 0 else max(1, round(count / 3))
 
 
+CREASE_MERGE = 0.6
+"""The crease network is the polygon network of the coarse mesh, with this ``merge`` [1]."""
+
 _BAND_BYTES = 128 * 2**20
 """Largest splat band buffer [bytes]: bounds peak memory at any map size (8192² included)."""
 
@@ -116,7 +120,8 @@ def synthesize_height(
         supersample: Evaluate ``supersample²`` samples per pixel and box-average them.
         creases: ``(initial, grown)`` coarse mesh of the crease network (``crease`` section), on
             a domain of its own that is scaled onto this one; its sulci are splatted with depth
-            ``crease.depth`` and half-width ``crease.width · l_after/l_before`` coarse spacings.
+            ``crease.depth`` and half-width ``crease.width · l_after/l_before`` coarse spacings,
+            along the sides of its polygonal cells.
         device: Warp device; default: Warp's current device.
 
     Returns:
@@ -163,11 +168,13 @@ def synthesize_height(
     crease = params.crease
     if creases is not None and crease.depth > 0.0:
         c_initial, c_grown = creases
-        stretch = grown.extent[0] / c_grown.extent[0]
+        stretch = np.float32(grown.extent[0] / c_grown.extent[0])
+        # the coarse cells' polygons (leather_warp.cells), not its triangles: an organic network
+        net = polygon_cells(c_initial, c_grown, merge=CREASE_MERGE, sulcus_width=crease.width)
         with wp.ScopedDevice(device):
-            cx = wp.array(c_grown.points * np.float32(stretch), dtype=wp.vec2)
-            c_edges = wp.array(c_grown.edges, dtype=wp.vec2i)
-            c_widths = wp.array(sulcus_half_widths(c_initial, c_grown, crease.width) * np.float32(stretch), dtype=float)
+            cx = wp.array(net.groove_points * stretch, dtype=wp.vec2)
+            c_edges = wp.array(net.groove_edges, dtype=wp.vec2i)
+            c_widths = wp.array(net.groove_half_width * stretch, dtype=float)
         c_norm = fading_cosine_norm(crease.frequency)
     else:
         creases = None

@@ -6,7 +6,8 @@
 Each picture is the preset's shaded-relief preview: the whole tile scaled to 512² and a
 256² crop of its top-left corner shown at 2× (nearest neighbour, so pixels stay honest).
 For the ``default`` preset it also renders the dashboard overview (960×540) and close-up
-(540×540) in bump mode at 64 spp, as ``leather-warp render`` does.
+(540×540) in bump mode at 64 spp, as ``leather-warp render`` does; for the named leathers
+(every preset but the paper's) the close-up, for the README gallery.
 """
 
 from __future__ import annotations
@@ -37,7 +38,9 @@ def main(names: list[str]) -> None:
         sheet.paste(whole, (0, 0))
         sheet.paste(crop, (512 + 8, 0))
         sheet.save(HERE / f"{name}.png", optimize=True)
-        if name == "default":
+        cameras = ((("overview", (960, 540)), ("closeup", (540, 540))) if name == "default"
+                   else () if name.startswith("paper") else (("closeup", (540, 540)),))
+        if cameras:
             import tempfile
 
             from leather_warp import write_outputs
@@ -45,7 +48,7 @@ def main(names: list[str]) -> None:
 
             with tempfile.TemporaryDirectory() as tmp:
                 write_outputs(leather, tmp)
-                for camera, res in (("overview", (960, 540)), ("closeup", (540, 540))):
+                for camera, res in cameras:
                     img = tonemap(render(tmp, mode="bump", camera=camera, spp=64, size=res))
                     Image.fromarray(img).save(HERE / f"{name}_{camera}.png", optimize=True)
         g = leather.growth

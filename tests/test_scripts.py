@@ -23,3 +23,20 @@ def test_bench_quick_runs_and_writes_its_table(tmp_path):
                    "kernel compile", "leather-warp generate", "leather-warp render"):
         assert needle in cases
     assert all(r["median_s"] > 0 for r in rows)
+
+
+def test_compare_baseline_writes_its_labelled_sheet_and_table(tmp_path):
+    out = tmp_path / "cmp.png"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "compare_baseline.py"), "--size", "128", "--side",
+                           "16", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    rows = [line for line in proc.stdout.splitlines() if line.startswith("| ")]
+    assert len(rows) == 4 and "polygons" in rows[2] and "Worley" in rows[3]
+    paper_corners = float(rows[1].split("|")[2])
+    ours_corners = float(rows[2].split("|")[2])
+    assert paper_corners == 3.0 and 4.0 <= ours_corners <= 7.0
+    from PIL import Image
+
+    with Image.open(out) as im:
+        assert im.size == (3 * 128 + 16, 128)
+    assert not list(tmp_path.glob("*.tmp.png"))
