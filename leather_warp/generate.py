@@ -17,7 +17,7 @@ from .mesh import Mesh, build_mesh
 from .params import Border, LeatherParams, ParamError
 from .synthesis import synthesize_height
 
-__all__ = ["Leather", "generate", "crease_network", "write_outputs", "memory_estimate", "OUTPUT_FILES"]
+__all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "write_outputs", "memory_estimate", "OUTPUT_FILES"]
 
 OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml")
 """The files :func:`write_outputs` writes into an output folder."""
@@ -81,6 +81,21 @@ def check_memory(params: LeatherParams) -> None:
         )
 
 
+def initial_mesh(params: LeatherParams) -> Mesh:
+    """The jittered lattice of ``params.mesh``, from the seed's random stream."""
+    rng = np.random.default_rng(params.seed)
+    return build_mesh(params.mesh.side, jitter=params.mesh.jitter, border=params.mesh.border.value, rng=rng)
+
+
+def grow_mesh(params: LeatherParams, *, device: wp.context.Devicelike = None,
+              progress: bool | None = False) -> tuple[Mesh, GrowthResult]:
+    """``(initial mesh, growth)`` exactly as :func:`generate` grows them (grain included)."""
+    initial = initial_mesh(params)
+    grown = grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
+                 progress=progress)
+    return initial, grown
+
+
 def crease_network(params: LeatherParams, *, device: wp.context.Devicelike = None) -> tuple[Mesh, Mesh]:
     """The coarse mesh of the crease network, ``(initial, grown)``: ``mesh.side / crease.scale``
     cells across (at least 8), grown with the same growth and grain parameters from its own
@@ -120,15 +135,13 @@ def generate(
         ((64, 64), (64, 64, 3))
     """
     params = params if params is not None else LeatherParams()
-    rng = np.random.default_rng(params.seed)
-    initial = build_mesh(params.mesh.side, jitter=params.mesh.jitter, border=params.mesh.border.value, rng=rng)
     if growth is not None:
+        initial = initial_mesh(params)
         if growth.mesh.triangles.shape != initial.triangles.shape:
             raise ValueError("growth was computed for another mesh: its topology does not match params.mesh")
         grown = growth
     else:
-        grown = grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
-                     progress=progress)
+        initial, grown = grow_mesh(params, device=device, progress=progress)
     creases = None
     if params.crease.depth > 0.0:
         creases = crease_network(params, device=device)

@@ -4,6 +4,7 @@ import warp as wp
 
 wp.config.log_level = wp.LOG_ERROR
 
+from leather_warp.generate import grow_mesh  # noqa: E402
 from leather_warp.growth import grow  # noqa: E402
 from leather_warp.mesh import build_mesh  # noqa: E402
 from leather_warp.params import LeatherParams, load_preset  # noqa: E402
@@ -42,10 +43,7 @@ def preset_growth(device):
 
     def get(name):
         if name not in cache:
-            p = load_preset(name)
-            mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, border=p.mesh.border.value,
-                              rng=np.random.default_rng(p.seed))
-            cache[name] = (mesh, grow(mesh, p.growth, device=device, progress=False))
+            cache[name] = grow_mesh(load_preset(name), device=device)
         return cache[name]
 
     return get

@@ -102,7 +102,7 @@ def test_parse_assignment_reads_toml_values_and_bare_words():
 
 
 def test_unknown_preset_lists_the_known_ones():
-    with pytest.raises(ParamError, match="preset = 'suede' is not known: allowed default, paper-5.2"):
+    with pytest.raises(ParamError, match="preset = 'suede' is not known: allowed aged, dashboard-emboss, default, nappa, paper-5.2"):
         load_preset("suede")
 
 
