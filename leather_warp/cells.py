@@ -167,29 +167,44 @@ def polygon_cells(initial: Mesh, grown: Mesh, *, merge: float, sulcus_width: flo
         np.stack([np.bincount(group, offset[:, 0]), np.bincount(group, offset[:, 1])], axis=1) / counts[:, None])
     corner_pos = _wrap(corner_pos, period)
 
-    corner_lists, centers = [], []
-    for vtx in range(v_count):
-        if open_vertex[vtx]:
-            continue
-        ids = group[ring_tri[ring_offsets[vtx]:ring_offsets[vtx + 1]]]
-        keep = [ids[k] for k in range(len(ids)) if ids[k] != ids[k - 1]]
-        if len(keep) < 3:
-            continue
-        poly = pts[vtx] + min_image(corner_pos[keep] - pts[vtx], period)
-        nxt = np.roll(poly, -1, axis=0)
-        for c in (poly.mean(axis=0), pts[vtx]):  # the corners' mean, else the vertex itself
-            d0, d1 = poly - c, nxt - c
-            if np.all(d0[:, 0] * d1[:, 1] - d0[:, 1] * d1[:, 0] > 1e-9):
-                corner_lists.append(poly)
-                centers.append(c)
-                break
+    # each cell's corners: its ring's groups, consecutive repeats dropped (all vectorised)
+    n_ring = np.diff(ring_offsets)
+    owner = np.repeat(np.arange(v_count), n_ring)
+    ring_group = group[ring_tri]
+    pos = np.arange(len(ring_tri)) - ring_offsets[:-1][owner]
+    keep = ring_group != ring_group[ring_offsets[:-1][owner] + (pos - 1) % n_ring[owner]]
+    count = np.bincount(owner[keep], minlength=v_count)
+    valid = (count >= 3) & ~open_vertex
 
-    sizes = np.array([len(p) for p in corner_lists], dtype=np.int64)
-    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int32)
-    corner = np.concatenate(corner_lists) if corner_lists else np.zeros((0, 2))
-    prev = np.concatenate([np.roll(p, 1, axis=0) for p in corner_lists]) if corner_lists else corner
-    nxt = np.concatenate([np.roll(p, -1, axis=0) for p in corner_lists]) if corner_lists else corner
-    center = np.repeat(np.array(centers).reshape(-1, 2), sizes, axis=0)
+    def cells_of(valid):
+        sel = keep & valid[owner]
+        vtx, grp = owner[sel], ring_group[sel]
+        sizes = count[valid]
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        cell = np.repeat(np.arange(len(sizes)), sizes)
+        k = np.arange(len(vtx)) - offsets[:-1][cell]
+        prev = offsets[:-1][cell] + (k - 1) % sizes[cell]
+        nxt = offsets[:-1][cell] + (k + 1) % sizes[cell]
+        poly = pts[vtx] + min_image(corner_pos[grp] - pts[vtx], period)
+        return vtx, sizes, offsets, cell, prev, nxt, poly
+
+    def star(poly, nxt, center):
+        d0, d1 = poly - center, poly[nxt] - center
+        return d0[:, 0] * d1[:, 1] - d0[:, 1] * d1[:, 0] > 1e-9
+
+    vtx, sizes, offsets, cell, prev, nxt, poly = cells_of(valid)
+    mean = np.stack([np.bincount(cell, poly[:, 0]), np.bincount(cell, poly[:, 1])], axis=1) / sizes[:, None]
+    ok_mean = np.bincount(cell, ~star(poly, nxt, mean[cell]), minlength=len(sizes)) == 0
+    ok_vertex = np.bincount(cell, ~star(poly, nxt, pts[vtx]), minlength=len(sizes)) == 0
+    # the corners' mean where the cell is star-shaped about it, else the vertex itself, else no cell
+    cell_vertex = vtx[offsets[:-1]]
+    valid[cell_vertex[~(ok_mean | ok_vertex)]] = False
+    centre_of_vertex = np.zeros((v_count, 2))
+    centre_of_vertex[cell_vertex] = np.where(ok_mean[:, None], mean, pts[cell_vertex])
+    vtx, sizes, offsets, cell, prev, nxt, poly = cells_of(valid)
+    corner = poly
+    center = centre_of_vertex[vtx]
+    prev_pt, next_pt = poly[prev], poly[nxt]
 
     # sulci along dual edges between different corners, widths from the mesh edge they cross
     g1, g2 = group[t1], group[t2]
@@ -207,7 +222,7 @@ def polygon_cells(initial: Mesh, grown: Mesh, *, merge: float, sulcus_width: flo
 
     f32 = lambda arr: np.ascontiguousarray(arr, dtype=np.float32)  # noqa: E731
     return PolygonCells(
-        corner=f32(corner), m0=f32(0.5 * (prev + corner)), m1=f32(0.5 * (corner + nxt)), center=f32(center),
-        sector_cell=np.repeat(np.arange(len(sizes)), sizes).astype(np.int32), cell_offsets=offsets,
+        corner=f32(corner), m0=f32(0.5 * (prev_pt + corner)), m1=f32(0.5 * (corner + next_pt)),
+        center=f32(center), sector_cell=cell.astype(np.int32), cell_offsets=offsets.astype(np.int32),
         groove_points=f32(corner_pos), groove_edges=pairs.astype(np.int32), groove_half_width=f32(widest),
     )
