@@ -247,8 +247,8 @@ class CristaParams(_Validated):
     """Crista height β above the base level (paper 0.03) [a]."""
     exponent: float = _spec(5.0, 1.0, 50.0)
     """Profile exponent n of β(1 − r^n): larger gives flatter tops and steeper sides (paper 5, 7) [1]."""
-    cells: Cells = _spec(Cells.TRIANGLES, choices=list(Cells))
-    """'triangles' (the paper's cells) or 'polygons' (the cell around each vertex, see leather_warp.cells)."""
+    cells: Cells = _spec(Cells.POLYGONS, choices=list(Cells))
+    """'polygons' (the cell around each vertex, see leather_warp.cells) or 'triangles' (the paper's cells)."""
     merge: float = _spec(0.6, 0.0, 0.95)
     """With cells = 'polygons': sides shorter than merge × the median side collapse into one corner [1]."""
 

@@ -134,7 +134,7 @@ def main() -> int:
 
     # --- synthesis: Warp vs NumPy at the same size -----------------------------------------------
     size_ref = 128 if quick else 512
-    sp = p.replace({"maps.size": size_ref})
+    sp = p.replace({"maps.size": size_ref, "crista.cells": "triangles"})  # the reference draws triangles
     full = grow(mesh, g, device=device, progress=False) if not quick else mid
     blobs = blob_centres(full.mesh, sp, device=device).astype(np.float64)
     ref_kw = dict(size=size_ref, alpha=sp.crista.alpha, crista_height=sp.crista.height, exponent=sp.crista.exponent,
@@ -172,7 +172,11 @@ def main() -> int:
     for size in ([64, 128] if quick else [512, 1024, 2048, 4096, 8192]):
         t = timed(lambda: synthesize_height(init48, grown48.mesh, base, size=size, device=device),
                   1 if size >= 4096 else repeat)
-        row(f"synthesis {size}², default preset", *t)
+        row(f"synthesis {size}², default preset (polygons)", *t)
+        if size in (2048, 128):  # the paper's triangles at the same size, side by side
+            tri = base.replace({"crista.cells": "triangles"})
+            t3 = timed(lambda: synthesize_height(init48, grown48.mesh, tri, size=size, device=device), repeat)
+            row(f"synthesis {size}², triangles (paper mode)", *t3, note=f"polygons take {t[0] / t3[0]:.2f}×")
 
     # --- compile time, whole command, render: in fresh processes ------------------------------
     def sub(cmd, env=None):

@@ -74,7 +74,7 @@ def test_sector_kernel_rasterises_a_square_cell(device):
 
 def test_polygon_map_tiles_and_repeats_bit_for_bit(small_growth, small_params, device):
     mesh, g = small_growth
-    p = small_params.replace({"crista.cells": "polygons"})
+    p = small_params.replace({"crista.cells": "polygons"})  # the default, said for the reader
     h = synthesize_height(mesh, g.mesh, p, size=256, device=device)
     again = synthesize_height(mesh, g.mesh, p, size=256, device=device)
     assert np.array_equal(h, again)
@@ -82,6 +82,6 @@ def test_polygon_map_tiles_and_repeats_bit_for_bit(small_growth, small_params, d
         steps = np.abs(np.diff(h, axis=axis)).mean(axis=1 - axis)
         seam = np.abs(np.take(h, 0, axis=axis) - np.take(h, -1, axis=axis)).mean()
         assert seam <= np.percentile(steps, 99)
-    tri = synthesize_height(mesh, g.mesh, small_params, size=256, device=device)
+    tri = synthesize_height(mesh, g.mesh, small_params.replace({"crista.cells": "triangles"}), size=256, device=device)
     assert not np.allclose(h, tri)  # the mode changes the map
     assert h.max() <= p.crista.height + 1e-6 and h.min() >= -p.sulcus.depth - 1e-6

@@ -22,7 +22,8 @@ def test_warp_synthesis_matches_the_numpy_reference(preset, seed, device):
     paper-5.3b, whose range is only 0.02 a), mean 4–7e-6 of it. The reference samples each outline
     arc at 512 points and works in float64; the kernel tabulates the arc per corner sector and
     refines per pixel with a Newton step in float32."""
-    p = load_preset(preset).replace({"mesh.side": SIDE, "seed": seed, "maps.size": 256})
+    # the reference draws the paper's triangles; polygon sectors are tested in test_cells.py
+    p = load_preset(preset).replace({"mesh.side": SIDE, "seed": seed, "maps.size": 256, "crista.cells": "triangles"})
     mesh = build_mesh(SIDE, jitter=p.mesh.jitter, rng=np.random.default_rng(seed))
     g = grow(mesh, p.growth, device=device, progress=False)
     warp_h = synthesize_height(mesh, g.mesh, p, size=256, device=device)
