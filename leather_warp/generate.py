@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -169,13 +170,17 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     out.mkdir(parents=True, exist_ok=True)
     p = leather.params
     paths = {name: out / name for name in OUTPUT_FILES}
-    io.write_exr(paths["height.exr"], leather.height)
-    io.write_height_png(paths["height.png"], leather.height)
-    io.write_png(paths["normal.png"], encode_normals(leather.normal, p.maps.normal_bits))
-    io.write_png(paths["cavity.png"], np.rint(cavity_map(leather.height) * 255.0).astype(np.uint8))
-    io.write_png(
-        paths["preview.png"],
-        shaded_relief(leather.height, extent=leather.initial_mesh.extent[0], device=device),
-    )
-    io.write_text(paths["params.toml"], p.to_toml())
+    extent = leather.initial_mesh.extent[0]
+    jobs = [
+        lambda: io.write_exr(paths["height.exr"], leather.height),
+        lambda: io.write_height_png(paths["height.png"], leather.height),
+        lambda: io.write_png(paths["normal.png"], encode_normals(leather.normal, p.maps.normal_bits)),
+        lambda: io.write_png(paths["cavity.png"], np.rint(cavity_map(leather.height) * 255.0).astype(np.uint8)),
+        lambda: io.write_png(paths["preview.png"], shaded_relief(leather.height, extent=extent, device=device)),
+        lambda: io.write_text(paths["params.toml"], p.to_toml()),
+    ]
+    # compression releases the GIL: the files are encoded side by side (each still atomic)
+    with ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1))) as pool:
+        for job in [pool.submit(j) for j in jobs]:
+            job.result()
     return paths
