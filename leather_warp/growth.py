@@ -3,10 +3,11 @@
 
 Every step sums, per vertex, the spring forces (``k x``), the growth force ``G`` of each of its
 cells below the area cap, and the area barrier (which resists compression below ``area_floor``
-and passive stretching above the cap). Each edge and each triangle corner writes its
-contribution to a slot of its vertex, and a gather kernel sums the slots: no atomics, and the
-sums come out in the same order however the work is split. On the CPU each pass
-is split across up to four threads (Warp runs one CPU launch on one thread). On CUDA the
+and passive stretching above the cap). Each triangle computes all of these for its corners
+(with half of each of its shared edges' springs) and writes each corner's force to a slot of
+that vertex; a gather kernel sums the slots: no atomics, and the sums come out in the same
+order however the work is split. On the CPU each pass is split across up to four threads (Warp
+runs one CPU launch on one thread). On CUDA the
 ``check_interval`` steps between two steady-state checks are captured once as a graph.
 
 Two ways to steady state (``growth.settle``):
