@@ -16,7 +16,8 @@ import numpy as np
 
 from .mesh import Mesh, min_image
 
-__all__ = ["reference_height", "reference_forces", "reference_growth_step", "hermite_outline"]
+__all__ = ["reference_height", "reference_polygon_height", "reference_forces", "reference_growth_step",
+           "hermite_outline", "polygon_outline"]
 
 
 def hermite_outline(a, b, c, alpha: float, samples: int = 512) -> np.ndarray:
@@ -59,10 +60,104 @@ def _bbox_pixels(lo, hi, size, scale, periodic):
 
 
 def _in_triangle(q, a, b, c):
-    def side(p0, p1):
-        return (p1[0] - p0[0]) * (q[:, 1] - p0[1]) - (p1[1] - p0[1]) * (q[:, 0] - p0[0])
+    """``(q, rows, cols)`` of the samples of ``q = (points, rows, cols)`` inside triangle abc."""
+    pts, rr, cc = q
 
-    return (side(a, b) >= 0) & (side(b, c) >= 0) & (side(c, a) >= 0)
+    def side(p0, p1):
+        return (p1[0] - p0[0]) * (pts[:, 1] - p0[1]) - (p1[1] - p0[1]) * (pts[:, 0] - p0[0])
+
+    inside = (side(a, b) >= 0) & (side(b, c) >= 0) & (side(c, a) >= 0)
+    return pts[inside], rr[inside], cc[inside]
+
+
+def _crista_cell(crista, outline, cen, corners, blobs, *, size, scale, periodic, crista_height, exponent,
+                 blob_radius, blob_depth):
+    """Splat one cell: ``r`` = distance from ``cen`` over the outline's radius along the same ray
+    (interpolated in angle), height ``β(1 − r^n)`` minus the blobby pits of ``blobs``.
+    Returns (outline is star-shaped about ``cen``, the bounding-box samples)."""
+    rel = outline - cen
+    theta = np.arctan2(rel[:, 1], rel[:, 0])
+    rho = np.hypot(rel[:, 0], rel[:, 1])
+    order = np.argsort(theta)
+    star = bool(np.all(np.diff(np.unwrap(np.append(theta, theta[0]))) > 0))
+    q, rr, cc = _bbox_pixels(corners.min(axis=0), corners.max(axis=0), size, scale, periodic)
+    u = q - cen
+    dist = np.hypot(u[:, 0], u[:, 1])
+    radius = np.interp(np.arctan2(u[:, 1], u[:, 0]), theta[order], rho[order], period=2 * np.pi)
+    r = dist / radius
+    inside = r < 1.0
+    h = crista_height * (1.0 - r[inside] ** exponent)
+    if blobs is not None and len(blobs) and blob_depth > 0:
+        dq = q[inside][:, None, :] - blobs[None, :, :]
+        field = np.exp(-(dq**2).sum(-1) / blob_radius**2).sum(-1)
+        pit = np.where(field > np.exp(-1.0), blob_depth * np.sqrt(np.maximum(1.0 + np.log(field), 0.0)), 0.0)
+        h = np.maximum(h - pit, 0.0)
+    crista[rr[inside], cc[inside]] = h
+    return star, (q, rr, cc)
+
+
+def _grooves(points, pairs, half_width, depth, frequency, *, period, size, scale):
+    """The deepest fading-cosine groove (eq. 4) of the segments ``pairs`` of ``points``."""
+    groove = np.zeros((size, size))
+    periodic = period[0] > 0
+    for (i, j), w in zip(pairs, half_width):
+        a = points[i]
+        d = min_image(points[j] - a, period)
+        q, rr, cc = _bbox_pixels(np.minimum(a, a + d) - w, np.maximum(a, a + d) + w, size, scale, periodic)
+        s = np.clip(((q - a) @ d) / max(d @ d, 1e-12), 0.0, 1.0)
+        dist = np.linalg.norm(q - (a + s[:, None] * d), axis=1)
+        near = dist < w
+        np.minimum.at(groove, (rr[near], cc[near]), _fading_cosine(dist[near] / w, depth, frequency))
+    return groove
+
+
+def polygon_outline(corners: np.ndarray, alpha: float, samples: int = 512) -> np.ndarray:
+    """The rounded outline of a polygon (corners counter-clockwise): at each corner P the Hermite
+    arc from the midpoint of the edge before it to the midpoint of the edge after it, tangents
+    ``α(P − M0)`` and ``α(M1 − P)``, as :func:`hermite_outline` does for three corners."""
+    s = np.linspace(0.0, 1.0, samples, endpoint=False)[:, None]
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    prev, nxt = np.roll(corners, 1, axis=0), np.roll(corners, -1, axis=0)
+    pts = []
+    for corner, pv, nx in zip(corners, prev, nxt):
+        m0, m1 = 0.5 * (pv + corner), 0.5 * (corner + nx)
+        pts.append(h00 * m0 + h10 * alpha * (corner - m0) + h01 * m1 + h11 * alpha * (m1 - corner))
+    return np.concatenate(pts)
+
+
+def reference_polygon_height(
+    cells,
+    *,
+    size: int,
+    extent: float,
+    period: tuple[float, float],
+    alpha: float,
+    crista_height: float,
+    exponent: float,
+    blobs: np.ndarray,
+    blob_radius: float,
+    blob_depth: float,
+    sulcus_depth: float,
+    sulcus_frequency: int,
+) -> np.ndarray:
+    """Height map of polygonal cells (:class:`leather_warp.cells.PolygonCells`): each cell's
+    rounded polygon outline (:func:`polygon_outline`) and profile as eq. (3), minus the pits of
+    its blobs (``blobs``: ``(sectors, count, 2)``, all of a cell's sectors' blobs count), plus the
+    fading-cosine grooves along ``groove_edges`` [mesh units]."""
+    scale = size / extent
+    periodic = period[0] > 0
+    crista = np.zeros((size, size))
+    off = cells.cell_offsets
+    profile = dict(crista_height=crista_height, exponent=exponent, blob_radius=blob_radius, blob_depth=blob_depth)
+    for g in range(len(off) - 1):
+        corners = cells.corner[off[g]:off[g + 1]].astype(np.float64)
+        cen = cells.center[off[g]].astype(np.float64)
+        cell_blobs = blobs[off[g]:off[g + 1]].reshape(-1, 2).astype(np.float64) if blobs.size else None
+        _crista_cell(crista, polygon_outline(corners, alpha), cen, corners, cell_blobs, size=size, scale=scale,
+                     periodic=periodic, **profile)
+    groove = _grooves(cells.groove_points.astype(np.float64), cells.groove_edges, cells.groove_half_width,
+                      sulcus_depth, sulcus_frequency, period=period, size=size, scale=scale)
+    return (crista + groove).astype(np.float32)
 
 
 def reference_height(
@@ -95,46 +190,23 @@ def reference_height(
     crista = np.zeros((size, size))
     ambiguous = np.zeros((size, size), dtype=bool)
     count = blobs.shape[1] if blobs.ndim == 3 else 0
+    profile = dict(crista_height=crista_height, exponent=exponent, blob_radius=blob_radius, blob_depth=blob_depth)
     for t, (ia, ib, ic) in enumerate(grown.triangles):
         a = p[ia]
         b = a + min_image(p[ib] - a, period)
         c3 = a + min_image(p[ic] - a, period)
-        cen = (a + b + c3) / 3.0
-        outline = hermite_outline(a, b, c3, alpha) - cen
-        theta = np.arctan2(outline[:, 1], outline[:, 0])
-        rho = np.hypot(outline[:, 0], outline[:, 1])
-        order = np.argsort(theta)
-        star = bool(np.all(np.diff(np.unwrap(np.append(theta, theta[0]))) > 0))
-        q, rr, cc = _bbox_pixels(np.minimum(np.minimum(a, b), c3), np.maximum(np.maximum(a, b), c3),
-                                 size, scale, periodic)
-        u = q - cen
-        dist = np.hypot(u[:, 0], u[:, 1])
-        radius = np.interp(np.arctan2(u[:, 1], u[:, 0]), theta[order], rho[order], period=2 * np.pi)
-        r = dist / radius
-        inside = r < 1.0
-        h = crista_height * (1.0 - r[inside] ** exponent)
-        if count and blob_depth > 0:
-            dq = q[inside][:, None, :] - blobs[t][None, :, :]
-            field = np.exp(-(dq**2).sum(-1) / blob_radius**2).sum(-1)
-            pit = np.where(field > np.exp(-1.0), blob_depth * np.sqrt(np.maximum(1.0 + np.log(field), 0.0)), 0.0)
-            h = np.maximum(h - pit, 0.0)
-        crista[rr[inside], cc[inside]] = h
+        corners = np.stack([a, b, c3])
+        star, q = _crista_cell(crista, hermite_outline(a, b, c3, alpha), corners.mean(axis=0), corners,
+                               blobs[t] if count else None, size=size, scale=scale, periodic=periodic, **profile)
         if not star:
             tri = _in_triangle(q, a, b, c3)
-            ambiguous[rr[tri], cc[tri]] = True
+            ambiguous[tri[1], tri[2]] = True
 
-    groove = np.zeros((size, size))
     before = np.linalg.norm(min_image(initial.points[initial.edges[:, 1]] - initial.points[initial.edges[:, 0]],
                                       period), axis=1)
-    for e, (i, j) in enumerate(grown.edges):
-        a = p[i]
-        d = min_image(p[j] - a, period)
-        w = sulcus_width * np.linalg.norm(d) / before[e]
-        q, rr, cc = _bbox_pixels(np.minimum(a, a + d) - w, np.maximum(a, a + d) + w, size, scale, periodic)
-        s = np.clip(((q - a) @ d) / max(d @ d, 1e-12), 0.0, 1.0)
-        dist = np.linalg.norm(q - (a + s[:, None] * d), axis=1)
-        near = dist < w
-        np.minimum.at(groove, (rr[near], cc[near]), _fading_cosine(dist[near] / w, sulcus_depth, sulcus_frequency))
+    after = np.linalg.norm(min_image(p[grown.edges[:, 1]] - p[grown.edges[:, 0]], period), axis=1)
+    groove = _grooves(p, grown.edges, sulcus_width * after / before, sulcus_depth, sulcus_frequency, period=period,
+                      size=size, scale=scale)
     height = (crista + groove).astype(np.float32)
     return (height, ambiguous) if return_ambiguous else height
 

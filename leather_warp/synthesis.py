@@ -34,7 +34,7 @@ from .mesh import Mesh, edge_lengths
 from .params import Cells, LeatherParams
 
 __all__ = ["synthesize_height", "sulcus_half_widths", "fading_cosine_norm", "blob_centres", "BLOB_SHRINK",
-           "sector_blob_count"]
+           "sector_blob_count", "sector_blob_centres"]
 
 BLOB_SHRINK = 0.8
 """Blob centres are drawn in the triangle, then pulled this far towards the centroid [1]."""
@@ -83,6 +83,24 @@ def sector_blob_count(count: int) -> int:
 
 CREASE_MERGE = 0.6
 """The crease network is the polygon network of the coarse mesh, with this ``merge`` [1]."""
+
+def _place_sector_blobs(sectors: list, count: int, seed: int) -> wp.array:
+    n = sectors[0].shape[0]
+    blobs = wp.zeros(max(1, n * count), dtype=wp.vec2)
+    if count:
+        wp.launch(splat.place_sector_blobs, n, inputs=[*sectors, count, BLOB_SHRINK, seed & 0x7FFFFFFF], outputs=[blobs])
+    return blobs
+
+
+def sector_blob_centres(cells, params: LeatherParams, *, device: wp.context.Devicelike = None) -> np.ndarray:
+    """The dent blob centres of polygonal cells that ``synthesize_height`` uses, ``(S, count, 2)``
+    [a], ``count = sector_blob_count(dent.count)``."""
+    count = sector_blob_count(params.dent.count)
+    with wp.ScopedDevice(device):
+        sectors = [wp.array(a, dtype=wp.vec2) for a in (cells.corner, cells.m0, cells.m1, cells.center)]
+        n = sectors[0].shape[0]
+        return _place_sector_blobs(sectors, count, params.seed).numpy()[: n * count].reshape(n, count, 2)
+
 
 _BAND_BYTES = 128 * 2**20
 """Largest splat band buffer [bytes]: bounds peak memory at any map size (8192² included)."""
@@ -151,10 +169,7 @@ def synthesize_height(
             outline = wp.empty((n_sectors, splat.OUTLINE_SAMPLES), dtype=float)
             wp.launch(splat.tabulate_sector_outlines, n_sectors, inputs=[*sectors, c.alpha], outputs=[outline])
             blob_count = sector_blob_count(blob_count)
-            blobs = wp.zeros(max(1, n_sectors * blob_count), dtype=wp.vec2)
-            if blob_count:
-                wp.launch(splat.place_sector_blobs, n_sectors,
-                          inputs=[*sectors, blob_count, BLOB_SHRINK, params.seed & 0x7FFFFFFF], outputs=[blobs])
+            blobs = _place_sector_blobs(sectors, blob_count, params.seed)
         else:
             x = wp.array(grown.points, dtype=wp.vec2)
             tris = wp.array(grown.triangles, dtype=wp.vec3i)

@@ -39,6 +39,33 @@ def test_warp_synthesis_matches_the_numpy_reference(preset, seed, device):
     assert diff.mean() <= 1e-5 * span
 
 
+@pytest.mark.parametrize("preset, seed", [("default", 0), ("default", 3), ("pebble", 1)])
+def test_warp_polygon_synthesis_matches_the_numpy_reference(preset, seed, device):
+    """The default mode's polygonal cells (sector kernels) against the NumPy reference, which
+    rounds each whole polygon outline at 512 points per corner and interpolates it in angle."""
+    from leather_warp.cells import polygon_cells
+    from leather_warp.reference import reference_polygon_height
+    from leather_warp.synthesis import sector_blob_centres
+
+    p = load_preset(preset).replace({"mesh.side": SIDE, "seed": seed, "maps.size": 256})
+    assert p.crista.cells.value == "polygons"
+    mesh = build_mesh(SIDE, jitter=p.mesh.jitter, rng=np.random.default_rng(seed))
+    g = grow(mesh, p.growth, device=device, progress=False)
+    warp_h = synthesize_height(mesh, g.mesh, p, size=256, device=device)
+    cells = polygon_cells(mesh, g.mesh, merge=p.crista.merge, sulcus_width=p.sulcus.width)
+    ref_h = reference_polygon_height(
+        cells, size=256, extent=g.mesh.extent[0], period=g.mesh.period, alpha=p.crista.alpha,
+        crista_height=p.crista.height, exponent=p.crista.exponent,
+        blobs=sector_blob_centres(cells, p, device=device), blob_radius=p.dent.radius, blob_depth=p.dent.depth,
+        sulcus_depth=p.sulcus.depth, sulcus_frequency=p.sulcus.frequency,
+    )
+    span = float(ref_h.max() - ref_h.min())
+    diff = np.abs(warp_h - ref_h)
+    print(f"\n{preset} seed {seed}: max |Δ| {diff.max() / span:.2e}, mean {diff.mean() / span:.2e} of the range")
+    assert diff.max() <= 5e-3 * span
+    assert diff.mean() <= 1e-5 * span
+
+
 def _partly_grown(device, side, seed, steps):
     """A state where springs, growth, cap and barrier all act, with small random velocities."""
     p = load_preset("default").growth
