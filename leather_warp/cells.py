@@ -82,11 +82,9 @@ def _edge_triangles(mesh: Mesh) -> np.ndarray:
     idx = order[np.searchsorted(edge_key[order], key)]
     owner = np.tile(np.arange(mesh.triangle_count), 3)
     result = np.full((mesh.edge_count, 2), -1, dtype=np.int64)
-    first = np.ones(len(idx), dtype=bool)
     o = np.argsort(idx, kind="stable")
-    same = np.zeros(len(idx), dtype=bool)
-    same[o[1:]] = idx[o[1:]] == idx[o[:-1]]
-    first[o] = ~same[o]
+    first = np.ones(len(idx), dtype=bool)  # the first of an edge's (up to two) triangle sides
+    first[o[1:]] = idx[o[1:]] != idx[o[:-1]]
     result[idx[first], 0] = owner[first]
     result[idx[~first], 1] = owner[~first]
     return result

@@ -26,13 +26,7 @@ def hermite_outline(a, b, c, alpha: float, samples: int = 512) -> np.ndarray:
     At corner A the arc runs from the midpoint of CA to the midpoint of AB with tangents
     ``α(A − M_ca)`` and ``α(M_ab − A)``; likewise at B and C. Returns ``(3·samples, 2)``.
     """
-    s = np.linspace(0.0, 1.0, samples, endpoint=False)[:, None]
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-    pts = []
-    for corner, prev, nxt in ((a, c, b), (b, a, c), (c, b, a)):
-        m0, m1 = 0.5 * (prev + corner), 0.5 * (corner + nxt)
-        pts.append(h00 * m0 + h10 * alpha * (corner - m0) + h01 * m1 + h11 * alpha * (m1 - corner))
-    return np.concatenate(pts)
+    return polygon_outline(np.stack([a, b, c]), alpha, samples)
 
 
 def _fading_cosine(d: np.ndarray, depth: float, n: int) -> np.ndarray:

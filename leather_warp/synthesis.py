@@ -152,7 +152,6 @@ def synthesize_height(
     c, d, s = params.crista, params.dent, params.sulcus
     period = wp.vec2(*grown.period)
     device = wp.get_device(device)
-    half = sulcus_half_widths(initial, grown, s.width) if params.crista.cells == Cells.TRIANGLES else None
     blob_count = d.count if d.depth > 0.0 and d.radius > 0.0 else 0
     norm = fading_cosine_norm(s.frequency)
     polygons = c.cells == Cells.POLYGONS
@@ -174,7 +173,7 @@ def synthesize_height(
             x = wp.array(grown.points, dtype=wp.vec2)
             tris = wp.array(grown.triangles, dtype=wp.vec3i)
             edges = wp.array(grown.edges, dtype=wp.vec2i)
-            widths = wp.array(half, dtype=float)
+            widths = wp.array(sulcus_half_widths(initial, grown, s.width), dtype=float)
             outline = wp.empty((grown.triangle_count, 3 * splat.OUTLINE_SAMPLES), dtype=float)
             wp.launch(splat.tabulate_outlines, (grown.triangle_count, 3), inputs=[x, tris, c.alpha, period],
                       outputs=[outline])

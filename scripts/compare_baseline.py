@@ -91,7 +91,7 @@ def main() -> int:
 
     wp.config.log_level = wp.LOG_ERROR
     base = load_preset("default").replace({"mesh.side": args.side, "maps.size": args.size, "seed": args.seed})
-    paper = generate(base)  # triangles, as the paper
+    paper = generate(base.replace({"crista.cells": "triangles"}))  # the paper's cells
     ours_p = base.replace({"crista.cells": "polygons", "crease.depth": 0.08, "crease.scale": 4.0})
     ours = generate(ours_p, growth=paper.growth)
     n_cells = ours.initial_mesh.vertex_count  # one polygonal cell per vertex

@@ -144,7 +144,7 @@ def test_slot_forces_equal_the_reference_forces(device):
     assert np.abs(f - f_ref).max() < 1e-6 * max(1.0, np.abs(f_ref).max()) + 1e-6
     need = 2.0 * k_ref / 3.2  # the undamped stability bound gather_forces applies
     assert np.allclose(w, np.where(need > 1.0, 1.0 / need, 1.0), rtol=1e-5)
-    assert (w < 1.0).any() or k_ref.max() < 1.6  # the state exercises the bound, or says why not
+    assert (w < 1.0).any()  # the state exercises the bound
 
 
 def test_gather_step_matches_the_stable_reference_step(device):

@@ -32,9 +32,9 @@ def test_compare_baseline_writes_its_labelled_sheet_and_table(tmp_path):
     assert proc.returncode == 0, proc.stderr
     rows = [line for line in proc.stdout.splitlines() if line.startswith("| ")]
     assert len(rows) == 4 and "polygons" in rows[2] and "Worley" in rows[3]
-    paper_corners = float(rows[1].split("|")[2])
     ours_corners = float(rows[2].split("|")[2])
-    assert paper_corners == 3.0 and 4.0 <= ours_corners <= 7.0
+    worley_corners = float(rows[3].split("|")[2])
+    assert 4.0 <= ours_corners <= 7.0 and 4.0 <= worley_corners <= 8.0  # counted from the cells
     from PIL import Image
 
     with Image.open(out) as im:

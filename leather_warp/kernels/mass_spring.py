@@ -124,6 +124,16 @@ def triangle_edges_and_ratio(
     return ab, ac, triangle_signed_area(ab, ac) / rest_area[t]
 
 
+@wp.func
+def _spring(d: wp.vec2, rest: float, k: float):
+    """Force of a linear spring of rest length ``rest`` on the end it points away from [M·L/step²]."""
+    length = wp.length(d)
+    fs = wp.vec2(0.0, 0.0)
+    if length > 1.0e-12:
+        fs = k * (length - rest) / length * d
+    return fs
+
+
 @wp.kernel
 def eval_springs(
     x: wp.array(dtype=wp.vec2),
@@ -148,12 +158,9 @@ def eval_springs(
     e = wp.tid()
     i = edges[e][0]
     j = edges[e][1]
-    d = periodic_delta(x[j] - x[i], period)
-    length = wp.length(d)
-    if length > 1.0e-12:
-        fs = stiffness * (length - rest_length[e]) / length * d
-        wp.atomic_add(f, i, fs)
-        wp.atomic_sub(f, j, fs)
+    fs = _spring(periodic_delta(x[j] - x[i], period), rest_length[e], stiffness)
+    wp.atomic_add(f, i, fs)
+    wp.atomic_sub(f, j, fs)
 
 
 @wp.kernel
@@ -315,12 +322,9 @@ def stable_inverse_mass(inv_mass: float, stiffness: float, damping: float, dt: f
 
 
 @wp.func
-def _spring(d: wp.vec2, rest: float, k: float):
-    length = wp.length(d)
-    fs = wp.vec2(0.0, 0.0)
-    if length > 1.0e-12:
-        fs = k * (length - rest) / length * d
-    return fs
+def _anisotropic(g: wp.vec2, r: wp.vec2):
+    """``(I + [[g0, g1], [g1, −g0]]) r``: the growth direction's stretch of ``r``."""
+    return r + wp.vec2(g[0] * r[0] + g[1] * r[1], g[1] * r[0] - g[0] * r[1])
 
 
 @wp.kernel
@@ -376,12 +380,9 @@ def triangle_forces_to_slots(
         slot_stiffness: Diagonal stiffness per slot [M/step²] (output).
     """
     t = wp.tid()
-    pa = x[triangles[t][0]]
-    ab = periodic_delta(x[triangles[t][1]] - pa, period)
-    ac = periodic_delta(x[triangles[t][2]] - pa, period)
+    ab, ac, ratio = triangle_edges_and_ratio(x, triangles, rest_area, t, period)
     bc = ac - ab
     a0 = rest_area[t]
-    ratio = triangle_signed_area(ab, ac) / a0
     c = (ab + ac) / 3.0
     r = wp.max(ramp, 1.0e-6)
     s = wp.clamp((cap - ratio) / r, 0.0, 1.0)
@@ -397,9 +398,9 @@ def triangle_forces_to_slots(
     rel_b = ab - c
     rel_c = ac - c
     g = growth_axis[t]
-    push_a = rel_a + wp.vec2(g[0] * rel_a[0] + g[1] * rel_a[1], g[1] * rel_a[0] - g[0] * rel_a[1])
-    push_b = rel_b + wp.vec2(g[0] * rel_b[0] + g[1] * rel_b[1], g[1] * rel_b[0] - g[0] * rel_b[1])
-    push_c = rel_c + wp.vec2(g[0] * rel_c[0] + g[1] * rel_c[1], g[1] * rel_c[0] - g[0] * rel_c[1])
+    push_a = _anisotropic(g, rel_a)
+    push_b = _anisotropic(g, rel_b)
+    push_c = _anisotropic(g, rel_c)
     opp_a = -bc  # b - c
     opp_b = ac
     opp_c = -ab

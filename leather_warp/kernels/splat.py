@@ -33,6 +33,8 @@ __all__ = [
     "blobby_pit_depth",
     "fading_cosine",
     "place_blobs",
+    "pixel_box",
+    "carved_crista",
     "OUTLINE_SAMPLES",
     "sector_lambda",
     "tabulate_outlines",
@@ -338,6 +340,39 @@ def outline_radius(
 
 
 @wp.func
+def pixel_box(lo: wp.vec2, hi: wp.vec2, scale: float, size: int):
+    """Columns and rows ``(col0, col1, row0, row1)`` whose pixel centres can fall in the box
+    ``[lo, hi]`` [L] (unwrapped; rows count down from v = 1: ``row = size − 0.5 − y·scale``)."""
+    col0 = int(wp.floor(lo[0] * scale - 0.5))
+    col1 = int(wp.ceil(hi[0] * scale - 0.5))
+    row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
+    row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
+    return col0, col1, row0, row1
+
+
+@wp.func
+def carved_crista(
+    q: wp.vec2, r: float, height: float, exponent: float, blobs: wp.array(dtype=wp.vec2), first: int, last: int,
+    blob_radius: float, blob_depth: float,
+):
+    """Crista height at sample ``q`` with relative radius ``r`` (:func:`crista_profile`) minus the
+    pit of the blobs ``blobs[first … last − 1]`` (:func:`blobby_pit_depth`; blobs further than
+    3ρ are skipped, their Gaussian is below 1.3e-4), never below 0 [L]."""
+    h = crista_profile(r, height, exponent)
+    if last > first and blob_depth > 0.0:
+        inv_r2 = 1.0 / wp.max(blob_radius * blob_radius, 1.0e-12)
+        cut2 = 9.0 * blob_radius * blob_radius
+        field = float(0.0)
+        for j in range(first, last):
+            dq = q - blobs[j]
+            d2 = wp.dot(dq, dq)
+            if d2 < cut2:
+                field += wp.exp(-d2 * inv_r2)
+        h = wp.max(h - blobby_pit_depth(field, blob_depth), 0.0)
+    return h
+
+
+@wp.func
 def triangle_row_span(a: wp.vec2, b: wp.vec2, c: wp.vec2, y: float):
     """(x_min, x_max) where the horizontal line at ``y`` crosses triangle abc; x_min > x_max if not."""
     lo = float(1.0e30)
@@ -422,13 +457,7 @@ def splat_rounded_triangles(
 
     lo = wp.min(wp.min(a, b), c3)
     hi = wp.max(wp.max(a, b), c3)
-    col0 = int(wp.floor(lo[0] * scale - 0.5))
-    col1 = int(wp.ceil(hi[0] * scale - 0.5))
-    # y = (size - row - 0.5)/scale  →  row = size - 0.5 - y·scale
-    row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
-    row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
-    inv_r2 = 1.0 / wp.max(blob_radius * blob_radius, 1.0e-12)
-    cut2 = 9.0 * blob_radius * blob_radius
+    col0, col1, row0, row1 = pixel_box(lo, hi, scale, size)
 
     for row in range(row0, row1 + 1):
         rr = wrap_index(row, size, periodic)
@@ -462,16 +491,8 @@ def splat_rounded_triangles(
             r = dist / wp.max(radius, 1.0e-12)
             if r >= 1.0:
                 continue
-            h = crista_profile(r, height, exponent)
-            if blob_count > 0 and blob_depth > 0.0:
-                field = float(0.0)
-                for j in range(blob_count):
-                    dq = q - blobs[t * blob_count + j]
-                    d2 = wp.dot(dq, dq)
-                    if d2 < cut2:
-                        field += wp.exp(-d2 * inv_r2)
-                h = wp.max(h - blobby_pit_depth(field, blob_depth), 0.0)
-            out[rr - row_begin, cc] = h
+            out[rr - row_begin, cc] = carved_crista(q, r, height, exponent, blobs, t * blob_count,
+                                                    (t + 1) * blob_count, blob_radius, blob_depth)
 
 
 @wp.kernel
@@ -593,12 +614,7 @@ def splat_rounded_sectors(
     b = m1[k]
     lo = wp.min(wp.min(a, b), wp.min(c, p))
     hi = wp.max(wp.max(a, b), wp.max(c, p))
-    col0 = int(wp.floor(lo[0] * scale - 0.5))
-    col1 = int(wp.ceil(hi[0] * scale - 0.5))
-    row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
-    row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
-    inv_r2 = 1.0 / wp.max(blob_radius * blob_radius, 1.0e-12)
-    cut2 = 9.0 * blob_radius * blob_radius
+    col0, col1, row0, row1 = pixel_box(lo, hi, scale, size)
     g = sector_cell[k]
     first = cell_offsets[g] * blob_count
     last = cell_offsets[g + 1] * blob_count
@@ -634,16 +650,8 @@ def splat_rounded_sectors(
             r = dist / wp.max(radius, 1.0e-12)
             if r >= 1.0:
                 continue
-            h = crista_profile(r, height, exponent)
-            if blob_count > 0 and blob_depth > 0.0:
-                field = float(0.0)
-                for j in range(first, last):
-                    dq = q - blobs[j]
-                    d2 = wp.dot(dq, dq)
-                    if d2 < cut2:
-                        field += wp.exp(-d2 * inv_r2)
-                h = wp.max(h - blobby_pit_depth(field, blob_depth), 0.0)
-            out[rr - row_begin, cc] = h
+            out[rr - row_begin, cc] = carved_crista(q, r, height, exponent, blobs, first, last, blob_radius,
+                                                    blob_depth)
 
 
 @wp.kernel
@@ -692,8 +700,7 @@ def splat_grooves(
     q_end = p + d
     lo = wp.min(p, q_end) - wp.vec2(w, w)
     hi = wp.max(p, q_end) + wp.vec2(w, w)
-    row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
-    row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
+    col0, col1, row0, row1 = pixel_box(lo, hi, scale, size)
     dd = wp.max(wp.dot(d, d), 1.0e-12)
     for row in range(row0, row1 + 1):
         rr = wrap_index(row, size, periodic)
