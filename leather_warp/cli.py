@@ -34,7 +34,10 @@ def _build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--config", default=None, help="TOML file of parameters, e.g. an earlier out/params.toml")
     gen.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                      help="override one parameter, e.g. --set crista.alpha=1.3 (repeatable)")
-    gen.add_argument("--size", type=int, default=None, help="map size in pixels (maps.size)")
+    gen.add_argument("--size", default=None, metavar="N|WxH",
+                     help="map size in pixels (maps.size): the width N (height from the domain's aspect) or WxH")
+    gen.add_argument("--side", default=None, metavar="N|WxH",
+                     help="domain size in lattice spacings (mesh.side): N for a square or WxH, e.g. 720x300")
     gen.add_argument("--seed", type=int, default=None, help="random seed")
     gen.add_argument("--out", default="out", help="output folder (default: ./out)")
     gen.add_argument("--device", default=None, help="Warp device: cpu (default) or cuda:0")
@@ -86,8 +89,9 @@ def _generate(args) -> int:
     overrides = dict(parse_assignment(s) for s in args.sets)
     if args.quick:
         overrides = {**QUICK, **overrides}
-    if args.size is not None:
-        overrides["maps.size"] = args.size
+    for option, key in ((args.side, "mesh.side"), (args.size, "maps.size")):
+        if option is not None:  # read like --set: 256 is a number, 720x300 a pair
+            overrides[key] = parse_assignment(f"{key}={option}")[1]
     if args.seed is not None:
         overrides["seed"] = args.seed
     preset = args.preset if args.preset is not None else (None if args.config else "default")

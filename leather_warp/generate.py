@@ -15,10 +15,11 @@ from .grain import growth_axis
 from .growth import GrowthResult, grow
 from .maps import cavity_map, encode_normals, normal_map, shaded_relief
 from .mesh import Mesh, build_mesh
-from .params import Border, LeatherParams, ParamError
+from .params import Border, LeatherParams, ParamError, format_pair, map_shape
 from .synthesis import synthesize_height
 
-__all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "write_outputs", "memory_estimate", "OUTPUT_FILES"]
+__all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "coarse_side", "write_outputs",
+           "memory_estimate", "check_memory", "OUTPUT_FILES"]
 
 OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml")
 """The files :func:`write_outputs` writes into an output folder."""
@@ -35,9 +36,9 @@ class Leather:
     params: LeatherParams
     """The parameters that made it."""
     height: np.ndarray
-    """``(size, size)`` float32 heights [a], row 0 at the top (v = 1)."""
+    """``(H, W)`` float32 heights [a] (:func:`leather_warp.params.map_shape`), row 0 at the top (v = 1)."""
     normal: np.ndarray
-    """``(size, size, 3)`` float32 unit tangent-space normals (see :mod:`leather_warp.maps`)."""
+    """``(H, W, 3)`` float32 unit tangent-space normals (see :mod:`leather_warp.maps`)."""
     initial_mesh: Mesh
     """The jittered lattice before growth."""
     growth: GrowthResult
@@ -51,10 +52,11 @@ class Leather:
 
 def memory_estimate(params: LeatherParams) -> int:
     """Approximate peak host memory of :func:`generate` [bytes]."""
-    size = params.maps.size
-    fine = size * params.maps.supersample
-    mesh_bytes = 400 * params.mesh.side**2
-    return _BYTES_PER_PIXEL * size * size + 8 * fine * fine + mesh_bytes
+    rows, cols = map_shape(params)
+    factor = params.maps.supersample
+    cells_u, cells_v = params.mesh.cells_uv
+    mesh_bytes = 400 * cells_u * cells_v
+    return _BYTES_PER_PIXEL * rows * cols + 8 * (rows * factor) * (cols * factor) + mesh_bytes
 
 
 def _available_memory() -> int | None:
@@ -76,8 +78,10 @@ def check_memory(params: LeatherParams) -> None:
     need = memory_estimate(params)
     have = _available_memory()
     if have is not None and need > have:
+        rows, cols = map_shape(params)
+        shape = "" if isinstance(params.maps.size, tuple) or rows == cols else f" ({cols}x{rows} pixels)"
         raise ParamError(
-            f"maps.size = {params.maps.size} needs about {need / 2**30:.1f} GiB but "
+            f"maps.size = {format_pair(params.maps.size)}{shape} needs about {need / 2**30:.1f} GiB but "
             f"{have / 2**30:.1f} GiB are available: choose a smaller size"
         )
 
@@ -97,11 +101,25 @@ def grow_mesh(params: LeatherParams, *, device: wp.context.Devicelike = None,
     return initial, grown
 
 
+def coarse_side(cells_uv: tuple[int, int], scale: float) -> int | tuple[int, int]:
+    """The crease network's mesh side for a fine domain ``cells_uv`` (see :func:`crease_network`)."""
+    cu, cv = cells_uv
+    if cu == cv:
+        return max(8, round(cu / scale))
+    short, long_ = min(cu, cv), max(cu, cv)
+    n_short = max(8, round(short / scale))
+    n_long = max(n_short, round(n_short * long_ / short))
+    return (n_long, n_short) if cu > cv else (n_short, n_long)
+
+
 def crease_network(params: LeatherParams, *, device: wp.context.Devicelike = None) -> tuple[Mesh, Mesh]:
     """The coarse mesh of the crease network, ``(initial, grown)``: ``mesh.side / crease.scale``
     cells across (at least 8), grown with the same growth and grain parameters from its own
-    random stream of the seed."""
-    side = max(8, round(params.mesh.side / params.crease.scale))
+    random stream of the seed. On a rectangle the shorter axis gets ``max(8, round(short /
+    crease.scale))`` cells and the longer one the same aspect, ``round(that · long / short)``,
+    so the coarse domain has the fine one's aspect to within one coarse cell (synthesis scales
+    it onto the fine domain per axis)."""
+    side = coarse_side(params.mesh.cells_uv, params.crease.scale)
     rng = np.random.default_rng([params.seed, 1])
     initial = build_mesh(side, jitter=params.mesh.jitter, border=params.mesh.border.value, rng=rng)
     grown = grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
@@ -150,7 +168,7 @@ def generate(
                                device=device)
     normal = normal_map(
         height,
-        extent=initial.extent[0],
+        extent=initial.extent,
         strength=params.maps.normal_strength,
         convention=params.maps.normal_convention,
         periodic=params.mesh.border is Border.PERIODIC,
@@ -170,7 +188,7 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     out.mkdir(parents=True, exist_ok=True)
     p = leather.params
     paths = {name: out / name for name in OUTPUT_FILES}
-    extent = leather.initial_mesh.extent[0]
+    extent = leather.initial_mesh.extent
     jobs = [
         lambda: io.write_exr(paths["height.exr"], leather.height),
         lambda: io.write_height_png(paths["height.png"], leather.height),

@@ -19,7 +19,7 @@ __all__ = ["normal_map", "encode_normals", "shaded_relief"]
 def normal_map(
     height: np.ndarray,
     *,
-    extent: float,
+    extent: float | tuple[float, float],
     strength: float = 1.0,
     convention: NormalConvention | str = NormalConvention.OPENGL,
     periodic: bool = True,
@@ -32,7 +32,9 @@ def normal_map(
 
     Args:
         height: ``(H, W)`` height map, row 0 at the top.
-        extent: Width of the map in the units of the heights.
+        extent: ``(width, height)`` of the map in the units of the heights, so that each axis
+            has its own texel size (``width / W``, ``height / H``); one number is the width,
+            with square texels.
         strength: Slope multiplier ``s``.
         convention: ``"opengl"`` (+Y up) or ``"directx"`` (Y flipped).
         periodic: Wrap the differences across the borders (tileable maps); else one-sided there.
@@ -44,7 +46,7 @@ def normal_map(
     convention = NormalConvention(convention)
     h = np.ascontiguousarray(height, dtype=np.float32)
     rows, cols = h.shape
-    texel = extent / cols
+    texel_u, texel_v = _texels(extent, rows, cols)
     flip = -1.0 if convention is NormalConvention.DIRECTX else 1.0
     with wp.ScopedDevice(device):
         hw = wp.array(h, dtype=float)
@@ -52,10 +54,20 @@ def normal_map(
         wp.launch(
             fields.normals_from_height,
             (rows, cols),
-            inputs=[hw, float(strength) / (2.0 * texel), flip, int(periodic)],
+            inputs=[hw, wp.vec2(float(strength) / (2.0 * texel_u), float(strength) / (2.0 * texel_v)), flip,
+                    int(periodic)],
             outputs=[out],
         )
         return out.numpy().reshape(rows, cols, 3)
+
+
+def _texels(extent, rows: int, cols: int) -> tuple[float, float]:
+    """Texel size ``(along u, along v)`` of a ``rows × cols`` map covering ``extent``."""
+    if isinstance(extent, (tuple, list, np.ndarray)):
+        width, height = (float(e) for e in extent)
+        return width / cols, height / rows
+    texel = float(extent) / cols
+    return texel, texel
 
 
 def encode_normals(normals: np.ndarray, bits: int = 8) -> np.ndarray:
@@ -68,7 +80,7 @@ def encode_normals(normals: np.ndarray, bits: int = 8) -> np.ndarray:
 def shaded_relief(
     height: np.ndarray,
     *,
-    extent: float,
+    extent: float | tuple[float, float],
     exaggeration: float = 2.0,
     azimuth: float = 315.0,
     elevation: float = 45.0,
@@ -78,6 +90,7 @@ def shaded_relief(
 
     Lambertian shading of the normals of ``exaggeration × height`` under a directional light at
     ``azimuth`` degrees (clockwise from up) and ``elevation`` degrees, with a little ambient.
+    ``extent`` as in :func:`normal_map`.
 
     Returns:
         ``(H, W)`` uint8 image.

@@ -1,18 +1,22 @@
 """The initial mesh: a jittered, near-equilateral triangle lattice (paper section 4.1).
 
 Lengths are in units of the lattice spacing ``a``: the horizontal distance between two
-neighbouring vertices of a row. The domain is the square ``[0, L)²`` with ``L = side · a``.
+neighbouring vertices of a row. The domain is the rectangle ``[0, W) × [0, H)`` with
+``W = cells_u · a`` and ``H = cells_v · a``; ``side`` is one number for a square
+(``cells_u = cells_v = side``) or the pair ``(cells_u, cells_v)``.
 
-Rows: a square domain holds ``side`` vertices per row, and ``rows`` rows where ``rows`` is the
-even integer nearest ``side · 2/√3`` (even, so that the alternately offset rows close up across
-the periodic border). The row spacing is then ``L / rows``, which differs from the equilateral
-``√3/2 · a`` by at most one row in ``rows``: a vertical stretch or squash of at most
-``0.87 / side`` (1.8 % at side 48, 0.6 % at 140), and most sides do far better (140: 0.2 %).
+Rows: the domain holds ``cells_u`` vertices per row, and ``rows`` rows where ``rows`` is the
+even integer nearest ``cells_v · 2/√3`` (even, so that the alternately offset rows close up
+across the periodic border). The row spacing is then ``H / rows``, which differs from the
+equilateral ``√3/2 · a`` by at most one row in ``rows``: a vertical stretch or squash of at most
+``0.87 / cells_v`` (1.8 % at 48, 0.6 % at 140), and most sizes do far better (140: 0.2 %).
 The diagonal edges change length by half that, so ``a`` equals the mean initial edge length
-to within about 1 %; the package uses ``a`` as its unit of length.
+to within about 1 %; the package uses ``a`` as its unit of length. A rectangle's cells have
+the shape of a square domain's of side ``cells_v``.
 
-Borders: ``periodic`` wraps both axes (a torus, so the texture tiles); ``free`` and ``clamped``
-build the lattice on the closed square with boundary vertices, either moving freely or held.
+Borders: ``periodic`` wraps both axes (a torus, so the texture tiles in both directions);
+``free`` and ``clamped`` build the lattice on the closed rectangle with boundary vertices,
+either moving freely or held.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Mesh", "build_mesh", "lattice_rows", "min_image", "triangle_areas", "edge_lengths"]
+__all__ = ["Mesh", "build_mesh", "domain_cells", "lattice_rows", "min_image", "triangle_areas", "edge_lengths"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -66,8 +70,18 @@ class Mesh:
 
 
 def lattice_rows(side: int) -> int:
-    """Even row count that keeps a ``side``-wide lattice on a square near-equilateral."""
+    """Even row count that keeps the cells near-equilateral on a domain ``side`` spacings tall
+    (``cells_v`` of a rectangle; for a square its side)."""
     return max(2, 2 * int(round(side / np.sqrt(3.0))))
+
+
+def domain_cells(side: int | tuple[int, int] | list[int]) -> tuple[int, int]:
+    """``(cells_u, cells_v)`` of a ``side``: one number for a square, or a pair."""
+    if isinstance(side, (tuple, list, np.ndarray)):
+        if len(side) != 2:
+            raise ValueError(f"side = {side!r} is not one number or two")
+        return int(side[0]), int(side[1])
+    return int(side), int(side)
 
 
 def min_image(d: np.ndarray, period: tuple[float, float]) -> np.ndarray:
@@ -96,7 +110,7 @@ def edge_lengths(points: np.ndarray, edges: np.ndarray, period: tuple[float, flo
 
 
 def build_mesh(
-    side: int,
+    side: int | tuple[int, int],
     *,
     jitter: float = 0.1,
     border: str = "periodic",
@@ -105,35 +119,43 @@ def build_mesh(
     """Build the jittered initial lattice.
 
     Args:
-        side: Vertices per row (the paper's "mesh side", 140 in its figures).
+        side: Vertices per row of a square domain (the paper's "mesh side", 140 in its
+            figures), or ``(cells_u, cells_v)``: ``cells_u`` vertices per row on a domain
+            ``cells_u`` wide and ``cells_v`` tall [lattice spacings].
         jitter: Half-width of the uniform per-axis vertex noise [lattice spacings]
             (paper: 0.1). Must stay below 0.25 so no triangle starts inverted.
         border: ``"periodic"``, ``"free"`` or ``"clamped"``.
         rng: Seed or generator for the jitter.
 
     Returns:
-        The mesh, its vertices in ``[0, L)²`` (periodic) or ``[0, L]²`` (free, clamped).
+        The mesh, its vertices in ``[0, W) × [0, H)`` (periodic) or ``[0, W] × [0, H]`` (free,
+        clamped); ``extent`` and (periodic) ``period`` are ``(W, H) = (cells_u, cells_v)``.
 
     Example:
         >>> m = build_mesh(8, jitter=0.0)
         >>> m.vertex_count, m.triangle_count, m.edge_count
         (80, 160, 240)
+        >>> r = build_mesh((12, 8), jitter=0.0)
+        >>> r.vertex_count, r.extent
+        (120, (12.0, 8.0))
     """
     rng = np.random.default_rng(rng)
-    if side < 4:
-        raise ValueError(f"side = {side} is too small: allowed side >= 4")
+    cells_u, cells_v = domain_cells(side)
+    if min(cells_u, cells_v) < 4:
+        raise ValueError(f"side = {side} is too small: allowed side >= 4 per axis")
     if border not in ("periodic", "free", "clamped"):
         raise ValueError(f"border = {border!r} is not one of 'periodic', 'free', 'clamped'")
     periodic = border == "periodic"
-    rows = lattice_rows(side)
-    length = float(side)
-    dy = length / rows
+    rows = lattice_rows(cells_v)
+    width = float(cells_u)
+    height = float(cells_v)
+    dy = height / rows
     if periodic:
-        points, triangles = _periodic_lattice(side, rows, dy)
+        points, triangles = _periodic_lattice(cells_u, rows, dy)
     else:
-        points, triangles = _bounded_lattice(side, rows, dy)
+        points, triangles = _bounded_lattice(cells_u, rows, dy)
 
-    period = (length, length) if periodic else (0.0, 0.0)
+    period = (width, height) if periodic else (0.0, 0.0)
     # Orient every triangle counter-clockwise.
     area = triangle_areas(points, triangles, period)
     flip = area < 0
@@ -145,7 +167,7 @@ def build_mesh(
     if not periodic:
         on_border = (
             (points[:, 0] <= 1e-9)
-            | (points[:, 0] >= length - 1e-9)
+            | (points[:, 0] >= width - 1e-9)
             | (points[:, 1] <= 1e-9)
             | (points[:, 1] >= rows * dy - 1e-9)
         )
@@ -154,23 +176,24 @@ def build_mesh(
 
     noise = rng.uniform(-jitter, jitter, size=points.shape)
     if not periodic:
-        noise[on_border] = 0.0  # keep the border straight so the square stays covered
+        noise[on_border] = 0.0  # keep the border straight so the domain stays covered
     points = points + noise
     if periodic:
-        points = np.mod(points, length)
+        points = np.mod(points, np.array([width, height]))
 
     return Mesh(
         points=points.astype(np.float32),
         triangles=triangles,
         edges=edges,
         period=period,
-        extent=(length, length),
+        extent=(width, height),
         fixed=on_border if border == "clamped" else np.zeros(len(points), dtype=bool),
     )
 
 
 def _periodic_lattice(side: int, rows: int, dy: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and triangles of the lattice on the torus (odd rows shifted by half a spacing)."""
+    """Vertices and triangles of the lattice on the torus (odd rows shifted by half a spacing):
+    ``side`` vertices per row, ``rows`` rows ``dy`` apart."""
     j, i = np.meshgrid(np.arange(rows), np.arange(side), indexing="ij")
     points = np.stack([(i + 0.5 * (j % 2)).ravel(), (j * dy).ravel()], axis=1).astype(np.float64)
 
@@ -190,9 +213,9 @@ def _periodic_lattice(side: int, rows: int, dy: float) -> tuple[np.ndarray, np.n
 
 
 def _bounded_lattice(side: int, rows: int, dy: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and triangles of the lattice on the closed square.
+    """Vertices and triangles of the lattice on the closed rectangle ``side`` wide, ``rows·dy`` tall.
 
-    Shifted rows get an extra vertex on each side border so the square is covered exactly;
+    Shifted rows get an extra vertex on each side border so the rectangle is covered exactly;
     each strip between two rows is zipped by always advancing the row whose next vertex
     lies further left.
     """

@@ -2,7 +2,9 @@
 
 Units. Lengths are in *lattice spacings* ``a``, the spacing of the initial mesh (equal to the
 mean initial edge length within 0.3 %, see :mod:`leather_warp.mesh`); heights use the same unit,
-so a height map is a true-to-scale relief of a square ``side·a`` wide. Time is counted in
+so a height map is a true-to-scale relief of a domain ``cells_u·a`` wide and ``cells_v·a`` tall
+(``mesh.side``: one number for a square, two for a rectangle; :func:`map_shape` gives the maps'
+pixel shape). Time is counted in
 integration steps [step], mass in vertex masses [M].
 
 Resolution order: preset → config file → ``--set`` flags (:func:`resolve`). Every field is
@@ -22,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -50,6 +53,10 @@ __all__ = [
     "load_preset",
     "load_config",
     "resolve",
+    "map_shape",
+    "map_dims",
+    "parse_pair",
+    "format_pair",
 ]
 
 
@@ -97,15 +104,70 @@ class NormalConvention(str, enum.Enum):
     """-Y (green = down), as DirectX engines and Unreal expect."""
 
 
-def _spec(default, lo=None, hi=None, *, lo_open=False, hi_open=False, choices=None):
+def _spec(default, lo=None, hi=None, *, lo_open=False, hi_open=False, choices=None, pair=None):
+    """A field's default and what is allowed; ``pair`` (an example such as ``"720x300"``) marks a
+    field that takes one number or two (:func:`parse_pair`)."""
     return field(
         default=default,
-        metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "choices": choices},
+        metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "choices": choices, "pair": pair},
     )
+
+
+def format_pair(value: int | tuple[int, int]) -> str:
+    """``48`` → ``"48"``, ``(720, 300)`` → ``"720x300"`` (the command-line form)."""
+    if isinstance(value, tuple):
+        return f"{value[0]}x{value[1]}"
+    return str(value)
+
+
+def parse_pair(value: Any, where: str, lo: int, hi: int, example: str, *,
+               collapse: bool = False) -> int | tuple[int, int]:
+    """One integer, or two: an int, a ``[W, H]`` list/tuple, or a string ``"N"``/``"WxH"``.
+
+    Returns an int for one number (and, with ``collapse``, for two equal numbers), else
+    ``(W, H)``; each number must lie in ``lo … hi``. Anything else raises a one-line
+    :class:`ParamError` naming ``where``, the value and what is allowed.
+    """
+    name = where.rpartition(".")[2]
+    w_ex, _, h_ex = example.partition("x")
+    allowed = f"allowed {lo} <= {name} <= {hi} per axis, as N or WxH, e.g. {example} (TOML [{w_ex}, {h_ex}])"
+    shown = value
+    if isinstance(value, str):
+        parts = value.strip().lower().split("x")
+        if len(parts) > 2 or not all(re.fullmatch(r"\s*[+-]?\d+\s*", part) for part in parts):
+            raise ParamError(f"{where} = {value!r} is not of the form N or WxH: {allowed}")
+        value = [int(part) for part in parts]
+        if len(value) == 1:
+            value = value[0]
+    if isinstance(value, (list, tuple)):
+        if len(value) not in (1, 2):
+            raise ParamError(f"{where} = {shown!r} is not one number or two: {allowed}")
+        items = []
+        for item in value:
+            if isinstance(item, float) and item.is_integer():
+                item = int(item)
+            if isinstance(item, bool) or not isinstance(item, int):
+                raise ParamError(f"{where} = {shown!r} is not an integer pair: {allowed}")
+            items.append(item)
+        numbers = items
+    else:
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParamError(f"{where} = {shown!r} is not an integer: {allowed}")
+        numbers = [value]
+    if any(not lo <= n <= hi for n in numbers):
+        raise ParamError(f"{where} = {shown!r} is out of range: {allowed}")
+    if len(numbers) == 1 or (collapse and numbers[0] == numbers[1]):
+        return numbers[0]
+    return (numbers[0], numbers[1])
 
 
 def _allowed(f: dataclasses.Field) -> str:
     m = f.metadata
+    if m.get("pair"):
+        w_ex, _, h_ex = m["pair"].partition("x")
+        return f"{m['lo']} <= {f.name} <= {m['hi']} per axis, as N or WxH, e.g. {m['pair']} (TOML [{w_ex}, {h_ex}])"
     if m.get("choices"):
         return "one of " + ", ".join(repr(c.value if isinstance(c, enum.Enum) else c) for c in m["choices"])
     lo, hi = m.get("lo"), m.get("hi")
@@ -131,6 +193,12 @@ class _Validated:
             value = getattr(self, name)
             where = f"{self._section}.{name}" if self._section else name
             default = f.default
+            if f.metadata.get("pair"):
+                # a square domain is one number however it is written; a map size stays as given
+                value = parse_pair(value, where, f.metadata["lo"], f.metadata["hi"], f.metadata["pair"],
+                                   collapse=self._section == "mesh")
+                object.__setattr__(self, name, value)
+                continue
             if isinstance(default, enum.Enum):
                 enum_type = type(default)
                 if isinstance(value, enum_type):
@@ -178,12 +246,19 @@ class MeshParams(_Validated):
     """The initial jittered lattice (paper 4.1)."""
 
     _section = "mesh"
-    side: int = _spec(48, 8, 1024)
-    """Vertices per lattice row, the paper's mesh side (140) [1]; the square is side·a wide."""
+    side: int | tuple[int, int] = _spec(48, 8, 1024, pair="720x300")
+    """Domain size in lattice spacings [1]: one number for a square (the paper's mesh side, 140:
+    vertices per lattice row), or two, ``[cells_u, cells_v]`` (TOML) / ``720x300`` (``--set``),
+    for a rectangle ``cells_u·a`` wide and ``cells_v·a`` tall; 8 to 1024 per axis."""
     jitter: float = _spec(0.1, 0.0, 0.24)
     """Half-width of the uniform per-axis vertex noise (paper 0.1) [a]."""
     border: Border = _spec(Border.PERIODIC, choices=list(Border))
     """Domain border: periodic (tiles), free or clamped."""
+
+    @property
+    def cells_uv(self) -> tuple[int, int]:
+        """``(cells_u, cells_v)``: the domain's width and height in lattice spacings."""
+        return self.side if isinstance(self.side, tuple) else (self.side, self.side)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -300,8 +375,10 @@ class MapParams(_Validated):
     """The output maps."""
 
     _section = "maps"
-    size: int = _spec(1024, 16, 65536)
-    """Width and height of the square maps [pixels]."""
+    size: int | tuple[int, int] = _spec(1024, 16, 65536, pair="8192x3413")
+    """Map size [pixels]: one number, the width (on a square domain also the height; on a
+    rectangle the height follows the domain's aspect), or two, ``[W, H]`` (TOML) / ``WxH``
+    (``--size``), whose aspect must match the domain's within one pixel; see :func:`map_shape`."""
     normal_strength: float = _spec(1.0, 0.0, 100.0)
     """Multiplier on the height slopes before the normal map is built [1]."""
     normal_convention: NormalConvention = _spec(NormalConvention.OPENGL, choices=list(NormalConvention))
@@ -350,17 +427,25 @@ class LeatherParams:
         for name, cls in _SECTIONS.items():
             if not isinstance(getattr(self, name), cls):
                 raise ParamError(f"{name} = {getattr(self, name)!r} is not a {cls.__name__}")
+        map_shape(self)  # the map size must fit the domain's aspect
+
+    @property
+    def map_shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of the output maps, see :func:`map_shape`."""
+        return map_shape(self)
 
     # -- conversion -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (enums as strings), the shape of the TOML file."""
+        def plain(v):
+            if isinstance(v, enum.Enum):
+                return v.value
+            return list(v) if isinstance(v, tuple) else v
+
         out: dict[str, Any] = {"seed": self.seed}
         for name in _SECTIONS:
             sec = getattr(self, name)
-            out[name] = {
-                f.name: (getattr(sec, f.name).value if isinstance(getattr(sec, f.name), enum.Enum) else getattr(sec, f.name))
-                for f in dataclasses.fields(sec)
-            }
+            out[name] = {f.name: plain(getattr(sec, f.name)) for f in dataclasses.fields(sec)}
         return out
 
     @classmethod
@@ -403,8 +488,48 @@ class LeatherParams:
         return LeatherParams.from_dict(nested, base=self)
 
     def to_toml(self) -> str:
-        """The fully resolved parameters as TOML; :func:`load_config` reads it back exactly."""
-        return tomli_w.dumps(self.to_dict())
+        """The fully resolved parameters as TOML; :func:`load_config` reads it back exactly.
+
+        Two-number sizes are written on one line, ``side = [720, 300]``; one number stays a plain int."""
+        return re.sub(r"= \[\n +(-?\d+),\n +(-?\d+),\n\]", r"= [\1, \2]", tomli_w.dumps(self.to_dict()))
+
+
+def _round_div(n: int, num: int, den: int) -> int:
+    """``n · num / den`` rounded to the nearest integer, halves up (exact integer arithmetic)."""
+    return (2 * n * num + den) // (2 * den)
+
+
+def map_dims(size: int | tuple[int, int], domain: tuple[int, int], *, where: str = "maps.size",
+             lo: int = 16) -> tuple[int, int]:
+    """``(rows, cols)`` of a map of ``size`` over a domain of ``domain = (cells_u, cells_v)``.
+
+    One number is the width; the height follows the domain's aspect,
+    ``round(width · cells_v / cells_u)`` (so a square domain gives a square map). ``(W, H)`` is
+    taken as it is if its aspect matches the domain's within one pixel of rounding on either axis
+    (``|H − W·cells_v/cells_u| < 1`` or ``|W − H·cells_u/cells_v| < 1``), else refused. Each side
+    must be at least ``lo`` pixels. Raises :class:`ParamError` (one line) otherwise.
+    """
+    cu, cv = (int(d) for d in domain)
+    dom = f"the {cu}x{cv}-cell domain" if cu != cv else f"the square {cu}-cell domain"
+    if isinstance(size, tuple):
+        w, h = size
+        if abs(h * cu - w * cv) >= cu and abs(w * cv - h * cu) >= cv:
+            want = _round_div(w, cv, cu)
+            raise ParamError(
+                f"{where} = {w}x{h} does not match the aspect of {dom} (mesh.side = {format_pair(cu if cu == cv else (cu, cv))}): "
+                f"allowed {w}x{want}, or one number for the width")
+    else:
+        w, h = int(size), _round_div(int(size), cv, cu)
+    if h < lo or w < lo:
+        raise ParamError(f"{where} = {format_pair(size)} gives a {w}x{h}-pixel map on {dom}: "
+                         f"allowed at least {lo} pixels per axis")
+    return h, w
+
+
+def map_shape(params: "LeatherParams") -> tuple[int, int]:
+    """``(rows, cols)`` = ``(H, W)`` of the maps of ``params`` [pixels]: ``maps.size`` over the
+    domain of ``mesh.side`` (see :func:`map_dims`). Row 0 is the top of the map (v = 1)."""
+    return map_dims(params.maps.size, params.mesh.cells_uv)
 
 
 def describe_fields() -> list[tuple[str, Any, str]]:
@@ -462,12 +587,23 @@ def load_config(path: str | Path, *, base: LeatherParams | None = None) -> Leath
     return LeatherParams.from_dict(_read_toml_text(text, f"config {path}"), base=base)
 
 
+def _pair_fields() -> set[str]:
+    """Dotted names of the fields that take one number or two (``mesh.side``, ``maps.size``)."""
+    return {f"{name}.{f.name}" for name, cls in _SECTIONS.items() for f in dataclasses.fields(cls)
+            if f.metadata.get("pair")}
+
+
 def parse_assignment(text: str) -> tuple[str, Any]:
-    """``"crista.alpha=1.3"`` → ``("crista.alpha", 1.3)``; the value is read as a TOML value."""
+    """``"crista.alpha=1.3"`` → ``("crista.alpha", 1.3)``; the value is read as a TOML value.
+
+    ``mesh.side`` and ``maps.size`` also take ``WxH`` (``"mesh.side=720x300"``), kept as text
+    for the field to check."""
     key, sep, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
     if not sep or not key:
         raise ParamError(f"--set {text!r} is not of the form section.name=value")
+    if key in _pair_fields() and re.fullmatch(r"[+-]?\d+\s*[xX].*", raw):
+        return key, raw  # WxH, checked by the field; TOML would read 0x300 as a hex number
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:

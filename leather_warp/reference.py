@@ -6,8 +6,10 @@ by densely sampling the Hermite arcs and interpolating their polar radius, inste
 kernels' per-pixel Newton solve. Only the blob centres are taken as an input (they come from
 Warp's random stream), so that both implementations carve the same pits.
 
-Same conventions as :mod:`leather_warp.kernels.splat`: pixel ``(row, col)`` samples
-``((col + 0.5)/scale, (size − row − 0.5)/scale)``, lengths and heights in the mesh's unit.
+Same conventions as :mod:`leather_warp.kernels.splat`: pixel ``(row, col)`` of a ``rows × cols``
+map samples ``((col + 0.5)/scale_x, (rows − row − 0.5)/scale_y)`` with
+``scale = (cols/extent_x, rows/extent_y)``, lengths and heights in the mesh's unit. Map sizes
+are given as for ``maps.size``: the width (the height follows the domain's aspect) or ``(W, H)``.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .mesh import Mesh, min_image
+from .params import map_dims
 
 __all__ = ["reference_height", "reference_polygon_height", "reference_forces", "reference_growth_step",
            "hermite_outline", "polygon_outline"]
@@ -41,15 +44,26 @@ def _fading_cosine(d: np.ndarray, depth: float, n: int) -> np.ndarray:
     return np.where(d < 1.0, -depth * env * ripple / norm, 0.0)
 
 
-def _bbox_pixels(lo, hi, size, scale, periodic):
-    cols = np.arange(int(np.floor(lo[0] * scale - 0.5)), int(np.ceil(hi[0] * scale - 0.5)) + 1)
-    rows = np.arange(int(np.floor(size - 0.5 - hi[1] * scale)), int(np.ceil(size - 0.5 - lo[1] * scale)) + 1)
+def _grid(size, extent) -> tuple[tuple[int, int], tuple[float, float]]:
+    """``((rows, cols), (scale_x, scale_y))`` of a map of ``size`` over ``extent`` (one number: a square)."""
+    ex, ey = (float(e) for e in extent) if isinstance(extent, (tuple, list)) else (float(extent),) * 2
+    rows, cols = map_dims(tuple(size) if isinstance(size, (tuple, list)) else int(size),
+                          (int(round(ex)), int(round(ey))), where="size", lo=1)
+    return (rows, cols), (cols / ex, rows / ey)
+
+
+def _bbox_pixels(lo, hi, shape, scale, periodic):
+    """Samples ``(q, rows, cols)`` of the pixels whose centres can fall in the box ``[lo, hi]``."""
+    n_rows, n_cols = shape
+    sx, sy = scale
+    cols = np.arange(int(np.floor(lo[0] * sx - 0.5)), int(np.ceil(hi[0] * sx - 0.5)) + 1)
+    rows = np.arange(int(np.floor(n_rows - 0.5 - hi[1] * sy)), int(np.ceil(n_rows - 0.5 - lo[1] * sy)) + 1)
     rr, cc = np.meshgrid(rows, cols, indexing="ij")
-    q = np.stack([(cc + 0.5) / scale, (size - rr - 0.5) / scale], axis=-1).reshape(-1, 2)
+    q = np.stack([(cc + 0.5) / sx, (n_rows - rr - 0.5) / sy], axis=-1).reshape(-1, 2)
     rr, cc = rr.ravel(), cc.ravel()
     if periodic:
-        return q, rr % size, cc % size
-    keep = (rr >= 0) & (rr < size) & (cc >= 0) & (cc < size)
+        return q, rr % n_rows, cc % n_cols
+    keep = (rr >= 0) & (rr < n_rows) & (cc >= 0) & (cc < n_cols)
     return q[keep], rr[keep], cc[keep]
 
 
@@ -64,7 +78,7 @@ def _in_triangle(q, a, b, c):
     return pts[inside], rr[inside], cc[inside]
 
 
-def _crista_cell(crista, outline, cen, corners, blobs, *, size, scale, periodic, crista_height, exponent,
+def _crista_cell(crista, outline, cen, corners, blobs, *, scale, periodic, crista_height, exponent,
                  blob_radius, blob_depth):
     """Splat one cell: ``r`` = distance from ``cen`` over the outline's radius along the same ray
     (interpolated in angle), height ``β(1 − r^n)`` minus the blobby pits of ``blobs``.
@@ -74,7 +88,7 @@ def _crista_cell(crista, outline, cen, corners, blobs, *, size, scale, periodic,
     rho = np.hypot(rel[:, 0], rel[:, 1])
     order = np.argsort(theta)
     star = bool(np.all(np.diff(np.unwrap(np.append(theta, theta[0]))) > 0))
-    q, rr, cc = _bbox_pixels(corners.min(axis=0), corners.max(axis=0), size, scale, periodic)
+    q, rr, cc = _bbox_pixels(corners.min(axis=0), corners.max(axis=0), crista.shape, scale, periodic)
     u = q - cen
     dist = np.hypot(u[:, 0], u[:, 1])
     radius = np.interp(np.arctan2(u[:, 1], u[:, 0]), theta[order], rho[order], period=2 * np.pi)
@@ -90,14 +104,14 @@ def _crista_cell(crista, outline, cen, corners, blobs, *, size, scale, periodic,
     return star, (q, rr, cc)
 
 
-def _grooves(points, pairs, half_width, depth, frequency, *, period, size, scale):
+def _grooves(points, pairs, half_width, depth, frequency, *, period, shape, scale):
     """The deepest fading-cosine groove (eq. 4) of the segments ``pairs`` of ``points``."""
-    groove = np.zeros((size, size))
+    groove = np.zeros(shape)
     periodic = period[0] > 0
     for (i, j), w in zip(pairs, half_width):
         a = points[i]
         d = min_image(points[j] - a, period)
-        q, rr, cc = _bbox_pixels(np.minimum(a, a + d) - w, np.maximum(a, a + d) + w, size, scale, periodic)
+        q, rr, cc = _bbox_pixels(np.minimum(a, a + d) - w, np.maximum(a, a + d) + w, shape, scale, periodic)
         s = np.clip(((q - a) @ d) / max(d @ d, 1e-12), 0.0, 1.0)
         dist = np.linalg.norm(q - (a + s[:, None] * d), axis=1)
         near = dist < w
@@ -122,8 +136,8 @@ def polygon_outline(corners: np.ndarray, alpha: float, samples: int = 512) -> np
 def reference_polygon_height(
     cells,
     *,
-    size: int,
-    extent: float,
+    size: int | tuple[int, int],
+    extent: float | tuple[float, float],
     period: tuple[float, float],
     alpha: float,
     crista_height: float,
@@ -137,20 +151,21 @@ def reference_polygon_height(
     """Height map of polygonal cells (:class:`leather_warp.cells.PolygonCells`): each cell's
     rounded polygon outline (:func:`polygon_outline`) and profile as eq. (3), minus the pits of
     its blobs (``blobs``: ``(sectors, count, 2)``, all of a cell's sectors' blobs count), plus the
-    fading-cosine grooves along ``groove_edges`` [mesh units]."""
-    scale = size / extent
+    fading-cosine grooves along ``groove_edges`` [mesh units]. ``extent``: the domain's
+    ``(width, height)``, or one number for a square."""
+    shape, scale = _grid(size, extent)
     periodic = period[0] > 0
-    crista = np.zeros((size, size))
+    crista = np.zeros(shape)
     off = cells.cell_offsets
     profile = dict(crista_height=crista_height, exponent=exponent, blob_radius=blob_radius, blob_depth=blob_depth)
     for g in range(len(off) - 1):
         corners = cells.corner[off[g]:off[g + 1]].astype(np.float64)
         cen = cells.center[off[g]].astype(np.float64)
         cell_blobs = blobs[off[g]:off[g + 1]].reshape(-1, 2).astype(np.float64) if blobs.size else None
-        _crista_cell(crista, polygon_outline(corners, alpha), cen, corners, cell_blobs, size=size, scale=scale,
+        _crista_cell(crista, polygon_outline(corners, alpha), cen, corners, cell_blobs, scale=scale,
                      periodic=periodic, **profile)
     groove = _grooves(cells.groove_points.astype(np.float64), cells.groove_edges, cells.groove_half_width,
-                      sulcus_depth, sulcus_frequency, period=period, size=size, scale=scale)
+                      sulcus_depth, sulcus_frequency, period=period, shape=shape, scale=scale)
     return (crista + groove).astype(np.float32)
 
 
@@ -158,7 +173,7 @@ def reference_height(
     initial: Mesh,
     grown: Mesh,
     *,
-    size: int,
+    size: int | tuple[int, int],
     alpha: float,
     crista_height: float,
     exponent: float,
@@ -179,10 +194,10 @@ def reference_height(
     """
     period = grown.period
     periodic = period[0] > 0
-    scale = size / grown.extent[0]
+    shape, scale = _grid(size, grown.extent)
     p = grown.points.astype(np.float64)
-    crista = np.zeros((size, size))
-    ambiguous = np.zeros((size, size), dtype=bool)
+    crista = np.zeros(shape)
+    ambiguous = np.zeros(shape, dtype=bool)
     count = blobs.shape[1] if blobs.ndim == 3 else 0
     profile = dict(crista_height=crista_height, exponent=exponent, blob_radius=blob_radius, blob_depth=blob_depth)
     for t, (ia, ib, ic) in enumerate(grown.triangles):
@@ -191,7 +206,7 @@ def reference_height(
         c3 = a + min_image(p[ic] - a, period)
         corners = np.stack([a, b, c3])
         star, q = _crista_cell(crista, hermite_outline(a, b, c3, alpha), corners.mean(axis=0), corners,
-                               blobs[t] if count else None, size=size, scale=scale, periodic=periodic, **profile)
+                               blobs[t] if count else None, scale=scale, periodic=periodic, **profile)
         if not star:
             tri = _in_triangle(q, a, b, c3)
             ambiguous[tri[1], tri[2]] = True
@@ -200,7 +215,7 @@ def reference_height(
                                       period), axis=1)
     after = np.linalg.norm(min_image(p[grown.edges[:, 1]] - p[grown.edges[:, 0]], period), axis=1)
     groove = _grooves(p, grown.edges, sulcus_width * after / before, sulcus_depth, sulcus_frequency, period=period,
-                      size=size, scale=scale)
+                      shape=shape, scale=scale)
     height = (crista + groove).astype(np.float32)
     return (height, ambiguous) if return_ambiguous else height
 

@@ -8,6 +8,10 @@ Modes: ``plain`` (material only, the flat reference), ``normal`` (normalmap BSDF
 normal.png), ``bump`` (bumpmap BSDF fed by height.exr in world units) and ``displace`` (a
 tessellated copy of the panel moved along its normals by the height map).
 
+Tiles: one tile of the maps is ``tile_cm`` wide (along u, the panel's x); a rectangular map
+(``mesh.side = [cells_u, cells_v]``) is ``tile_cm · cells_v / cells_u`` tall, so its cells keep
+their shape on the panel (``uv_scale`` and ``v_scale`` of the scene, :meth:`MapsFolder.tile_size`).
+
 Variants: ``cuda_ad_rgb`` when asked for and a GPU is there, else ``llvm_ad_rgb`` (needs a system
 libLLVM ≥ 16: ``apt-get install -y libllvm19`` on Debian/Ubuntu), else ``scalar_rgb`` with a
 one-line warning. Renders use a fixed seed, a box filter and an independent sampler, so the same
@@ -25,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from . import io
-from .params import ParamError, load_config
+from .params import ParamError, format_pair, load_config, map_dims
 
 __all__ = [
     "MODES",
@@ -102,8 +106,18 @@ class MapsFolder:
     path: Path
     height: np.ndarray
     """float32 heights [a]."""
-    side: int
-    """mesh.side: the tile is this many lattice spacings wide."""
+    side: int | tuple[int, int]
+    """mesh.side of its params.toml: the tile is ``cells_u`` lattice spacings wide and ``cells_v`` tall."""
+
+    @property
+    def cells_uv(self) -> tuple[int, int]:
+        """``(cells_u, cells_v)`` of the domain the maps cover [lattice spacings]."""
+        return self.side if isinstance(self.side, tuple) else (self.side, self.side)
+
+    def tile_size(self, tile_cm: float) -> tuple[float, float]:
+        """``(width, height)`` of one tile on the panel [cm] for a tile ``tile_cm`` wide."""
+        cells_u, cells_v = self.cells_uv
+        return tile_cm, (tile_cm if cells_u == cells_v else tile_cm * cells_v / cells_u)
 
 
 REQUIRED = ("height.exr", "normal.png", "cavity.png", "params.toml")
@@ -123,8 +137,8 @@ def read_maps(path: str | Path) -> MapsFolder:
         height = io.read_exr(path / "height.exr")
     except Exception:  # noqa: BLE001 - OpenEXR raises several types
         raise ParamError(f"--maps = {str(path)!r}: height.exr is not a readable single-channel EXR") from None
-    if height.ndim != 2 or height.shape[0] != height.shape[1] or not np.isfinite(height).all():
-        raise ParamError(f"--maps = {str(path)!r}: height.exr must be a square map of finite values, got {height.shape}")
+    if height.ndim != 2 or not np.isfinite(height).all():
+        raise ParamError(f"--maps = {str(path)!r}: height.exr must be a 2-D map of finite values, got {height.shape}")
     for name in ("normal.png", "cavity.png"):
         try:
             img = io.read_png(path / name)
@@ -133,18 +147,26 @@ def read_maps(path: str | Path) -> MapsFolder:
         if img.shape[:2] != height.shape:
             raise ParamError(f"--maps = {str(path)!r}: {name} is {img.shape[:2]}, height.exr is {height.shape}")
     params = load_config(path / "params.toml")
+    rows, cols = height.shape
+    try:
+        map_dims((cols, rows), params.mesh.cells_uv, where="height.exr", lo=1)
+    except ParamError:
+        raise ParamError(
+            f"--maps = {str(path)!r}: height.exr is {cols}x{rows} pixels, which does not fit the aspect of "
+            f"mesh.side = {format_pair(params.mesh.side)} in its params.toml") from None
     return MapsFolder(path=path, height=height, side=params.mesh.side)
 
 
-def _sample_height(height: np.ndarray, uv: np.ndarray, tile_cm: float) -> np.ndarray:
+def _sample_height(height: np.ndarray, uv: np.ndarray, tile_cm: float | tuple[float, float]) -> np.ndarray:
     """Bilinear, wrapping lookup of the height map the way the scene's bitmap does it.
 
-    ``to_uv = scale(1/tile, −1/tile)``, and Mitsuba puts texel centres at ``(i + 0.5)/N`` with
-    image row 0 at texture v = 0.
+    ``to_uv = scale(1/tile_u, −1/tile_v)`` (``tile_cm``: one number, or ``(tile_u, tile_v)``),
+    and Mitsuba puts texel centres at ``(i + 0.5)/N`` with image row 0 at texture v = 0.
     """
+    tile_u, tile_v = tile_cm if isinstance(tile_cm, tuple) else (tile_cm, tile_cm)
     n_rows, n_cols = height.shape
-    tu = uv[..., 0] / tile_cm
-    tv = -uv[..., 1] / tile_cm
+    tu = uv[..., 0] / tile_u
+    tv = -uv[..., 1] / tile_v
     fx = (tu - np.floor(tu)) * n_cols - 0.5
     fy = (tv - np.floor(tv)) * n_rows - 0.5
     x0, y0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
@@ -160,14 +182,14 @@ def displaced_panel(
     height: np.ndarray,
     *,
     bump_scale: float,
-    tile_cm: float,
+    tile_cm: float | tuple[float, float],
     region: tuple[tuple[float, float], tuple[float, float]] | None,
     density: float,
 ):
     """The panel (or a patch of it) tessellated at ``density`` vertices/cm and displaced.
 
     Each vertex moves along the surface normal by ``bump_scale · h(uv)`` [cm]; normals are then
-    recomputed from the displaced grid.
+    recomputed from the displaced grid. ``tile_cm``: the tile's width, or ``(width, height)`` [cm].
     """
     from .dashboard import PANEL_WIDTH, Panel, _grid_normals, panel_grid, profile_length
 
@@ -204,7 +226,8 @@ def render(
         camera: ``overview`` (the whole panel) or ``closeup`` (about 4 cm across, grazing light).
         spp: Samples per pixel.
         size: (width, height) [pixels].
-        tile_cm: Physical size of one texture tile [cm].
+        tile_cm: Physical width of one texture tile [cm]; a rectangular map's tile is
+            ``tile_cm · cells_v / cells_u`` tall (:meth:`MapsFolder.tile_size`).
         seed: Sampler seed.
         variant: Mitsuba variant or ``"cuda"``/``"cpu"`` (see :func:`select_variant`).
         displace_density: Tessellation for ``displace`` [vertices/cm]; default 200 for the
@@ -229,7 +252,8 @@ def render(
     select_variant(variant)
     import mitsuba as mi
 
-    bump_scale = tile_cm / folder.side  # cm per lattice spacing
+    tile_u, tile_v = folder.tile_size(tile_cm)
+    bump_scale = tile_cm / folder.cells_uv[0]  # cm per lattice spacing
     params = dict(
         spp=spp,
         width=width,
@@ -237,7 +261,8 @@ def render(
         mode=mode,
         camera=camera,
         maps=str(folder.path.resolve()),
-        uv_scale=1.0 / tile_cm,
+        uv_scale=1.0 / tile_u,
+        v_scale=1.0 / tile_v,
         max_depth=max_depth,
     )
     # Mitsuba rejects parameters a scene does not use: pass each mode only its own
@@ -257,7 +282,7 @@ def render(
             density = displace_density or (200.0 if closeup else 12.0)
             from .dashboard import write_ply
 
-            mesh = displaced_panel(folder.height, bump_scale=bump_scale, tile_cm=tile_cm,
+            mesh = displaced_panel(folder.height, bump_scale=bump_scale, tile_cm=(tile_u, tile_v),
                                    region=CLOSEUP_REGION if closeup else None, density=density)
             ply = Path(tmp) / "displaced.ply"
             write_ply(ply, mesh.positions, mesh.normals, mesh.uvs, mesh.faces)

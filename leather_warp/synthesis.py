@@ -15,8 +15,10 @@ with the fine sulci by the same minimum.
 With ``crista.cells = "polygons"`` the cristae and sulci are those of the polygonal cells of
 :mod:`leather_warp.cells` (dents: :func:`sector_blob_count` blobs per polygon sector).
 
-The map is square, ``size × size`` pixels over the mesh's extent, row 0 at the top (v = 1,
-see :mod:`leather_warp.kernels.splat`); heights are in lattice spacings [a].
+The map is ``H × W`` pixels (:func:`leather_warp.params.map_shape`) over the mesh's extent
+``(cells_u, cells_v)``, with a pixel scale per axis so that it covers the domain exactly (it
+tiles); row 0 at the top (v = 1, see :mod:`leather_warp.kernels.splat`); heights are in lattice
+spacings [a].
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import warp as wp
 from .kernels import splat
 from .cells import polygon_cells
 from .mesh import Mesh, edge_lengths
-from .params import Cells, LeatherParams
+from .params import Cells, LeatherParams, map_dims, map_shape
 
 __all__ = ["synthesize_height", "sulcus_half_widths", "fading_cosine_norm", "blob_centres", "BLOB_SHRINK",
            "sector_blob_count", "sector_blob_centres"]
@@ -118,7 +120,7 @@ def synthesize_height(
     grown: Mesh,
     params: LeatherParams,
     *,
-    size: int | None = None,
+    size: int | tuple[int, int] | None = None,
     supersample: int = 1,
     creases: tuple[Mesh, Mesh] | None = None,
     device: wp.context.Devicelike = None,
@@ -134,21 +136,27 @@ def synthesize_height(
         initial: The mesh before growth (for the edge length ratios).
         grown: The mesh at steady state.
         params: All parameters; ``maps.size`` unless ``size`` is given.
-        size: Map width and height [pixels].
+        size: Map size [pixels]: the width (the height follows the mesh's aspect, as for
+            ``maps.size``) or ``(W, H)``; see :func:`leather_warp.params.map_dims`.
         supersample: Evaluate ``supersample²`` samples per pixel and box-average them.
         creases: ``(initial, grown)`` coarse mesh of the crease network (``crease`` section), on
-            a domain of its own that is scaled onto this one; its sulci are splatted with depth
+            a domain of its own that is scaled onto this one (per axis); its sulci are splatted with depth
             ``crease.depth`` and half-width ``crease.width · l_after/l_before`` coarse spacings,
             along the sides of its polygonal cells.
         device: Warp device; default: Warp's current device.
 
     Returns:
-        ``(size, size)`` float32 array, row 0 at the top.
+        ``(H, W)`` float32 array, row 0 at the top.
     """
-    size = int(size if size is not None else params.maps.size)
+    domain = tuple(int(round(e)) for e in grown.extent)
+    if size is None and tuple(params.mesh.cells_uv) == domain:
+        rows, cols = map_shape(params)
+    else:
+        rows, cols = map_dims(params.maps.size if size is None else size, domain, where="size", lo=1)
     factor = int(supersample)
-    fine = size * factor
-    scale = fine / grown.extent[0]
+    fine_rows, fine_cols = rows * factor, cols * factor
+    # pixels per lattice spacing, per axis: the image covers the domain exactly, so it tiles
+    scale = wp.vec2(fine_cols / grown.extent[0], fine_rows / grown.extent[1])
     c, d, s = params.crista, params.dent, params.sulcus
     period = wp.vec2(*grown.period)
     device = wp.get_device(device)
@@ -182,46 +190,51 @@ def synthesize_height(
     crease = params.crease
     if creases is not None and crease.depth > 0.0:
         c_initial, c_grown = creases
-        stretch = np.float32(grown.extent[0] / c_grown.extent[0])
+        # the coarse domain onto this one, per axis; widths by the mean stretch (the aspects agree
+        # to a coarse cell, see crease_network)
+        stretch_u = np.float32(grown.extent[0] / c_grown.extent[0])
+        stretch_v = np.float32(grown.extent[1] / c_grown.extent[1])
+        stretch = np.array([stretch_u, stretch_v], dtype=np.float32)
+        w_stretch = stretch_u if stretch_u == stretch_v else np.float32(np.sqrt(stretch_u * stretch_v))
         # the coarse cells' polygons (leather_warp.cells), not its triangles: an organic network
         net = polygon_cells(c_initial, c_grown, merge=CREASE_MERGE, sulcus_width=crease.width)
         with wp.ScopedDevice(device):
             cx = wp.array(net.groove_points * stretch, dtype=wp.vec2)
             c_edges = wp.array(net.groove_edges, dtype=wp.vec2i)
-            c_widths = wp.array(net.groove_half_width * stretch, dtype=float)
+            c_widths = wp.array(net.groove_half_width * w_stretch, dtype=float)
         c_norm = fading_cosine_norm(crease.frequency)
     else:
         creases = None
 
     threads = _threads(device)
     # rows of the result per band: a multiple of nothing in particular, bounded by memory
-    band = max(1, min(-(-size // threads), _BAND_BYTES // (8 * fine * factor)))
-    bands = [(r, min(r + band, size)) for r in range(0, size, band)]
-    result = np.empty((size, size), dtype=np.float32)
+    band = max(1, min(-(-rows // threads), _BAND_BYTES // (8 * fine_cols * factor)))
+    bands = [(r, min(r + band, rows)) for r in range(0, rows, band)]
+    result = np.empty((rows, cols), dtype=np.float32)
 
     def run(rows: tuple[int, int]) -> None:
         r0, r1 = rows
         with wp.ScopedDevice(device):
-            crista = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
-            groove = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
+            crista = wp.zeros(((r1 - r0) * factor, fine_cols), dtype=float)
+            groove = wp.zeros(((r1 - r0) * factor, fine_cols), dtype=float)
             if polygons:
                 wp.launch(splat.splat_rounded_sectors, n_sectors,
                           inputs=[*sectors, sector_cell, cell_offsets, outline, blobs, c.alpha, c.height, c.exponent,
-                                  blob_count, d.radius, d.depth, scale, period, fine, r0 * factor], outputs=[crista])
+                                  blob_count, d.radius, d.depth, scale, period, fine_rows, r0 * factor], outputs=[crista])
             else:
                 wp.launch(splat.splat_rounded_triangles, grown.triangle_count,
                           inputs=[x, tris, outline, blobs, c.alpha, c.height, c.exponent, blob_count, d.radius,
-                                  d.depth, scale, period, fine, r0 * factor], outputs=[crista])
+                                  d.depth, scale, period, fine_rows, r0 * factor], outputs=[crista])
             if s.depth > 0.0:
                 wp.launch(splat.splat_grooves, edges.shape[0],
-                          inputs=[x, edges, widths, s.depth, s.frequency, norm, scale, period, fine, r0 * factor],
+                          inputs=[x, edges, widths, s.depth, s.frequency, norm, scale, period, fine_rows, r0 * factor],
                           outputs=[groove])
             if creases is not None:  # merged with the fine sulci by the same min: the deeper wins
                 wp.launch(splat.splat_grooves, c_edges.shape[0],
-                          inputs=[cx, c_edges, c_widths, crease.depth, crease.frequency, c_norm, scale, period, fine,
-                                  r0 * factor],
+                          inputs=[cx, c_edges, c_widths, crease.depth, crease.frequency, c_norm, scale, period,
+                                  fine_rows, r0 * factor],
                           outputs=[groove])
-            out = wp.empty((r1 - r0, size), dtype=float)
+            out = wp.empty((r1 - r0, cols), dtype=float)
             wp.launch(splat.combine_layers, out.shape, inputs=[crista, groove, factor], outputs=[out])
             result[r0:r1] = out.numpy()
 

@@ -8,8 +8,10 @@
      mode:    plain | normal | bump | displace   (how the leather maps are applied)
      camera:  overview | closeup
      maps:    folder written by `leather-warp generate` (height.exr, normal.png, cavity.png)
-     uv_scale:   1 / (size of one texture tile in cm); the panel's UVs are in cm
-     bump_scale: cm of displacement per unit of height.exr = tile_cm / mesh.side
+     uv_scale:   1 / (width of one texture tile in cm); the panel's UVs are in cm
+     v_scale:    1 / (height of one texture tile in cm); = uv_scale for a square map, else
+                 uv_scale · cells_u / cells_v of a rectangular mesh.side = [cells_u, cells_v]
+     bump_scale: cm of displacement per unit of height.exr = tile_cm / cells_u (mesh.side)
      displaced:  PLY of the displaced panel (mode=displace), made by `leather-warp render` -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>
@@ -19,6 +21,7 @@
     <default name="camera" value="overview"/>
     <default name="maps" value="../out"/>
     <default name="uv_scale" value="0.125"/>
+    <default name="v_scale" value="0.125"/>
     <default name="bump_scale" value="0.1667"/>
     <default name="panel" value="dashboard.ply"/>
     <default name="displaced" value="dashboard.ply"/>

@@ -59,7 +59,7 @@ def test_sector_kernel_rasterises_a_square_cell(device):
         out = wp.zeros((size, size), dtype=float)
         wp.launch(splat.splat_rounded_sectors, 4,
                   inputs=[corner, m0, m1, center, wp.zeros(4, dtype=int), wp.array([0, 4], dtype=int), table,
-                          wp.zeros(1, dtype=wp.vec2), 2.0, beta, 5.0, 0, 0.1, 0.0, size / 4.0,
+                          wp.zeros(1, dtype=wp.vec2), 2.0, beta, 5.0, 0, 0.1, 0.0, wp.vec2(size / 4.0, size / 4.0),
                           wp.vec2(4.0, 4.0), size, 0],
                   outputs=[out])
         h = out.numpy()

@@ -103,7 +103,8 @@ def _plane_scene_images(tmp_path, slope, axis):
 
     def shade(mode, ply):
         scene = mi.load_file(str(R.scene_file()), mode=mode, camera="closeup", spp="64", width="24", height="24",
-                             maps=str(maps), uv_scale=str(1 / TILE_CM), panel=str(ply), max_depth="2",
+                             maps=str(maps), uv_scale=str(1 / TILE_CM), v_scale=str(1 / TILE_CM), panel=str(ply),
+                             max_depth="2",
                              **light, **({"bump_scale": str(TILE_CM / side)} if mode == "bump" else {}))
         return np.array(mi.render(scene, seed=0))[8:16, 8:16, :3].mean()
 

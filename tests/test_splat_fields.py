@@ -68,7 +68,7 @@ def _splat_one_triangle(device, tri_pts, *, alpha=2.0, height=1.0, exponent=5.0,
         wp.launch(
             splat.splat_rounded_triangles, 1,
             inputs=[xw, tw, table, blob_arr, alpha, height, exponent, 0 if blobs is None else len(blobs), radius,
-                    depth, size / extent, wp.vec2(0.0, 0.0), size, 0],
+                    depth, wp.vec2(size / extent, size / extent), wp.vec2(0.0, 0.0), size, 0],
             outputs=[out],
         )
         return out.numpy()

@@ -1,19 +1,25 @@
 """Height-field splatting kernels: rounded triangles, blobby pits and fading-cosine grooves.
 
 Nothing here knows about leather. The kernels rasterise shapes given by plain arrays (points,
-triangles, edges) into a square height image, optionally on a periodic domain. Rounded cells
+triangles, edges) into a height image, optionally on a periodic domain. Rounded cells
 come in two forms: triangles (``*_triangles``, the paper's cells), and *sectors*, one per corner
 of any star-shaped polygon (``*_sectors``): corner ``P``, the midpoints ``m0``, ``m1`` of its two
 edges and the polygon's centre ``c``, so cells of any number of corners share one kernel.
 
-Image ↔ domain mapping (shared by every kernel): the image has ``size × size`` pixels covering
-the domain square ``[0, extent)²`` [L]; pixel ``(row, col)`` samples the domain point
+Image ↔ domain mapping (shared by every kernel): the image has ``rows × cols`` pixels covering
+the domain rectangle ``[0, extent_x) × [0, extent_y)`` [L]; pixel ``(row, col)`` samples the
+domain point
 
-    x = (col + 0.5) / scale,    y = (size − row − 0.5) / scale,    scale = size / extent,
+    x = (col + 0.5) / scale.x,    y = (rows − row − 0.5) / scale.y,
+    scale = (cols / extent_x, rows / extent_y),
 
 so column 0 is at the left (u = 0) and row 0 at the *top* (v = 1): the OpenGL/Blender/Mitsuba
-convention with v pointing up. On a periodic domain a shape that crosses the border wraps into
-the opposite side of the image; otherwise samples outside the image are dropped.
+convention with v pointing up. ``scale`` is per axis, so the image covers a periodic domain
+exactly one period each way even where ``rows/cols`` rounds its aspect (pixels then differ from
+square by under one pixel over the image). The splatting kernels write a band of whole rows
+(``out``, ``out.shape[1] = cols``) of an image ``rows`` tall. On a periodic domain (per axis:
+``period`` > 0) a shape that crosses the border wraps into the opposite side of the image;
+otherwise samples outside the image are dropped.
 
 Heights and lengths share the unit of the points [L].
 """
@@ -165,9 +171,9 @@ def fading_cosine(d: float, depth: float, frequency: int, norm: float):
 
 
 @wp.func
-def sample_point(row: int, col: int, size: int, scale: float):
-    """Domain point sampled by pixel (row, col), see the module docstring."""
-    return wp.vec2((float(col) + 0.5) / scale, (float(size - row) - 0.5) / scale)
+def sample_point(row: int, col: int, rows: int, scale: wp.vec2):
+    """Domain point sampled by pixel (row, col) of an image ``rows`` tall, see the module docstring."""
+    return wp.vec2((float(col) + 0.5) / scale[0], (float(rows - row) - 0.5) / scale[1])
 
 
 @wp.func
@@ -340,13 +346,13 @@ def outline_radius(
 
 
 @wp.func
-def pixel_box(lo: wp.vec2, hi: wp.vec2, scale: float, size: int):
+def pixel_box(lo: wp.vec2, hi: wp.vec2, scale: wp.vec2, rows: int):
     """Columns and rows ``(col0, col1, row0, row1)`` whose pixel centres can fall in the box
-    ``[lo, hi]`` [L] (unwrapped; rows count down from v = 1: ``row = size − 0.5 − y·scale``)."""
-    col0 = int(wp.floor(lo[0] * scale - 0.5))
-    col1 = int(wp.ceil(hi[0] * scale - 0.5))
-    row0 = int(wp.floor(float(size) - 0.5 - hi[1] * scale))
-    row1 = int(wp.ceil(float(size) - 0.5 - lo[1] * scale))
+    ``[lo, hi]`` [L] (unwrapped; rows count down from v = 1: ``row = rows − 0.5 − y·scale.y``)."""
+    col0 = int(wp.floor(lo[0] * scale[0] - 0.5))
+    col1 = int(wp.ceil(hi[0] * scale[0] - 0.5))
+    row0 = int(wp.floor(float(rows) - 0.5 - hi[1] * scale[1]))
+    row1 = int(wp.ceil(float(rows) - 0.5 - lo[1] * scale[1]))
     return col0, col1, row0, row1
 
 
@@ -410,9 +416,9 @@ def splat_rounded_triangles(
     blob_count: int,
     blob_radius: float,
     blob_depth: float,
-    scale: float,
+    scale: wp.vec2,
     period: wp.vec2,
-    size: int,
+    rows: int,
     row_begin: int,
     out: wp.array2d(dtype=float),
 ):
@@ -425,9 +431,9 @@ def splat_rounded_triangles(
     blobs (:func:`blobby_pit_depth`; blobs further than 3ρ are skipped, their Gaussian is below
     1.3e-4), never below 0. Outlines of different triangles do not overlap, so each pixel is
     written by at most one triangle; pixels outside every outline keep the value in ``out``.
-    ``out`` holds the band of image rows ``row_begin … row_begin + out.shape[0] − 1`` of a
-    ``size × size`` image (the whole image when ``row_begin = 0`` and ``out`` is square), so
-    threads and memory-bounded tiles can split the work by rows.
+    ``out`` holds the band of image rows ``row_begin … row_begin + out.shape[0] − 1`` of an image
+    ``rows`` tall and ``out.shape[1]`` wide (the whole image when ``row_begin = 0`` and
+    ``out.shape[0] = rows``), so threads and memory-bounded tiles can split the work by rows.
 
     Args:
         x, triangles: The mesh [L], CCW triangles.
@@ -436,17 +442,22 @@ def splat_rounded_triangles(
         alpha: Hermite tangent scale α, as given to :func:`tabulate_outlines` [1].
         height: β [L]. exponent: n [1].
         blob_count: Blobs per triangle. blob_radius: ρ [L]. blob_depth: depth of one pit [L].
-        scale: Pixels per unit length [1/L]; the image covers ``out.shape[0] / scale``.
+        scale: Pixels per unit length along x and y [1/L]; the image covers
+            ``(out.shape[1] / scale.x, rows / scale.y)``.
         period: Domain period per axis [L], 0 where it does not wrap.
-        size: Width and height of the whole image [pixels].
+        rows: Height of the whole image [pixels]; its width is ``out.shape[1]``.
         row_begin: First image row held by ``out``.
         out: Band of the height image [L] (output).
     """
     t = wp.tid()
     row_end = row_begin + out.shape[0]
-    periodic = int(0)
+    cols = out.shape[1]
+    periodic_u = int(0)
     if period[0] > 0.0:
-        periodic = 1
+        periodic_u = 1
+    periodic_v = int(0)
+    if period[1] > 0.0:
+        periodic_v = 1
     a = x[triangles[t][0]]
     b = a + periodic_delta(x[triangles[t][1]] - a, period)
     c3 = a + periodic_delta(x[triangles[t][2]] - a, period)
@@ -457,24 +468,24 @@ def splat_rounded_triangles(
 
     lo = wp.min(wp.min(a, b), c3)
     hi = wp.max(wp.max(a, b), c3)
-    col0, col1, row0, row1 = pixel_box(lo, hi, scale, size)
+    col0, col1, row0, row1 = pixel_box(lo, hi, scale, rows)
 
     for row in range(row0, row1 + 1):
-        rr = wrap_index(row, size, periodic)
+        rr = wrap_index(row, rows, periodic_v)
         if rr < row_begin or rr >= row_end:
             continue
         # columns where this row crosses the triangle (the outline lies inside it)
-        y = (float(size - row) - 0.5) / scale
+        y = (float(rows - row) - 0.5) / scale[1]
         span = triangle_row_span(a, b, c3, y)
         if span[0] > span[1]:
             continue
-        ca = wp.max(col0, int(wp.floor(span[0] * scale - 0.5)))
-        cb = wp.min(col1, int(wp.ceil(span[1] * scale - 0.5)))
+        ca = wp.max(col0, int(wp.floor(span[0] * scale[0] - 0.5)))
+        cb = wp.min(col1, int(wp.ceil(span[1] * scale[0] - 0.5)))
         for col in range(ca, cb + 1):
-            cc = wrap_index(col, size, periodic)
+            cc = wrap_index(col, cols, periodic_u)
             if cc < 0:
                 continue
-            q = wp.vec2((float(col) + 0.5) / scale, y)
+            q = wp.vec2((float(col) + 0.5) / scale[0], y)
             u = q - c
             dist = wp.length(u)
             if dist <= 0.0:
@@ -579,9 +590,9 @@ def splat_rounded_sectors(
     blob_count: int,
     blob_radius: float,
     blob_depth: float,
-    scale: float,
+    scale: wp.vec2,
     period: wp.vec2,
-    size: int,
+    rows: int,
     row_begin: int,
     out: wp.array2d(dtype=float),
 ):
@@ -600,29 +611,33 @@ def splat_rounded_sectors(
         sector_cell: The cell of each sector. cell_offsets: CSR offsets of each cell's sectors.
         outline: From :func:`tabulate_sector_outlines`.
         blobs: From :func:`place_sector_blobs` [L].
-        alpha, height, exponent, blob_count, blob_radius, blob_depth, scale, period, size,
+        alpha, height, exponent, blob_count, blob_radius, blob_depth, scale, period, rows,
         row_begin, out: As in :func:`splat_rounded_triangles` (``blob_count`` per sector).
     """
     k = wp.tid()
     row_end = row_begin + out.shape[0]
-    periodic = int(0)
+    cols = out.shape[1]
+    periodic_u = int(0)
     if period[0] > 0.0:
-        periodic = 1
+        periodic_u = 1
+    periodic_v = int(0)
+    if period[1] > 0.0:
+        periodic_v = 1
     c = center[k]
     p = corner[k]
     a = m0[k]
     b = m1[k]
     lo = wp.min(wp.min(a, b), wp.min(c, p))
     hi = wp.max(wp.max(a, b), wp.max(c, p))
-    col0, col1, row0, row1 = pixel_box(lo, hi, scale, size)
+    col0, col1, row0, row1 = pixel_box(lo, hi, scale, rows)
     g = sector_cell[k]
     first = cell_offsets[g] * blob_count
     last = cell_offsets[g + 1] * blob_count
     for row in range(row0, row1 + 1):
-        rr = wrap_index(row, size, periodic)
+        rr = wrap_index(row, rows, periodic_v)
         if rr < row_begin or rr >= row_end:
             continue
-        y = (float(size - row) - 0.5) / scale
+        y = (float(rows - row) - 0.5) / scale[1]
         # the arc lies in triangle (m0, P, m1); with c the three triangles cover the hull
         span = triangle_row_span(c, a, p, y)
         s2 = triangle_row_span(c, p, b, y)
@@ -631,13 +646,13 @@ def splat_rounded_sectors(
         span = _span_union(span, s3[0], s3[1])
         if span[0] > span[1]:
             continue
-        ca = wp.max(col0, int(wp.floor(span[0] * scale - 0.5)))
-        cb = wp.min(col1, int(wp.ceil(span[1] * scale - 0.5)))
+        ca = wp.max(col0, int(wp.floor(span[0] * scale[0] - 0.5)))
+        cb = wp.min(col1, int(wp.ceil(span[1] * scale[0] - 0.5)))
         for col in range(ca, cb + 1):
-            cc = wrap_index(col, size, periodic)
+            cc = wrap_index(col, cols, periodic_u)
             if cc < 0:
                 continue
-            q = wp.vec2((float(col) + 0.5) / scale, y)
+            q = wp.vec2((float(col) + 0.5) / scale[0], y)
             u = q - c
             dist = wp.length(u)
             if dist <= 0.0:
@@ -662,9 +677,9 @@ def splat_grooves(
     depth: float,
     frequency: int,
     norm: float,
-    scale: float,
+    scale: wp.vec2,
     period: wp.vec2,
-    size: int,
+    rows: int,
     row_begin: int,
     out: wp.array2d(dtype=float),
 ):
@@ -681,17 +696,21 @@ def splat_grooves(
         x, edges: Vertex positions [L] and the segments' vertex pairs.
         half_width: Half-width w per segment [L].
         depth: γ [L]. frequency: n, grooves across one band. norm: see :func:`fading_cosine`.
-        scale: Pixels per unit length [1/L].
+        scale: Pixels per unit length along x and y [1/L].
         period: Domain period per axis [L], 0 where it does not wrap.
-        size: Width and height of the whole image [pixels].
+        rows: Height of the whole image [pixels]; its width is ``out.shape[1]``.
         row_begin: First image row held by ``out``.
         out: Band of the groove image [L] (output, merged with min).
     """
     e = wp.tid()
     row_end = row_begin + out.shape[0]
-    periodic = int(0)
+    cols = out.shape[1]
+    periodic_u = int(0)
     if period[0] > 0.0:
-        periodic = 1
+        periodic_u = 1
+    periodic_v = int(0)
+    if period[1] > 0.0:
+        periodic_v = 1
     p = x[edges[e][0]]
     d = periodic_delta(x[edges[e][1]] - p, period)
     w = half_width[e]
@@ -700,13 +719,13 @@ def splat_grooves(
     q_end = p + d
     lo = wp.min(p, q_end) - wp.vec2(w, w)
     hi = wp.max(p, q_end) + wp.vec2(w, w)
-    col0, col1, row0, row1 = pixel_box(lo, hi, scale, size)
+    col0, col1, row0, row1 = pixel_box(lo, hi, scale, rows)
     dd = wp.max(wp.dot(d, d), 1.0e-12)
     for row in range(row0, row1 + 1):
-        rr = wrap_index(row, size, periodic)
+        rr = wrap_index(row, rows, periodic_v)
         if rr < row_begin or rr >= row_end:
             continue
-        y = (float(size - row) - 0.5) / scale
+        y = (float(rows - row) - 0.5) / scale[1]
         # x-range of the capsule on this row: the segment points within w of y, widened by w
         x0 = lo[0]
         x1 = hi[0]
@@ -717,13 +736,13 @@ def splat_grooves(
             xb = p[0] + s1 * d[0]
             x0 = wp.min(xa, xb) - w
             x1 = wp.max(xa, xb) + w
-        col0 = int(wp.floor(x0 * scale - 0.5))
-        col1 = int(wp.ceil(x1 * scale - 0.5))
+        col0 = int(wp.floor(x0 * scale[0] - 0.5))
+        col1 = int(wp.ceil(x1 * scale[0] - 0.5))
         for col in range(col0, col1 + 1):
-            cc = wrap_index(col, size, periodic)
+            cc = wrap_index(col, cols, periodic_u)
             if cc < 0:
                 continue
-            q = wp.vec2((float(col) + 0.5) / scale, y)
+            q = wp.vec2((float(col) + 0.5) / scale[0], y)
             s = wp.clamp(wp.dot(q - p, d) / dd, 0.0, 1.0)
             dist = wp.length(q - (p + s * d))
             if dist < w:

@@ -6,7 +6,7 @@
             <string name="filename" value="$maps/cavity.png"/>
             <boolean name="raw" value="true"/>
             <transform name="to_uv">
-                <scale x="$uv_scale" y="-$uv_scale"/>
+                <scale x="$uv_scale" y="-$v_scale"/>
             </transform>
         </texture>
         <bsdf type="principled">
