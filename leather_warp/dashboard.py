@@ -6,7 +6,8 @@ driver, a rounded front lip and a front face falling away below it, with a cowl 
 (a 4 cm hump on the driver's side, x ≈ −16). The footprint is 60 × 25 cm.
 
 UVs are arc lengths in centimetres: ``u`` along x, ``v`` along the profile, both measured on the
-surface, so a texture of one tile per ``tile_cm`` (``to_uv = scale(1/tile_cm)``) has the same
+surface, so a texture of one tile per ``tile_cm`` (``to_uv = scale(1/tile_cm)``; a rectangular
+tile ``scale(1/tile_u, 1/tile_v)``, see :mod:`leather_warp.render`) has the same
 physical grain size everywhere and is not stretched over the curves (the residual stretch over
 the cowl, where the surface curves in both directions, is below 2 %; see the tests). The
 orientation is such that ``∂p/∂u × ∂p/∂v`` points out of the surface, so tangent-space normal

@@ -20,6 +20,7 @@ from PIL import Image
 
 from leather_warp import generate, load_preset, preset_names
 from leather_warp.maps import shaded_relief
+from leather_warp.params import map_shape
 
 HERE = Path(__file__).resolve().parent / "readme"
 
@@ -29,9 +30,9 @@ def main(names: list[str]) -> None:
     HERE.mkdir(exist_ok=True)
     for name in names or preset_names():
         p = load_preset(name)
-        size = min(p.maps.size, 1024)
+        size = min(map_shape(p)[1], 1024)  # the width; a rectangle's height follows its aspect
         leather = generate(p.replace({"maps.size": size}), progress=False)
-        shade = shaded_relief(leather.height, extent=leather.initial_mesh.extent[0])
+        shade = shaded_relief(leather.height, extent=leather.initial_mesh.extent)
         whole = Image.fromarray(shade).resize((512, 512), Image.LANCZOS)
         crop = Image.fromarray(shade[:256, :256]).resize((512, 512), Image.NEAREST)
         sheet = Image.new("L", (1024 + 8, 512), 255)

@@ -18,6 +18,7 @@ import warp as wp
 from PIL import Image, ImageDraw
 
 from leather_warp import generate, load_preset, preset_names, write_outputs
+from leather_warp.params import map_shape
 from leather_warp.render import render, tonemap
 
 THUMB = (480, 270)
@@ -38,7 +39,7 @@ def main() -> None:
     cells = []
     for name in args.presets or preset_names():
         p = load_preset(name)
-        p = p.replace({"maps.size": min(p.maps.size, 2048)})
+        p = p.replace({"maps.size": min(map_shape(p)[1], 2048)})  # the width; the height by the aspect
         maps = out / name
         write_outputs(generate(p, progress=False), maps)
         for camera, size in (("overview", (960, 540)), ("closeup", (540, 540))):
