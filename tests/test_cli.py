@@ -69,7 +69,16 @@ def test_presets_lists_names_and_descriptions(capsys):
         (["--seed", "-3"], "seed = -3 is out of range"),
         (["--config", "/nonexistent/params.toml"], "cannot be read"),
         (["--device", "tpu:7"], "--device = 'tpu:7' is not available"),
-        (["--size", "big"], "invalid int value"),
+        (["--size", "big"], "maps.size = 'big' is not of the form N or WxH"),
+        (["--size", "256x"], "maps.size = '256x' is not of the form N or WxH"),
+        (["--size", "256x128"], "maps.size = 256x128 does not match the aspect of the square 16-cell domain"),
+        (["--side", "24x12", "--size", "256x127"], "maps.size = 256x127 does not match the aspect of the 24x12-cell"),
+        (["--side", "0x300"], "mesh.side = '0x300' is out of range: allowed 8 <= side <= 1024 per axis"),
+        (["--side=-24x12"], "mesh.side = '-24x12' is out of range"),
+        (["--set", "mesh.side=axb"], "mesh.side = 'axb' is not of the form N or WxH"),
+        (["--set", "mesh.side=720x300x2"], "mesh.side = '720x300x2' is not of the form N or WxH"),
+        (["--set", "mesh.side=720x"], "mesh.side = '720x' is not of the form N or WxH"),
+        (["--side", "24x12", "--size", "60000"], "maps.size = 60000 (60000x30000 pixels) needs about"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, message, tmp_path, capsys):
@@ -88,3 +97,41 @@ def test_unwritable_folder_is_a_clear_error(tmp_path, capsys):
     rc = main(["generate", "--quick", "--out", str(blocker / "sub"), "--no-progress"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "is not a writable folder" in err and len(err.splitlines()) == 1
+
+
+@pytest.fixture(scope="module")
+def rect_out(tmp_path_factory, device):
+    out = tmp_path_factory.mktemp("rect")
+    assert main(["generate", "--quick", "--side", "24x12", "--size", "256x128", "--out", str(out), "--no-progress",
+                 "--device", device]) == 0
+    return out
+
+
+def test_rectangular_generate_writes_wxh_maps_and_the_pair_forms(rect_out):
+    assert io.read_exr(rect_out / "height.exr").shape == (128, 256)
+    assert io.read_png(rect_out / "normal.png").shape == (128, 256, 3)
+    for name in ("preview.png", "cavity.png", "height.png"):
+        assert io.read_png(rect_out / name).shape[:2] == (128, 256), name
+    text = (rect_out / "params.toml").read_text()
+    assert "side = [24, 12]\n" in text and "size = [256, 128]\n" in text
+    p = load_config(rect_out / "params.toml")
+    assert (p.mesh.side, p.maps.size) == ((24, 12), (256, 128))
+
+
+def test_rectangular_params_toml_reproduces_the_same_bytes(rect_out, tmp_path, device):
+    rc = main(["generate", "--config", str(rect_out / "params.toml"), "--out", str(tmp_path), "--no-progress",
+               "--device", device])
+    assert rc == 0
+    for name in OUTPUT_FILES:
+        assert (tmp_path / name).read_bytes() == (rect_out / name).read_bytes(), name
+
+
+def test_set_side_and_one_number_size_give_the_same_maps(rect_out, tmp_path, device):
+    """--set mesh.side=24x12 with --size 256: the height follows the domain's aspect (128), and the
+    maps are those of --side 24x12 --size 256x128; only params.toml says size = 256."""
+    rc = main(["generate", "--quick", "--set", "mesh.side=24x12", "--size", "256", "--out", str(tmp_path),
+               "--no-progress", "--device", device])
+    assert rc == 0
+    for name in OUTPUT_FILES[:-1]:
+        assert (tmp_path / name).read_bytes() == (rect_out / name).read_bytes(), name
+    assert load_config(tmp_path / "params.toml").maps.size == 256

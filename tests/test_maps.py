@@ -58,3 +58,22 @@ def test_shaded_relief_lights_slopes_facing_the_upper_left(device):
     a = shaded_relief(facing, extent=8.0, device=device)
     b = shaded_relief(away, extent=8.0, device=device)
     assert a.dtype == np.uint8 and a.mean() > b.mean() + 20
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_non_square_maps_use_each_axis_texel(device, periodic):
+    """A 32 × 64 map over a 16 × 12 domain: texels 0.25 wide and 0.375 tall. A ramp's normals are
+    exact only if each axis divides by its own texel (one-sided at the borders when not periodic;
+    a periodic ramp wraps, so only the interior is checked)."""
+    rows, cols, width, height = 32, 64, 16.0, 12.0
+    x = ((np.arange(cols) + 0.5) / cols * width)[None, :]
+    y = ((np.arange(rows)[::-1] + 0.5) / rows * height)[:, None]
+    h = (0.25 * x - 0.5 * y).astype(np.float32)
+    n = normal_map(h, extent=(width, height), periodic=periodic, device=device)
+    expected = np.array([-0.25, 0.5, 1.0]) / np.linalg.norm([-0.25, 0.5, 1.0])
+    inner = n[1:-1, 1:-1] if periodic else n
+    assert n.shape == (rows, cols, 3)
+    assert np.allclose(inner, expected, atol=1e-5)
+    # one number is the width with square texels: the v slope comes out scaled by 0.25 / 0.375
+    square = normal_map(h, extent=width, periodic=False, device=device)
+    assert np.allclose(-square[..., 1] / square[..., 2], -0.5 * 0.375 / 0.25, atol=1e-4)

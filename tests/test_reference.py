@@ -66,6 +66,37 @@ def test_warp_polygon_synthesis_matches_the_numpy_reference(preset, seed, device
     assert diff.mean() <= 1e-5 * span
 
 
+@pytest.mark.parametrize("cells", ["triangles", "polygons"])
+def test_warp_synthesis_matches_the_numpy_reference_on_a_rectangle(cells, device):
+    """A 20 × 12 domain at 256 × 154 pixels (the aspect rounds: 153.6), so each axis has its own
+    pixel scale, and the cells wrap across both borders. Measured when written: max |Δ| 0.07 %
+    (triangles) and 0.08 % (polygons) of the height range, mean 4e-6 of it."""
+    from leather_warp.cells import polygon_cells
+    from leather_warp.reference import reference_polygon_height
+    from leather_warp.synthesis import sector_blob_centres
+
+    p = load_preset("default").replace({"mesh.side": "20x12", "maps.size": "256x154", "crista.cells": cells})
+    mesh = build_mesh((20, 12), jitter=p.mesh.jitter, rng=np.random.default_rng(0))
+    g = grow(mesh, p.growth, device=device, progress=False)
+    warp_h = synthesize_height(mesh, g.mesh, p, device=device)
+    assert warp_h.shape == (154, 256)
+    shape = dict(alpha=p.crista.alpha, crista_height=p.crista.height, exponent=p.crista.exponent,
+                 blob_radius=p.dent.radius, blob_depth=p.dent.depth, sulcus_depth=p.sulcus.depth,
+                 sulcus_frequency=p.sulcus.frequency)
+    if cells == "triangles":
+        ref_h = reference_height(mesh, g.mesh, size=(256, 154), blobs=blob_centres(g.mesh, p, device=device)
+                                 .astype(np.float64), sulcus_width=p.sulcus.width, **shape)
+    else:
+        poly = polygon_cells(mesh, g.mesh, merge=p.crista.merge, sulcus_width=p.sulcus.width)
+        ref_h = reference_polygon_height(poly, size=(256, 154), extent=g.mesh.extent, period=g.mesh.period,
+                                         blobs=sector_blob_centres(poly, p, device=device), **shape)
+    span = float(ref_h.max() - ref_h.min())
+    diff = np.abs(warp_h - ref_h)
+    print(f"\n20x12 {cells}: max |Δ| {diff.max() / span:.2e}, mean {diff.mean() / span:.2e} of the range")
+    assert diff.max() <= 5e-3 * span
+    assert diff.mean() <= 1e-5 * span
+
+
 def _partly_grown(device, side, seed, steps):
     """A state where springs, growth, cap and barrier all act, with small random velocities."""
     p = load_preset("default").growth

@@ -33,11 +33,14 @@ def maps_dir(tmp_path_factory, device):
 
 
 def _write_maps(folder, height, side=24):
+    """A maps folder of ``height`` over a domain of ``side`` (one number, or ``(cells_u, cells_v)``)."""
     folder.mkdir(parents=True, exist_ok=True)
+    extent = side if isinstance(side, tuple) else (side, side)
     io.write_exr(folder / "height.exr", height)
-    io.write_png(folder / "normal.png", encode_normals(normal_map(height, extent=side, periodic=False)))
+    io.write_png(folder / "normal.png", encode_normals(normal_map(height, extent=extent, periodic=False)))
     io.write_png(folder / "cavity.png", np.rint(cavity_map(np.zeros_like(height)) * 255).astype(np.uint8))
-    io.write_text(folder / "params.toml", LeatherParams().replace({"mesh.side": side}).to_toml())
+    size = list(height.shape[::-1]) if isinstance(side, tuple) else height.shape[1]
+    io.write_text(folder / "params.toml", LeatherParams().replace({"mesh.side": side, "maps.size": size}).to_toml())
     return folder
 
 
@@ -226,3 +229,59 @@ def test_fallback_to_scalar_warns_once_with_what_to_install(monkeypatch, capsys)
         monkeypatch.undo()
         R._VARIANT = None
         R.select_variant("llvm_ad_rgb")
+
+
+def test_rectangular_maps_make_a_tile_of_their_aspect(tmp_path, variant, monkeypatch):
+    """A 24 × 12 domain with --tile-cm 8: one tile is 8 cm wide and 4 cm tall. Every bitmap of the
+    scene (height, normals, cavity) maps uv by scale(1/8, −1/4), and the bump scale is cm per
+    lattice spacing along the width."""
+    rng = np.random.default_rng(0)
+    folder = _write_maps(tmp_path / "rect", (0.02 * rng.random((32, 64))).astype(np.float32), side=(24, 12))
+    maps = read_maps(folder)
+    assert maps.cells_uv == (24, 12) and maps.tile_size(8.0) == (8.0, 4.0)
+    assert read_maps(_write_maps(tmp_path / "square", np.zeros((32, 32), np.float32))).tile_size(8.0) == (8.0, 8.0)
+    scenes = []
+    real = mi.load_file
+
+    def spy(path, **kw):
+        scenes.append((kw, real(path, **kw)))
+        return scenes[-1][1]
+
+    monkeypatch.setattr(mi, "load_file", spy)
+    for mode in ("bump", "normal"):
+        img = render(maps, mode=mode, camera="closeup", spp=2, size=(24, 16), tile_cm=8.0, max_depth=2)
+        assert img.shape == (16, 24, 3) and np.isfinite(img).all()
+    for kw, scene in scenes:
+        assert float(kw["uv_scale"]) == 1 / 8 and float(kw["v_scale"]) == 1 / 4
+        assert kw["mode"] != "bump" or float(kw["bump_scale"]) == 8 / 24
+        params = mi.traverse(scene)
+        to_uv = [np.array(params[k].matrix) for k in params.keys() if k.endswith("to_uv")]
+        assert len(to_uv) == 2  # the cavity map and the mode's own map
+        for m in to_uv:
+            assert m[0, 0] == pytest.approx(1 / 8) and m[1, 1] == pytest.approx(-1 / 4)
+
+
+def test_displacement_lookup_wraps_a_rectangular_tile_both_ways():
+    """The displaced panel samples the map as the scene's bitmaps do: pixel (row, col) at
+    u = (col + 0.5)/W · tile_u, v = −(row + 0.5)/H · tile_v, one period per tile along each axis."""
+    from leather_warp.render import _sample_height
+
+    rng = np.random.default_rng(1)
+    h = rng.random((12, 20)).astype(np.float32)
+    tile = (8.0, 4.8)
+    rows, cols = np.meshgrid(np.arange(12), np.arange(20), indexing="ij")
+    uv = np.stack([(cols + 0.5) / 20 * tile[0], -(rows + 0.5) / 12 * tile[1]], axis=-1)
+    assert np.allclose(_sample_height(h, uv, tile), h, atol=1e-6)
+    for shift in ([tile[0], 0.0], [0.0, tile[1]], [-3 * tile[0], 2 * tile[1]]):
+        assert np.allclose(_sample_height(h, uv + shift, tile), h, atol=1e-5)
+    assert not np.allclose(_sample_height(h, uv + [0.0, tile[0]], tile), h, atol=1e-3)  # 8 cm is not a v period
+
+
+def test_maps_whose_aspect_does_not_fit_their_params_are_refused(tmp_path):
+    folder = _write_maps(tmp_path / "rect", np.zeros((32, 64), np.float32), side=(24, 12))
+    io.write_exr(folder / "height.exr", np.zeros((64, 64), np.float32))
+    for name in ("normal.png", "cavity.png"):
+        io.write_png(folder / name, np.zeros((64, 64, 3) if name == "normal.png" else (64, 64), np.uint8))
+    with pytest.raises(ParamError, match=r"height.exr is 64x64 pixels, which does not fit the aspect of "
+                                         r"mesh.side = 24x12 in its params.toml"):
+        read_maps(folder)
