@@ -1,7 +1,7 @@
 """Side by side: the paper's cells, this project's polygonal cells, and a plain Worley leather.
 
     python3 scripts/compare_baseline.py            # writes scripts/readme/compare_baseline.png
-    python3 scripts/compare_baseline.py --size 256 --side 24 --out /tmp/cmp.png   # quick
+    python3 scripts/compare_baseline.py --size 256 --side 24 --out cmp.png   # quick
 
 The three columns share the scale (the same number of cells across the tile), the seed and the
 lighting (the package's shaded relief). The baseline is the common approach of node-based
