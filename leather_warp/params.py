@@ -70,9 +70,9 @@ class Border(str, enum.Enum):
     PERIODIC = "periodic"
     """A torus: the texture tiles in both directions, total area is conserved."""
     FREE = "free"
-    """A square whose border vertices move freely (does not tile)."""
+    """A square (or rectangle) whose border vertices move freely (does not tile)."""
     CLAMPED = "clamped"
-    """A square whose border vertices are held in place (does not tile)."""
+    """A square (or rectangle) whose border vertices are held in place (does not tile)."""
 
 
 class Settle(str, enum.Enum):
@@ -510,14 +510,16 @@ def map_dims(size: int | tuple[int, int], domain: tuple[int, int], *, where: str
     must be at least ``lo`` pixels. Raises :class:`ParamError` (one line) otherwise.
     """
     cu, cv = (int(d) for d in domain)
+    if isinstance(size, list):
+        size = tuple(size)
     dom = f"the {cu}x{cv}-cell domain" if cu != cv else f"the square {cu}-cell domain"
     if isinstance(size, tuple):
         w, h = size
         if abs(h * cu - w * cv) >= cu and abs(w * cv - h * cu) >= cv:
             want = _round_div(w, cv, cu)
-            raise ParamError(
-                f"{where} = {w}x{h} does not match the aspect of {dom} (mesh.side = {format_pair(cu if cu == cv else (cu, cv))}): "
-                f"allowed {w}x{want}, or one number for the width")
+            side = format_pair(cu if cu == cv else (cu, cv))
+            raise ParamError(f"{where} = {w}x{h} does not match the aspect of {dom} (mesh.side = {side}): "
+                             f"allowed {w}x{want}, or one number for the width")
     else:
         w, h = int(size), _round_div(int(size), cv, cu)
     if h < lo or w < lo:

@@ -220,7 +220,8 @@ def synthesize_height(
             if polygons:
                 wp.launch(splat.splat_rounded_sectors, n_sectors,
                           inputs=[*sectors, sector_cell, cell_offsets, outline, blobs, c.alpha, c.height, c.exponent,
-                                  blob_count, d.radius, d.depth, scale, period, fine_rows, r0 * factor], outputs=[crista])
+                                  blob_count, d.radius, d.depth, scale, period, fine_rows, r0 * factor],
+                          outputs=[crista])
             else:
                 wp.launch(splat.splat_rounded_triangles, grown.triangle_count,
                           inputs=[x, tris, outline, blobs, c.alpha, c.height, c.exponent, blob_count, d.radius,
