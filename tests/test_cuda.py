@@ -28,3 +28,16 @@ def test_synthesis_on_cuda_matches_the_cpu_for_the_same_mesh(small_growth, small
     a = synthesize_height(mesh, g.mesh, small_params, size=256, device="cpu")
     b = synthesize_height(mesh, g.mesh, small_params, size=256, device="cuda:0")
     assert np.abs(a - b).max() <= 1e-3 * (a.max() - a.min())
+
+
+def test_rectangular_synthesis_on_cuda_matches_the_cpu():
+    """A 20 × 12 domain at 256 × 154 pixels (a pixel scale per axis) on both devices."""
+    from leather_warp.generate import grow_mesh
+    from leather_warp.synthesis import synthesize_height
+
+    p = LeatherParams().replace({"mesh.side": "20x12", "maps.size": "256x154"})
+    mesh, g = grow_mesh(p, device="cpu")
+    a = synthesize_height(mesh, g.mesh, p, device="cpu")
+    b = synthesize_height(mesh, g.mesh, p, device="cuda:0")
+    assert a.shape == b.shape == (154, 256)
+    assert np.abs(a - b).max() <= 1e-3 * (a.max() - a.min())
