@@ -1,5 +1,5 @@
-"""Growth of the cell mesh to steady state (paper 4.2), driven by the kernels in
-:mod:`leather_warp.kernels.mass_spring`.
+"""Growth of the cell mesh to steady state (paper 4.2): :class:`GrowthSolver`, driven by the
+kernels in :mod:`leather_warp.kernels.mass_spring`.
 
 Every step sums, per vertex, the spring forces (``k x``), the growth force ``G`` of each of its
 cells below the area cap, and the area barrier (which resists compression below ``area_floor``
@@ -7,14 +7,14 @@ and passive stretching above the cap). Each triangle computes all of these for i
 (with half of each of its shared edges' springs) and writes each corner's force to a slot of
 that vertex; a gather kernel sums the slots: no atomics, and the sums come out in the same
 order however the work is split. On the CPU each pass is split across up to four threads (Warp
-runs one CPU launch on one thread). On CUDA the
-``check_interval`` steps between two steady-state checks are captured once as a graph.
+runs one CPU launch on one thread). On CUDA the ``check_interval`` steps between two
+steady-state checks are captured once as a graph.
 
 Two ways to steady state (``growth.settle``):
 
-* ``dynamics``: semi-implicit Euler of eq. (2) with implicit damping all the way. Steady state:
-  every ``check_interval`` steps the largest vertex speed is read back, and the run stops when it
-  falls below ``tolerance``.
+* ``dynamics``: semi-implicit Euler of eq. (2) with implicit damping all the way, the paper's
+  integration and the reference path. Steady state: every ``check_interval`` steps the largest
+  vertex speed is read back, and the run stops when it falls below ``tolerance``.
 * ``fire`` (default): the same dynamics for ``settle_after`` steps, while the cells grow and
   compete, then FIRE until the largest residual force, as the speed ``|f|/d`` it would drive in
   the damped dynamics, falls below ``tolerance``. FIRE keeps inertia while the mesh moves
@@ -24,12 +24,21 @@ Two ways to steady state (``growth.settle``):
 In both, a vertex whose stiffness would make the explicit step unstable (one squeezed by several
 compressed cells) is made heavier by just enough; the steady state does not depend on masses.
 Either way the run stops after ``max_steps`` steps in all.
+
+Example:
+    >>> from leather_warp.mesh import build_mesh
+    >>> from leather_warp.params import GrowthParams
+    >>> with GrowthSolver(build_mesh(16, rng=0), GrowthParams()) as solver:
+    ...     result = solver.solve(progress=False)
+    >>> result.converged
+    True
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -40,14 +49,27 @@ from .kernels import mass_spring as ms
 from .mesh import Mesh, edge_lengths, triangle_areas
 from .params import GrowthParams, Settle
 
-__all__ = ["GrowthResult", "grow"]
+__all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "grow", "slot_layout", "triangle_springs"]
 
-FIRE_CONSTANTS = {"n_min": 5, "f_inc": 1.1, "f_dec": 0.5, "alpha_start": 0.1, "f_alpha": 0.99}
-"""FIRE's control constants, the values of Bitzek et al. (2006)."""
-FIRE_MAX_MOVE = 0.1
-"""Largest move of a vertex in one FIRE step [a]."""
-FIRE_BLOCK = 1024
-"""Vertices per block of FIRE's reductions (fixed, so the sums do not depend on threads)."""
+
+@dataclass(frozen=True)
+class FireConstants:
+    """FIRE's control constants; the defaults are the values of Bitzek et al. (2006)."""
+
+    n_min: int = 5
+    """Downhill steps in a row before the step may grow [1]."""
+    f_inc: float = 1.1
+    """Growth factor of the step [1]."""
+    f_dec: float = 0.5
+    """Shrink factor of the step after an uphill step [1]."""
+    alpha_start: float = 0.1
+    """Mixing factor after a stop [1]."""
+    f_alpha: float = 0.99
+    """Decay of the mixing factor per downhill step [1]."""
+    max_move: float = 0.1
+    """Largest move of a vertex in one step [a]."""
+    block: int = 1024
+    """Vertices per block of the reductions (fixed, so the sums do not depend on threads) [1]."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -65,6 +87,8 @@ class GrowthResult:
     """True if the residual fell below the tolerance before the step limit."""
     fire_steps: int = 0
     """Of ``steps``, those taken by FIRE [1]."""
+    seconds: float = 0.0
+    """Wall time of the solve, set-up excluded [s]."""
 
 
 def slot_layout(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
@@ -96,17 +120,236 @@ def triangle_springs(mesh: Mesh, stiffness: float) -> tuple[np.ndarray, np.ndarr
     return rest.astype(np.float32), share.astype(np.float32)
 
 
-def _progress(total: int, enabled: bool):
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="step", desc="growth", leave=False, file=sys.stderr, dynamic_ncols=True)
-
-
 def _ranges(count: int, parts: int) -> list[tuple[int, int]]:
     bounds = np.linspace(0, count, parts + 1).astype(int)
     return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+class _Progress:
+    """A tqdm bar on a terminal; otherwise one line on stderr every ``every`` seconds, so a long
+    run in a log or a pipe never looks hung."""
+
+    def __init__(self, total: int, *, bar: bool, every: float = 5.0):
+        self.total, self.every, self.done = total, every, 0
+        self._bar = None
+        self._last = time.monotonic()
+        if bar:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, unit="step", desc="growth", leave=False, file=sys.stderr,
+                             dynamic_ncols=True)
+
+    def update(self, n: int, phase: str, residual: float) -> None:
+        self.done += n
+        if self._bar is not None:
+            self._bar.update(n)
+            self._bar.set_postfix(phase=phase, residual=f"{residual:.2e}")
+        elif time.monotonic() - self._last >= self.every:
+            self._last = time.monotonic()
+            print(f"growth: {self.done} steps ({phase}), residual {residual:.2e} a/step", file=sys.stderr,
+                  flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+class GrowthSolver:
+    """Grows a mesh to steady state: set up once, then :meth:`step` or :meth:`solve`.
+
+    The state lives on the device: :attr:`x` (positions [a]) and :attr:`v` (velocities
+    [a/step]), Warp arrays updated in place, and on FIRE's part :attr:`fire` (a one-element
+    :class:`~.mass_spring.FireState` array). :attr:`steps`, :attr:`fire_steps`, :attr:`residual`
+    and :attr:`converged` describe where the run stands after the last :meth:`step`.
+
+    Use it as a context manager (or call :meth:`close`) to stop its CPU worker threads.
+
+    Args:
+        mesh: The initial mesh; its edge lengths and triangle areas are the rest state.
+        params: Growth parameters.
+        growth_axis: Optional anisotropy of the growth per triangle, ``a (cos 2θ, sin 2θ)``
+            (T, 2): ``1 + a`` along θ, ``1 − a`` across (see ``triangle_forces_to_slots``);
+            default isotropic, as in the paper.
+        device: Warp device (``"cpu"``, ``"cuda:0"``); default: Warp's current device.
+        fire: FIRE's constants.
+    """
+
+    def __init__(
+        self,
+        mesh: Mesh,
+        params: GrowthParams,
+        *,
+        growth_axis: np.ndarray | None = None,
+        device: wp.context.Devicelike = None,
+        fire: FireConstants = FireConstants(),
+    ):
+        self.mesh = mesh
+        self.params = p = params
+        self.constants = fire
+        self.device = device = wp.get_device(device)
+        self.steps = 0
+        self.fire_steps = 0
+        self.residual = float("inf")
+        self.converged = False
+        self.interval = max(1, p.check_interval)
+        self._fire = p.settle == Settle.FIRE
+        self._dynamics_steps = min(p.settle_after, p.max_steps) if self._fire else p.max_steps
+
+        nv, nt = mesh.vertex_count, mesh.triangle_count
+        period = wp.vec2(*mesh.period)
+        rest_area = triangle_areas(mesh.points, mesh.triangles, mesh.period).astype(np.float32)
+        inv_mass = np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32)
+        offsets, corner_slots = slot_layout(mesh)
+        spring_rest, spring_share = triangle_springs(mesh, p.spring_stiffness)
+        threads = 1 if device.is_cuda else max(1, min(4, os.cpu_count() or 1, nv // 2048))
+        self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
+        blocks = -(-nv // fire.block)
+
+        with wp.ScopedDevice(device):
+            self.x = x = wp.array(mesh.points, dtype=wp.vec2)
+            self.v = v = wp.zeros_like(x)
+            self.fire = state = ms.fire_state(p.time_step, fire.alpha_start)
+            tris = wp.array(mesh.triangles, dtype=wp.vec3i)
+            l0 = wp.array(spring_rest, dtype=wp.vec3)
+            ks = wp.array(spring_share, dtype=wp.vec3)
+            a0 = wp.array(rest_area, dtype=float)
+            axis = (wp.zeros(nt, dtype=wp.vec2) if growth_axis is None
+                    else wp.array(np.ascontiguousarray(growth_axis, dtype=np.float32), dtype=wp.vec2))
+            w = wp.array(inv_mass, dtype=float)
+            slot_offsets = wp.array(offsets, dtype=int)
+            cslots = wp.array(corner_slots, dtype=wp.vec3i)
+            slot_force = wp.zeros(3 * nt, dtype=wp.vec2)
+            slot_k = wp.zeros(slot_force.shape[0], dtype=float)
+            self._speed = wp.zeros(1, dtype=float)
+            f = wp.zeros_like(x)
+            w_fire = wp.zeros_like(w)
+            sums = wp.zeros((blocks, 4), dtype=float)
+
+            def split(count, kernel, make_args):
+                """Recorded launches of ``kernel`` over disjoint ranges of ``count`` items (one per
+                thread); the arrays are fixed and updated in place, so the commands are replayed."""
+                return [wp.launch(kernel, b - a, inputs=make_args(a, b), record_cmd=True)
+                        for a, b in _ranges(count, threads)]
+
+            cells = split(nt, ms.triangle_forces_to_slots, lambda a, b: [
+                x, tris[a:b], l0[a:b], ks[a:b], a0[a:b], axis[a:b], p.gain, p.area_cap, p.cap_ramp,
+                p.area_floor, p.area_cap, p.barrier_stiffness, period, cslots[a:b], slot_force, slot_k])
+            damped = split(nv, ms.gather_integrate_damped, lambda a, b: [
+                x[a:b], v[a:b], w[a:b], slot_offsets[a:b + 1], slot_force, slot_k, p.damping, p.time_step, period])
+            gather = split(nv, ms.gather_forces, lambda a, b: [
+                w[a:b], slot_offsets[a:b + 1], slot_force, slot_k, p.time_step, f[a:b], w_fire[a:b]])
+            block_sums = split(blocks, ms.fire_block_sums, lambda a, b: [
+                f[a * fire.block:], v[a * fire.block:], w_fire[a * fire.block:], state, p.damping,
+                p.time_step, fire.block, sums[a:b]])
+            control = [wp.launch(ms.fire_control, 1, record_cmd=True, inputs=[
+                sums, p.time_step, fire.n_min, fire.f_inc, fire.f_dec, fire.alpha_start, fire.f_alpha, state])]
+            move = split(nv, ms.fire_integrate, lambda a, b: [
+                x[a:b], v[a:b], f[a:b], w_fire[a:b], state, fire.max_move, period])
+        self._passes = {"dynamics": [cells, damped], "fire": [cells, gather, block_sums, control, move]}
+        self._graphs: dict[str, object] = {}
+
+    # -- state --------------------------------------------------------------------------------
+    @property
+    def phase(self) -> str:
+        """``"dynamics"`` or ``"fire"``: which integration the next step takes."""
+        return "fire" if self._fire and self.steps >= self._dynamics_steps else "dynamics"
+
+    @property
+    def remaining(self) -> int:
+        """Steps left before the step limit, or before the phase changes [1]."""
+        limit = self.params.max_steps if self.phase == "fire" else self._dynamics_steps
+        return max(0, limit - self.steps)
+
+    def points(self) -> np.ndarray:
+        """Current vertex positions, (V, 2) float32 [a] (a copy from the device)."""
+        return self.x.numpy()
+
+    def result(self) -> GrowthResult:
+        """The mesh as it stands, with the counts and residual of the last step."""
+        return GrowthResult(mesh=self.mesh.with_points(self.points()), steps=self.steps,
+                            residual=self.residual, converged=self.converged, fire_steps=self.fire_steps)
+
+    # -- stepping -----------------------------------------------------------------------------
+    def _replay(self, phase: str, n: int) -> None:
+        passes = self._passes[phase]
+        for _ in range(n):
+            for cmds in passes:
+                if self._pool is None or len(cmds) == 1:
+                    for c in cmds:
+                        c.launch()
+                else:  # Warp runs a CPU launch on one thread: the ranges run side by side
+                    list(self._pool.map(lambda c: c.launch(), cmds))
+        if phase == "dynamics":
+            self._speed.zero_()
+            wp.launch(ms.reduce_max_speed, self.mesh.vertex_count, inputs=[self.v], outputs=[self._speed],
+                      device=self.device)
+
+    def _run(self, phase: str, n: int) -> None:
+        if not self.device.is_cuda or n != self.interval:
+            return self._replay(phase, n)
+        with wp.ScopedDevice(self.device):
+            if phase not in self._graphs:
+                with wp.ScopedCapture() as capture:
+                    self._replay(phase, n)
+                self._graphs[phase] = capture.graph
+            wp.capture_launch(self._graphs[phase])
+
+    def step(self, n: int | None = None) -> float:
+        """Take ``n`` steps (default ``check_interval``; never past the phase change or the step
+        limit), then read the residual back and update :attr:`converged`. Returns the residual."""
+        n = min(self.interval if n is None else max(1, int(n)), self.remaining)
+        if n <= 0:
+            return self.residual
+        phase = self.phase
+        self._run(phase, n)
+        if phase == "fire":
+            # the residual refers to the forces at the start of the last step
+            self.residual = float(self.fire.numpy()[0]["residual"])
+            self.fire_steps += n
+        else:
+            self.residual = float(self._speed.numpy()[0])
+        self.steps += n
+        self.converged = self.residual < self.params.tolerance
+        return self.residual
+
+    def solve(self, *, progress: bool | None = None) -> GrowthResult:
+        """Step until steady state or the step limit; returns :meth:`result`.
+
+        Args:
+            progress: ``True``: a progress bar on a terminal, else a line on stderr every few
+                seconds; ``False``: silent; ``None`` (default): the bar on a terminal, silent
+                otherwise.
+        """
+        if progress is None:
+            progress = sys.stderr.isatty()
+        bar = _Progress(self.params.max_steps, bar=sys.stderr.isatty()) if progress else None
+        start = time.perf_counter()
+        try:
+            while not self.converged and self.remaining > 0:
+                phase = self.phase
+                before = self.steps
+                self.step()
+                if bar is not None:
+                    bar.update(self.steps - before, phase, self.residual)
+        finally:
+            if bar is not None:
+                bar.close()
+        result = self.result()
+        return GrowthResult(mesh=result.mesh, steps=result.steps, residual=result.residual,
+                            converged=result.converged, fire_steps=result.fire_steps,
+                            seconds=time.perf_counter() - start)
+
+    def close(self) -> None:
+        """Stop the CPU worker threads (later steps run their ranges one after another)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def __enter__(self) -> "GrowthSolver":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def grow(
@@ -117,138 +360,18 @@ def grow(
     device: wp.context.Devicelike = None,
     progress: bool | None = None,
 ) -> GrowthResult:
-    """Integrate eq. (2) from the initial ``mesh`` until steady state.
+    """Integrate eq. (2) from the initial ``mesh`` until steady state (a :class:`GrowthSolver`
+    set up, solved and closed).
 
     Args:
         mesh: The initial mesh; its edge lengths and triangle areas are the rest state.
         params: Growth parameters.
-        growth_axis: Optional anisotropy of the growth per triangle, ``a (cos 2θ, sin 2θ)``
-            (T, 2): ``1 + a`` along θ, ``1 − a`` across (see ``triangle_forces_to_slots``);
-            default isotropic, as in the paper.
+        growth_axis: Optional anisotropy of the growth per triangle (see :class:`GrowthSolver`).
         device: Warp device (``"cpu"``, ``"cuda:0"``); default: Warp's current device.
-        progress: Show a progress bar; default: only when stderr is a terminal.
+        progress: See :meth:`GrowthSolver.solve`.
 
     Returns:
         A :class:`GrowthResult` with the final mesh, the steps taken and the residual.
     """
-    if progress is None:
-        progress = sys.stderr.isatty()
-    device = wp.get_device(device)
-    p = params
-    period = wp.vec2(*mesh.period)
-    rest_area = triangle_areas(mesh.points, mesh.triangles, mesh.period).astype(np.float32)
-    inv_mass = np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32)
-    offsets, corner_slots = slot_layout(mesh)
-    spring_rest, spring_share = triangle_springs(mesh, p.spring_stiffness)
-    nv, nt = mesh.vertex_count, mesh.triangle_count
-
-    threads = 1 if device.is_cuda else max(1, min(4, os.cpu_count() or 1, nv // 2048))
-    pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
-    fire = p.settle == Settle.FIRE
-    dynamics_steps = min(p.settle_after, p.max_steps) if fire else p.max_steps
-    blocks = -(-nv // FIRE_BLOCK)
-
-    with wp.ScopedDevice(device):
-        x = wp.array(mesh.points, dtype=wp.vec2)
-        v = wp.zeros_like(x)
-        l0 = wp.array(spring_rest, dtype=wp.vec3)
-        ks = wp.array(spring_share, dtype=wp.vec3)
-        tris = wp.array(mesh.triangles, dtype=wp.vec3i)
-        a0 = wp.array(rest_area, dtype=float)
-        axis = (wp.zeros(nt, dtype=wp.vec2) if growth_axis is None
-                else wp.array(np.ascontiguousarray(growth_axis, dtype=np.float32), dtype=wp.vec2))
-        w = wp.array(inv_mass, dtype=float)
-        slot_offsets = wp.array(offsets, dtype=int)
-        cslots = wp.array(corner_slots, dtype=wp.vec3i)
-        slot_force = wp.zeros(3 * nt, dtype=wp.vec2)
-        slot_k = wp.zeros(slot_force.shape[0], dtype=float)
-        speed = wp.zeros(1, dtype=float)
-        f = wp.zeros_like(x)
-        w_fire = wp.zeros_like(w)
-        sums = wp.zeros((blocks, 4), dtype=float)
-        state = wp.array([p.time_step, FIRE_CONSTANTS["alpha_start"], 0, 0, 0, 0, np.inf, 0], dtype=float)
-
-        def split(count, kernel, make_args):
-            """Recorded launches of ``kernel`` over disjoint ranges of ``count`` items (one per thread);
-            the arrays are fixed and updated in place, so the commands are replayed every step."""
-            return [wp.launch(kernel, b - a, inputs=make_args(a, b), record_cmd=True)
-                    for a, b in _ranges(count, threads)]
-
-        cells = split(nt, ms.triangle_forces_to_slots, lambda a, b: [
-            x, tris[a:b], l0[a:b], ks[a:b], a0[a:b], axis[a:b], p.gain, p.area_cap, p.cap_ramp, p.area_floor, p.area_cap, p.barrier_stiffness,
-            period, cslots[a:b], slot_force, slot_k])
-        damped = split(nv, ms.gather_integrate_damped, lambda a, b: [
-            x[a:b], v[a:b], w[a:b], slot_offsets[a:b + 1], slot_force, slot_k, p.damping, p.time_step, period])
-        gather = split(nv, ms.gather_forces, lambda a, b: [
-            w[a:b], slot_offsets[a:b + 1], slot_force, slot_k, p.time_step, f[a:b], w_fire[a:b]])
-        block_sums = split(blocks, ms.fire_block_sums, lambda a, b: [
-            f[a * FIRE_BLOCK:], v[a * FIRE_BLOCK:], w_fire[a * FIRE_BLOCK:], state, p.damping, p.time_step,
-            FIRE_BLOCK, sums[a:b]])
-        control = [wp.launch(ms.fire_control, 1, record_cmd=True,
-                             inputs=[sums, p.time_step, *FIRE_CONSTANTS.values(), state])]
-        move = split(nv, ms.fire_integrate, lambda a, b: [
-            x[a:b], v[a:b], f[a:b], w_fire[a:b], state, FIRE_MAX_MOVE, period])
-        dynamics_pass = [cells, damped]
-        fire_pass = [cells, gather, block_sums, control, move]
-
-        def replay(passes, n):
-            for _ in range(n):
-                for cmds in passes:
-                    if pool is None or len(cmds) == 1:
-                        for c in cmds:
-                            c.launch()
-                    else:  # Warp runs a CPU launch on one thread: the ranges run side by side
-                        list(pool.map(lambda c: c.launch(), cmds))
-
-        def dynamics_chunk(n):
-            replay(dynamics_pass, n)
-            speed.zero_()
-            wp.launch(ms.reduce_max_speed, nv, inputs=[v], outputs=[speed])
-
-        def fire_chunk(n):
-            replay(fire_pass, n)
-
-        interval = max(1, p.check_interval)
-        graphs = {}
-
-        def run(chunk, n):
-            if not device.is_cuda or n != interval:
-                return chunk(n)
-            if chunk not in graphs:
-                with wp.ScopedCapture() as capture:
-                    chunk(n)
-                graphs[chunk] = capture.graph
-            wp.capture_launch(graphs[chunk])
-
-        bar = _progress(p.max_steps, progress)
-        steps = fire_steps = 0
-        residual = float("inf")
-        converged = False
-        try:
-            while steps < p.max_steps:
-                in_fire = fire and steps >= dynamics_steps
-                limit = p.max_steps if in_fire else dynamics_steps
-                n = min(interval, limit - steps)
-                if in_fire:
-                    run(fire_chunk, n)
-                    # the residual refers to the forces at the start of the last step
-                    residual = float(state.numpy()[6])
-                    fire_steps += n
-                else:
-                    run(dynamics_chunk, n)
-                    residual = float(speed.numpy()[0])
-                steps += n
-                if bar is not None:
-                    bar.update(n)
-                    bar.set_postfix(phase="fire" if in_fire else "dynamics", residual=f"{residual:.2e}")
-                if residual < p.tolerance:
-                    converged = True
-                    break
-        finally:
-            if bar is not None:
-                bar.close()
-            if pool is not None:
-                pool.shutdown()
-        points = x.numpy()
-    return GrowthResult(mesh=mesh.with_points(points), steps=steps, residual=residual, converged=converged,
-                        fire_steps=fire_steps)
+    with GrowthSolver(mesh, params, growth_axis=growth_axis, device=device) as solver:
+        return solver.solve(progress=progress)

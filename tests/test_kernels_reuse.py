@@ -133,14 +133,13 @@ def test_fire_relaxes_a_chain_with_any_force_kernel(device):
         x, v, f = wp.array(x_np, dtype=wp.vec2), wp.zeros(n, dtype=wp.vec2), wp.zeros(n, dtype=wp.vec2)
         e, r, w = wp.array(edges, dtype=wp.vec2i), wp.ones(n - 1, dtype=float), wp.array(inv_mass)
         sums = wp.zeros((1, 4), dtype=float)
-        state = wp.array([0.5, 0.1, 0, 0, 0, 0, 0, 0], dtype=float)
-        assert state.shape[0] == ms.FIRE_STATE_SIZE
+        state = ms.fire_state(0.5, 0.1)
         for step in range(2000):
             f.zero_()
             wp.launch(ms.eval_springs, n - 1, inputs=[x, e, r, k, period], outputs=[f])
             wp.launch(ms.fire_block_sums, 1, inputs=[f, v, w, state, 0.0, 0.5, 64], outputs=[sums])
             wp.launch(ms.fire_control, 1, inputs=[sums, 0.5, 5, 1.1, 0.5, 0.1, 0.99], outputs=[state])
-            if state.numpy()[6] < 1e-6:  # the largest force, times dt/m (no damping here)
+            if state.numpy()[0]["residual"] < 1e-6:  # the largest force, times dt/m (no damping here)
                 break
             wp.launch(ms.fire_integrate, n, inputs=[x, v, f, w, state, 1.0, period])
         xs = x.numpy()

@@ -55,7 +55,8 @@ __all__ = [
     "fire_block_sums",
     "fire_control",
     "fire_integrate",
-    "FIRE_STATE_SIZE",
+    "FireState",
+    "fire_state",
 ]
 
 
@@ -291,9 +292,42 @@ def reduce_max_speed(v: wp.array(dtype=wp.vec2), out: wp.array(dtype=float)):
     wp.atomic_max(out, 0, wp.length(v[i]))
 
 
-FIRE_STATE_SIZE = 8
-"""Floats in the FIRE state array: ``dt, alpha, downhill steps, mix_keep, mix_force, reset,
-residual, power`` (:func:`fire_control`)."""
+@wp.struct
+class FireState:
+    """FIRE's control state (Bitzek et al. 2006), kept on the device in a one-element array so
+    that the step loop never reads it back (:func:`fire_control` updates it in place)."""
+
+    dt: float
+    """Current step [step]."""
+    alpha: float
+    """Current mixing factor α [1]."""
+    downhill: int
+    """Downhill steps in a row since the last stop [1]."""
+    keep: float
+    """This step's ``1 − α`` (0 after a stop) [1]."""
+    mix: float
+    """This step's ``α |v|/|f|`` (0 after a stop) [step/M]."""
+    reset: int
+    """1 if this step stops the motion (the power was not positive), else 0."""
+    residual: float
+    """Largest residual of the last block sums (see :func:`fire_block_sums`) [L/step]."""
+    power: float
+    """Last total power ``Σ f·v`` [M·L²/step³]."""
+
+
+def fire_state(dt: float, alpha_start: float, device=None) -> wp.array:
+    """A fresh FIRE state (one-element array of :class:`FireState`): step ``dt``, ``α = alpha_start``,
+    residual +inf until the first :func:`fire_control`."""
+    s = FireState()
+    s.dt = dt
+    s.alpha = alpha_start
+    s.downhill = 0
+    s.keep = 0.0
+    s.mix = 0.0
+    s.reset = 0
+    s.residual = float("inf")
+    s.power = 0.0
+    return wp.array([s], dtype=FireState, device=device)
 
 
 @wp.func
@@ -507,7 +541,7 @@ def fire_block_sums(
     f: wp.array(dtype=wp.vec2),
     v: wp.array(dtype=wp.vec2),
     inv_mass: wp.array(dtype=float),
-    state: wp.array(dtype=float),
+    state: wp.array(dtype=FireState),
     damping: float,
     dt: float,
     block_size: int,
@@ -524,14 +558,14 @@ def fire_block_sums(
         f: Force per vertex [M·L/step²].
         v: Velocity per vertex [L/step].
         inv_mass: 1/m per vertex [1/M]; vertices with 0 are skipped.
-        state: FIRE state (:func:`fire_control`), for its current ``dt``.
+        state: FIRE state (:class:`FireState`), for its current ``dt``.
         damping: The damping d of the dynamics the residual refers to [M/step].
         dt: Step size used when ``d = 0`` [step].
         block_size: Vertices per block.
         sums: ``[blocks, 4]``: power, force², speed², residual (output).
     """
     b = wp.tid()
-    dt_now = state[0]
+    dt_now = state[0].dt
     begin = b * block_size
     end = wp.min(begin + block_size, f.shape[0])
     power = float(0.0)
@@ -565,7 +599,7 @@ def fire_control(
     f_dec: float,
     alpha_start: float,
     f_alpha: float,
-    state: wp.array(dtype=float),
+    state: wp.array(dtype=FireState),
 ):
     """FIRE's step-size and mixing control (Bitzek et al. 2006), one thread.
 
@@ -580,8 +614,7 @@ def fire_control(
         sums: Block sums from :func:`fire_block_sums`, added up in block order.
         dt_max: Largest step [step].
         n_min, f_inc, f_dec, alpha_start, f_alpha: FIRE's constants.
-        state: ``FIRE_STATE_SIZE`` floats, updated in place: ``dt, alpha, downhill steps,
-            mix_keep, mix_force, reset, residual, power``. Start with ``dt, alpha_start, 0, …``.
+        state: One :class:`FireState`, updated in place (start from :func:`fire_state`).
     """
     power = float(0.0)
     ff = float(0.0)
@@ -592,31 +625,27 @@ def fire_control(
         ff += sums[b, 1]
         vv += sums[b, 2]
         res = wp.max(res, sums[b, 3])
-    dt = state[0]
-    alpha = state[1]
-    downhill = state[2]
+    s = state[0]
     if power > 0.0:
-        state[3] = 1.0 - alpha
-        state[4] = 0.0
+        s.keep = 1.0 - s.alpha
+        s.mix = 0.0
         if ff > 0.0:
-            state[4] = alpha * wp.sqrt(vv / ff)
-        state[5] = 0.0
-        downhill += 1.0
-        if downhill > float(n_min):
-            dt = wp.min(dt * f_inc, dt_max)
-            alpha = alpha * f_alpha
+            s.mix = s.alpha * wp.sqrt(vv / ff)
+        s.reset = 0
+        s.downhill = s.downhill + 1
+        if s.downhill > n_min:
+            s.dt = wp.min(s.dt * f_inc, dt_max)
+            s.alpha = s.alpha * f_alpha
     else:
-        state[3] = 0.0
-        state[4] = 0.0
-        state[5] = 1.0
-        downhill = 0.0
-        dt = wp.max(dt * f_dec, 0.02 * dt_max)
-        alpha = alpha_start
-    state[0] = dt
-    state[1] = alpha
-    state[2] = downhill
-    state[6] = res
-    state[7] = power
+        s.keep = 0.0
+        s.mix = 0.0
+        s.reset = 1
+        s.downhill = 0
+        s.dt = wp.max(s.dt * f_dec, 0.02 * dt_max)
+        s.alpha = alpha_start
+    s.residual = res
+    s.power = power
+    state[0] = s
 
 
 @wp.kernel
@@ -625,7 +654,7 @@ def fire_integrate(
     v: wp.array(dtype=wp.vec2),
     f: wp.array(dtype=wp.vec2),
     inv_mass: wp.array(dtype=float),
-    state: wp.array(dtype=float),
+    state: wp.array(dtype=FireState),
     max_move: float,
     period: wp.vec2,
 ):
@@ -637,22 +666,23 @@ def fire_integrate(
         x, v: Positions [L] and velocities [L/step] (updated in place).
         f: Force per vertex [M·L/step²].
         inv_mass: 1/m per vertex [1/M] (e.g. from :func:`gather_forces`).
-        state: FIRE state from :func:`fire_control`.
+        state: FIRE state (:class:`FireState`) from :func:`fire_control`.
         max_move: Largest displacement of a vertex in one step [L].
         period: Domain period per axis [L], 0 where it does not wrap.
     """
     i = wp.tid()
     if inv_mass[i] == 0.0:
         return
-    dt = state[0]
+    s = state[0]
+    dt = s.dt
     xi = x[i]
     vi = v[i]
-    if state[5] != 0.0:  # uphill: step back half a step and stop
+    if s.reset != 0:  # uphill: step back half a step and stop
         xi = xi - 0.5 * dt * vi
         vi = wp.vec2(0.0, 0.0)
     vi = vi + dt * inv_mass[i] * f[i]
-    vi = state[3] * vi + state[4] * f[i]
-    if state[5] != 0.0:
+    vi = s.keep * vi + s.mix * f[i]
+    if s.reset != 0:
         vi = dt * inv_mass[i] * f[i]
     dx = dt * vi
     n = wp.length(dx)
