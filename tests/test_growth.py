@@ -119,3 +119,68 @@ def test_every_preset_reaches_steady_state(name, preset_growth):
     r = _ratios(mesh, g.mesh)
     assert r.min() > 0.15 and r.max() <= p.growth.area_cap + 0.01
     assert morans_i(r, triangle_adjacency(mesh.triangles)) > 0.1
+
+
+@pytest.fixture(scope="module")
+def both_paths(device):
+    """The default growth at side 48 (seeds 0 and 1), once with each ``settle``."""
+    p = load_preset("default").growth
+    out = {}
+    for seed in (0, 1):
+        mesh = build_mesh(48, jitter=0.1, rng=seed)
+        for settle in ("fire", "dynamics"):
+            out[seed, settle] = mesh, grow(mesh, dataclasses.replace(p, settle=settle), device=device,
+                                           progress=False)
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_fire_keeps_the_statistics_of_the_dynamics(both_paths, seed):
+    """The faster path reaches the paper's kind of steady state: no collapsed cell, neighbours
+    as alike (Moran's I at least the dynamics' − 0.03) and the same spread of grown areas (mean,
+    5th and 95th percentile of A/A0 within 5 % of the dynamics on the same seed)."""
+    stats = {}
+    for settle in ("fire", "dynamics"):
+        mesh, g = both_paths[seed, settle]
+        assert g.converged, f"{settle}: {g.steps} steps, residual {g.residual:.2e}"
+        r = _ratios(mesh, g.mesh)
+        assert r.min() > 0.15
+        stats[settle] = (morans_i(r, triangle_adjacency(mesh.triangles)), r.mean(), *np.percentile(r, [5, 95]))
+    (i_fire, *fire), (i_dyn, *dyn) = stats["fire"], stats["dynamics"]
+    assert i_fire >= i_dyn - 0.03
+    np.testing.assert_allclose(fire, dyn, rtol=0.05)
+    assert both_paths[seed, "fire"][1].steps < both_paths[seed, "dynamics"][1].steps
+
+
+def test_the_solver_steps_through_both_phases_and_solve_equals_grow(small_params):
+    from leather_warp.growth import GrowthSolver
+
+    p = dataclasses.replace(small_params.growth, settle_after=200, check_interval=50)
+    mesh = build_mesh(small_params.mesh.side, jitter=0.1, rng=0)
+    with GrowthSolver(mesh, p) as solver:
+        assert (solver.phase, solver.steps, solver.remaining) == ("dynamics", 0, 200)
+        assert solver.step(30) == solver.residual and solver.steps == 30
+        assert solver.step(1000) >= 0 and solver.steps == 200  # never past the phase change
+        assert solver.phase == "fire" and solver.fire_steps == 0
+        solver.step()
+        assert (solver.steps, solver.fire_steps) == (250, 50)
+        stepped = solver.solve(progress=False)
+    assert stepped.converged and stepped.seconds > 0
+    whole = grow(mesh, p, progress=False)
+    assert (whole.steps, whole.fire_steps) == (stepped.steps, stepped.fire_steps)
+    assert np.array_equal(whole.mesh.points, stepped.mesh.points)
+
+
+def test_progress_off_a_terminal_is_a_line_every_few_seconds(capsys):
+    from leather_warp.growth import _Progress
+
+    bar = _Progress(100, bar=False, every=0.0)
+    bar.update(50, "dynamics", 1.5e-3)
+    bar.update(50, "fire", 2.0e-5)
+    bar.close()
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == ["growth: 50 steps (dynamics), residual 1.50e-03 a/step",
+                     "growth: 100 steps (fire), residual 2.00e-05 a/step"]
+    quiet = _Progress(100, bar=False, every=3600.0)
+    quiet.update(10, "fire", 1.0)
+    assert capsys.readouterr().err == ""
