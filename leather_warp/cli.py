@@ -93,20 +93,19 @@ def _generate(args) -> int:
     preset = args.preset if args.preset is not None else (None if args.config else "default")
     params = resolve(preset=preset, config=args.config, overrides=overrides)
 
-    from .generate import check_memory, generate, write_outputs
+    from .generate import check_disk, check_memory, generate_outputs
 
     check_memory(params)
     out = Path(args.out)
     _check_out_dir(out)
+    check_disk(params, out)
 
     import warp as wp
 
     if not args.verbose:
         wp.config.log_level = wp.LOG_ERROR
     device = _pick_device(args.device)
-    leather = generate(params, device=device, progress=False if args.no_progress else None)
-    paths = write_outputs(leather, out, device=device)
-    g = leather.growth
+    g, paths = generate_outputs(params, out, device=device, progress=False if args.no_progress else None)
     state = "steady state" if g.converged else "step limit reached"
     print(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state})")
     print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,19 +13,31 @@ import warp as wp
 from . import io
 from .grain import growth_axis
 from .growth import GrowthResult, grow
-from .maps import cavity_map, encode_normals, normal_map, shaded_relief
+from .maps import normal_map
 from .mesh import Mesh, build_mesh
 from .params import Border, LeatherParams, ParamError
-from .synthesis import synthesize_height
+from .bands import band_rows, cpu_workers
+from .stream import ArrayHeights, band_memory, write_maps
+from .synthesis import HeightSynthesizer, synthesize_height
 
-__all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "write_outputs", "memory_estimate", "OUTPUT_FILES"]
+__all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "write_outputs", "generate_outputs",
+           "memory_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
 
 OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml")
 """The files :func:`write_outputs` writes into an output folder."""
 
 _BYTES_PER_PIXEL = 64
-"""Upper estimate of host memory per output pixel [bytes]: height (4), float normals (12) and
-their NumPy copies, the encoded maps and the preview; the splat layers are counted separately."""
+"""Upper estimate of host memory per pixel of :func:`generate`, which holds the maps [bytes]:
+height (4), float normals (12) and their NumPy copies, the encoded maps and the preview; the
+splat layers are counted separately."""
+
+_BASE_BYTES = 320 * 2**20
+"""Python, NumPy, Warp, OpenImageIO and the loaded kernels [bytes] (220 MiB measured, with room)."""
+
+_DISK_BYTES_PER_PIXEL = 4 + 4 + 2 + 1 + 1
+"""Disk per pixel of :func:`generate_outputs`, beyond the normal map: the uncompressed EXR,
+the scratch file and the raw size of height, cavity and preview PNGs (deflate keeps them
+smaller) [bytes]."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -49,12 +61,30 @@ class Leather:
         return self.growth.mesh
 
 
-def memory_estimate(params: LeatherParams) -> int:
-    """Approximate peak host memory of :func:`generate` [bytes]."""
+def memory_estimate(params: LeatherParams, *, in_memory: bool = False) -> int:
+    """Approximate peak host memory [bytes] of :func:`generate_outputs` (what
+    ``leather-warp generate`` runs), or with ``in_memory`` of :func:`generate`.
+
+    The streamed path holds the mesh and a few bands (:func:`leather_warp.stream.band_memory`
+    for each band being worked on, plus the finished bands waiting to be written), so its
+    estimate grows with the map's width only; :func:`generate` holds every map whole.
+    """
     size = params.maps.size
-    fine = size * params.maps.supersample
+    f = params.maps.supersample
     mesh_bytes = 400 * params.mesh.side**2
-    return _BYTES_PER_PIXEL * size * size + 8 * fine * fine + mesh_bytes
+    if in_memory:
+        fine = size * f
+        return _BASE_BYTES + _BYTES_PER_PIXEL * size * size + 8 * fine * fine + mesh_bytes
+    workers = cpu_workers()
+    band = band_memory(size, size, f, params.maps.normal_bits)
+    waiting = band_rows(size, size, f) * size * (4 + 2 * (1 + 3 * params.maps.normal_bits // 8))
+    return _BASE_BYTES + mesh_bytes + workers * band + 2 * workers * waiting
+
+
+def disk_estimate(params: LeatherParams) -> int:
+    """Upper estimate of the disk :func:`generate_outputs` needs in the output folder [bytes]."""
+    px = params.maps.size**2
+    return px * (_DISK_BYTES_PER_PIXEL + 3 * params.maps.normal_bits // 8)
 
 
 def _available_memory() -> int | None:
@@ -71,14 +101,29 @@ def _available_memory() -> int | None:
         return None
 
 
-def check_memory(params: LeatherParams) -> None:
-    """Raise :class:`ParamError` if the run would need more memory than the machine has free."""
-    need = memory_estimate(params)
+def check_memory(params: LeatherParams, *, in_memory: bool = False) -> None:
+    """Raise :class:`ParamError` if the run (:func:`memory_estimate`) would need more memory
+    than the machine has free."""
+    need = memory_estimate(params, in_memory=in_memory)
     have = _available_memory()
     if have is not None and need > have:
         raise ParamError(
             f"maps.size = {params.maps.size} needs about {need / 2**30:.1f} GiB but "
             f"{have / 2**30:.1f} GiB are available: choose a smaller size"
+        )
+
+
+def check_disk(params: LeatherParams, out_dir: str | Path) -> None:
+    """Raise :class:`ParamError` if ``out_dir`` has less free disk than :func:`disk_estimate`."""
+    need = disk_estimate(params)
+    try:
+        have = shutil.disk_usage(out_dir).free
+    except OSError:
+        return
+    if need > have:
+        raise ParamError(
+            f"maps.size = {params.maps.size} needs about {need / 2**30:.1f} GiB of disk in {str(out_dir)!r} but "
+            f"{have / 2**30:.1f} GiB are free: choose a smaller size or another --out"
         )
 
 
@@ -159,28 +204,54 @@ def generate(
     return Leather(params=params, height=height, normal=normal, initial_mesh=initial, growth=grown)
 
 
-def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.Devicelike = None) -> dict[str, Path]:
+def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.Devicelike = None,
+                  band: int | None = None) -> dict[str, Path]:
     """Write the maps and the resolved parameters into ``out_dir`` (created if needed).
 
     Files: ``height.exr`` (float32 heights [a]), ``height.png`` (16-bit, normalised, range in its
     text chunks), ``normal.png`` (RGB, ``maps.normal_bits`` per channel), ``cavity.png`` (8-bit,
-    1 in the sulci, for renders), ``preview.png`` (shaded relief) and ``params.toml`` (the fully resolved parameters). Each is written atomically.
+    1 in the sulci, for renders), ``preview.png`` (shaded relief) and ``params.toml`` (the fully
+    resolved parameters). Each is written atomically, band by band
+    (:func:`leather_warp.stream.write_maps`, ``band`` rows each), so the files are byte for byte
+    those of :func:`generate_outputs` for the same parameters.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     p = leather.params
-    paths = {name: out / name for name in OUTPUT_FILES}
-    extent = leather.initial_mesh.extent[0]
-    jobs = [
-        lambda: io.write_exr(paths["height.exr"], leather.height),
-        lambda: io.write_height_png(paths["height.png"], leather.height),
-        lambda: io.write_png(paths["normal.png"], encode_normals(leather.normal, p.maps.normal_bits)),
-        lambda: io.write_png(paths["cavity.png"], np.rint(cavity_map(leather.height) * 255.0).astype(np.uint8)),
-        lambda: io.write_png(paths["preview.png"], shaded_relief(leather.height, extent=extent, device=device)),
-        lambda: io.write_text(paths["params.toml"], p.to_toml()),
-    ]
-    # compression releases the GIL: the files are encoded side by side (each still atomic)
-    with ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1))) as pool:
-        for job in [pool.submit(j) for j in jobs]:
-            job.result()
-    return paths
+    source = ArrayHeights(leather.height, periodic=p.mesh.border is Border.PERIODIC)
+    paths = write_maps(source, out, p, extent=leather.initial_mesh.extent[0], device=device, band=band)
+    paths["params.toml"] = out / "params.toml"
+    io.write_text(paths["params.toml"], p.to_toml())
+    return {name: paths[name] for name in OUTPUT_FILES}
+
+
+def generate_outputs(
+    params: LeatherParams | None = None,
+    out_dir: str | Path = "out",
+    *,
+    device: wp.context.Devicelike = None,
+    progress: bool | None = None,
+    band: int | None = None,
+) -> tuple[GrowthResult, dict[str, Path]]:
+    """Grow the mesh and write the output folder without holding any map in memory.
+
+    What ``leather-warp generate`` runs: the same files as :func:`generate` followed by
+    :func:`write_outputs`, byte for byte, but the heights are synthesised band by band
+    (:class:`leather_warp.synthesis.HeightSynthesizer`) straight into the files
+    (:func:`leather_warp.stream.write_maps`), so the memory needed is that of the mesh and a few
+    bands at any map size (:func:`memory_estimate`).
+
+    Returns:
+        ``(growth, {file name: path})``.
+    """
+    params = params if params is not None else LeatherParams()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    initial, grown = grow_mesh(params, device=device, progress=progress)
+    creases = crease_network(params, device=device) if params.crease.depth > 0.0 else None
+    source = HeightSynthesizer(initial, grown.mesh, params, supersample=params.maps.supersample, creases=creases,
+                               device=device)
+    paths = write_maps(source, out, params, extent=initial.extent[0], device=device, band=band)
+    paths["params.toml"] = out / "params.toml"
+    io.write_text(paths["params.toml"], params.to_toml())
+    return grown, {name: paths[name] for name in OUTPUT_FILES}

@@ -1,5 +1,8 @@
 """Writing and reading the maps: float EXR, 16-bit PNG, normal PNG, the params sidecar.
 
+Big maps are written band by band (:class:`PngStream`, :class:`ExrStream`), so a file never
+has to be in memory as a whole.
+
 Every file is written atomically: to a temporary file in the same folder, then renamed over the
 target, so an interrupted run never leaves a half-written map behind.
 """
@@ -8,13 +11,19 @@ from __future__ import annotations
 
 import contextlib
 import os
+import struct
 import tempfile
+import zlib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
+import isal.isal_zlib as _deflate
 import numpy as np
 import OpenEXR
 from PIL import Image
+
+from .bands import band_layout, cpu_workers, ordered_map
 
 __all__ = [
     "atomic_path",
@@ -23,6 +32,13 @@ __all__ = [
     "read_exr",
     "write_png",
     "write_height_png",
+    "quantize_height",
+    "height_png_text",
+    "encode_png_band",
+    "PngBand",
+    "PngStream",
+    "ExrStream",
+    "adler32_combine",
     "read_png",
     "write_text",
 ]
@@ -73,42 +89,155 @@ def read_exr(path: str | Path, *, channel: str = "Y") -> np.ndarray:
         return np.array(f.channels()[channel].pixels, dtype=np.float32)
 
 
-def write_png(path: str | Path, image: np.ndarray, *, text: dict[str, str] | None = None) -> None:
-    """Write an 8-bit (uint8) or 16-bit (uint16) grey or RGB PNG, with optional text chunks.
+PNG_LEVEL = 1
+"""Deflate level of every PNG (ISA-L's levels 0–3, :mod:`isal.isal_zlib`): as small as zlib's
+level 6 within a few per cent, about ten times faster (``scripts/bench.py`` measures it)."""
 
-    A small encoder of its own (Pillow cannot save 16-bit RGB, and its adaptive filtering
-    takes 0.8 s for a 2048² RGB map): the PNG "Up" filter on every row, computed in NumPy, then
-    zlib at level 6. Files are ~4 % larger than Pillow's, written in half the time.
-    """
-    img = np.ascontiguousarray(image)
+_ZLIB_HEADER = b"\x78\x01"
+"""zlib stream header: deflate, 32 KiB window, no dictionary, ``FLEVEL`` 0."""
+
+
+@dataclass(frozen=True)
+class PngBand:
+    """One band of rows of a PNG, filtered and deflated on its own (:func:`encode_png_band`)."""
+
+    data: bytes
+    """Raw deflate data, ending byte-aligned (sync flush) or, for the last band, final."""
+    adler: int
+    """Adler-32 of the band's filtered bytes."""
+    length: int
+    """Number of filtered bytes."""
+    rows: int
+    """Image rows in the band."""
+    last: bool
+    """Whether the band ends the image."""
+
+
+def _png_layout(img: np.ndarray) -> tuple[int, int]:
     if img.dtype not in (np.uint8, np.uint16) or img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] != 3):
-        raise ValueError(f"write_png: {img.dtype} image of shape {img.shape}: allowed uint8/uint16, (H, W) or (H, W, 3)")
-    with atomic_path(path) as tmp:
-        _write_png_up(tmp, img, text or {})
+        raise ValueError(f"PNG: {img.dtype} image of shape {img.shape}: allowed uint8/uint16, (H, W) or (H, W, 3)")
+    return (16 if img.dtype == np.uint16 else 8), (0 if img.ndim == 2 else 2)
 
 
-def _write_png_up(path: Path, img: np.ndarray, text: dict[str, str]) -> None:
-    """Minimal PNG writer: grey or RGB, 8 or 16 bits, filter type 2 (Up) on every row."""
-    import struct
-    import zlib
+def encode_png_band(band: np.ndarray, *, last: bool, level: int = PNG_LEVEL) -> PngBand:
+    """Filter and deflate one band of rows of a PNG, independently of the other bands.
 
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-
-    height, width = img.shape[:2]
-    bits = 16 if img.dtype == np.uint16 else 8
-    color_type = 0 if img.ndim == 2 else 2
-    raw = np.frombuffer(img.astype(">u2").tobytes() if bits == 16 else img.tobytes(), np.uint8).reshape(height, -1)
-    rows = np.empty((height, raw.shape[1] + 1), np.uint8)
-    rows[:, 0] = 2  # Up: each byte minus the byte above it, modulo 256
+    The first row of the band has filter type 0 (None), every other row type 2 (Up: each byte
+    minus the byte above it), so a band needs no row of the band before it; its deflate stream
+    starts afresh and ends with a sync flush (``last``: a final block), so the bands' streams,
+    joined in order behind a zlib header and followed by the combined Adler-32, are one valid
+    zlib stream (:class:`PngStream`). Bands can therefore be encoded on parallel threads.
+    """
+    img = np.ascontiguousarray(band)
+    bits, _ = _png_layout(img)
+    n = img.shape[0]
+    raw = (img.astype(">u2") if bits == 16 else img).view(np.uint8).reshape(n, -1)
+    rows = np.empty((n, raw.shape[1] + 1), np.uint8)
+    rows[:, 0] = 2  # Up
+    rows[0, 0] = 0  # None: the band's first row stands on its own
     rows[0, 1:] = raw[0]
     np.subtract(raw[1:], raw[:-1], out=rows[1:, 1:])
-    out = [b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, color_type, 0, 0, 0))]
-    for k, v in text.items():
-        out.append(chunk(b"tEXt", k.encode("latin-1") + b"\0" + v.encode("latin-1")))
-    out.append(chunk(b"IDAT", zlib.compress(rows.tobytes(), 6)))
-    out.append(chunk(b"IEND", b""))
-    path.write_bytes(b"".join(out))
+    buf = memoryview(rows).cast("B")
+    comp = _deflate.compressobj(level, _deflate.DEFLATED, -15)
+    data = comp.compress(buf) + comp.flush(_deflate.Z_FINISH if last else _deflate.Z_SYNC_FLUSH)
+    return PngBand(data=data, adler=_deflate.adler32(buf), length=rows.size, rows=n, last=last)
+
+
+def adler32_combine(adler1: int, adler2: int, length2: int) -> int:
+    """Adler-32 of ``A + B`` from that of ``A``, that of ``B`` and ``len(B)`` (zlib's formula)."""
+    base = 65521
+    rem = length2 % base
+    sum1 = adler1 & 0xFFFF
+    sum2 = (rem * sum1) % base
+    sum1 = (sum1 + (adler2 & 0xFFFF) + base - 1) % base
+    sum2 = (sum2 + (adler1 >> 16) + (adler2 >> 16) + base - rem) % base
+    return sum1 | (sum2 << 16)
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)) & 0xFFFFFFFF)
+
+
+class PngStream:
+    """A PNG written band by band into an open binary file: signature, ``IHDR`` and ``tEXt``
+    chunks at once, then one ``IDAT`` chunk per band (:func:`encode_png_band`, in order), then
+    ``IEND`` on :meth:`close`. Memory: one band.
+
+    Args:
+        file: Binary file object open for writing.
+        width, height: Image size [pixels].
+        bits: 8 or 16 per sample.
+        channels: 1 (grey) or 3 (RGB).
+        text: ``tEXt`` chunks (Latin-1 keys and values).
+    """
+
+    def __init__(self, file, *, width: int, height: int, bits: int, channels: int,
+                 text: dict[str, str] | None = None) -> None:
+        if bits not in (8, 16) or channels not in (1, 3):
+            raise ValueError(f"PngStream: bits = {bits}, channels = {channels}: allowed 8/16 and 1/3")
+        self._file = file
+        self._height = height
+        self._rows = 0
+        self._adler = 1
+        self._done = False
+        color_type = 0 if channels == 1 else 2
+        head = [b"\x89PNG\r\n\x1a\n", _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, color_type, 0, 0, 0))]
+        for k, v in (text or {}).items():
+            head.append(_chunk(b"tEXt", k.encode("latin-1") + b"\0" + v.encode("latin-1")))
+        file.write(b"".join(head))
+
+    def write(self, band: PngBand) -> None:
+        """Append the next band (top to bottom)."""
+        if self._done:
+            raise ValueError("PngStream: a band after the last one")
+        payload = band.data
+        if self._rows == 0:
+            payload = _ZLIB_HEADER + payload
+        self._adler = adler32_combine(self._adler, band.adler, band.length)
+        self._rows += band.rows
+        if band.last:
+            if self._rows != self._height:
+                raise ValueError(f"PngStream: {self._rows} rows written, the image has {self._height}")
+            payload += struct.pack(">I", self._adler)
+            self._done = True
+        self._file.write(_chunk(b"IDAT", payload))
+
+    def close(self) -> None:
+        """Write ``IEND``; every row must have been written."""
+        if not self._done:
+            raise ValueError(f"PngStream: {self._rows} of {self._height} rows written")
+        self._file.write(_chunk(b"IEND", b""))
+
+
+def write_png(path: str | Path, image: np.ndarray, *, text: dict[str, str] | None = None,
+              band: int | None = None) -> None:
+    """Write an 8-bit (uint8) or 16-bit (uint16) grey or RGB PNG, with optional text chunks.
+
+    A small encoder of its own (Pillow cannot save 16-bit RGB, and its adaptive filtering is
+    slow): the PNG "Up" filter, computed in NumPy, then ISA-L's deflate at :data:`PNG_LEVEL`,
+    band by band (:class:`PngStream`; ``band`` rows each, default
+    :func:`leather_warp.bands.band_rows`), on parallel threads.
+    """
+    img = np.ascontiguousarray(image)
+    bits, color_type = _png_layout(img)
+    h, w = img.shape[:2]
+    layout = band_layout(h, w, band=band)
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        png = PngStream(f, width=w, height=h, bits=bits, channels=1 if color_type == 0 else 3, text=text)
+        for b in ordered_map(lambda rr: encode_png_band(img[rr[0]:rr[1]], last=rr[1] == h), layout, cpu_workers()):
+            png.write(b)
+        png.close()
+
+
+def height_png_text(lo: float, hi: float) -> dict[str, str]:
+    """The text chunks of ``height.png``: its range [a] and unit."""
+    return {"height_min": repr(lo), "height_max": repr(hi), "height_unit": "lattice spacing"}
+
+
+def quantize_height(height: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Heights as the uint16 of ``height.png``: ``rint((h − lo) / (hi − lo) · 65535)``."""
+    span = hi - lo if hi > lo else 1.0
+    return np.rint((height - lo) / span * 65535.0).astype(np.uint16)
 
 
 def write_height_png(path: str | Path, height: np.ndarray) -> tuple[float, float]:
@@ -118,10 +247,97 @@ def write_height_png(path: str | Path, height: np.ndarray) -> tuple[float, float
     heights can be recovered: ``h = min + (max − min) · value / 65535``.
     """
     lo, hi = float(np.min(height)), float(np.max(height))
-    span = hi - lo if hi > lo else 1.0
-    q = np.rint((height - lo) / span * 65535.0).astype(np.uint16)
-    write_png(path, q, text={"height_min": repr(lo), "height_max": repr(hi), "height_unit": "lattice spacing"})
+    write_png(path, quantize_height(height, lo, hi), text=height_png_text(lo, hi))
     return lo, hi
+
+
+EXR_TILED_FROM = 4096
+"""Height EXRs with a side of this many pixels or more are tiled (:data:`EXR_TILE`² tiles), so
+renderers can page them; smaller ones are scanline files."""
+
+EXR_TILE = 64
+"""Tile width and height of tiled EXRs [pixels] (the usual texture-cache tile)."""
+
+EXR_COMPRESSION = "none"
+"""Compression of the streamed height EXR. The float32 heights hardly compress (ZIP saves
+about 3 %) while ZIP costs more time than all other files together; ``scripts/bench.py``
+measures the trade."""
+
+
+class ExrStream:
+    """A float32 single-channel EXR written band by band with OpenImageIO (the ``OpenEXR``
+    binding writes whole arrays only), uncompressed, tiled from :data:`EXR_TILED_FROM` pixels.
+
+    Rows are given in order with :meth:`write`; a tiled file buffers up to one row of tiles.
+    Memory: a band and one row of tiles. The file has no time stamp (same bytes every run).
+
+    Args:
+        path: File to write (its suffix must be ``.exr``).
+        width, height: Image size [pixels].
+        channel: Channel name.
+        tiled: Force tiles on or off (default: from the size).
+    """
+
+    def __init__(self, path: str | Path, *, width: int, height: int, channel: str = "Y",
+                 tiled: bool | None = None) -> None:
+        import OpenImageIO as oiio
+
+        self._width, self._height = width, height
+        self.tiled = (max(width, height) >= EXR_TILED_FROM) if tiled is None else bool(tiled)
+        spec = oiio.ImageSpec(width, height, 1, "float")
+        spec.channelnames = (channel,)
+        spec.attribute("compression", EXR_COMPRESSION)
+        spec.attribute("DateTime", "")  # else OpenImageIO stamps the current time (capDate)
+        if self.tiled:
+            spec.tile_width = spec.tile_height = EXR_TILE
+        self._out = oiio.ImageOutput.create(str(path))
+        if self._out is None or not self._out.open(str(path), spec):
+            raise OSError(f"cannot write {path}: {oiio.geterror() if self._out is None else self._out.geterror()}")
+        self._row = 0  # next row to hand to OpenImageIO
+        self._pending = np.empty((0, width), np.float32)
+
+    def write(self, rows: np.ndarray) -> None:
+        """Append the next rows, ``(n, width)`` float32 (top to bottom)."""
+        rows = np.asarray(rows, dtype=np.float32)
+        if rows.ndim != 2 or rows.shape[1] != self._width:
+            raise ValueError(f"ExrStream: rows of shape {rows.shape}, the image is {self._width} wide")
+        if self.tiled:
+            if len(self._pending):
+                rows = np.concatenate([self._pending, rows])
+            n = len(rows)
+            if self._row + n < self._height:
+                n -= n % EXR_TILE  # whole rows of tiles only, except at the end
+            self._pending = rows[n:]
+            rows = rows[:n]
+        if len(rows):
+            self._put(rows)
+
+    def _put(self, rows: np.ndarray) -> None:
+        y0, y1 = self._row, self._row + len(rows)
+        if y1 > self._height:
+            raise ValueError(f"ExrStream: {y1} rows written, the image has {self._height}")
+        data = np.ascontiguousarray(rows).reshape(len(rows), self._width, 1)  # OpenImageIO wants (y, x, c)
+        if self.tiled:
+            ok = self._out.write_tiles(0, self._width, y0, y1, 0, 1, data)
+        else:
+            ok = self._out.write_scanlines(y0, y1, 0, data)
+        if not ok:
+            raise OSError(f"EXR write failed: {self._out.geterror()}")
+        self._row = y1
+
+    def close(self) -> None:
+        """Finish the file; every row must have been written."""
+        if len(self._pending):
+            raise ValueError(f"ExrStream: {self._row + len(self._pending)} of {self._height} rows written")
+        if self._row != self._height:
+            raise ValueError(f"ExrStream: {self._row} of {self._height} rows written")
+        if not self._out.close():
+            raise OSError(f"EXR write failed: {self._out.geterror()}")
+
+    def abort(self) -> None:
+        """Close the file after an error (its content is then incomplete)."""
+        with contextlib.suppress(Exception):
+            self._out.close()
 
 
 def read_png(path: str | Path) -> np.ndarray:

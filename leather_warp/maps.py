@@ -3,6 +3,10 @@
 Orientation: row 0 of every map is the top of the image, v = 1; column 0 is u = 0. The tangent
 frame is +X = +u (right), +Y = +v (up, OpenGL) and +Z out of the surface. The DirectX convention
 flips Y (green). Derivatives wrap around the borders of a tileable map.
+
+Every map can be computed for a band of rows (:func:`normal_band` with one row of the map above
+and below it; :func:`cavity_map` with the whole map's range) and then equals, pixel for pixel,
+the same rows of the whole map: :mod:`leather_warp.stream` writes big maps that way.
 """
 
 from __future__ import annotations
@@ -13,13 +17,82 @@ import warp as wp
 from .kernels import fields
 from .params import NormalConvention
 
-__all__ = ["normal_map", "encode_normals", "shaded_relief"]
+__all__ = ["normal_map", "normal_band", "pad_rows", "texel_size", "encode_normals", "shaded_relief",
+           "relief_band", "cavity_map", "encode_cavity", "PREVIEW_EXAGGERATION"]
+
+
+def texel_size(extent: float | tuple[float, float], shape: tuple[int, int]) -> tuple[float, float]:
+    """Width and height of one texel ``(tx, ty)`` of a ``(rows, cols)`` map over ``extent``:
+    one number (the map's width; square texels) or per axis ``(ex, ey)``."""
+    rows, cols = shape
+    if isinstance(extent, (tuple, list)):
+        return float(extent[0]) / cols, float(extent[1]) / rows
+    return float(extent) / cols, float(extent) / cols
+
+
+def _to_device(a: np.ndarray, device) -> wp.array:
+    a = np.ascontiguousarray(a, dtype=np.float32)
+    # on the CPU Warp can use the NumPy buffer as it is
+    return wp.array(a, dtype=float, device=device, copy=not wp.get_device(device).is_cpu)
+
+
+def normal_band(
+    padded: np.ndarray,
+    *,
+    texel: tuple[float, float],
+    strength: float = 1.0,
+    convention: NormalConvention | str = NormalConvention.OPENGL,
+    periodic: bool = True,
+    top_border: bool = False,
+    bottom_border: bool = False,
+    device: wp.context.Devicelike = None,
+) -> np.ndarray:
+    """Unit normals of a band of rows from the band and one row above and below it.
+
+    The band's part of :func:`normal_map` of the whole map, bit for bit, when ``padded`` holds
+    the rows ``r0 − 1 … r1`` of the map: wrapped around on a periodic map, and on other maps the
+    border row repeated where the band touches the top (``top_border``) or bottom
+    (``bottom_border``) of the map.
+
+    Args:
+        padded: ``(rows + 2, W)`` heights.
+        texel: ``(tx, ty)`` texel size in the units of the heights (:func:`texel_size`).
+        strength, convention: As in :func:`normal_map`.
+        periodic: Wrap the differences across the left and right borders.
+        top_border, bottom_border: The band's first / last row is a border that does not wrap.
+        device: Warp device.
+
+    Returns:
+        ``(rows, W, 3)`` float32 unit vectors.
+    """
+    convention = NormalConvention(convention)
+    rows, cols = padded.shape[0] - 2, padded.shape[1]
+    flip = -1.0 if convention is NormalConvention.DIRECTX else 1.0
+    with wp.ScopedDevice(device):
+        hw = _to_device(padded, device)
+        out = wp.empty((rows, cols), dtype=wp.vec3)
+        wp.launch(
+            fields.normals_from_padded_rows,
+            (rows, cols),
+            inputs=[hw, float(strength) / (2.0 * texel[0]), float(strength) / (2.0 * texel[1]), flip, int(periodic),
+                    int(top_border), int(bottom_border)],
+            outputs=[out],
+        )
+        return out.numpy().reshape(rows, cols, 3)
+
+
+def pad_rows(height: np.ndarray, periodic: bool) -> np.ndarray:
+    """``height`` with one row above and one below: wrapped around, or the border rows repeated."""
+    h = np.asarray(height, dtype=np.float32)
+    if periodic:
+        return np.concatenate([h[-1:], h, h[:1]])
+    return np.concatenate([h[:1], h, h[-1:]])
 
 
 def normal_map(
     height: np.ndarray,
     *,
-    extent: float,
+    extent: float | tuple[float, float],
     strength: float = 1.0,
     convention: NormalConvention | str = NormalConvention.OPENGL,
     periodic: bool = True,
@@ -28,11 +101,12 @@ def normal_map(
     """Unit tangent-space normals of a height map (Blinn 1978 bump mapping).
 
     ``n ∝ (−s ∂h/∂u, −s ∂h/∂v, 1)`` with central differences; heights and ``extent`` in the same
-    unit, so ``s = 1`` is the true-to-scale relief.
+    unit, so ``s = 1`` is the true-to-scale relief. Computed by :func:`normal_band` on the whole
+    map, so maps written band by band have the same normals.
 
     Args:
         height: ``(H, W)`` height map, row 0 at the top.
-        extent: Width of the map in the units of the heights.
+        extent: Width of the map in the units of the heights, or ``(width, height)``.
         strength: Slope multiplier ``s``.
         convention: ``"opengl"`` (+Y up) or ``"directx"`` (Y flipped).
         periodic: Wrap the differences across the borders (tileable maps); else one-sided there.
@@ -41,21 +115,10 @@ def normal_map(
     Returns:
         ``(H, W, 3)`` float32 unit vectors.
     """
-    convention = NormalConvention(convention)
-    h = np.ascontiguousarray(height, dtype=np.float32)
-    rows, cols = h.shape
-    texel = extent / cols
-    flip = -1.0 if convention is NormalConvention.DIRECTX else 1.0
-    with wp.ScopedDevice(device):
-        hw = wp.array(h, dtype=float)
-        out = wp.empty((rows, cols), dtype=wp.vec3)
-        wp.launch(
-            fields.normals_from_height,
-            (rows, cols),
-            inputs=[hw, float(strength) / (2.0 * texel), flip, int(periodic)],
-            outputs=[out],
-        )
-        return out.numpy().reshape(rows, cols, 3)
+    h = np.asarray(height, dtype=np.float32)
+    return normal_band(pad_rows(h, periodic), texel=texel_size(extent, h.shape), strength=strength,
+                       convention=convention, periodic=periodic, top_border=not periodic,
+                       bottom_border=not periodic, device=device)
 
 
 def encode_normals(normals: np.ndarray, bits: int = 8) -> np.ndarray:
@@ -65,43 +128,105 @@ def encode_normals(normals: np.ndarray, bits: int = 8) -> np.ndarray:
     return q.astype(np.uint16 if bits > 8 else np.uint8)
 
 
+PREVIEW_EXAGGERATION = 2.0
+"""Slope multiplier of the preview's relief (:func:`shaded_relief`)."""
+
+
+def _light(azimuth: float, elevation: float) -> tuple[np.ndarray, float]:
+    az, el = np.radians(azimuth), np.radians(elevation)
+    light = np.array([np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), np.sin(el)], dtype=np.float32)
+    return light, max(float(np.sin(el)), 1e-6)
+
+
+def relief_band(
+    padded: np.ndarray,
+    *,
+    texel: tuple[float, float],
+    strength: float = 1.0,
+    convention: NormalConvention | str = NormalConvention.OPENGL,
+    bits: int = 8,
+    exaggeration: float = PREVIEW_EXAGGERATION,
+    azimuth: float = 315.0,
+    elevation: float = 45.0,
+    periodic: bool = True,
+    top_border: bool = False,
+    bottom_border: bool = False,
+    device: wp.context.Devicelike = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The encoded normals and the shaded relief of a band of rows, in one pass over it.
+
+    ``(encode_normals(normal_band(padded, ...), bits), shaded relief)`` of the band, bit for
+    bit: arguments as in :func:`normal_band` and :func:`shaded_relief`.
+
+    Returns:
+        ``(rows, W, 3)`` uint8 (uint16 for ``bits`` > 8) and ``(rows, W)`` uint8.
+    """
+    convention = NormalConvention(convention)
+    rows, cols = padded.shape[0] - 2, padded.shape[1]
+    flip = -1.0 if convention is NormalConvention.DIRECTX else 1.0
+    light, sin_el = _light(azimuth, elevation)
+    with wp.ScopedDevice(device):
+        hw = _to_device(padded, device)
+        codes = wp.empty((rows, cols, 3), dtype=wp.uint16)
+        shade = wp.empty((rows, cols), dtype=wp.uint8)
+        wp.launch(
+            fields.relief_maps_from_padded_rows,
+            (rows, cols),
+            inputs=[hw, float(strength) / (2.0 * texel[0]), float(strength) / (2.0 * texel[1]), flip, int(periodic),
+                    int(top_border), int(bottom_border), float((1 << bits) - 1),
+                    float(exaggeration) / (2.0 * texel[0]), float(exaggeration) / (2.0 * texel[1]),
+                    wp.vec3(*light.tolist()), sin_el],
+            outputs=[codes, shade],
+        )
+        codes_np, shade_np = codes.numpy(), shade.numpy()
+    return (codes_np if bits > 8 else codes_np.astype(np.uint8)), shade_np
+
+
 def shaded_relief(
     height: np.ndarray,
     *,
-    extent: float,
-    exaggeration: float = 2.0,
+    extent: float | tuple[float, float],
+    exaggeration: float = PREVIEW_EXAGGERATION,
     azimuth: float = 315.0,
     elevation: float = 45.0,
+    periodic: bool = True,
     device: wp.context.Devicelike = None,
 ) -> np.ndarray:
     """Grey-scale hill shading for a quick look (light from the upper left by default).
 
-    Lambertian shading of the normals of ``exaggeration × height`` under a directional light at
-    ``azimuth`` degrees (clockwise from up) and ``elevation`` degrees, with a little ambient.
+    Lambertian shading of the normals of ``exaggeration × height`` (``periodic``: wrapped at the
+    borders, as in :func:`normal_map`) under a directional light at ``azimuth`` degrees
+    (clockwise from up) and ``elevation`` degrees, with a little ambient: a flat surface comes
+    out at 0.68, leaving room above for slopes facing the light. Computed by
+    :func:`relief_band` on the whole map.
 
     Returns:
         ``(H, W)`` uint8 image.
     """
-    n = normal_map(height, extent=extent, strength=exaggeration, device=device)
-    az, el = np.radians(azimuth), np.radians(elevation)
-    light = np.array([np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), np.sin(el)], dtype=np.float32)
-    lam = np.clip(n @ light, 0.0, 1.0)
-    # a flat surface comes out at 0.68: room above for slopes facing the light
-    shade = 0.08 + 0.6 * lam / max(float(np.sin(el)), 1e-6)
-    return np.rint(np.clip(shade, 0.0, 1.0) * 255.0).astype(np.uint8)
+    h = np.asarray(height, dtype=np.float32)
+    _, shade = relief_band(pad_rows(h, periodic), texel=texel_size(extent, h.shape), exaggeration=exaggeration,
+                           azimuth=azimuth, elevation=elevation, periodic=periodic, top_border=not periodic,
+                           bottom_border=not periodic, device=device)
+    return shade
 
 
-def cavity_map(height: np.ndarray) -> np.ndarray:
+def cavity_map(height: np.ndarray, *, h_min: float | None = None, h_max: float | None = None) -> np.ndarray:
     """How deep in a groove each texel lies: 0 on the cristae, 1 at the bottom of the sulci.
 
     ``smoothstep`` from the base level plus a quarter of the crista height (``0.25·max h``, still
     on the flanks) down to half the deepest groove (``0.5·min h``). Used to make the sulci darker
-    and rougher in renders. Returns float32 in [0, 1].
+    and rougher in renders. ``h_min`` / ``h_max``: the whole map's range when ``height`` is one
+    band of it (default: the range of ``height``). Returns float32 in [0, 1].
     """
     h = np.asarray(height, dtype=np.float32)
-    hi = 0.25 * max(float(h.max()), 0.0)
-    lo = 0.5 * min(float(h.min()), 0.0)
+    hi = 0.25 * max(float(h.max() if h_max is None else h_max), 0.0)
+    lo = 0.5 * min(float(h.min() if h_min is None else h_min), 0.0)
     if hi - lo <= 0.0:
         return np.zeros_like(h)
     t = np.clip((hi - h) / (hi - lo), 0.0, 1.0)
     return (t * t * (3.0 - 2.0 * t)).astype(np.float32)
+
+
+def encode_cavity(height: np.ndarray, *, h_min: float | None = None, h_max: float | None = None) -> np.ndarray:
+    """:func:`cavity_map` as the 8-bit grey of ``cavity.png``."""
+    return np.rint(cavity_map(height, h_min=h_min, h_max=h_max) * 255.0).astype(np.uint8)

@@ -16,24 +16,26 @@ With ``crista.cells = "polygons"`` the cristae and sulci are those of the polygo
 :mod:`leather_warp.cells` (dents: :func:`sector_blob_count` blobs per polygon sector).
 
 The map is square, ``size × size`` pixels over the mesh's extent, row 0 at the top (v = 1,
-see :mod:`leather_warp.kernels.splat`); heights are in lattice spacings [a].
+see :mod:`leather_warp.kernels.splat`); heights are in lattice spacings [a]. It is computed in
+bands of rows (:class:`HeightSynthesizer`, :func:`iter_height_bands`), so a map of any size can
+be produced and written in bounded memory; :func:`synthesize_height` puts it together in memory.
 """
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
+from typing import Iterator
 
 import numpy as np
 import warp as wp
 
+from .bands import band_layout, cpu_workers, ordered_map
 from .kernels import splat
 from .cells import polygon_cells
 from .mesh import Mesh, edge_lengths
 from .params import Cells, LeatherParams
 
-__all__ = ["synthesize_height", "sulcus_half_widths", "fading_cosine_norm", "blob_centres", "BLOB_SHRINK",
+__all__ = ["synthesize_height", "iter_height_bands", "HeightSynthesizer", "sulcus_half_widths", "fading_cosine_norm", "blob_centres", "BLOB_SHRINK",
            "sector_blob_count", "sector_blob_centres"]
 
 BLOB_SHRINK = 0.8
@@ -102,33 +104,20 @@ def sector_blob_centres(cells, params: LeatherParams, *, device: wp.context.Devi
         return _place_sector_blobs(sectors, count, params.seed).numpy()[: n * count].reshape(n, count, 2)
 
 
-_BAND_BYTES = 128 * 2**20
-"""Largest splat band buffer [bytes]: bounds peak memory at any map size (8192² included)."""
-
-
 def _threads(device) -> int:
     """Threads for CPU launches (Warp runs one CPU launch on one thread): up to 4 cores."""
     if wp.get_device(device).is_cuda:
         return 1
-    return max(1, min(4, os.cpu_count() or 1))
+    return cpu_workers()
 
 
-def synthesize_height(
-    initial: Mesh,
-    grown: Mesh,
-    params: LeatherParams,
-    *,
-    size: int | None = None,
-    supersample: int = 1,
-    creases: tuple[Mesh, Mesh] | None = None,
-    device: wp.context.Devicelike = None,
-) -> np.ndarray:
-    """Splat cristae, dents and sulci of the grown mesh into a float32 height map [a].
+class HeightSynthesizer:
+    """The splat inputs of one grown mesh, prepared once: any band of rows of its height map.
 
-    The image is computed in bands of rows, each band's crista and groove layers at
-    ``supersample`` × the resolution, then box-averaged into the result. On the CPU the bands run
-    on parallel threads (Warp executes one CPU launch on one thread; bands write disjoint rows);
-    the band size also bounds the memory beyond the result itself (``_BAND_BYTES`` per thread).
+    ``rows(r0, r1)`` computes image rows ``r0 … r1 − 1`` (each band's crista and groove layers at
+    ``supersample`` × the resolution, box-averaged); every pixel comes out the same whichever
+    band computes it, so maps put together from any band layout are identical to the bit.
+    Calls from several threads run in parallel (Warp executes one CPU launch on one thread).
 
     Args:
         initial: The mesh before growth (for the edge length ratios).
@@ -141,94 +130,179 @@ def synthesize_height(
             ``crease.depth`` and half-width ``crease.width · l_after/l_before`` coarse spacings,
             along the sides of its polygonal cells.
         device: Warp device; default: Warp's current device.
+    """
+
+    def __init__(
+        self,
+        initial: Mesh,
+        grown: Mesh,
+        params: LeatherParams,
+        *,
+        size: int | None = None,
+        supersample: int = 1,
+        creases: tuple[Mesh, Mesh] | None = None,
+        device: wp.context.Devicelike = None,
+    ) -> None:
+        size = int(size if size is not None else params.maps.size)
+        self.shape = (size, size)
+        """``(rows, cols)`` of the map [pixels]."""
+        self.supersample = factor = int(supersample)
+        self.periodic = grown.period[0] > 0.0
+        """Whether the map wraps (rows outside ``0 … rows − 1`` wrap in :meth:`rows_wrapped`)."""
+        self.device = device = wp.get_device(device)
+        self.threads = _threads(device)
+        """Threads that band work on this device can use."""
+        self._fine = size * factor
+        self._scale = self._fine / grown.extent[0]
+        self._params = params
+        c, d, s = params.crista, params.dent, params.sulcus
+        self._period = wp.vec2(*grown.period)
+        blob_count = d.count if d.depth > 0.0 and d.radius > 0.0 else 0
+        self._norm = fading_cosine_norm(s.frequency)
+        self._polygons = c.cells == Cells.POLYGONS
+        with wp.ScopedDevice(device):
+            if self._polygons:
+                cells = polygon_cells(initial, grown, merge=c.merge, sulcus_width=s.width)
+                self._x = wp.array(cells.groove_points, dtype=wp.vec2)
+                self._edges = wp.array(cells.groove_edges, dtype=wp.vec2i)
+                self._widths = wp.array(cells.groove_half_width, dtype=float)
+                self._sectors = [wp.array(a, dtype=wp.vec2) for a in (cells.corner, cells.m0, cells.m1, cells.center)]
+                self._sector_cell = wp.array(cells.sector_cell, dtype=int)
+                self._cell_offsets = wp.array(cells.cell_offsets, dtype=int)
+                self._n_sectors = n_sectors = len(cells.sector_cell)
+                self._outline = wp.empty((n_sectors, splat.OUTLINE_SAMPLES), dtype=float)
+                wp.launch(splat.tabulate_sector_outlines, n_sectors, inputs=[*self._sectors, c.alpha],
+                          outputs=[self._outline])
+                self._blob_count = sector_blob_count(blob_count)
+                self._blobs = _place_sector_blobs(self._sectors, self._blob_count, params.seed)
+            else:
+                self._x = wp.array(grown.points, dtype=wp.vec2)
+                self._tris = wp.array(grown.triangles, dtype=wp.vec3i)
+                self._n_triangles = grown.triangle_count
+                self._edges = wp.array(grown.edges, dtype=wp.vec2i)
+                self._widths = wp.array(sulcus_half_widths(initial, grown, s.width), dtype=float)
+                self._outline = wp.empty((grown.triangle_count, 3 * splat.OUTLINE_SAMPLES), dtype=float)
+                wp.launch(splat.tabulate_outlines, (grown.triangle_count, 3), inputs=[self._x, self._tris, c.alpha,
+                                                                                      self._period],
+                          outputs=[self._outline])
+                self._blob_count = blob_count
+                self._blobs = _place_blobs(self._x, self._tris, blob_count, params.seed, self._period)
+
+        crease = params.crease
+        self._creases = False
+        if creases is not None and crease.depth > 0.0:
+            c_initial, c_grown = creases
+            stretch = np.float32(grown.extent[0] / c_grown.extent[0])
+            # the coarse cells' polygons (leather_warp.cells), not its triangles: an organic network
+            net = polygon_cells(c_initial, c_grown, merge=CREASE_MERGE, sulcus_width=crease.width)
+            with wp.ScopedDevice(device):
+                self._cx = wp.array(net.groove_points * stretch, dtype=wp.vec2)
+                self._c_edges = wp.array(net.groove_edges, dtype=wp.vec2i)
+                self._c_widths = wp.array(net.groove_half_width * stretch, dtype=float)
+            self._c_norm = fading_cosine_norm(crease.frequency)
+            self._creases = True
+
+    def rows(self, r0: int, r1: int) -> np.ndarray:
+        """Image rows ``r0 … r1 − 1`` (``0 <= r0 < r1 <= rows``): ``(r1 − r0, cols)`` float32 [a]."""
+        size = self.shape[1]
+        if not 0 <= r0 < r1 <= self.shape[0]:
+            raise ValueError(f"rows {r0}…{r1}: allowed 0 <= r0 < r1 <= {self.shape[0]}")
+        p, factor, fine, scale, period = self._params, self.supersample, self._fine, self._scale, self._period
+        c, d, s, crease = p.crista, p.dent, p.sulcus, p.crease
+        first = r0 * factor
+        with wp.ScopedDevice(self.device):
+            crista = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
+            groove = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
+            if self._polygons:
+                wp.launch(splat.splat_rounded_sectors, self._n_sectors,
+                          inputs=[*self._sectors, self._sector_cell, self._cell_offsets, self._outline, self._blobs,
+                                  c.alpha, c.height, c.exponent, self._blob_count, d.radius, d.depth, scale, period,
+                                  fine, first], outputs=[crista])
+            else:
+                wp.launch(splat.splat_rounded_triangles, self._n_triangles,
+                          inputs=[self._x, self._tris, self._outline, self._blobs, c.alpha, c.height, c.exponent,
+                                  self._blob_count, d.radius, d.depth, scale, period, fine, first], outputs=[crista])
+            if s.depth > 0.0:
+                wp.launch(splat.splat_grooves, self._edges.shape[0],
+                          inputs=[self._x, self._edges, self._widths, s.depth, s.frequency, self._norm, scale, period,
+                                  fine, first], outputs=[groove])
+            if self._creases:  # merged with the fine sulci by the same min: the deeper wins
+                wp.launch(splat.splat_grooves, self._c_edges.shape[0],
+                          inputs=[self._cx, self._c_edges, self._c_widths, crease.depth, crease.frequency,
+                                  self._c_norm, scale, period, fine, first], outputs=[groove])
+            out = wp.empty((r1 - r0, size), dtype=float)
+            wp.launch(splat.combine_layers, out.shape, inputs=[crista, groove, factor], outputs=[out])
+            return out.numpy()
+
+    def rows_wrapped(self, r0: int, r1: int) -> np.ndarray:
+        """Rows ``r0 … r1 − 1`` where ``r0`` may be below 0 and ``r1`` above ``rows`` by up to one
+        map: they wrap around on a periodic map, and repeat the border row on other maps."""
+        n = self.shape[0]
+        lo, hi = max(r0, 0), min(r1, n)
+        core = self.rows(lo, hi)
+        if lo == r0 and hi == r1:
+            return core
+        above = below = np.empty((0, self.shape[1]), np.float32)
+        if r0 < lo:
+            above = self.rows(n + r0, n) if self.periodic else np.repeat(core[:1], lo - r0, axis=0)
+        if r1 > hi:
+            below = self.rows(0, r1 - n) if self.periodic else np.repeat(core[-1:], r1 - hi, axis=0)
+        return np.concatenate([above, core, below])
+
+
+def iter_height_bands(
+    initial: Mesh,
+    grown: Mesh,
+    params: LeatherParams,
+    *,
+    size: int | None = None,
+    supersample: int = 1,
+    creases: tuple[Mesh, Mesh] | None = None,
+    device: wp.context.Devicelike = None,
+    band: int | None = None,
+    threads: int | None = None,
+) -> Iterator[tuple[int, int, np.ndarray]]:
+    """The height map band by band, top to bottom: ``(r0, r1, rows r0 … r1 − 1)``.
+
+    Bands follow :func:`leather_warp.bands.band_layout` (``band`` rows each if given), computed
+    on ``threads`` threads (default: the cores, up to 4, on the CPU) a few bands ahead of the
+    consumer, so memory holds only a few bands. Arguments as in :class:`HeightSynthesizer`.
+    """
+    synth = HeightSynthesizer(initial, grown, params, size=size, supersample=supersample, creases=creases,
+                              device=device)
+    rows, cols = synth.shape
+    layout = band_layout(rows, cols, synth.supersample, band=band)
+    workers = synth.threads if threads is None else int(threads)
+    yield from ordered_map(lambda rr: (rr[0], rr[1], synth.rows(*rr)), layout, workers)
+
+
+def synthesize_height(
+    initial: Mesh,
+    grown: Mesh,
+    params: LeatherParams,
+    *,
+    size: int | None = None,
+    supersample: int = 1,
+    creases: tuple[Mesh, Mesh] | None = None,
+    device: wp.context.Devicelike = None,
+    band: int | None = None,
+    threads: int | None = None,
+) -> np.ndarray:
+    """Splat cristae, dents and sulci of the grown mesh into a float32 height map [a].
+
+    The whole map in memory, put together from :func:`iter_height_bands` (which see, and
+    :class:`HeightSynthesizer` for the arguments); any ``band`` or ``threads`` gives the same
+    bytes.
 
     Returns:
         ``(size, size)`` float32 array, row 0 at the top.
     """
-    size = int(size if size is not None else params.maps.size)
-    factor = int(supersample)
-    fine = size * factor
-    scale = fine / grown.extent[0]
-    c, d, s = params.crista, params.dent, params.sulcus
-    period = wp.vec2(*grown.period)
-    device = wp.get_device(device)
-    blob_count = d.count if d.depth > 0.0 and d.radius > 0.0 else 0
-    norm = fading_cosine_norm(s.frequency)
-    polygons = c.cells == Cells.POLYGONS
-    with wp.ScopedDevice(device):
-        if polygons:
-            cells = polygon_cells(initial, grown, merge=c.merge, sulcus_width=s.width)
-            x = wp.array(cells.groove_points, dtype=wp.vec2)
-            edges = wp.array(cells.groove_edges, dtype=wp.vec2i)
-            widths = wp.array(cells.groove_half_width, dtype=float)
-            sectors = [wp.array(a, dtype=wp.vec2) for a in (cells.corner, cells.m0, cells.m1, cells.center)]
-            sector_cell = wp.array(cells.sector_cell, dtype=int)
-            cell_offsets = wp.array(cells.cell_offsets, dtype=int)
-            n_sectors = len(cells.sector_cell)
-            outline = wp.empty((n_sectors, splat.OUTLINE_SAMPLES), dtype=float)
-            wp.launch(splat.tabulate_sector_outlines, n_sectors, inputs=[*sectors, c.alpha], outputs=[outline])
-            blob_count = sector_blob_count(blob_count)
-            blobs = _place_sector_blobs(sectors, blob_count, params.seed)
-        else:
-            x = wp.array(grown.points, dtype=wp.vec2)
-            tris = wp.array(grown.triangles, dtype=wp.vec3i)
-            edges = wp.array(grown.edges, dtype=wp.vec2i)
-            widths = wp.array(sulcus_half_widths(initial, grown, s.width), dtype=float)
-            outline = wp.empty((grown.triangle_count, 3 * splat.OUTLINE_SAMPLES), dtype=float)
-            wp.launch(splat.tabulate_outlines, (grown.triangle_count, 3), inputs=[x, tris, c.alpha, period],
-                      outputs=[outline])
-            blobs = _place_blobs(x, tris, blob_count, params.seed, period)
-
-    crease = params.crease
-    if creases is not None and crease.depth > 0.0:
-        c_initial, c_grown = creases
-        stretch = np.float32(grown.extent[0] / c_grown.extent[0])
-        # the coarse cells' polygons (leather_warp.cells), not its triangles: an organic network
-        net = polygon_cells(c_initial, c_grown, merge=CREASE_MERGE, sulcus_width=crease.width)
-        with wp.ScopedDevice(device):
-            cx = wp.array(net.groove_points * stretch, dtype=wp.vec2)
-            c_edges = wp.array(net.groove_edges, dtype=wp.vec2i)
-            c_widths = wp.array(net.groove_half_width * stretch, dtype=float)
-        c_norm = fading_cosine_norm(crease.frequency)
-    else:
-        creases = None
-
-    threads = _threads(device)
-    # rows of the result per band: a multiple of nothing in particular, bounded by memory
-    band = max(1, min(-(-size // threads), _BAND_BYTES // (8 * fine * factor)))
-    bands = [(r, min(r + band, size)) for r in range(0, size, band)]
-    result = np.empty((size, size), dtype=np.float32)
-
-    def run(rows: tuple[int, int]) -> None:
-        r0, r1 = rows
-        with wp.ScopedDevice(device):
-            crista = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
-            groove = wp.zeros(((r1 - r0) * factor, fine), dtype=float)
-            if polygons:
-                wp.launch(splat.splat_rounded_sectors, n_sectors,
-                          inputs=[*sectors, sector_cell, cell_offsets, outline, blobs, c.alpha, c.height, c.exponent,
-                                  blob_count, d.radius, d.depth, scale, period, fine, r0 * factor], outputs=[crista])
-            else:
-                wp.launch(splat.splat_rounded_triangles, grown.triangle_count,
-                          inputs=[x, tris, outline, blobs, c.alpha, c.height, c.exponent, blob_count, d.radius,
-                                  d.depth, scale, period, fine, r0 * factor], outputs=[crista])
-            if s.depth > 0.0:
-                wp.launch(splat.splat_grooves, edges.shape[0],
-                          inputs=[x, edges, widths, s.depth, s.frequency, norm, scale, period, fine, r0 * factor],
-                          outputs=[groove])
-            if creases is not None:  # merged with the fine sulci by the same min: the deeper wins
-                wp.launch(splat.splat_grooves, c_edges.shape[0],
-                          inputs=[cx, c_edges, c_widths, crease.depth, crease.frequency, c_norm, scale, period, fine,
-                                  r0 * factor],
-                          outputs=[groove])
-            out = wp.empty((r1 - r0, size), dtype=float)
-            wp.launch(splat.combine_layers, out.shape, inputs=[crista, groove, factor], outputs=[out])
-            result[r0:r1] = out.numpy()
-
-    if threads > 1 and len(bands) > 1:
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            list(pool.map(run, bands))
-    else:
-        for b in bands:
-            run(b)
+    bands = iter_height_bands(initial, grown, params, size=size, supersample=supersample, creases=creases,
+                              device=device, band=band, threads=threads)
+    result = None
+    for r0, r1, rows in bands:
+        if result is None:
+            size_ = int(size if size is not None else params.maps.size)
+            result = np.empty((size_, rows.shape[1]), dtype=np.float32)
+        result[r0:r1] = rows
     return result

@@ -65,7 +65,6 @@ def test_presets_lists_names_and_descriptions(capsys):
         (["--set", "crista.alfa=2"], "crista.alfa is not a parameter"),
         (["--set", "nonsense"], "is not of the form section.name=value"),
         (["--size", "8"], "maps.size = 8 is out of range"),
-        (["--size", "60000"], "maps.size = 60000 needs about"),
         (["--seed", "-3"], "seed = -3 is out of range"),
         (["--config", "/nonexistent/params.toml"], "cannot be read"),
         (["--device", "tpu:7"], "--device = 'tpu:7' is not available"),
@@ -80,6 +79,36 @@ def test_bad_input_is_one_line_and_exit_code_2(args, message, tmp_path, capsys):
     assert message in err
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())  # nothing half-written
+
+
+@pytest.mark.parametrize("limit", ["memory", "disk"])
+def test_a_size_beyond_the_free_memory_or_disk_is_refused(limit, tmp_path, capsys, monkeypatch):
+    import sys
+    import types
+
+    G = sys.modules["leather_warp.generate"]
+    if limit == "memory":
+        monkeypatch.setattr(G, "_available_memory", lambda: 64 * 2**20)
+    else:
+        monkeypatch.setattr(G.shutil, "disk_usage", lambda path: types.SimpleNamespace(free=2**20))
+    out = tmp_path / "out"
+    rc = main(["generate", "--quick", "--out", str(out), "--no-progress", "--size", "16384"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "maps.size = 16384 needs about" in err and len(err.splitlines()) == 1
+    assert ("of disk" in err) == (limit == "disk")
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_big_maps_fit_in_bounded_memory_when_streamed():
+    """The streamed estimate grows with the map's width only; generate() holds whole maps."""
+    from leather_warp.generate import memory_estimate
+    from leather_warp.params import LeatherParams
+
+    est = {n: memory_estimate(LeatherParams().replace({"maps.size": n})) for n in (2048, 16384, 65536)}
+    assert est[16384] < 1.5 * 2**30 and est[65536] < 1.5 * 2**30
+    assert est[65536] < 1.2 * est[16384]
+    whole = memory_estimate(LeatherParams().replace({"maps.size": 16384}), in_memory=True)
+    assert whole > 10 * est[16384]
 
 
 def test_unwritable_folder_is_a_clear_error(tmp_path, capsys):

@@ -94,13 +94,28 @@ def test_heights_stay_within_their_bounds(height_512, small_params):
     assert height_512.dtype == np.float32
 
 
-def test_bands_and_threads_do_not_change_a_single_bit(small_growth, small_params, device, monkeypatch):
+def test_bands_and_threads_do_not_change_a_single_bit(small_growth, small_params, device):
     """The map is computed in row bands on parallel threads; any split gives the same bytes."""
     import leather_warp.synthesis as S
 
     mesh, g = small_growth
-    whole = S.synthesize_height(mesh, g.mesh, small_params, size=192, supersample=2, device=device)
-    monkeypatch.setattr(S, "_BAND_BYTES", 8 * 384 * 2 * 7)  # bands of 7 rows
-    monkeypatch.setattr(S, "_threads", lambda device: 3)
-    banded = S.synthesize_height(mesh, g.mesh, small_params, size=192, supersample=2, device=device)
-    assert whole.tobytes() == banded.tobytes()
+    whole = S.synthesize_height(mesh, g.mesh, small_params, size=192, supersample=2, device=device, band=192,
+                                threads=1)
+    banded = S.synthesize_height(mesh, g.mesh, small_params, size=192, supersample=2, device=device, band=7,
+                                 threads=3)
+    default = S.synthesize_height(mesh, g.mesh, small_params, size=192, supersample=2, device=device)
+    assert whole.tobytes() == banded.tobytes() == default.tobytes()
+
+
+def test_band_iterator_yields_the_layout_in_order_and_wraps_its_halo_rows(small_growth, small_params, device):
+    import leather_warp.synthesis as S
+    from leather_warp.bands import band_layout
+
+    mesh, g = small_growth
+    whole = S.synthesize_height(mesh, g.mesh, small_params, size=96, device=device)
+    bands = list(S.iter_height_bands(mesh, g.mesh, small_params, size=96, device=device, band=10, threads=2))
+    assert [(r0, r1) for r0, r1, _ in bands] == band_layout(96, 96, band=10)
+    assert np.array_equal(np.concatenate([b for _, _, b in bands]), whole)
+    synth = S.HeightSynthesizer(mesh, g.mesh, small_params, size=96, device=device)
+    assert np.array_equal(synth.rows_wrapped(-2, 3), whole[[94, 95, 0, 1, 2]])
+    assert np.array_equal(synth.rows_wrapped(93, 98), whole[[93, 94, 95, 0, 1]])

@@ -351,6 +351,28 @@ def pixel_box(lo: wp.vec2, hi: wp.vec2, scale: float, size: int):
 
 
 @wp.func
+def band_row_hull(row0: int, row1: int, row_begin: int, row_end: int, size: int, periodic: int):
+    """First and last of the rows ``row0 … row1`` (unwrapped) that wrap into the band
+    ``row_begin … row_end − 1``; ``lo > hi`` if none. Loops over ``lo … hi`` visit, in the same
+    order, every row of ``row0 … row1`` that lands in the band (other rows between them still
+    need the band test), so a band costs a thread the rows it covers, not its whole box."""
+    lo = row1 + 1
+    hi = row0 - 1
+    k0 = int(0)
+    k1 = int(0)
+    if periodic != 0:
+        k0 = -2
+        k1 = 2
+    for k in range(k0, k1 + 1):
+        a = wp.max(row0, row_begin + k * size)
+        b = wp.min(row1, row_end - 1 + k * size)
+        if a <= b:
+            lo = wp.min(lo, a)
+            hi = wp.max(hi, b)
+    return lo, hi
+
+
+@wp.func
 def carved_crista(
     q: wp.vec2, r: float, height: float, exponent: float, blobs: wp.array(dtype=wp.vec2), first: int, last: int,
     blob_radius: float, blob_depth: float,
@@ -459,7 +481,8 @@ def splat_rounded_triangles(
     hi = wp.max(wp.max(a, b), c3)
     col0, col1, row0, row1 = pixel_box(lo, hi, scale, size)
 
-    for row in range(row0, row1 + 1):
+    first_row, last_row = band_row_hull(row0, row1, row_begin, row_end, size, periodic)
+    for row in range(first_row, last_row + 1):
         rr = wrap_index(row, size, periodic)
         if rr < row_begin or rr >= row_end:
             continue
@@ -618,7 +641,8 @@ def splat_rounded_sectors(
     g = sector_cell[k]
     first = cell_offsets[g] * blob_count
     last = cell_offsets[g + 1] * blob_count
-    for row in range(row0, row1 + 1):
+    first_row, last_row = band_row_hull(row0, row1, row_begin, row_end, size, periodic)
+    for row in range(first_row, last_row + 1):
         rr = wrap_index(row, size, periodic)
         if rr < row_begin or rr >= row_end:
             continue
@@ -702,7 +726,8 @@ def splat_grooves(
     hi = wp.max(p, q_end) + wp.vec2(w, w)
     col0, col1, row0, row1 = pixel_box(lo, hi, scale, size)
     dd = wp.max(wp.dot(d, d), 1.0e-12)
-    for row in range(row0, row1 + 1):
+    first_row, last_row = band_row_hull(row0, row1, row_begin, row_end, size, periodic)
+    for row in range(first_row, last_row + 1):
         rr = wrap_index(row, size, periodic)
         if rr < row_begin or rr >= row_end:
             continue

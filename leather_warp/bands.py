@@ -1,0 +1,75 @@
+"""Row bands: how a map is split for computing and writing it in bounded memory.
+
+The layout depends only on the map's shape and the supersampling (never on the number of
+threads), so every band holds the same rows on every machine and every run; results are put
+together in band order.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable, Iterable, Iterator, TypeVar
+
+__all__ = ["BAND_PIXELS", "MIN_BANDS", "band_rows", "band_layout", "ordered_map", "cpu_workers"]
+
+BAND_PIXELS = 2**21
+"""Largest band of the splat layers [samples]: ``rows · supersample × cols · supersample``
+(8 MiB per float32 layer, whatever the map size)."""
+
+MIN_BANDS = 8
+"""Maps are split into at least this many bands (while bands keep at least one row), so that
+small maps keep a few cores busy too."""
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def band_rows(rows: int, cols: int, supersample: int = 1) -> int:
+    """Rows per band of a ``(rows, cols)`` map: at most :data:`BAND_PIXELS` samples of the
+    ``supersample``-times finer splat layers, and at most ``rows / MIN_BANDS``; at least 1."""
+    f = max(1, int(supersample))
+    by_memory = BAND_PIXELS // (max(1, int(cols)) * f * f)
+    return max(1, min(by_memory, -(-int(rows) // MIN_BANDS)))
+
+
+def band_layout(rows: int, cols: int, supersample: int = 1, *, band: int | None = None) -> list[tuple[int, int]]:
+    """``[(r0, r1), ...]``: consecutive half-open row ranges covering ``0 … rows``.
+
+    ``band`` forces the rows per band (tests use small bands); default :func:`band_rows`.
+    """
+    b = int(band) if band is not None else band_rows(rows, cols, supersample)
+    if b < 1:
+        raise ValueError(f"band = {band}: allowed band >= 1")
+    return [(r, min(r + b, rows)) for r in range(0, rows, b)]
+
+
+def cpu_workers() -> int:
+    """Worker threads for band work on the CPU: the cores, up to 4."""
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+def ordered_map(fn: Callable[[T], R], items: Iterable[T], workers: int, *, ahead: int | None = None) -> Iterator[R]:
+    """``fn`` over ``items`` on ``workers`` threads, results yielded in the order of ``items``.
+
+    At most ``ahead`` (default ``2 · workers``) calls are in flight or finished but not yet
+    consumed, so memory stays bounded by a few results. ``workers <= 1`` runs in the caller.
+    """
+    if workers <= 1:
+        for item in items:
+            yield fn(item)
+        return
+    limit = max(1, ahead if ahead is not None else 2 * workers)
+    pending: deque = deque()
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        try:
+            for item in items:
+                pending.append(pool.submit(fn, item))
+                if len(pending) >= limit:
+                    yield pending.popleft().result()
+            while pending:
+                yield pending.popleft().result()
+        finally:
+            for f in pending:
+                f.cancel()

@@ -1,0 +1,195 @@
+"""Writing an output folder band by band, in memory bounded by a few bands whatever the map size.
+
+Two passes over the bands of :func:`leather_warp.bands.band_layout`:
+
+1. Each band of heights is computed with one row above and one below it (wrapped around on a
+   periodic map): ``normal.png`` and ``preview.png`` are encoded from it at once, its rows go to
+   ``height.exr`` and to a raw float32 scratch file in the output folder, and the range of the
+   heights is gathered.
+2. ``height.png`` (normalised to the whole map's range) and ``cavity.png`` (the whole map's
+   minimum and maximum) are encoded from the scratch file, read back band by band; the scratch
+   file is removed.
+
+Every band's work (synthesis, normals, shading, quantising, filtering and deflating) depends on
+that band alone, so bands run on parallel threads (:func:`leather_warp.bands.ordered_map`) and
+their results are written in order: the same parameters give the same bytes, whatever the
+number of threads. Each file is written atomically (:func:`leather_warp.io.atomic_path`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import warp as wp
+
+from . import io
+from .kernels import fields
+from .bands import band_layout, band_rows, cpu_workers, ordered_map
+from .maps import encode_cavity, relief_band, texel_size
+from .params import LeatherParams
+
+__all__ = ["HeightSource", "ArrayHeights", "write_maps", "MAP_FILES", "band_memory"]
+
+MAP_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png")
+"""The map files :func:`write_maps` writes."""
+
+
+class HeightSource(Protocol):
+    """Where the heights come from, band by band (:class:`leather_warp.synthesis.HeightSynthesizer`,
+    :class:`ArrayHeights`)."""
+
+    shape: tuple[int, int]
+    periodic: bool
+    supersample: int
+
+    def rows_wrapped(self, r0: int, r1: int) -> np.ndarray:
+        """Rows ``r0 … r1 − 1``, wrapping (periodic) or repeating the border row beyond the map."""
+
+
+class ArrayHeights:
+    """A height map already in memory, as a :class:`HeightSource`."""
+
+    supersample = 1
+
+    def __init__(self, height: np.ndarray, *, periodic: bool) -> None:
+        self.height = np.asarray(height, dtype=np.float32)
+        self.shape = self.height.shape
+        self.periodic = bool(periodic)
+
+    def rows_wrapped(self, r0: int, r1: int) -> np.ndarray:
+        idx = np.arange(r0, r1)
+        n = self.shape[0]
+        idx = idx % n if self.periodic else np.clip(idx, 0, n - 1)
+        if r0 >= 0 and r1 <= n:
+            return self.height[r0:r1]
+        return self.height[idx]
+
+
+@dataclass(frozen=True)
+class _Pass1:
+    r0: int
+    rows: np.ndarray
+    lo: float
+    hi: float
+    normal: io.PngBand
+    preview: io.PngBand
+
+
+def band_memory(rows: int, cols: int, supersample: int = 1, normal_bits: int = 8) -> int:
+    """Upper estimate of the memory one band's work needs [bytes]: the splat layers, the heights
+    with their halo, two float normal maps and the encoded, filtered and deflated rows."""
+    b = band_rows(rows, cols, supersample)
+    f = max(1, int(supersample))
+    splat = 2 * 4 * b * f * cols * f
+    px = (b + 2) * cols
+    per_px = 4 * 3 + 2 * 12 + 3 * normal_bits // 8 * 3 + 4 * 2 + 2 * 3  # heights, normals, encodings
+    return splat + per_px * px
+
+
+def write_maps(
+    source: HeightSource,
+    out_dir: str | Path,
+    params: LeatherParams,
+    *,
+    extent: float | tuple[float, float],
+    device: wp.context.Devicelike = None,
+    band: int | None = None,
+    threads: int | None = None,
+) -> dict[str, Path]:
+    """Write :data:`MAP_FILES` of ``source`` into ``out_dir`` band by band (see the module text).
+
+    Args:
+        source: The heights, e.g. a :class:`leather_warp.synthesis.HeightSynthesizer`.
+        out_dir: Existing output folder.
+        params: For ``maps.normal_strength``, ``maps.normal_convention`` and ``maps.normal_bits``.
+        extent: The map's width in lattice spacings, or ``(width, height)``.
+        device: Warp device for the normals.
+        band: Rows per band (default :func:`leather_warp.bands.band_rows`); any value gives the
+            same pixels, tests use small ones.
+        threads: Worker threads (default: the cores, up to 4; 1 with a GPU source).
+
+    Returns:
+        ``{file name: path}``.
+    """
+    out = Path(out_dir)
+    h_rows, h_cols = source.shape
+    layout = band_layout(h_rows, h_cols, source.supersample, band=band)
+    workers = int(threads) if threads is not None else cpu_workers()
+    # on a GPU one thread at a time launches (the bands' encoding still runs side by side)
+    gpu = wp.get_device(device).is_cuda or bool(getattr(source, "device", None) and source.device.is_cuda)
+    launch_lock = threading.Lock() if gpu else contextlib.nullcontext()
+    m = params.maps
+    texel = texel_size(extent, source.shape)
+    periodic = source.periodic
+    paths = {name: out / name for name in MAP_FILES}
+    n_bands = len(layout)
+
+    def pass1(k: int) -> _Pass1:
+        r0, r1 = layout[k]
+        top, bottom = r0 == 0 and not periodic, r1 == h_rows and not periodic
+        last = k == n_bands - 1
+        common = dict(texel=texel, periodic=periodic, top_border=top, bottom_border=bottom, device=device)
+        with launch_lock:
+            padded = source.rows_wrapped(r0 - 1, r1 + 1)
+            codes, shade = relief_band(padded, strength=m.normal_strength, convention=m.normal_convention,
+                                       bits=m.normal_bits, **common)
+        normal = io.encode_png_band(codes, last=last)
+        preview = io.encode_png_band(shade, last=last)
+        rows = np.ascontiguousarray(padded[1:-1])
+        return _Pass1(r0=r0, rows=rows, lo=float(rows.min()), hi=float(rows.max()), normal=normal, preview=preview)
+
+    wp.load_module(fields, device=device)  # once, before the threads (each would compile it)
+    with contextlib.ExitStack() as stack:
+        tmp = {name: stack.enter_context(io.atomic_path(path)) for name, path in paths.items()}
+        fd, scratch_name = tempfile.mkstemp(prefix=".height-scratch.", suffix=".f32", dir=out)
+        scratch = Path(scratch_name)
+        stack.callback(lambda: scratch.unlink(missing_ok=True))
+        normal_bits = 16 if m.normal_bits > 8 else 8
+        lo, hi = np.inf, -np.inf
+        # pass 1: heights → EXR + scratch, normals, preview
+        with os.fdopen(fd, "wb") as raw, open(tmp["normal.png"], "wb") as fn, open(tmp["preview.png"], "wb") as fp:
+            exr = io.ExrStream(tmp["height.exr"], width=h_cols, height=h_rows)
+            try:
+                normal = io.PngStream(fn, width=h_cols, height=h_rows, bits=normal_bits, channels=3)
+                preview = io.PngStream(fp, width=h_cols, height=h_rows, bits=8, channels=1)
+                for b in ordered_map(pass1, range(n_bands), workers):
+                    exr.write(b.rows)
+                    raw.write(memoryview(b.rows).cast("B"))
+                    normal.write(b.normal)
+                    preview.write(b.preview)
+                    lo, hi = min(lo, b.lo), max(hi, b.hi)
+                exr.close()
+            except BaseException:
+                exr.abort()
+                raise
+            normal.close()
+            preview.close()
+
+        # pass 2: the maps that need the whole map's range, from the scratch file
+        row_bytes = 4 * h_cols
+
+        def pass2(k: int) -> tuple[io.PngBand, io.PngBand]:
+            r0, r1 = layout[k]
+            h = np.fromfile(scratch, dtype=np.float32, count=(r1 - r0) * h_cols, offset=r0 * row_bytes)
+            h = h.reshape(r1 - r0, h_cols)
+            last = k == n_bands - 1
+            return (io.encode_png_band(io.quantize_height(h, lo, hi), last=last),
+                    io.encode_png_band(encode_cavity(h, h_min=lo, h_max=hi), last=last))
+
+        with open(tmp["height.png"], "wb") as fh, open(tmp["cavity.png"], "wb") as fc:
+            height_png = io.PngStream(fh, width=h_cols, height=h_rows, bits=16, channels=1,
+                                      text=io.height_png_text(lo, hi))
+            cavity = io.PngStream(fc, width=h_cols, height=h_rows, bits=8, channels=1)
+            for hb, cb in ordered_map(pass2, range(n_bands), workers):
+                height_png.write(hb)
+                cavity.write(cb)
+            height_png.close()
+            cavity.close()
+    return paths
