@@ -35,6 +35,7 @@ __all__ = [
     "quantize_height",
     "height_png_text",
     "encode_png_band",
+    "filter_png_rows",
     "PngBand",
     "PngStream",
     "ExrStream",
@@ -128,6 +129,16 @@ def encode_png_band(band: np.ndarray, *, last: bool, level: int = PNG_LEVEL) -> 
     joined in order behind a zlib header and followed by the combined Adler-32, are one valid
     zlib stream (:class:`PngStream`). Bands can therefore be encoded on parallel threads.
     """
+    rows = filter_png_rows(band)
+    buf = memoryview(rows).cast("B")
+    comp = _deflate.compressobj(level, _deflate.DEFLATED, -15)
+    data = comp.compress(buf) + comp.flush(_deflate.Z_FINISH if last else _deflate.Z_SYNC_FLUSH)
+    return PngBand(data=data, adler=_deflate.adler32(buf), length=rows.size, rows=len(rows), last=last)
+
+
+def filter_png_rows(band: np.ndarray) -> np.ndarray:
+    """The filtered scanlines of a band, ``(rows, 1 + row bytes)`` uint8: a filter type byte
+    (0 None for the first row, 2 Up for the others) before each row's big-endian samples."""
     img = np.ascontiguousarray(band)
     bits, _ = _png_layout(img)
     n = img.shape[0]
@@ -137,10 +148,7 @@ def encode_png_band(band: np.ndarray, *, last: bool, level: int = PNG_LEVEL) -> 
     rows[0, 0] = 0  # None: the band's first row stands on its own
     rows[0, 1:] = raw[0]
     np.subtract(raw[1:], raw[:-1], out=rows[1:, 1:])
-    buf = memoryview(rows).cast("B")
-    comp = _deflate.compressobj(level, _deflate.DEFLATED, -15)
-    data = comp.compress(buf) + comp.flush(_deflate.Z_FINISH if last else _deflate.Z_SYNC_FLUSH)
-    return PngBand(data=data, adler=_deflate.adler32(buf), length=rows.size, rows=n, last=last)
+    return rows
 
 
 def adler32_combine(adler1: int, adler2: int, length2: int) -> int:

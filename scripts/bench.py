@@ -178,11 +178,82 @@ def main() -> int:
             t3 = timed(lambda: synthesize_height(init48, grown48.mesh, tri, size=size, device=device), repeat)
             row(f"synthesis {size}², triangles (paper mode)", *t3, note=f"polygons take {t[0] / t3[0]:.2f}×")
 
+    # --- compression of the output files: the old settings against the new ----------------------
+    import zlib
+
+    import isal.isal_zlib as iz
+    import OpenEXR
+
+    from leather_warp import io
+    from leather_warp.bands import band_layout
+    from leather_warp.maps import encode_cavity, relief_band, texel_size
+    from leather_warp.synthesis import HeightSynthesizer
+
+    csize = 256 if quick else 4096
+    cp = base.replace({"maps.size": csize})
+    padded = HeightSynthesizer(init48, grown48.mesh, cp, device=device).rows_wrapped(-1, csize + 1)
+    hc = np.ascontiguousarray(padded[1:-1])
+    lo, hi = float(hc.min()), float(hc.max())
+    normal_c, preview_c = relief_band(padded, texel=texel_size(init48.extent[0], hc.shape), device=device)
+    images = [io.quantize_height(hc, lo, hi), normal_c, encode_cavity(hc, h_min=lo, h_max=hi), preview_c]
+    filtered = [memoryview(io.filter_png_rows(img[r0:r1])).cast("B") for img in images
+                for r0, r1 in band_layout(csize, csize)]
+    raw_mb = sum(b.nbytes for b in filtered) / 1e6
+
+    def deflate(mod, level):
+        sizes = []
+
+        def run():
+            sizes[:] = [len(c.compress(b)) + len(c.flush()) for b in filtered
+                        for c in [mod.compressobj(level, mod.DEFLATED, -15)]]
+        return run, sizes
+
+    z6, z6_sizes = deflate(zlib, 6)
+    i1, i1_sizes = deflate(iz, io.PNG_LEVEL)
+    tz, ti = timed(z6, repeat), timed(i1, repeat)
+    row(f"PNG deflate {csize}², 4 maps ({raw_mb:.1f} MB filtered), zlib 6 (before)", *tz,
+        note=f"{sum(z6_sizes) / 1e6:.1f} MB")
+    row(f"PNG deflate {csize}², 4 maps, ISA-L {io.PNG_LEVEL} (now)", *ti,
+        note=f"{sum(i1_sizes) / 1e6:.1f} MB, {100 * (sum(i1_sizes) / sum(z6_sizes) - 1):+.1f} % size, "
+             f"{tz[0] / ti[0]:.1f}× the speed")
+    with tempfile.TemporaryDirectory() as tmp:
+        exr_path = os.path.join(tmp, "h.exr")
+
+        def exr_zip():
+            OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage},
+                         {"Y": hc}).write(exr_path)
+
+        def exr_stream():
+            exr = io.ExrStream(exr_path, width=csize, height=csize)
+            for r0, r1 in band_layout(csize, csize):
+                exr.write(hc[r0:r1])
+            exr.close()
+
+        te = timed(exr_zip, repeat)
+        zip_mb = os.path.getsize(exr_path) / 1e6
+        ts = timed(exr_stream, repeat)
+        none_mb = os.path.getsize(exr_path) / 1e6
+        tiling = "tiled" if max(csize, csize) >= io.EXR_TILED_FROM else "scanline"
+        row(f"height EXR {csize}², whole array, ZIP (before)", *te, note=f"{zip_mb:.1f} MB")
+        row(f"height EXR {csize}², streamed, {tiling}, {io.EXR_COMPRESSION} (now)", *ts,
+            note=f"{none_mb:.1f} MB, {100 * (none_mb / zip_mb - 1):+.1f} % size, {te[0] / ts[0]:.1f}× the speed")
+
     # --- compile time, whole command, render: in fresh processes ------------------------------
     def sub(cmd, env=None):
+        return sub_rss(cmd, env)[0]
+
+    def sub_rss(cmd, env=None):
+        """(wall s, peak RSS MiB of that child) of one run of ``cmd``."""
         t = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, **(env or {})}, cwd=ROOT)
-        return time.perf_counter() - t
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                env={**os.environ, **(env or {})}, cwd=ROOT)
+        err = proc.stderr.read()
+        _, status, usage = os.wait4(proc.pid, 0)
+        dt = time.perf_counter() - t
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        if proc.returncode:
+            raise subprocess.CalledProcessError(proc.returncode, cmd, stderr=err)
+        return dt, usage.ru_maxrss / 1024
 
     with tempfile.TemporaryDirectory() as tmp:
         cache = os.path.join(tmp, "kernels")
@@ -203,6 +274,15 @@ def main() -> int:
         times = [sub(cmd) for _ in range(repeat)]
         row("leather-warp generate " + ("--quick" if quick else "--size 2048"), statistics.median(times), min(times),
             max(times), note="end to end, warm kernel cache")
+        # big maps, streamed band by band: wall time and the command's own peak RSS, one run each
+        for size in ([512] if quick else [8192, 16384]):
+            big = os.path.join(tmp, f"out{size}")
+            t, rss = sub_rss([sys.executable, "-m", "leather_warp.cli", "generate", "--out", big, "--no-progress",
+                              "--device", device, "--size", str(size)])
+            mib = sum(f.stat().st_size for f in Path(big).iterdir()) / 2**20
+            row(f"leather-warp generate --size {size}", t, t, t, rss,
+                note=f"end to end; peak RSS of the command; {mib:.0f} MiB of files")
+            subprocess.run(["rm", "-rf", big], check=True)
 
         rcmd = [sys.executable, "-m", "leather_warp.cli", "render", "--maps", out, "--out", os.path.join(tmp, "r.png")]
         rcmd += ["--size", "96x54", "--spp", "4"] if quick else ["--size", "960x540", "--spp", "64"]
