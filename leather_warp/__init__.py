@@ -6,11 +6,12 @@
     (dtype('float32'), (64, 64, 3))
 
 Stages (each takes plain arrays and parameters): :mod:`.params` → :mod:`.mesh` → :mod:`.growth`
-→ :mod:`.synthesis` → :mod:`.maps` → :mod:`.io`. The Warp kernels live in :mod:`.kernels` and
+→ :mod:`.synthesis` → :mod:`.maps` → :mod:`.io`; :mod:`.stream` writes an output folder band
+by band (:func:`generate_outputs`, what the CLI runs). The Warp kernels live in :mod:`.kernels` and
 know nothing about leather.
 """
 
-from .generate import Leather, generate, write_outputs
+from .generate import Leather, generate, generate_outputs, write_outputs
 from .params import LeatherParams, ParamError, load_config, load_preset, preset_names, resolve
 
 __all__ = [
@@ -18,6 +19,7 @@ __all__ = [
     "LeatherParams",
     "ParamError",
     "generate",
+    "generate_outputs",
     "load_config",
     "load_preset",
     "preset_names",

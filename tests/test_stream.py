@@ -260,3 +260,14 @@ def test_peak_memory_does_not_grow_with_the_number_of_rows(tmp_path):
     assert grown["whole"] >= 30 * 2**20  # the probe sees a whole map
     assert grown["16384"] - grown["1024"] < 8 * 2**20
     assert grown["16384"] < 16 * 2**20
+
+
+def test_the_cli_path_and_write_outputs_give_the_same_bytes(tmp_path, device):
+    from leather_warp.generate import OUTPUT_FILES, generate_outputs, write_outputs
+
+    p = LeatherParams().replace({"mesh.side": 16, "maps.size": 80})
+    growth, paths = generate_outputs(p, tmp_path / "cli", device=device, progress=False)
+    assert growth.converged and sorted(paths) == sorted(OUTPUT_FILES)
+    write_outputs(generate(p, device=device, progress=False), tmp_path / "api", device=device)
+    for name in OUTPUT_FILES:
+        assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "api" / name).read_bytes(), name
