@@ -95,7 +95,10 @@ def exr_rows(h: np.ndarray, folder: Path):
     path = folder / "h.exr"
     for label, comp in (("scanline ZIP (OpenEXR, before)", "ZIP_COMPRESSION"), ("scanline none", "NO_COMPRESSION"),
                         ("scanline ZIPS", "ZIPS_COMPRESSION"), ("scanline PIZ", "PIZ_COMPRESSION"),
-                        ("scanline RLE", "RLE_COMPRESSION")):
+                        ("scanline RLE", "RLE_COMPRESSION"),
+                        ("scanline ZSTD (recent OpenEXR only)", "ZSTD_COMPRESSION")):
+        if not hasattr(OpenEXR, comp):
+            continue
         t = time.process_time()
         OpenEXR.File({"compression": getattr(OpenEXR, comp), "type": OpenEXR.scanlineimage}, {"Y": h}).write(str(path))
         rows.append(("height.exr", label, h.nbytes, path.stat().st_size, time.process_time() - t))
