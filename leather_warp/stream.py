@@ -64,12 +64,11 @@ class ArrayHeights:
         self.periodic = bool(periodic)
 
     def rows_wrapped(self, r0: int, r1: int) -> np.ndarray:
-        idx = np.arange(r0, r1)
         n = self.shape[0]
-        idx = idx % n if self.periodic else np.clip(idx, 0, n - 1)
         if r0 >= 0 and r1 <= n:
             return self.height[r0:r1]
-        return self.height[idx]
+        idx = np.arange(r0, r1)
+        return self.height[idx % n if self.periodic else np.clip(idx, 0, n - 1)]
 
 
 @dataclass(frozen=True)
