@@ -175,21 +175,35 @@ def test_toml_writes_pairs_on_one_line_and_squares_as_plain_ints(tmp_path):
     assert q.mesh.side == (720, 300) and map_shape(q) == (3413, 8192)
 
 
-def test_memory_estimate_counts_width_times_height():
-    a = LeatherParams().replace({"mesh.side": "720x300", "maps.size": 8192})
-    b = LeatherParams().replace({"mesh.side": 720, "maps.size": 8192})
-    mesh_a, mesh_b = 400 * 720 * 300, 400 * 720 * 720
-    assert (memory_estimate(a) - mesh_a) / (memory_estimate(b) - mesh_b) == pytest.approx(3413 / 8192)
+def test_memory_and_disk_estimates_count_width_times_height():
+    """The in-memory estimate and the disk grow with W × H; the streamed estimate (the CLI's)
+    holds a few bands of whole rows, so it follows the width and not the height."""
+    G = importlib.import_module("leather_warp.generate")
+    a = LeatherParams().replace({"mesh.side": "720x300", "maps.size": 8192})  # 8192 × 3413
+    b = LeatherParams().replace({"mesh.side": 720, "maps.size": 8192})  # 8192 × 8192
+    c = LeatherParams().replace({"mesh.side": "300x720", "maps.size": "3413x8192"})
+    mesh_a, mesh_b, mesh_c = 400 * 720 * 300, 400 * 720 * 720, 400 * 300 * 720
+    whole = [memory_estimate(q, in_memory=True) - G._BASE_BYTES - m for q, m in ((a, mesh_a), (b, mesh_b))]
+    assert whole[0] / whole[1] == pytest.approx(3413 / 8192)
+    assert G.disk_estimate(a) / G.disk_estimate(b) == pytest.approx(3413 / 8192)
+    assert G.disk_estimate(c) == G.disk_estimate(a)
+    assert memory_estimate(a) - mesh_a == memory_estimate(b) - mesh_b  # same width, same bands
+    assert memory_estimate(c) - mesh_c < memory_estimate(a) - mesh_a  # narrower bands
+    assert memory_estimate(a) < memory_estimate(a, in_memory=True)
 
 
-def test_check_memory_names_the_size_and_the_pixels(monkeypatch):
+def test_check_memory_and_disk_name_the_size_and_the_pixels(monkeypatch, tmp_path):
     G = importlib.import_module("leather_warp.generate")  # the package's `generate` is the function
     monkeypatch.setattr(G, "_available_memory", lambda: 2**30)
     p = LeatherParams().replace({"mesh.side": "720x300", "maps.size": 8192})
+    G.check_memory(p)  # streamed: a few bands, well under 1 GiB
     with pytest.raises(ParamError, match=r"^maps.size = 8192 \(8192x3413 pixels\) needs about 2\.\d GiB but 1\.0 GiB"):
-        G.check_memory(p)
+        G.check_memory(p, in_memory=True)
     with pytest.raises(ParamError, match=r"^maps.size = 8192x3414 needs about"):
-        G.check_memory(p.replace({"maps.size": "8192x3414"}))
+        G.check_memory(p.replace({"maps.size": "8192x3414"}), in_memory=True)
+    monkeypatch.setattr(G.shutil, "disk_usage", lambda path: type("Usage", (), {"free": 2**28})())
+    with pytest.raises(ParamError, match=r"^maps.size = 8192 \(8192x3413 pixels\) needs about 0\.4 GiB of disk"):
+        G.check_disk(p, tmp_path)
 
 
 # -- the maps ----------------------------------------------------------------------------------
