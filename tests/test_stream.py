@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from leather_warp import generate, io
+from leather_warp.generate import crease_network
 from leather_warp.bands import BAND_PIXELS, MIN_BANDS, band_layout, band_rows
 from leather_warp.maps import cavity_map, encode_normals, normal_map, shaded_relief
 from leather_warp.params import LeatherParams
@@ -271,3 +272,102 @@ def test_the_cli_path_and_write_outputs_give_the_same_bytes(tmp_path, device):
     write_outputs(generate(p, device=device, progress=False), tmp_path / "api", device=device)
     for name in OUTPUT_FILES:
         assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "api" / name).read_bytes(), name
+
+
+# -- rectangular domains, streamed -------------------------------------------------------------
+RECT_BAND = 5  # 58 rows: 12 bands, the last one short; generate() splits the same map into 8 others
+
+
+@pytest.fixture(scope="module", params=["periodic", "free"])
+def rect_streamed(request, device, tmp_path_factory):
+    """A 20 × 12 domain with creases, 96 × 58 pixels (57.6 rounded: texels 20/96 wide and 12/58
+    tall), supersampled 2×: in memory (generate) and written band by band by the CLI's path
+    (generate_outputs) in bands of RECT_BAND rows."""
+    from leather_warp.generate import generate_outputs
+
+    p = LeatherParams().replace({"mesh.side": "20x12", "maps.size": 96, "maps.supersample": 2,
+                                 "crease.depth": 0.2, "mesh.border": request.param})
+    out = tmp_path_factory.mktemp(f"rect_{request.param}")
+    generate_outputs(p, out, device=device, progress=False, band=RECT_BAND)
+    return generate(p, device=device, progress=False), out
+
+
+def test_rectangular_streamed_maps_have_the_pixels_of_the_in_memory_path(rect_streamed, tmp_path, device):
+    """Every file of the band-by-band writer on a W × H domain has the pixels of generate() and
+    the whole-array writers: the heights (splat kernels on bands of other rows than generate's),
+    the per-axis texels of the normals and the relief, and the whole map's range."""
+    leather, out = rect_streamed
+    h = leather.height
+    periodic = leather.params.mesh.border.value == "periodic"
+    assert h.shape == (58, 96) and leather.initial_mesh.extent == (20.0, 12.0)
+    assert len(band_layout(58, 96, band=RECT_BAND)) == 12
+    extent = leather.initial_mesh.extent
+    io.write_height_png(tmp_path / "height.png", h)
+    assert np.array_equal(io.read_exr(out / "height.exr"), h)
+    assert np.array_equal(_png16(out / "height.png"), _png16(tmp_path / "height.png"))
+    assert np.array_equal(_pil(out / "normal.png"), encode_normals(leather.normal, 8))
+    assert np.array_equal(_pil(out / "cavity.png"), np.rint(cavity_map(h) * 255.0).astype(np.uint8))
+    assert np.array_equal(_pil(out / "preview.png"), shaded_relief(h, extent=extent, periodic=periodic, device=device))
+    # per-axis texels: taking the width's texel for both axes (square texels) would differ
+    wrong = encode_normals(normal_map(h, extent=extent[0], periodic=periodic, device=device))
+    assert not np.array_equal(_pil(out / "normal.png"), wrong)
+    for name in ("height.png", "normal.png", "cavity.png", "preview.png"):
+        assert len(_idat(out / name)) == 12, name
+    assert sorted(p.name for p in out.iterdir()) == sorted((*MAP_FILES, "params.toml"))
+
+
+def test_rectangular_bands_wrap_at_band_edges_and_at_every_border(rect_streamed, device):
+    """Band edges: the rows either side of each edge come from two bands, and the heights of any
+    band layout are the map's. Borders: on the torus the first band's halo row is the last row
+    and the last band's is row 0 (top/bottom), and the normals of column 0 see the last column
+    (left/right); on a free border they are one-sided. Both match the whole-map normals."""
+    leather, out = rect_streamed
+    h = leather.height
+    p = leather.params
+    periodic = p.mesh.border.value == "periodic"
+    synth = HeightSynthesizer(leather.initial_mesh, leather.mesh, p, supersample=2,
+                              creases=crease_network(p, device=device), device=device)
+    assert synth.shape == (58, 96) and synth.periodic == periodic
+    for r0, r1 in band_layout(58, 96, band=RECT_BAND):
+        assert np.array_equal(synth.rows(r0, r1), h[r0:r1])
+    top, bottom = synth.rows_wrapped(-1, 1), synth.rows_wrapped(57, 59)
+    if periodic:
+        assert np.array_equal(top, h[[-1, 0]]) and np.array_equal(bottom, h[[-1, 0]])
+    else:
+        assert np.array_equal(top, h[[0, 0]]) and np.array_equal(bottom, h[[-1, -1]])
+
+    got = _pil(out / "normal.png")
+    extent = leather.initial_mesh.extent
+    want = encode_normals(normal_map(h, extent=extent, periodic=periodic, device=device))
+    other = encode_normals(normal_map(h, extent=extent, periodic=not periodic, device=device))
+    assert np.array_equal(got, want)
+    edges = {"top": got[0], "bottom": got[-1], "left": got[:, 0], "right": got[:, -1]}
+    for name, other_edge in {"top": other[0], "bottom": other[-1], "left": other[:, 0],
+                             "right": other[:, -1]}.items():
+        assert not np.array_equal(edges[name], other_edge), name  # the border handling shows there
+    inner = (slice(1, -1), slice(1, -1))
+    assert np.array_equal(got[inner], other[inner])  # and only there
+    for r0, _ in band_layout(58, 96, band=RECT_BAND)[1:]:  # either side of each band edge
+        assert np.array_equal(got[r0 - 1:r0 + 1], want[r0 - 1:r0 + 1])
+
+
+def test_rectangular_streamed_maps_tile_both_ways_and_read_back_for_rendering(rect_streamed, device):
+    """The folder's maps wrap left/right and top/bottom (periodic): the heights have no seam at
+    either border, and the normals are exactly those of the middle tile of a 3 × 3 tiling (so
+    each border sees the opposite one); render.read_maps takes the W × H folder, with a tile of
+    the domain's aspect."""
+    from leather_warp.render import read_maps
+
+    leather, out = rect_streamed
+    folder = read_maps(out)
+    assert folder.height.shape == (58, 96) and folder.cells_uv == (20, 12)
+    assert folder.tile_size(8.0) == pytest.approx((8.0, 4.8))
+    if leather.params.mesh.border.value != "periodic":
+        return
+    h = folder.height
+    for axis in (0, 1):
+        steps = np.abs(np.diff(h, axis=axis)).mean(axis=1 - axis)
+        seam = np.abs(np.take(h, 0, axis=axis) - np.take(h, -1, axis=axis)).mean()
+        assert seam <= np.percentile(steps, 99) and seam <= 1.5 * steps.mean(), axis
+    tiled = normal_map(np.tile(h, (3, 3)), extent=(60.0, 36.0), periodic=False, device=device)
+    assert np.array_equal(_pil(out / "normal.png"), encode_normals(tiled[58:116, 96:192]))
