@@ -42,7 +42,8 @@ def _build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--out", default="out", help="output folder (default: ./out)")
     gen.add_argument("--device", default=None, help="Warp device: cpu (default) or cuda:0")
     gen.add_argument("--quick", action="store_true", help="tiny mesh and map, for smoke tests")
-    gen.add_argument("--no-progress", action="store_true", help="no progress bar")
+    gen.add_argument("--no-progress", action="store_true",
+                     help="no growth progress (a bar on a terminal, else a line every 5 s on stderr)")
     gen.add_argument("--verbose", action="store_true", help="show Warp's start-up and compile messages")
 
     ren = sub.add_parser("render", help="render the maps on the car-dashboard sample with Mitsuba 3")
@@ -109,7 +110,7 @@ def _generate(args) -> int:
     if not args.verbose:
         wp.config.log_level = wp.LOG_ERROR
     device = _pick_device(args.device)
-    g, paths = generate_outputs(params, out, device=device, progress=False if args.no_progress else None)
+    g, paths = generate_outputs(params, out, device=device, progress=not args.no_progress)
     state = "steady state" if g.converged else "step limit reached"
     print(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state})")
     print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/")

@@ -146,7 +146,11 @@ def main() -> int:
     row(f"synthesis {size_ref}², Warp, side {side_ref}", *wp_syn, note=f"{np_syn[0] / wp_syn[0]:.1f}× the reference")
 
     # --- growth to steady state ----------------------------------------------------------------
-    cases = [(16, "fire")] if quick else [(64, "fire"), (140, "fire"), (140, "dynamics"), (256, "fire")]
+    # the targets of the solver issue: 140 (the paper's mesh) <= 1 s and >= 12x the dynamics in
+    # the same run; a 512-cell mesh <= 20 s (the 720x300 panel, <= 30 s, is grown by the whole
+    # command further down)
+    cases = [(16, "fire"), (16, "dynamics")] if quick else [
+        (64, "fire"), (140, "fire"), (140, "dynamics"), (256, "fire"), (512, "fire")]
     settled = {}
     for side, settle in cases:
         m = build_mesh(side, jitter=0.1, rng=np.random.default_rng(0))
@@ -156,14 +160,15 @@ def main() -> int:
         def run():
             result["g"] = grow(m, gs, device=device, progress=False)
 
-        t = timed(run, 1, warmup=False)  # tens of seconds each: one run
+        t = timed(run, 1, warmup=False)  # seconds to minutes each: one run
         settled[side, settle] = t[0]
         r = result["g"]
-        note = f"{r.steps} steps ({r.fire_steps} FIRE), residual {r.residual:.1e}"
-        note += "" if r.converged else " (step limit)"
+        note = f"{m.vertex_count} vertices, {r.steps} steps ({r.fire_steps} FIRE), residual {r.residual:.1e}"
+        note += "" if r.converged else " (step limit: not settled)"
         if settle == "dynamics" and (side, "fire") in settled:
-            note += f"; FIRE is {t[0] / settled[side, 'fire']:.1f}× faster"
-        row(f"growth to steady state, side {side}, settle = {settle}", *t, note=note)
+            note += f"; FIRE is {t[0] / settled[side, 'fire']:.2f}× faster"
+        label = side if isinstance(side, int) else "x".join(map(str, side))
+        row(f"growth to steady state, side {label}, settle = {settle}", *t, note=note)
 
     # --- synthesis scaling -----------------------------------------------------------------------
     grown48 = grow(build_mesh(base.mesh.side, jitter=0.1, rng=np.random.default_rng(0)), g, device=device,
@@ -242,18 +247,28 @@ def main() -> int:
     def sub(cmd, env=None):
         return sub_rss(cmd, env)[0]
 
-    def sub_rss(cmd, env=None):
-        """(wall s, peak RSS MiB of that child) of one run of ``cmd``."""
-        t = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                env={**os.environ, **(env or {})}, cwd=ROOT)
-        err = proc.stderr.read()
-        _, status, usage = os.wait4(proc.pid, 0)
-        dt = time.perf_counter() - t
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        if proc.returncode:
-            raise subprocess.CalledProcessError(proc.returncode, cmd, stderr=err)
-        return dt, usage.ru_maxrss / 1024
+    def sub_rss(cmd, env=None, *, want_stdout=False):
+        """(wall s, peak RSS MiB of that child[, its stdout]) of one run of ``cmd``."""
+        with tempfile.TemporaryFile() as stdout:
+            t = time.perf_counter()
+            proc = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE,
+                                    env={**os.environ, **(env or {})}, cwd=ROOT)
+            err = proc.stderr.read()
+            _, status, usage = os.wait4(proc.pid, 0)
+            dt = time.perf_counter() - t
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            if proc.returncode:
+                raise subprocess.CalledProcessError(proc.returncode, cmd, stderr=err)
+            stdout.seek(0)
+            text = stdout.read().decode()
+        return (dt, usage.ru_maxrss / 1024, text) if want_stdout else (dt, usage.ru_maxrss / 1024)
+
+    def seam_ratios(height: np.ndarray) -> tuple[float, float]:
+        """Mean |step| across the left/right and top/bottom seams over the mean interior step."""
+        h = height.astype(np.float64)
+        u = np.abs(h[:, 0] - h[:, -1]).mean() / np.abs(np.diff(h, axis=1)).mean()
+        v = np.abs(h[0] - h[-1]).mean() / np.abs(np.diff(h, axis=0)).mean()
+        return float(u), float(v)
 
     with tempfile.TemporaryDirectory() as tmp:
         cache = os.path.join(tmp, "kernels")
@@ -283,6 +298,18 @@ def main() -> int:
             row(f"leather-warp generate --size {size}", t, t, t, rss,
                 note=f"end to end; peak RSS of the command; {mib:.0f} MiB of files")
             subprocess.run(["rm", "-rf", big], check=True)
+        # a whole instrument panel, one grain that never repeats: 720x300 cells at 8192x3413
+        side, size = ("24x10", "256x107") if quick else ("720x300", "8192x3413")
+        panel = os.path.join(tmp, "panel")
+        t, rss, text = sub_rss([sys.executable, "-m", "leather_warp.cli", "generate", "--out", panel, "--no-progress",
+                                "--device", device, "--side", side, "--size", size], want_stdout=True)
+        from leather_warp import io as lw_io
+
+        su, sv = seam_ratios(lw_io.read_exr(os.path.join(panel, "height.exr")))
+        growth_line = next((line for line in text.splitlines() if line.startswith("growth:")), "growth: ?")
+        row(f"leather-warp generate --side {side} --size {size}", t, t, t, rss,
+            note=f"end to end; {growth_line[len('growth: '):]}; seam/interior step u {su:.2f}, v {sv:.2f}")
+        subprocess.run(["rm", "-rf", panel], check=True)
 
         rcmd = [sys.executable, "-m", "leather_warp.cli", "render", "--maps", out, "--out", os.path.join(tmp, "r.png")]
         rcmd += ["--size", "96x54", "--spp", "4"] if quick else ["--size", "960x540", "--spp", "64"]
