@@ -95,18 +95,43 @@ def _size_text(params: LeatherParams) -> str:
     return f"maps.size = {format_pair(params.maps.size)}{shape}"
 
 
+def _cgroup_headroom(root: str | Path = "/sys/fs/cgroup") -> int | None:
+    """Bytes this process's cgroup may still allocate (its limit minus its use), if it has a limit."""
+    root = Path(root)
+    pairs = (("memory.max", "memory.current"),  # cgroup v2
+             ("memory/memory.limit_in_bytes", "memory/memory.usage_in_bytes"))  # v1
+    for limit_name, usage_name in pairs:
+        try:
+            limit = (root / limit_name).read_text().strip()
+            usage = int((root / usage_name).read_text().strip())
+        except (OSError, ValueError):
+            continue
+        if limit.isdigit() and int(limit) < 2**60:  # "max", or v1's huge "unlimited"
+            return max(0, int(limit) - usage)
+    return None
+
+
 def _available_memory() -> int | None:
+    """What this process may still use [bytes]: the machine's available memory, or less where
+    its cgroup (a container, a CI job) sets a lower limit."""
+    have = None
     try:
         with open("/proc/meminfo", encoding="ascii") as f:
             for line in f:
                 if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
+                    have = int(line.split()[1]) * 1024
+                    break
     except OSError:
         pass
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
+    if have is None:
+        try:
+            have = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        except (ValueError, OSError, AttributeError):
+            have = None
+    room = _cgroup_headroom()
+    if room is not None:
+        have = room if have is None else min(have, room)
+    return have
 
 
 def check_memory(params: LeatherParams, *, in_memory: bool = False) -> None:

@@ -271,3 +271,15 @@ def test_crease_network_keeps_the_domains_aspect():
     p = LeatherParams().replace({"mesh.side": "64x32", "crease.depth": 0.2, "crease.scale": 4.0})
     initial, grown = crease_network(p)
     assert grown.extent == (16.0, 8.0) and initial.period == (16.0, 8.0)
+
+
+def test_the_memory_check_respects_a_cgroup_limit(tmp_path):
+    from leather_warp.generate import _cgroup_headroom
+
+    assert _cgroup_headroom(tmp_path) is None  # no cgroup files: no limit
+    (tmp_path / "memory.max").write_text("max\n")
+    (tmp_path / "memory.current").write_text("123\n")
+    assert _cgroup_headroom(tmp_path) is None  # cgroup v2 without a limit
+    (tmp_path / "memory.max").write_text(f"{3 * 2**30}\n")
+    (tmp_path / "memory.current").write_text(f"{2**30}\n")
+    assert _cgroup_headroom(tmp_path) == 2 * 2**30
