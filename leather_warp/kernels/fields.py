@@ -65,6 +65,30 @@ def normals_from_height(
     out[i, j] = wp.normalize(wp.vec3(-dhdx, -dhdy * y_sign, 1.0))
 
 
+@wp.func
+def _padded_stencil(i: int, j: int, rows: int, cols: int, periodic_cols: int, top_one_sided: int,
+                    bottom_one_sided: int):
+    """Columns left and right of ``j`` and the factors (1 or 2) that make the differences
+    one-sided at a border that does not wrap, for output row ``i`` of a padded band."""
+    left = j - 1
+    right = j + 1
+    kx = float(1.0)
+    ky = float(1.0)
+    if periodic_cols != 0:
+        left = (left + cols) % cols
+        right = right % cols
+    else:
+        if left < 0:
+            left = 0
+            kx = 2.0
+        if right >= cols:
+            right = cols - 1
+            kx = 2.0
+    if (i == 0 and top_one_sided != 0) or (i == rows - 1 and bottom_one_sided != 0):
+        ky = 2.0
+    return left, right, kx, ky
+
+
 @wp.kernel
 def normals_from_padded_rows(
     height: wp.array2d(dtype=float),
@@ -94,24 +118,10 @@ def normals_from_padded_rows(
         out: Unit normals (output), ``(rows, cols)``.
     """
     i, j = wp.tid()
-    rows = out.shape[0]
-    cols = height.shape[1]
-    left = j - 1
-    right = j + 1
-    fx = slope_x
-    fy = slope_y
-    if periodic_cols != 0:
-        left = (left + cols) % cols
-        right = right % cols
-    else:
-        if left < 0:
-            left = 0
-            fx = 2.0 * slope_x
-        if right >= cols:
-            right = cols - 1
-            fx = 2.0 * slope_x
-    if (i == 0 and top_one_sided != 0) or (i == rows - 1 and bottom_one_sided != 0):
-        fy = 2.0 * slope_y
+    left, right, kx, ky = _padded_stencil(i, j, out.shape[0], height.shape[1], periodic_cols, top_one_sided,
+                                          bottom_one_sided)
+    fx = kx * slope_x
+    fy = ky * slope_y
     dhdx = (height[i + 1, right] - height[i + 1, left]) * fx
     dhdy = (height[i, j] - height[i + 2, j]) * fy
     out[i, j] = wp.normalize(wp.vec3(-dhdx, -dhdy * y_sign, 1.0))
@@ -152,29 +162,12 @@ def relief_maps_from_padded_rows(
         shade_out: ``(rows, cols)`` grey (output).
     """
     i, j = wp.tid()
-    rows = shade_out.shape[0]
-    cols = height.shape[1]
-    left = j - 1
-    right = j + 1
-    fx = slope_x
-    fy = slope_y
-    gx = shade_x
-    gy = shade_y
-    if periodic_cols != 0:
-        left = (left + cols) % cols
-        right = right % cols
-    else:
-        if left < 0:
-            left = 0
-            fx = 2.0 * slope_x
-            gx = 2.0 * shade_x
-        if right >= cols:
-            right = cols - 1
-            fx = 2.0 * slope_x
-            gx = 2.0 * shade_x
-    if (i == 0 and top_one_sided != 0) or (i == rows - 1 and bottom_one_sided != 0):
-        fy = 2.0 * slope_y
-        gy = 2.0 * shade_y
+    left, right, kx, ky = _padded_stencil(i, j, shade_out.shape[0], height.shape[1], periodic_cols, top_one_sided,
+                                          bottom_one_sided)
+    fx = kx * slope_x
+    fy = ky * slope_y
+    gx = kx * shade_x
+    gy = ky * shade_y
     ddx = height[i + 1, right] - height[i + 1, left]
     ddy = height[i, j] - height[i + 2, j]
     dhdx = ddx * fx
