@@ -245,23 +245,31 @@ def main() -> int:
 
     # --- compile time, whole command, render: in fresh processes ------------------------------
     def sub(cmd, env=None):
-        return sub_rss(cmd, env)[0]
+        """Wall time of one run of ``cmd`` [s]."""
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, **(env or {})}, cwd=ROOT)
+        return time.perf_counter() - t
+
+    # A child forked from this process counts this process's pages in its peak RSS until it
+    # execs, so each command runs under a small launcher that reports its own child's peak.
+    launcher = ("import resource, subprocess, sys; rc = subprocess.call(sys.argv[1:]); "
+                "sys.stderr.write(f'\\nmaxrss_kib={resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss}\\n'); "
+                "sys.exit(rc)")
 
     def sub_rss(cmd, env=None, *, want_stdout=False):
-        """(wall s, peak RSS MiB of that child[, its stdout]) of one run of ``cmd``."""
+        """(wall s, peak RSS MiB of the command[, its stdout]) of one run of ``cmd``."""
         with tempfile.TemporaryFile() as stdout:
             t = time.perf_counter()
-            proc = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE,
-                                    env={**os.environ, **(env or {})}, cwd=ROOT)
-            err = proc.stderr.read()
-            _, status, usage = os.wait4(proc.pid, 0)
+            proc = subprocess.run([sys.executable, "-c", launcher, *cmd], stdout=stdout, stderr=subprocess.PIPE,
+                                  env={**os.environ, **(env or {})}, cwd=ROOT)
             dt = time.perf_counter() - t
-            proc.returncode = os.waitstatus_to_exitcode(status)
+            err = proc.stderr.decode(errors="replace")
             if proc.returncode:
                 raise subprocess.CalledProcessError(proc.returncode, cmd, stderr=err)
             stdout.seek(0)
             text = stdout.read().decode()
-        return (dt, usage.ru_maxrss / 1024, text) if want_stdout else (dt, usage.ru_maxrss / 1024)
+        kib = int(err.rsplit("maxrss_kib=", 1)[1].split()[0])
+        return (dt, kib / 1024, text) if want_stdout else (dt, kib / 1024)
 
     def seam_ratios(height: np.ndarray) -> tuple[float, float]:
         """Mean |step| across the left/right and top/bottom seams over the mean interior step."""
