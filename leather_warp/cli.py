@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
-import tempfile
+import threading
 from pathlib import Path
 
 from .params import ParamError, parse_assignment, preset_descriptions, resolve
@@ -64,14 +65,48 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _check_out_dir(path: Path) -> None:
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=path)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise ParamError(f"--out = {str(path)!r} is not a writable folder: {exc.strerror or exc}") from None
+def _check_out_dir(path: Path, *, create: bool = False) -> None:
+    """``path`` is, or can become, a writable folder: nothing is created unless ``create``."""
+    if path.exists() and not path.is_dir():
+        raise ParamError(f"--out = {str(path)!r} is a file, not a folder")
+    where = path.absolute()
+    while not where.exists():  # the nearest folder that exists must take a new entry
+        where = where.parent
+    if not where.is_dir() or not os.access(where, os.W_OK | os.X_OK):
+        raise ParamError(f"--out = {str(path)!r} is not a writable folder: {str(where)!r} cannot be written")
+    if create:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ParamError(f"--out = {str(path)!r} is not a writable folder: {exc.strerror or exc}") from None
+
+
+def _init_warp(verbose: bool = False) -> None:
+    """Initialise Warp; unless ``verbose``, without its start-up lines: its C library prints a
+    warning on every machine without an NVIDIA driver, straight to the stderr descriptor, so the
+    descriptor is pointed at a temporary file meanwhile and anything else is passed on."""
+    import tempfile
+
+    import warp as wp
+
+    if verbose:
+        wp.init()
+        return
+    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_ERROR
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as caught:
+        os.dup2(caught.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        caught.seek(0)
+        for line in caught.read().decode(errors="replace").splitlines():
+            if line.strip() and "Could not find or load the NVIDIA CUDA driver" not in line:
+                print(line, file=sys.stderr)
 
 
 def _pick_device(name: str | None):
@@ -105,10 +140,7 @@ def _generate(args) -> int:
     _check_out_dir(out)
     check_disk(params, out)
 
-    import warp as wp
-
-    if not args.verbose:
-        wp.config.log_level = wp.LOG_ERROR
+    _init_warp(args.verbose)
     device = _pick_device(args.device)
     g, paths = generate_outputs(params, out, device=device, progress=not args.no_progress)
     state = "steady state" if g.converged else "step limit reached"
@@ -134,31 +166,65 @@ def _render(args) -> int:
         raise ParamError(f"--exposure = {args.exposure!r} is out of range: allowed 0 < exposure <= 1e6")
     maps = read_maps(args.maps)
     out = Path(args.out) if args.out else Path(args.maps) / f"render_{args.camera}_{args.mode}.png"
+    if out.is_dir():
+        raise ParamError(f"--out = {str(out)!r} is a folder: give the PNG's file name")
     if out.suffix.lower() != ".png":
         raise ParamError(f"--out = {str(out)!r} must end in .png")
-    _check_out_dir(out.parent if str(out.parent) else Path("."))
-    import warp as wp
+    written = [out] + ([out.with_suffix(".exr")] if args.exr else [])
+    for path in written[1:]:
+        if path.is_dir():
+            raise ParamError(f"--exr: {str(path)!r} is a folder")
+    _check_out_dir(out.parent if str(out.parent) else Path("."), create=True)
+    from .outdir import folder_lock
 
-    wp.config.log_level = wp.LOG_ERROR
+    _init_warp()
     image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=args.tile_cm,
                    seed=args.seed, variant=args.variant, displace_density=args.density)
-    io.write_png(out, tonemap(image, args.exposure))
-    written = [out]
-    if args.exr:
-        exr = out.with_suffix(".exr")
-        io.write_exr_rgb(exr, image)
-        written.append(exr)
+    # under the folder's lock (a generate into that folder swaps it whole), each file atomic
+    with folder_lock(out.parent if str(out.parent) else Path(".")):
+        io.write_png(out, tonemap(image, args.exposure))
+        if args.exr:
+            io.write_exr_rgb(written[1], image)
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 
 
+class Terminated(BaseException):
+    """Raised in the main thread by SIGTERM, so that it unwinds like Ctrl-C (staging removed)."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit code."""
+    """Run the command line; returns the exit code: 0 done, 1 a failure while running (a write
+    error, a full disk, the output folder busy), 2 bad input, 130 interrupted (Ctrl-C), 143
+    terminated (SIGTERM). Each failure is one line on stderr; the output folder is unchanged."""
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
         return int(exc.code or 0)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _run(args)
+    except KeyboardInterrupt:
+        print("leather-warp: interrupted", file=sys.stderr)
+        return 130
+    except Terminated:
+        print("leather-warp: interrupted (SIGTERM)", file=sys.stderr)
+        return 143
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args) -> int:
+    from .outdir import OutputBusy
+
     try:
         if args.command == "presets":
             presets = preset_descriptions()
@@ -172,6 +238,13 @@ def main(argv: list[str] | None = None) -> int:
     except ParamError as exc:
         print(f"leather-warp: error: {exc}", file=sys.stderr)
         return 2
+    except OutputBusy as exc:
+        print(f"leather-warp: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"leather-warp: error: {exc.strerror or exc}{where}; the output is unchanged", file=sys.stderr)
+        return 1
 
 
 def main_entry() -> None:

@@ -15,6 +15,7 @@ from .grain import growth_axis
 from .growth import GrowthResult, grow
 from .maps import normal_map
 from .mesh import Mesh, build_mesh
+from .outdir import output_set
 from .params import Border, LeatherParams, ParamError, format_pair, map_shape
 from .bands import band_rows, cpu_workers
 from .stream import ArrayHeights, band_memory, write_maps
@@ -149,8 +150,11 @@ def check_memory(params: LeatherParams, *, in_memory: bool = False) -> None:
 def check_disk(params: LeatherParams, out_dir: str | Path) -> None:
     """Raise :class:`ParamError` if ``out_dir`` has less free disk than :func:`disk_estimate`."""
     need = disk_estimate(params)
+    where = Path(out_dir).absolute()
+    while not where.exists() and where != where.parent:  # the folder may not exist yet
+        where = where.parent
     try:
-        have = shutil.disk_usage(out_dir).free
+        have = shutil.disk_usage(where).free
     except OSError:
         return
     if need > have:
@@ -258,18 +262,19 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     Files: ``height.exr`` (float32 heights [a]), ``height.png`` (16-bit, normalised, range in its
     text chunks), ``normal.png`` (RGB, ``maps.normal_bits`` per channel), ``cavity.png`` (8-bit,
     1 in the sulci, for renders), ``preview.png`` (shaded relief) and ``params.toml`` (the fully
-    resolved parameters). Each is written atomically, band by band
-    (:func:`leather_warp.stream.write_maps`, ``band`` rows each), so the files are byte for byte
-    those of :func:`generate_outputs` for the same parameters.
+    resolved parameters), band by band (:func:`leather_warp.stream.write_maps`, ``band`` rows
+    each), so the files are byte for byte those of :func:`generate_outputs` for the same
+    parameters. The folder changes as one set (:func:`leather_warp.outdir.output_set`): staged
+    beside it and swapped in whole, under its lock; files of the folder that are not part of the
+    set stay.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     p = leather.params
-    source = ArrayHeights(leather.height, periodic=p.mesh.border is Border.PERIODIC)
-    paths = write_maps(source, out, p, extent=leather.initial_mesh.extent, device=device, band=band)
-    paths["params.toml"] = out / "params.toml"
-    io.write_text(paths["params.toml"], p.to_toml())
-    return {name: paths[name] for name in OUTPUT_FILES}
+    with output_set(out) as stage:
+        source = ArrayHeights(leather.height, periodic=p.mesh.border is Border.PERIODIC)
+        write_maps(source, stage, p, extent=leather.initial_mesh.extent, device=device, band=band)
+        io.write_text(stage / "params.toml", p.to_toml())
+    return {name: out / name for name in OUTPUT_FILES}
 
 
 def generate_outputs(
@@ -286,19 +291,19 @@ def generate_outputs(
     :func:`write_outputs`, byte for byte, but the heights are synthesised band by band
     (:class:`leather_warp.synthesis.HeightSynthesizer`) straight into the files
     (:func:`leather_warp.stream.write_maps`), so the memory needed is that of the mesh and a few
-    bands at any map size (:func:`memory_estimate`).
+    bands at any map size (:func:`memory_estimate`). The folder changes as one set, under its
+    lock, as with :func:`write_outputs`.
 
     Returns:
         ``(growth, {file name: path})``.
     """
     params = params if params is not None else LeatherParams()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    initial, grown = grow_mesh(params, device=device, progress=progress)
-    creases = crease_network(params, device=device) if params.crease.depth > 0.0 else None
-    source = HeightSynthesizer(initial, grown.mesh, params, supersample=params.maps.supersample, creases=creases,
-                               device=device)
-    paths = write_maps(source, out, params, extent=initial.extent, device=device, band=band)
-    paths["params.toml"] = out / "params.toml"
-    io.write_text(paths["params.toml"], params.to_toml())
-    return grown, {name: paths[name] for name in OUTPUT_FILES}
+    with output_set(out) as stage:  # the lock first: a second run into ``out`` stops at once
+        initial, grown = grow_mesh(params, device=device, progress=progress)
+        creases = crease_network(params, device=device) if params.crease.depth > 0.0 else None
+        source = HeightSynthesizer(initial, grown.mesh, params, supersample=params.maps.supersample,
+                                   creases=creases, device=device)
+        write_maps(source, stage, params, extent=initial.extent, device=device, band=band)
+        io.write_text(stage / "params.toml", params.to_toml())
+    return grown, {name: out / name for name in OUTPUT_FILES}

@@ -1,0 +1,164 @@
+"""Output folders that change as one set: staged beside the target, swapped in whole, locked.
+
+A run never writes into its output folder. It takes the folder's lock (a hidden lock file
+beside the folder, held with ``flock`` so that the kernel releases it when the process dies),
+removes what killed runs left behind, writes every file into a staging folder beside the target
+(same file system), carries over the files of the target that the run does not make (a render
+the user saved there, say) as hard links, and then exchanges the staging folder and the target
+in one ``renameat2(RENAME_EXCHANGE)`` call. After a kill at any instant the target is the whole
+old set or the whole new set; the old set, now under the staging name, is removed.
+
+Where the exchange is not available (a kernel or file system without ``RENAME_EXCHANGE``), the
+target is first renamed aside and the staging folder renamed in; a kill between the two leaves
+the old set aside, and the next run into the folder puts it back before doing anything else.
+
+Example:
+    >>> import pathlib, tempfile
+    >>> root = pathlib.Path(tempfile.mkdtemp())
+    >>> with output_set(root / "out") as stage:
+    ...     _ = (stage / "a.txt").write_text("new")
+    >>> (root / "out" / "a.txt").read_text()
+    'new'
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import errno
+import fcntl
+import os
+import shutil
+from pathlib import Path
+from typing import Iterator
+
+__all__ = ["OutputBusy", "output_set", "folder_lock", "exchange"]
+
+_STAGING = ".{name}.staging-"
+_ASIDE = ".{name}.previous-"
+_LOCK = ".{name}.lock"
+
+
+class OutputBusy(RuntimeError):
+    """Another run holds the output folder's lock. The message is one line."""
+
+
+def _hidden(target: Path, pattern: str) -> str:
+    return pattern.format(name=target.name)
+
+
+@contextlib.contextmanager
+def folder_lock(target: str | Path) -> Iterator[Path]:
+    """Hold the lock of output folder ``target`` (created beside it, never inside) while the block
+    runs; raise :class:`OutputBusy` at once if another process holds it."""
+    target = Path(target).absolute()
+    target.parent.mkdir(parents=True, exist_ok=True)
+    lock_path = target.parent / _hidden(target, _LOCK)
+    with open(lock_path, "a+b") as handle:
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise OutputBusy(f"{str(target)!r} is being written by another leather-warp run "
+                             f"(its lock {lock_path.name} is held): wait for it to finish") from None
+        try:
+            yield lock_path
+        finally:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+_SYSCALL_RENAMEAT2 = {"x86_64": 316, "aarch64": 276}
+
+
+def _renameat2(src: Path, dst: Path, flags: int) -> None:
+    libc = ctypes.CDLL(None, use_errno=True)
+    a, b = os.fsencode(src), os.fsencode(dst)
+    if hasattr(libc, "renameat2"):
+        rc = libc.renameat2(_AT_FDCWD, a, _AT_FDCWD, b, ctypes.c_uint(flags))
+    else:
+        number = _SYSCALL_RENAMEAT2.get(os.uname().machine)
+        if number is None:
+            raise OSError(errno.ENOSYS, "renameat2 is not available")
+        rc = libc.syscall(number, _AT_FDCWD, a, _AT_FDCWD, b, ctypes.c_uint(flags))
+    if rc != 0:
+        code = ctypes.get_errno()
+        raise OSError(code, os.strerror(code), str(src), None, str(dst))
+
+
+def exchange(a: str | Path, b: str | Path) -> bool:
+    """Swap two paths of one file system atomically (Linux ``renameat2(RENAME_EXCHANGE)``).
+    Returns False where the kernel or file system cannot; raises other errors."""
+    try:
+        _renameat2(Path(a), Path(b), _RENAME_EXCHANGE)
+    except OSError as exc:
+        if exc.errno in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EPERM):
+            return False
+        raise
+    except (AttributeError, TypeError):  # no usable C library
+        return False
+    return True
+
+
+def _recover(target: Path) -> None:
+    """Put back a set left aside by a fallback swap that was killed, and remove what killed runs
+    left behind (the caller holds the lock, so nothing else writes these)."""
+    parent = target.parent
+    aside = sorted(parent.glob(_hidden(target, _ASIDE) + "*"))
+    if aside and not target.exists():
+        os.rename(aside.pop(), target)
+    for stale in [*aside, *parent.glob(_hidden(target, _STAGING) + "*")]:
+        shutil.rmtree(stale, ignore_errors=True)
+
+
+def _carry_over(target: Path, stage: Path) -> None:
+    """Hard-link into ``stage`` whatever ``target`` holds that the new set does not make."""
+    for entry in target.iterdir():
+        dest = stage / entry.name
+        if dest.exists() or dest.is_symlink():
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.copytree(entry, dest, symlinks=True, copy_function=_link_or_copy)
+        else:
+            _link_or_copy(entry, dest)
+
+
+def _link_or_copy(src, dst) -> None:
+    try:
+        os.link(src, dst, follow_symlinks=False)
+    except OSError:
+        shutil.copy2(src, dst, follow_symlinks=False)
+
+
+@contextlib.contextmanager
+def output_set(target: str | Path) -> Iterator[Path]:
+    """Yield an empty staging folder; when the block succeeds, it becomes ``target`` in one step.
+
+    ``target`` is created if needed (its parents too) and must be a folder if it exists. If the
+    block raises (or the process is interrupted), the staging folder is removed and ``target``
+    is left exactly as it was. Two processes cannot write one target at once
+    (:class:`OutputBusy`).
+    """
+    target = Path(target).absolute()
+    if target.exists() and not target.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "not a folder", str(target))
+    with folder_lock(target):
+        _recover(target)
+        stage = target.parent / f"{_hidden(target, _STAGING)}{os.getpid()}"
+        stage.mkdir()
+        try:
+            yield stage
+            if target.exists():
+                _carry_over(target, stage)
+                if exchange(stage, target):
+                    shutil.rmtree(stage)  # the old set, now under the staging name
+                else:
+                    aside = target.parent / f"{_hidden(target, _ASIDE)}{os.getpid()}"
+                    os.rename(target, aside)
+                    os.rename(stage, target)
+                    shutil.rmtree(aside)
+            else:
+                os.rename(stage, target)
+        except BaseException:
+            shutil.rmtree(stage, ignore_errors=True)
+            raise

@@ -1,0 +1,228 @@
+"""The output folder changes as one set: staged, swapped in whole, locked; failures, kills and
+interrupts leave the previous set as it was (leather_warp.outdir, the CLI's exit codes)."""
+
+import errno
+import hashlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from leather_warp import outdir
+from leather_warp.cli import main
+from leather_warp.generate import OUTPUT_FILES
+from leather_warp.outdir import OutputBusy, exchange, folder_lock, output_set
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _set(folder: Path) -> dict[str, str]:
+    """File name → SHA-1 of everything in ``folder`` (hidden files included)."""
+    return {p.name: hashlib.sha1(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def _leftovers(folder: Path) -> list[str]:
+    """Hidden staging or set-aside folders beside ``folder``."""
+    return sorted(p.name for p in folder.parent.iterdir() if p.name.startswith(f".{folder.name}.")
+                  and not p.name.endswith(".lock"))
+
+
+# -- the mechanism ------------------------------------------------------------------------------
+def test_a_new_set_replaces_the_files_it_makes_and_keeps_the_others(tmp_path):
+    out = tmp_path / "out"
+    with output_set(out) as stage:
+        assert stage.parent == tmp_path and not out.exists()
+        (stage / "a.txt").write_text("old a")
+        (stage / "b.txt").write_text("old b")
+    (out / "render.png").write_text("the user's render")
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("new a")
+    assert _set(out).keys() == {"a.txt", "b.txt", "render.png"}  # what the run does not make stays
+    assert (out / "a.txt").read_text() == "new a" and (out / "b.txt").read_text() == "old b"
+    assert (out / "render.png").read_text() == "the user's render"
+    assert _leftovers(out) == []
+
+
+def test_a_failure_leaves_the_old_set_and_no_staging(tmp_path):
+    out = tmp_path / "out"
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("old")
+    before = _set(out)
+    for error in (OSError(errno.ENOSPC, "No space left on device"), KeyboardInterrupt()):
+        with pytest.raises(type(error)):
+            with output_set(out) as stage:
+                (stage / "a.txt").write_text("half")
+                raise error
+        assert _set(out) == before and _leftovers(out) == []
+
+
+def test_a_second_writer_is_refused_while_the_first_holds_the_lock(tmp_path):
+    out = tmp_path / "out"
+    with folder_lock(out):
+        with pytest.raises(OutputBusy, match="being written by another leather-warp run"):
+            with output_set(out):
+                pass
+    with output_set(out) as stage:  # free again
+        (stage / "a.txt").write_text("x")
+    assert (out / "a.txt").exists()
+
+
+def test_what_killed_runs_left_behind_is_cleared_or_put_back(tmp_path):
+    out = tmp_path / "out"
+    # a killed run's staging folder, and a set left aside by a killed fallback swap
+    (tmp_path / ".out.staging-99999").mkdir()
+    (tmp_path / ".out.staging-99999" / "junk").write_text("half")
+    aside = tmp_path / ".out.previous-99998"
+    aside.mkdir()
+    (aside / "a.txt").write_text("old")
+    with output_set(out):
+        assert (out / "a.txt").read_text() == "old"  # put back before anything else
+    assert _leftovers(out) == [] and (out / "a.txt").read_text() == "old"
+
+
+def test_the_exchange_swaps_two_folders_in_one_step(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    (a / "x").write_text("a")
+    (b / "x").write_text("b")
+    if not exchange(a, b):
+        pytest.skip("this kernel or file system has no RENAME_EXCHANGE")
+    assert (a / "x").read_text() == "b" and (b / "x").read_text() == "a"
+
+
+def test_without_the_exchange_the_fallback_swap_gives_the_same_result(tmp_path, monkeypatch):
+    monkeypatch.setattr(outdir, "exchange", lambda a, b: False)
+    out = tmp_path / "out"
+    for text in ("old", "new"):
+        with output_set(out) as stage:
+            (stage / "a.txt").write_text(text)
+    assert (out / "a.txt").read_text() == "new" and _leftovers(out) == []
+
+
+# -- the command line ---------------------------------------------------------------------------
+def _generate(out: Path, seed: int, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "leather_warp.cli", "generate", "--quick", "--out", str(out), "--seed",
+            str(seed), "--no-progress", *extra]
+
+
+@pytest.fixture(scope="module")
+def two_sets(tmp_path_factory):
+    """The hashes of two complete sets (seeds 1 and 2; outputs are byte-reproducible)."""
+    root = tmp_path_factory.mktemp("sets")
+    sets = {}
+    for seed in (1, 2):
+        subprocess.run(_generate(root / f"s{seed}", seed), check=True, capture_output=True, cwd=ROOT)
+        sets[seed] = _set(root / f"s{seed}")
+        assert sets[seed].keys() == set(OUTPUT_FILES)
+    return root, sets
+
+
+def test_a_kill_at_any_instant_leaves_the_old_set_or_the_new_one(two_sets, tmp_path):
+    """SIGKILL at many instants of a run (start-up, growth, synthesis, writing, the swap): the
+    folder is always the complete old set or the complete new set, never a mix, and the next
+    run clears what the killed ones left."""
+    root, sets = two_sets
+    out = tmp_path / "out"
+    shutil.copytree(root / "s1", out)
+    t0 = time.perf_counter()
+    subprocess.run(_generate(tmp_path / "timing", 2), check=True, capture_output=True, cwd=ROOT)
+    whole = time.perf_counter() - t0
+    seen = set()
+    for k in range(12):
+        proc = subprocess.Popen(_generate(out, 2), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+        time.sleep(whole * (0.35 + 0.6 * k / 11))  # the second half of the run: growth to the swap
+        proc.kill()
+        proc.wait()
+        now = _set(out)
+        assert now in (sets[1], sets[2]), f"kill {k}: a mixed set {sorted(now)}"
+        seen.add(1 if now == sets[1] else 2)
+        if now == sets[2]:
+            shutil.rmtree(out)
+            shutil.copytree(root / "s1", out)
+    subprocess.run(_generate(out, 2), check=True, capture_output=True, cwd=ROOT)
+    assert _set(out) == sets[2] and _leftovers(out) == []
+    print(f"kills that left the old set / the new set: {sorted(seen)}")
+
+
+def test_two_runs_into_one_folder_never_mix(two_sets, tmp_path):
+    root, sets = two_sets
+    out = tmp_path / "out"
+    procs = [subprocess.Popen(_generate(out, seed), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
+                              text=True) for seed in (1, 2)]
+    results = [(p.wait(), p.stderr.read()) for p in procs]
+    assert _set(out) in (sets[1], sets[2]) and _leftovers(out) == []
+    for rc, err in results:
+        assert rc == 0 or (rc == 1 and "being written by another leather-warp run" in err
+                           and len(err.strip().splitlines()) == 1), (rc, err)
+
+
+@pytest.mark.parametrize("signum, code, line", [(signal.SIGINT, 130, "leather-warp: interrupted"),
+                                                (signal.SIGTERM, 143, "leather-warp: interrupted (SIGTERM)")])
+def test_an_interrupt_exits_at_once_with_one_line_and_the_old_set(two_sets, tmp_path, signum, code, line):
+    root, sets = two_sets
+    out = tmp_path / "out"
+    shutil.copytree(root / "s1", out)
+    # a growth long enough to be interrupted in the middle (the paper's 140-side mesh)
+    proc = subprocess.Popen(_generate(out, 2, "--set", "mesh.side=140"), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=ROOT, text=True)
+    time.sleep(3.0)
+    sent = time.perf_counter()
+    proc.send_signal(signum)
+    rc = proc.wait(timeout=30)
+    waited = time.perf_counter() - sent
+    err = proc.stderr.read()
+    if rc == 0:
+        pytest.skip("the run ended before the signal")
+    assert rc == code and err.strip().splitlines() == [line], (rc, err)
+    assert waited < 1.0
+    assert _set(out) == sets[1] and _leftovers(out) == []
+
+
+def test_a_full_disk_is_one_line_exit_1_and_the_old_set(two_sets, tmp_path, monkeypatch, capsys):
+    root, sets = two_sets
+    out = tmp_path / "out"
+    shutil.copytree(root / "s1", out)
+    from leather_warp import io
+
+    def full(path, text):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    monkeypatch.setattr(io, "write_text", full)
+    assert main(["generate", "--quick", "--seed", "2", "--out", str(out), "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "No space left on device" in err[0] and "params.toml" in err[0]
+    assert _set(out) == sets[1] and _leftovers(out) == []
+
+
+def test_a_map_name_taken_by_a_folder_does_not_stop_a_run(two_sets, tmp_path):
+    root, sets = two_sets
+    out = tmp_path / "out"
+    (out / "normal.png").mkdir(parents=True)  # the new set replaces it
+    assert main(["generate", "--quick", "--seed", "2", "--out", str(out), "--no-progress"]) == 0
+    assert _set(out) == sets[2]
+
+
+@pytest.mark.parametrize("case", ["out-is-a-file", "render-out-is-a-folder"])
+def test_outputs_that_cannot_be_written_are_refused_before_any_work(two_sets, tmp_path, capsys, case):
+    root, _ = two_sets
+    if case == "out-is-a-file":
+        target = tmp_path / "a-file"
+        target.write_text("x")
+        argv = ["generate", "--quick", "--out", str(target)]
+        expect = "is a file, not a folder"
+    else:
+        target = tmp_path / "renders"
+        target.mkdir()
+        argv = ["render", "--maps", str(root / "s1"), "--out", str(target)]
+        expect = "is a folder: give the PNG's file name"
+    t = time.perf_counter()
+    assert main(argv) == 2
+    assert time.perf_counter() - t < 5.0  # nothing was grown or rendered
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expect in err[0]
