@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import sys
@@ -27,8 +28,11 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     parser = _Parser(prog="leather-warp", description="Grow leather textures with a mass-spring model.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser.add_argument("--version", action="version", version=f"leather-warp {__version__}")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
     gen = sub.add_parser("generate", help="grow a mesh and write height, normal and preview maps")
     gen.add_argument("--preset", default=None, help="preset name (default: 'default'); see 'leather-warp presets'")
@@ -122,7 +126,12 @@ def _pick_device(name: str | None):
 
 
 def _generate(args) -> int:
-    overrides = dict(parse_assignment(s) for s in args.sets)
+    pairs = [parse_assignment(s) for s in args.sets]
+    keys = [k for k, _ in pairs]
+    for key in keys:
+        if keys.count(key) > 1:
+            raise ParamError(f"--set {key} is given {keys.count(key)} times: give each parameter once")
+    overrides = dict(pairs)
     if args.quick:
         overrides = {**QUICK, **overrides}
     for option, key in ((args.side, "mesh.side"), (args.size, "maps.size")):
@@ -160,6 +169,17 @@ def _render(args) -> int:
     from . import io
     from .render import read_maps, render, tonemap
 
+    if not 0 <= args.seed < 2**32:
+        raise ParamError(f"--seed = {args.seed} is out of range: allowed 0 <= seed < 4294967296")
+    if args.density is not None and not (math.isfinite(args.density) and 0.0 < args.density <= 1000.0):
+        raise ParamError(f"--density = {args.density!r} is out of range: allowed 0 < density <= 1000 vertices per cm")
+    if args.variant is not None and args.variant.startswith("cuda"):
+        import warp as wp
+
+        _init_warp()
+        if not wp.is_cuda_available():
+            raise ParamError(f"--variant = {args.variant!r} needs an NVIDIA GPU, and this machine has none: "
+                             "allowed llvm_ad_rgb or scalar_rgb")
     default_size = {"closeup": (720, 720)}.get(args.camera, (960, 540))
     size = _parse_size(args.size) if args.size else default_size
     if not 0.0 < args.exposure <= 1e6:
@@ -206,6 +226,9 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
         return int(exc.code or 0)
+    if args.command is None:  # the bare command: what it can do
+        parser.print_help()
+        return 2
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm)

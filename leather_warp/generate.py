@@ -114,7 +114,7 @@ def _cgroup_headroom(root: str | Path = "/sys/fs/cgroup") -> int | None:
 
 def _available_memory() -> int | None:
     """What this process may still use [bytes]: the machine's available memory, or less where
-    its cgroup (a container, a CI job) sets a lower limit."""
+    its cgroup (a container, a CI job) or ``RLIMIT_AS`` (``ulimit -v``) sets a lower limit."""
     have = None
     try:
         with open("/proc/meminfo", encoding="ascii") as f:
@@ -129,10 +129,25 @@ def _available_memory() -> int | None:
             have = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
         except (ValueError, OSError, AttributeError):
             have = None
-    room = _cgroup_headroom()
-    if room is not None:
-        have = room if have is None else min(have, room)
+    for room in (_cgroup_headroom(), _address_space_headroom()):
+        if room is not None:
+            have = room if have is None else min(have, room)
     return have
+
+
+def _address_space_headroom() -> int | None:
+    """Bytes of address space left under ``RLIMIT_AS`` (``ulimit -v``), if it is set."""
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft == resource.RLIM_INFINITY:
+        return None
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            used = next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmSize:"))
+    except (OSError, StopIteration, ValueError):
+        used = 0
+    return max(0, soft - used)
 
 
 def check_memory(params: LeatherParams, *, in_memory: bool = False) -> None:

@@ -25,6 +25,10 @@ from .params import GrainParams, ParamError
 __all__ = ["growth_axis", "read_direction_field", "grain_orientation"]
 
 
+FIELD_MAX_PIXELS = 8192 * 8192
+"""Largest direction-field image read [pixels]: it is sampled once per cell, so more adds nothing."""
+
+
 def read_direction_field(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """``(angle [rad], strength [0, 1])`` per pixel of a direction-field image.
 
@@ -41,7 +45,7 @@ def read_direction_field(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         if p.suffix.lower() == ".exr":
             img = io.read_exr(p).astype(np.float64)
         else:
-            raw = io.read_png(p)
+            raw = io.read_png(p, max_pixels=FIELD_MAX_PIXELS)
             img = raw.astype(np.float64) / (65535.0 if raw.dtype == np.uint16 else 255.0)
     except Exception as exc:  # unreadable or not an image
         raise ParamError(f"grain.field = {str(path)!r} could not be read as an image ({exc})") from None

@@ -348,10 +348,31 @@ class ExrStream:
             self._out.close()
 
 
-def read_png(path: str | Path) -> np.ndarray:
-    """Read an 8-bit or 16-bit grey PNG, or an 8-bit RGB PNG, as a NumPy array."""
-    with Image.open(path) as im:
-        return np.array(im)
+def read_png(path: str | Path, *, max_pixels: int | None = None) -> np.ndarray:
+    """Read an 8-bit or 16-bit grey PNG, or an 8-bit RGB PNG, as a NumPy array.
+
+    Images are read as what they show: a palette image as RGB (RGBA with transparency; grey if
+    every colour of it is grey), a 1-bit
+    image as 8-bit grey, grey with alpha as grey (the alpha dropped). ``max_pixels`` refuses a
+    larger image before it is decoded (``ValueError``); Pillow's own decompression-bomb limit is
+    not used, since real maps exceed it.
+    """
+    previous, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
+    try:
+        with Image.open(path) as im:
+            if max_pixels is not None and im.width * im.height > max_pixels:
+                raise ValueError(f"{im.width}x{im.height} pixels is more than the {max_pixels} allowed")
+            if im.mode == "P":
+                rgb = np.array(im.convert("RGBA" if "transparency" in im.info else "RGB"))
+                grey = (rgb[..., 0] == rgb[..., 1]).all() and (rgb[..., 1] == rgb[..., 2]).all()
+                return rgb[..., 0].copy() if grey and rgb.shape[-1] == 3 else rgb
+            if im.mode in ("1", "LA", "La"):
+                im = im.convert("L")
+            elif im.mode == "PA":
+                im = im.convert("RGBA")
+            return np.array(im)
+    finally:
+        Image.MAX_IMAGE_PIXELS = previous
 
 
 def write_text(path: str | Path, text: str) -> None:

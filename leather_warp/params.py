@@ -579,13 +579,26 @@ def load_preset(name: str) -> LeatherParams:
     return LeatherParams.from_dict(_read_toml_text(text, f"preset {name}"))
 
 
+CONFIG_MAX_BYTES = 1 << 20
+"""Largest parameter file read [bytes]; a real one is about 1 KiB."""
+
+
 def load_config(path: str | Path, *, base: LeatherParams | None = None) -> LeatherParams:
     """Parameters from a TOML file (e.g. an output folder's ``params.toml``) over ``base``."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        if path.exists() and not path.is_file():  # a folder, /dev/zero, a pipe
+            raise ParamError(f"config = {str(path)!r} is not a file: allowed a TOML file such as an out/params.toml")
+        with open(path, "rb") as f:
+            raw = f.read(CONFIG_MAX_BYTES + 1)
     except OSError as exc:
         raise ParamError(f"config = {str(path)!r} cannot be read: {exc.strerror}") from None
+    if len(raw) > CONFIG_MAX_BYTES:
+        raise ParamError(f"config = {str(path)!r} is larger than {CONFIG_MAX_BYTES // 1024} KiB: not a parameter file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParamError(f"config = {str(path)!r} is not UTF-8 text (byte {exc.start}): allowed a TOML file") from None
     return LeatherParams.from_dict(_read_toml_text(text, f"config {path}"), base=base)
 
 
@@ -604,6 +617,8 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     key, raw = key.strip(), raw.strip()
     if not sep or not key:
         raise ParamError(f"--set {text!r} is not of the form section.name=value")
+    if any(c in text for c in "\n\r\0"):
+        raise ParamError(f"--set {text!r} holds a line break or NUL: allowed one section.name=value")
     if key in _pair_fields() and re.fullmatch(r"[+-]?\d+\s*[xX].*", raw):
         return key, raw  # WxH, checked by the field; TOML would read 0x300 as a hex number
     try:

@@ -123,6 +123,10 @@ class MapsFolder:
 REQUIRED = ("height.exr", "normal.png", "cavity.png", "params.toml")
 
 
+MAX_DISPLACE_VERTICES = 40_000_000
+"""Largest displaced mesh ``render`` builds (Mitsuba holds ~200 bytes a vertex) [1]."""
+
+
 def read_maps(path: str | Path) -> MapsFolder:
     """Check a maps folder and read what the renderer needs; one-line :class:`ParamError` if not."""
     path = Path(path)
@@ -196,6 +200,9 @@ def displaced_panel(
     (x0, x1), (s0, s1) = region if region is not None else ((-PANEL_WIDTH / 2, PANEL_WIDTH / 2), (0.0, profile_length()))
     cols = max(2, int(round((x1 - x0) * density)) + 1)
     rows = max(2, int(round((s1 - s0) * density)) + 1)
+    if rows * cols > MAX_DISPLACE_VERTICES:
+        raise ParamError(f"--density = {density:g} makes {rows * cols:,} vertices on this view: allowed at most "
+                         f"{MAX_DISPLACE_VERTICES:,} (about {MAX_DISPLACE_VERTICES * 200 // 2**30} GiB for Mitsuba)")
     base = panel_grid(x_range=(x0, x1), s_range=(s0, s1), columns=cols, rows=rows)
     h = _sample_height(height, base.uvs.astype(np.float64), tile_cm)
     p = base.positions.astype(np.float64) + base.normals.astype(np.float64) * (bump_scale * h)[:, None]

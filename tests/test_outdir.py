@@ -226,3 +226,85 @@ def test_outputs_that_cannot_be_written_are_refused_before_any_work(two_sets, tm
     assert time.perf_counter() - t < 5.0  # nothing was grown or rendered
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and expect in err[0]
+
+
+# -- inputs that used to be read wrongly or to end in a traceback --------------------------------
+@pytest.fixture()
+def bad_config(tmp_path):
+    latin = tmp_path / "latin1.toml"
+    latin.write_bytes('description = "gr\xfcn"\n'.encode("latin-1"))
+    return latin
+
+
+@pytest.mark.parametrize("argv, expect", [
+    (["generate", "--quick", "--set", "crista.alpha=1.3\nseed=4"], "holds a line break"),
+    (["generate", "--quick", "--set", "crista.alpha=1.3", "--set", "crista.alpha=1.5"], "is given 2 times"),
+    (["generate", "--quick", "--config", "/dev/zero"], "is not a file"),
+    (["generate", "--quick", "--config", "LATIN1"], "is not UTF-8 text"),
+    (["render", "--maps", "MAPS", "--seed", "-1"], "--seed = -1 is out of range"),
+    (["render", "--maps", "MAPS", "--seed", str(2**32)], "is out of range"),
+    (["render", "--maps", "MAPS", "--density", "nan"], "--density = nan is out of range"),
+    (["render", "--maps", "MAPS", "--density", "0"], "--density = 0.0 is out of range"),
+    (["render", "--maps", "MAPS", "--variant", "cuda_ad_rgb"], "needs an NVIDIA GPU"),
+])
+def test_bad_input_matrix(argv, expect, two_sets, bad_config, tmp_path, capsys):
+    import warp as wp
+
+    if "cuda_ad_rgb" in argv and wp.is_cuda_available():
+        pytest.skip("this machine has a GPU")
+    root, _ = two_sets
+    argv = [str(root / "s1") if a == "MAPS" else str(bad_config) if a == "LATIN1" else a for a in argv]
+    if argv[0] == "generate":
+        argv += ["--out", str(tmp_path / "never")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expect in err[0], err
+    assert not (tmp_path / "never").exists()  # --out is only made once the inputs are valid
+
+
+def test_the_bare_command_prints_usage_and_version_prints_the_version(capsys):
+    from leather_warp import __version__
+
+    assert main([]) == 2
+    out = capsys.readouterr().out
+    assert "usage: leather-warp" in out and "generate" in out and "render" in out
+    with pytest.raises(SystemExit):
+        from leather_warp.cli import _build_parser
+
+        _build_parser().parse_args(["--version"])
+    assert capsys.readouterr().out.strip() == f"leather-warp {__version__}"
+
+
+@pytest.mark.parametrize("mode", ["P", "LA", "1"])
+def test_grain_fields_are_read_as_what_they_show(tmp_path, mode):
+    import numpy as np
+    from PIL import Image
+
+    from leather_warp.grain import read_direction_field
+
+    grey = np.tile(np.linspace(0, 255, 64).astype(np.uint8), (8, 1))
+    if mode == "1":
+        grey = np.where(grey > 127, 255, 0).astype(np.uint8)
+    img = Image.fromarray(grey, "L")
+    img = img.convert("LA") if mode == "LA" else img.convert("1") if mode == "1" else img.convert("P")
+    path = tmp_path / f"field_{mode}.png"
+    img.save(path)
+    angle, _ = read_direction_field(path)
+    shown = np.asarray(Image.open(path).convert("L"), dtype=np.float64) / 255.0
+    if angle.ndim == 2:  # grey: 0…1 → 0…180°
+        np.testing.assert_allclose(angle, shown * np.pi, atol=np.pi / 255)
+    else:
+        raise AssertionError(f"{mode}: read as {angle.shape}")
+
+
+def test_a_huge_grain_field_is_refused_before_it_is_decoded(tmp_path, monkeypatch):
+    from PIL import Image
+
+    from leather_warp import grain
+    from leather_warp.params import ParamError
+
+    path = tmp_path / "big.png"
+    Image.new("L", (300, 200)).save(path)
+    monkeypatch.setattr(grain, "FIELD_MAX_PIXELS", 300 * 200 - 1)
+    with pytest.raises(ParamError, match="300x200 pixels is more than"):
+        grain.read_direction_field(path)
