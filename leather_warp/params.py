@@ -182,6 +182,16 @@ def _allowed(f: dataclasses.Field) -> str:
     return "any value"
 
 
+def _short(value) -> str:
+    """``repr`` of a value, huge integers in the short form of a float (``1e+308``, not 309 digits)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**15:
+        try:
+            return f"{float(value):.3g}"
+        except OverflowError:
+            return f"an integer of {len(str(abs(value)))} digits"
+    return repr(value)
+
+
 class _Validated:
     """Checks types and ranges of every field on construction; coerces ints to floats, str to Enum."""
 
@@ -223,7 +233,7 @@ class _Validated:
                         value = int(value)
                         object.__setattr__(self, name, value)
                     else:
-                        raise ParamError(f"{where} = {value!r} is not an integer: allowed {_allowed(f)}")
+                        raise ParamError(f"{where} = {_short(value)} is not an integer: allowed {_allowed(f)}")
             elif isinstance(default, float):
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
                     raise ParamError(f"{where} = {value!r} is not a number: allowed {_allowed(f)}")
@@ -238,7 +248,7 @@ class _Validated:
                 or (hi is not None and (value > hi or (m.get("hi_open") and value == hi)))
             )
             if bad:
-                raise ParamError(f"{where} = {value!r} is out of range: allowed {_allowed(f)}")
+                raise ParamError(f"{where} = {_short(value)} is out of range: allowed {_allowed(f)}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -423,7 +433,7 @@ class LeatherParams:
 
     def __post_init__(self):
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
-            raise ParamError(f"seed = {self.seed!r} is out of range: allowed an integer 0 <= seed < 4294967296")
+            raise ParamError(f"seed = {_short(self.seed)} is out of range: allowed an integer 0 <= seed < 4294967296")
         for name, cls in _SECTIONS.items():
             if not isinstance(getattr(self, name), cls):
                 raise ParamError(f"{name} = {getattr(self, name)!r} is not a {cls.__name__}")
@@ -458,6 +468,8 @@ class LeatherParams:
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
             if key == "description":
+                if not isinstance(value, str):
+                    raise ParamError(f"description = {value!r} must be a line of text, not a table or a number")
                 continue
             if key == "seed":
                 kwargs["seed"] = value

@@ -113,3 +113,16 @@ def test_malformed_config_is_one_clear_error(tmp_path):
         load_config(bad)
     with pytest.raises(ParamError, match="cannot be read"):
         load_config(tmp_path / "missing.toml")
+
+
+@pytest.mark.parametrize("overrides, shown", [({"dent.count": 1e308}, "1e+308"), ({"seed": 10**40}, "1e+40"),
+                                              ({"dent.count": 10**400}, "an integer of 401 digits")])
+def test_huge_numbers_are_shown_short(overrides, shown):
+    with pytest.raises(ParamError) as info:
+        resolve(overrides=overrides)
+    assert shown in str(info.value) and len(str(info.value)) < 120
+
+
+def test_a_description_must_be_text():
+    with pytest.raises(ParamError, match="description = .* must be a line of text"):
+        LeatherParams.from_dict({"description": {"unknown": 1}})
