@@ -127,6 +127,32 @@ MAX_DISPLACE_VERTICES = 40_000_000
 """Largest displaced mesh ``render`` builds (Mitsuba holds ~200 bytes a vertex) [1]."""
 
 
+RENDER_BYTES_PER_PIXEL = 64
+"""Upper estimate of the memory ``render`` needs per map pixel [bytes]: the height, normal and
+cavity maps as read, and Mitsuba's float textures and bump of them."""
+
+
+def _check_map_memory(path: Path) -> None:
+    """Refuse, before reading them, maps that would not fit in what this process may use."""
+    from .generate import _available_memory
+
+    try:
+        import OpenImageIO as oiio
+
+        spec = oiio.ImageInput.open(str(path / "height.exr"))
+        if spec is None:
+            oiio.geterror()  # taken, so that OpenImageIO does not print it at exit
+            return  # unreadable: read_maps says so
+        width, rows = spec.spec().width, spec.spec().height
+        spec.close()
+    except Exception:  # noqa: BLE001 - any reader trouble is read_maps' to report
+        return
+    need, have = width * rows * RENDER_BYTES_PER_PIXEL, _available_memory()
+    if have is not None and need > have:
+        raise ParamError(f"--maps = {str(path)!r}: maps of {width}x{rows} pixels need about {need / 2**30:.1f} GiB "
+                         f"to render but {have / 2**30:.1f} GiB are available: render a smaller size")
+
+
 def read_maps(path: str | Path) -> MapsFolder:
     """Check a maps folder and read what the renderer needs; one-line :class:`ParamError` if not."""
     path = Path(path)
@@ -137,6 +163,7 @@ def read_maps(path: str | Path) -> MapsFolder:
         raise ParamError(
             f"--maps = {str(path)!r} lacks {', '.join(missing)}: run leather-warp generate --out {path} first"
         )
+    _check_map_memory(path)
     try:
         height = io.read_exr(path / "height.exr")
     except Exception:  # noqa: BLE001 - OpenEXR raises several types

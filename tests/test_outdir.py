@@ -308,3 +308,30 @@ def test_a_huge_grain_field_is_refused_before_it_is_decoded(tmp_path, monkeypatc
     monkeypatch.setattr(grain, "FIELD_MAX_PIXELS", 300 * 200 - 1)
     with pytest.raises(ParamError, match="300x200 pixels is more than"):
         grain.read_direction_field(path)
+
+
+def test_maps_too_big_for_memory_are_refused_before_render_reads_them(two_sets, monkeypatch, capsys):
+    import importlib
+
+    generate_module = importlib.import_module("leather_warp.generate")  # the package exports a function of that name
+    root, _ = two_sets
+    monkeypatch.setattr(generate_module, "_available_memory", lambda: 128 * 128 * 64 - 1)  # 128² maps, one byte short
+    assert main(["render", "--maps", str(root / "s1"), "--out", str(root / "never.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "128x128 pixels need about" in err[0]
+
+
+def _cuda_count() -> int:
+    import warp as wp
+
+    return wp.get_cuda_device_count()
+
+
+def test_a_bad_device_is_the_project_line_only(tmp_path):
+    proc = subprocess.run(_generate(tmp_path / "out", 1, "--device", "cuda:7"), capture_output=True, text=True,
+                          cwd=ROOT)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "leather-warp: error: --device = 'cuda:7' is not available: allowed "
+        + ", ".join(["cpu"] + [f"cuda:{i}" for i in range(_cuda_count())])]
+    assert not (tmp_path / "out").exists()
