@@ -268,6 +268,12 @@ def _run(args) -> int:
         where = f" ({exc.filename})" if exc.filename else ""
         print(f"leather-warp: error: {exc.strerror or exc}{where}; the output is unchanged", file=sys.stderr)
         return 1
+    except (MemoryError, RuntimeError) as exc:
+        if not isinstance(exc, MemoryError) and "Failed to allocate" not in str(exc):
+            raise
+        print("leather-warp: error: out of memory (a memory limit lower than the check could see?): "
+              "choose a smaller size; the output is unchanged", file=sys.stderr)
+        return 1
 
 
 def main_entry() -> None:

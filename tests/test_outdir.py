@@ -335,3 +335,23 @@ def test_a_bad_device_is_the_project_line_only(tmp_path):
         "leather-warp: error: --device = 'cuda:7' is not available: allowed "
         + ", ".join(["cpu"] + [f"cuda:{i}" for i in range(_cuda_count())])]
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("error", [MemoryError(), RuntimeError("Failed to allocate 8519680 bytes on device 'cpu'")])
+def test_running_out_of_memory_is_one_line_and_the_old_set(two_sets, tmp_path, monkeypatch, capsys, error):
+    """A memory limit the check cannot see (say an address-space limit eaten by thread stacks)."""
+    import importlib
+
+    root, sets = two_sets
+    out = tmp_path / "out"
+    shutil.copytree(root / "s1", out)
+    generate_module = importlib.import_module("leather_warp.generate")
+
+    def fail(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(generate_module, "write_maps", fail)
+    assert main(["generate", "--quick", "--seed", "2", "--out", str(out), "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "out of memory" in err[0]
+    assert _set(out) == sets[1] and _leftovers(out) == []
