@@ -36,6 +36,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
@@ -334,10 +335,7 @@ class GrowthSolver:
         finally:
             if bar is not None:
                 bar.close()
-        result = self.result()
-        return GrowthResult(mesh=result.mesh, steps=result.steps, residual=result.residual,
-                            converged=result.converged, fire_steps=result.fire_steps,
-                            seconds=time.perf_counter() - start)
+        return dataclasses.replace(self.result(), seconds=time.perf_counter() - start)
 
     def close(self) -> None:
         """Stop the CPU worker threads (later steps run their ranges one after another)."""
