@@ -22,7 +22,7 @@ from .stream import ArrayHeights, band_memory, write_maps
 from .synthesis import HeightSynthesizer, synthesize_height
 
 __all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "coarse_side", "write_outputs",
-           "generate_outputs", "memory_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
+           "generate_outputs", "memory_estimate", "address_space_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
 
 OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml")
 """The files :func:`write_outputs` writes into an output folder."""
@@ -34,6 +34,16 @@ splat layers are counted separately."""
 
 _BASE_BYTES = 320 * 2**20
 """Python, NumPy, Warp, OpenImageIO and the loaded kernels [bytes] (220 MiB measured, with room)."""
+
+_ADDRESS_SPACE_BYTES = 384 * 2**20
+"""Address space a run maps beyond the memory it touches [bytes], counted only against
+``RLIMIT_AS``: Warp's and OpenImageIO's libraries, thread stacks and the allocator's
+per-thread arenas. Measured with ``ulimit -v`` on the 2-core CI machine as the peak ``VmSize``
+minus ``VmSize`` at the check minus :func:`memory_estimate`: 353 MiB at 2048², 235 at 8192²,
+276 at 16384²."""
+
+_ARENA_BYTES = 64 * 2**20
+"""Address space glibc reserves for each further worker thread's malloc arena [bytes]."""
 
 _DISK_BYTES_PER_PIXEL = 4 + 4 + 2 + 1 + 1
 """Disk per pixel of :func:`generate_outputs`, beyond the normal map: the uncompressed EXR,
@@ -113,8 +123,9 @@ def _cgroup_headroom(root: str | Path = "/sys/fs/cgroup") -> int | None:
 
 
 def _available_memory() -> int | None:
-    """What this process may still use [bytes]: the machine's available memory, or less where
-    its cgroup (a container, a CI job) or ``RLIMIT_AS`` (``ulimit -v``) sets a lower limit."""
+    """Memory this process may still use [bytes]: the machine's available memory, or less where
+    its cgroup (a container, a CI job) sets a lower limit. ``RLIMIT_AS`` is checked apart
+    (:func:`_address_space_headroom`), since it counts address space, not memory."""
     have = None
     try:
         with open("/proc/meminfo", encoding="ascii") as f:
@@ -129,9 +140,9 @@ def _available_memory() -> int | None:
             have = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
         except (ValueError, OSError, AttributeError):
             have = None
-    for room in (_cgroup_headroom(), _address_space_headroom()):
-        if room is not None:
-            have = room if have is None else min(have, room)
+    room = _cgroup_headroom()
+    if room is not None:
+        have = room if have is None else min(have, room)
     return have
 
 
@@ -150,15 +161,31 @@ def _address_space_headroom() -> int | None:
     return max(0, soft - used)
 
 
+def address_space_estimate(params: LeatherParams, *, in_memory: bool = False) -> int:
+    """Upper estimate of the address space a run maps beyond what it holds now [bytes]:
+    :func:`memory_estimate` plus the libraries, thread stacks and malloc arenas that
+    ``RLIMIT_AS`` also counts (measured, see ``_ADDRESS_SPACE_BYTES``)."""
+    return (memory_estimate(params, in_memory=in_memory) + _ADDRESS_SPACE_BYTES
+            + _ARENA_BYTES * max(0, cpu_workers() - 1))
+
+
 def check_memory(params: LeatherParams, *, in_memory: bool = False) -> None:
-    """Raise :class:`ParamError` if the run (:func:`memory_estimate`) would need more memory
-    than the machine has free."""
+    """Raise :class:`ParamError` if the run would need more memory (:func:`memory_estimate`)
+    than the machine or its cgroup has free, or more address space
+    (:func:`address_space_estimate`) than ``RLIMIT_AS`` leaves."""
     need = memory_estimate(params, in_memory=in_memory)
     have = _available_memory()
     if have is not None and need > have:
         raise ParamError(
             f"{_size_text(params)} needs about {need / 2**30:.1f} GiB but "
             f"{have / 2**30:.1f} GiB are available: choose a smaller size"
+        )
+    need = address_space_estimate(params, in_memory=in_memory)
+    have = _address_space_headroom()
+    if have is not None and need > have:
+        raise ParamError(
+            f"{_size_text(params)} needs about {need / 2**30:.1f} GiB of address space but "
+            f"the limit (ulimit -v) leaves {have / 2**30:.1f} GiB: choose a smaller size or raise the limit"
         )
 
 

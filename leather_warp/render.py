@@ -134,7 +134,7 @@ cavity maps as read, and Mitsuba's float textures and bump of them."""
 
 def _check_map_memory(path: Path) -> None:
     """Refuse, before reading them, maps that would not fit in what this process may use."""
-    from .generate import _available_memory
+    from .generate import _address_space_headroom, _available_memory
 
     try:
         import OpenImageIO as oiio
@@ -147,7 +147,9 @@ def _check_map_memory(path: Path) -> None:
         spec.close()
     except Exception:  # noqa: BLE001 - any reader trouble is read_maps' to report
         return
-    need, have = width * rows * RENDER_BYTES_PER_PIXEL, _available_memory()
+    need = width * rows * RENDER_BYTES_PER_PIXEL
+    rooms = [r for r in (_available_memory(), _address_space_headroom()) if r is not None]
+    have = min(rooms) if rooms else None
     if have is not None and need > have:
         raise ParamError(f"--maps = {str(path)!r}: maps of {width}x{rows} pixels need about {need / 2**30:.1f} GiB "
                          f"to render but {have / 2**30:.1f} GiB are available: render a smaller size")

@@ -355,3 +355,41 @@ def test_running_out_of_memory_is_one_line_and_the_old_set(two_sets, tmp_path, m
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "out of memory" in err[0]
     assert _set(out) == sets[1] and _leftovers(out) == []
+
+
+_AT_THE_LIMIT = """
+import importlib, resource, sys
+G = importlib.import_module("leather_warp.generate")
+from leather_warp.cli import main
+from leather_warp.params import resolve
+margin = int(sys.argv[1]) * 2**20
+headroom = G._address_space_headroom
+
+
+def limit_at_the_check():
+    # RLIMIT_AS set, at the check, to what this run needs by the estimate plus ``margin``
+    used = next(int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith("VmSize:"))
+    need = G.address_space_estimate(resolve(overrides={"mesh.side": 16, "maps.size": 2048}))
+    resource.setrlimit(resource.RLIMIT_AS, (used + need + margin, resource.RLIM_INFINITY))
+    return headroom()
+
+
+G._address_space_headroom = limit_at_the_check
+sys.exit(main(["generate", "--quick", "--size", "2048", "--out", sys.argv[2], "--no-progress"]))
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="RLIMIT_AS and /proc are Linux's")
+@pytest.mark.parametrize("margin_mib, code", [(8, 0), (-8, 2)])
+def test_an_address_space_limit_that_passes_the_check_is_enough(tmp_path, margin_mib, code):
+    """``ulimit -v``: a size the memory check lets through runs to the end under that limit
+    (8 MiB above the estimate), and 8 MiB below it is refused with one line, before any work."""
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-c", _AT_THE_LIMIT, str(margin_mib), str(out)], capture_output=True,
+                          text=True, cwd=ROOT, timeout=300)
+    assert proc.returncode == code, proc.stderr[-2000:]
+    if code == 0:
+        assert sorted(_set(out)) == sorted(OUTPUT_FILES)
+    else:
+        assert proc.stderr.strip().splitlines()[-1].startswith("leather-warp: error: maps.size = 2048 needs about")
+        assert "address space" in proc.stderr and "Traceback" not in proc.stderr and not out.exists()
