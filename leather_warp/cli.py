@@ -266,7 +266,9 @@ def _run(args) -> int:
         return 1
     except OSError as exc:
         where = f" ({exc.filename})" if exc.filename else ""
-        print(f"leather-warp: error: {exc.strerror or exc}{where}; the output is unchanged", file=sys.stderr)
+        out = getattr(args, "out", None)
+        what = f"writing --out = {str(out)!r} failed: " if out is not None else ""
+        print(f"leather-warp: error: {what}{exc.strerror or exc}{where}; the output is unchanged", file=sys.stderr)
         return 1
     except (MemoryError, RuntimeError) as exc:
         if not isinstance(exc, MemoryError) and "Failed to allocate" not in str(exc):
