@@ -206,10 +206,15 @@ def check_disk(params: LeatherParams, out_dir: str | Path) -> None:
         )
 
 
+def _build(side, params: LeatherParams, rng: np.random.Generator) -> Mesh:
+    m = params.mesh
+    return build_mesh(side, kind=m.kind.value, jitter=m.jitter, relax=m.relax, border=m.border.value, rng=rng)
+
+
 def initial_mesh(params: LeatherParams) -> Mesh:
-    """The jittered lattice of ``params.mesh``, from the seed's random stream."""
-    rng = np.random.default_rng(params.seed)
-    return build_mesh(params.mesh.side, jitter=params.mesh.jitter, border=params.mesh.border.value, rng=rng)
+    """The initial mesh of ``params.mesh`` (blue noise or the jittered lattice), from the
+    seed's random stream."""
+    return _build(params.mesh.side, params, np.random.default_rng(params.seed))
 
 
 def grow_mesh(params: LeatherParams, *, device: wp.context.Devicelike = None,
@@ -241,7 +246,7 @@ def crease_network(params: LeatherParams, *, device: wp.context.Devicelike = Non
     it onto the fine domain per axis)."""
     side = coarse_side(params.mesh.cells_uv, params.crease.scale)
     rng = np.random.default_rng([params.seed, 1])
-    initial = build_mesh(side, jitter=params.mesh.jitter, border=params.mesh.border.value, rng=rng)
+    initial = _build(side, params, rng)
     grown = grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
                  progress=False)
     return initial, grown.mesh

@@ -1,4 +1,5 @@
-"""The initial mesh: a jittered, near-equilateral triangle lattice (paper section 4.1).
+"""The initial mesh: a jittered, near-equilateral triangle lattice (paper section 4.1), or a
+periodic Delaunay triangulation of blue-noise points with no lattice at all.
 
 Lengths are in units of the lattice spacing ``a``: the horizontal distance between two
 neighbouring vertices of a row. The domain is the rectangle ``[0, W) × [0, H)`` with
@@ -14,6 +15,14 @@ The diagonal edges change length by half that, so ``a`` equals the mean initial 
 to within about 1 %; the package uses ``a`` as its unit of length. A rectangle's cells have
 the shape of a square domain's of side ``cells_v``.
 
+Kinds: ``lattice`` is the paper's jittered lattice; its three edge directions survive growth
+as straight rows of squeezed cells. ``random`` (periodic border only) places the same number
+of vertices per unit area (``2/√3`` per a², the lattice's density) uniformly at random, moves
+them ``relax`` Lloyd steps towards the centroids of their periodic Voronoi cells (blue noise:
+no two vertices close, no preferred direction), and triangulates them by Delaunay on the
+torus (:func:`periodic_delaunay`). Vertex valence then varies (mostly 5 to 7), triangles have
+the lattice's mean area, and the mean edge length is within a few per cent of ``a``.
+
 Borders: ``periodic`` wraps both axes (a torus, so the texture tiles in both directions);
 ``free`` and ``clamped`` build the lattice on the closed rectangle with boundary vertices,
 either moving freely or held.
@@ -25,7 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Mesh", "build_mesh", "domain_cells", "lattice_rows", "min_image", "triangle_areas", "edge_lengths"]
+__all__ = ["Mesh", "build_mesh", "domain_cells", "lattice_rows", "min_image", "triangle_areas", "edge_lengths",
+           "periodic_delaunay", "lloyd_relax", "MESH_KINDS"]
+
+MESH_KINDS = ("lattice", "random")
+"""The initial meshes :func:`build_mesh` makes."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -112,20 +125,26 @@ def edge_lengths(points: np.ndarray, edges: np.ndarray, period: tuple[float, flo
 def build_mesh(
     side: int | tuple[int, int],
     *,
+    kind: str = "lattice",
     jitter: float = 0.1,
+    relax: int = 12,
     border: str = "periodic",
     rng: np.random.Generator | int | None = None,
 ) -> Mesh:
-    """Build the jittered initial lattice.
+    """Build the initial mesh: the jittered lattice, or (``kind="random"``) blue-noise points
+    triangulated on the torus.
 
     Args:
         side: Vertices per row of a square domain (the paper's "mesh side", 140 in its
             figures), or ``(cells_u, cells_v)``: ``cells_u`` vertices per row on a domain
             ``cells_u`` wide and ``cells_v`` tall [lattice spacings].
-        jitter: Half-width of the uniform per-axis vertex noise [lattice spacings]
-            (paper: 0.1). Must stay below 0.25 so no triangle starts inverted.
+        kind: ``"lattice"`` (the paper's) or ``"random"`` (periodic border only).
+        jitter: Half-width of the uniform per-axis vertex noise of the lattice [lattice
+            spacings] (paper: 0.1). Must stay below 0.25 so no triangle starts inverted.
+            ``random`` ignores it.
+        relax: Lloyd steps of a ``random`` mesh's points [1]; the lattice ignores it.
         border: ``"periodic"``, ``"free"`` or ``"clamped"``.
-        rng: Seed or generator for the jitter.
+        rng: Seed or generator for the jitter or the random points.
 
     Returns:
         The mesh, its vertices in ``[0, W) × [0, H)`` (periodic) or ``[0, W] × [0, H]`` (free,
@@ -138,6 +157,9 @@ def build_mesh(
         >>> r = build_mesh((12, 8), jitter=0.0)
         >>> r.vertex_count, r.extent
         (120, (12.0, 8.0))
+        >>> q = build_mesh(16, kind="random", rng=0)
+        >>> q.triangle_count == 2 * q.vertex_count  # a torus: T = 2V
+        True
     """
     rng = np.random.default_rng(rng)
     cells_u, cells_v = domain_cells(side)
@@ -145,6 +167,12 @@ def build_mesh(
         raise ValueError(f"side = {side} is too small: allowed side >= 4 per axis")
     if border not in ("periodic", "free", "clamped"):
         raise ValueError(f"border = {border!r} is not one of 'periodic', 'free', 'clamped'")
+    if kind not in MESH_KINDS:
+        raise ValueError(f"kind = {kind!r} is not one of {', '.join(map(repr, MESH_KINDS))}")
+    if kind == "random":
+        if border != "periodic":
+            raise ValueError(f"kind = 'random' needs border = 'periodic', not {border!r}")
+        return _random_mesh(float(cells_u), float(cells_v), relax, rng)
     periodic = border == "periodic"
     rows = lattice_rows(cells_v)
     width = float(cells_u)
@@ -243,3 +271,135 @@ def _bounded_lattice(side: int, rows: int, dy: float) -> tuple[np.ndarray, np.nd
                 tris.append([starts[jj] + a, starts[jj + 1] + b + 1, starts[jj + 1] + b])
                 b += 1
     return points, np.asarray(tris, dtype=np.int32)
+
+
+def _orient_and_edges(points: np.ndarray, triangles: np.ndarray, period: tuple[float, float]) -> np.ndarray:
+    """Turn ``triangles`` counter-clockwise in place; the unique edges ``(E, 2)``, ``i < j``."""
+    flip = triangle_areas(points, triangles, period) < 0
+    triangles[flip] = triangles[flip][:, [0, 2, 1]]
+    edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+    return np.unique(np.sort(edges, axis=1), axis=0).astype(np.int32)
+
+
+def periodic_delaunay(points: np.ndarray, period: tuple[float, float], *, margin: float = 4.0) -> np.ndarray:
+    """Delaunay triangulation of ``points`` on the torus ``[0, W) × [0, H)``.
+
+    The points and their copies shifted by ±W, ±H that lie within ``margin`` of the domain are
+    triangulated in the plane (``scipy.spatial.Delaunay``); of the triangles, the one copy whose
+    centroid lies in the domain is kept, its corners mapped back to the original points. Every
+    edge is then shared by exactly two triangles and ``T = 2V`` (a torus' Euler characteristic
+    is 0), which is checked.
+
+    Args:
+        points: ``(V, 2)`` positions in ``[0, W) × [0, H)`` [any length unit].
+        period: ``(W, H)``.
+        margin: Width of the band of copies around the domain [same unit]; it must exceed the
+            largest circumradius, a few spacings for blue noise.
+
+    Returns:
+        ``(2V, 3)`` int32 vertex indices, in no particular orientation.
+
+    Raises:
+        ValueError: If the copies do not close up the torus (points too sparse for ``margin``).
+    """
+    from scipy.spatial import Delaunay
+
+    p = np.asarray(points, dtype=np.float64)
+    w, h = float(period[0]), float(period[1])
+    ext, ids = [p], [np.arange(len(p))]
+    for dx in (-w, 0.0, w):
+        for dy in (-h, 0.0, h):
+            if dx == 0.0 and dy == 0.0:
+                continue
+            q = p + (dx, dy)
+            near = (q[:, 0] > -margin) & (q[:, 0] < w + margin) & (q[:, 1] > -margin) & (q[:, 1] < h + margin)
+            ext.append(q[near])
+            ids.append(np.flatnonzero(near))
+    ext, ids = np.concatenate(ext), np.concatenate(ids)
+    simplices = Delaunay(ext).simplices
+    centroid = ext[simplices].mean(axis=1)
+    inside = (centroid[:, 0] >= 0) & (centroid[:, 0] < w) & (centroid[:, 1] >= 0) & (centroid[:, 1] < h)
+    tris = ids[simplices[inside]].astype(np.int32)
+    edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1).astype(np.int64)
+    _, count = np.unique(edges[:, 0] * len(p) + edges[:, 1], return_counts=True)
+    if len(tris) != 2 * len(p) or np.any(count != 2):
+        raise ValueError(f"the periodic triangulation does not close up (margin = {margin}): "
+                         f"{len(tris)} triangles for {len(p)} points")
+    return tris
+
+
+def _cross(u: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """z component of the cross product of rows of 2D vectors."""
+    return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+
+
+def _voronoi_centroids(points: np.ndarray, triangles: np.ndarray, period: tuple[float, float]) -> np.ndarray:
+    """Centroid of each point's periodic Voronoi cell, from the Delaunay ``triangles``.
+
+    A cell is the union over the point's triangles of the quadrilateral point → midpoint of one
+    edge → circumcentre → midpoint of the other edge; summed as two signed triangles each, so
+    obtuse triangles (circumcentre outside) come out right without ordering the ring.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    v = len(p)
+    acc = np.zeros((v, 2))
+    area = np.zeros(v)
+    for c in range(3):
+        a = p[triangles[:, c]]
+        b = a + min_image(p[triangles[:, (c + 1) % 3]] - a, period)
+        d = a + min_image(p[triangles[:, (c + 2) % 3]] - a, period)
+        # circumcentre of (a, b, d)
+        ab, ad = b - a, d - a
+        den = 2.0 * (ab[:, 0] * ad[:, 1] - ab[:, 1] * ad[:, 0])
+        nab, nad = (ab * ab).sum(1), (ad * ad).sum(1)
+        o = a + np.stack([ad[:, 1] * nab - ab[:, 1] * nad, ab[:, 0] * nad - ad[:, 0] * nab], 1) / den[:, None]
+        sign = np.sign(den)  # the triangle's orientation, so that each cell's parts add up positive
+        mb, md = 0.5 * (a + b), 0.5 * (a + d)
+        for m, s in ((mb, 0.5 * sign * _cross(mb - a, o - a)), (md, 0.5 * sign * _cross(o - a, md - a))):
+            centre = (a + m + o) / 3.0
+            area += np.bincount(triangles[:, c], s, minlength=v)
+            acc[:, 0] += np.bincount(triangles[:, c], s * centre[:, 0], minlength=v)
+            acc[:, 1] += np.bincount(triangles[:, c], s * centre[:, 1], minlength=v)
+    return np.mod(acc / area[:, None], np.array(period))
+
+
+def lloyd_relax(points: np.ndarray, period: tuple[float, float], steps: int) -> np.ndarray:
+    """``steps`` Lloyd steps on the torus: each point moves to its Voronoi cell's centroid.
+
+    Args:
+        points: ``(V, 2)`` positions in ``[0, W) × [0, H)``.
+        period: ``(W, H)``.
+        steps: Number of steps (0 returns the points unchanged).
+
+    Returns:
+        The relaxed ``(V, 2)`` float64 positions, wrapped into the domain.
+    """
+    p = np.mod(np.asarray(points, dtype=np.float64), np.array(period))
+    for _ in range(int(steps)):
+        p = _voronoi_centroids(p, periodic_delaunay(p, period, margin=_margin(p, period)), period)
+    return p
+
+
+def _margin(points: np.ndarray, period: tuple[float, float]) -> float:
+    """Band of periodic copies wide enough for any circumcircle of these points: six mean
+    spacings (uniform random points leave holes a few spacings wide; relaxed ones far less)."""
+    spacing = np.sqrt(period[0] * period[1] / max(len(points), 1))
+    return min(6.0 * spacing, 0.5 * min(period))
+
+
+def _random_mesh(width: float, height: float, relax: int, rng: np.random.Generator) -> Mesh:
+    """``kind="random"``: blue-noise points at the lattice's density, Delaunay on the torus."""
+    period = (width, height)
+    count = max(8, int(round(width * height * 2.0 / np.sqrt(3.0))))
+    points = rng.uniform((0.0, 0.0), (width, height), size=(count, 2))
+    points = lloyd_relax(points, period, relax)
+    triangles = periodic_delaunay(points, period, margin=_margin(points, period))
+    edges = _orient_and_edges(points, triangles, period)
+    return Mesh(
+        points=points.astype(np.float32),
+        triangles=triangles,
+        edges=edges,
+        period=period,
+        extent=period,
+        fixed=np.zeros(len(points), dtype=bool),
+    )

@@ -36,6 +36,7 @@ import tomli_w
 __all__ = [
     "ParamError",
     "Border",
+    "MeshKind",
     "Settle",
     "Cells",
     "NormalConvention",
@@ -73,6 +74,16 @@ class Border(str, enum.Enum):
     """A square (or rectangle) whose border vertices move freely (does not tile)."""
     CLAMPED = "clamped"
     """A square (or rectangle) whose border vertices are held in place (does not tile)."""
+
+
+class MeshKind(str, enum.Enum):
+    """What the initial mesh is."""
+
+    RANDOM = "random"
+    """Blue-noise points (Lloyd-relaxed) triangulated by Delaunay on the torus: no lattice
+    direction survives into the grain (periodic border only)."""
+    LATTICE = "lattice"
+    """The paper's jittered near-equilateral lattice; its rows show as straight lines in the grain."""
 
 
 class Settle(str, enum.Enum):
@@ -253,17 +264,27 @@ class _Validated:
 
 @dataclass(frozen=True, kw_only=True)
 class MeshParams(_Validated):
-    """The initial jittered lattice (paper 4.1)."""
+    """The initial mesh (paper 4.1: a jittered lattice; here also blue noise)."""
 
     _section = "mesh"
     side: int | tuple[int, int] = _spec(48, 8, 1024, pair="720x300")
     """Domain size in lattice spacings [1]: one number for a square (the paper's mesh side, 140:
     vertices per lattice row), or two, ``[cells_u, cells_v]`` (TOML) / ``720x300`` (``--set``),
     for a rectangle ``cells_u·a`` wide and ``cells_v·a`` tall; 8 to 1024 per axis."""
+    kind: MeshKind = _spec(MeshKind.RANDOM, choices=list(MeshKind))
+    """Initial mesh: random (blue noise, no lattice lines) or lattice (the paper's)."""
     jitter: float = _spec(0.1, 0.0, 0.24)
-    """Half-width of the uniform per-axis vertex noise (paper 0.1) [a]."""
+    """Half-width of the uniform per-axis vertex noise of the lattice (paper 0.1) [a]."""
+    relax: int = _spec(12, 0, 100)
+    """Lloyd steps of a random mesh's points (0: uniform random, slivers and all) [1]."""
     border: Border = _spec(Border.PERIODIC, choices=list(Border))
-    """Domain border: periodic (tiles), free or clamped."""
+    """Domain border: periodic (tiles), free or clamped (lattice only)."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.kind is MeshKind.RANDOM and self.border is not Border.PERIODIC:
+            raise ParamError(f"mesh.border = {self.border.value!r} is not allowed with mesh.kind = 'random': "
+                             "allowed periodic (or set mesh.kind = 'lattice')")
 
     @property
     def cells_uv(self) -> tuple[int, int]:

@@ -123,25 +123,28 @@ def test_every_preset_reaches_steady_state(name, preset_growth):
 
 @pytest.fixture(scope="module")
 def both_paths(device):
-    """The default growth at side 48 (seeds 0 and 1), once with each ``settle``."""
+    """The default growth at side 48 (seeds 0 and 1) on both initial meshes, once with each ``settle``."""
     p = load_preset("default").growth
     out = {}
-    for seed in (0, 1):
-        mesh = build_mesh(48, jitter=0.1, rng=seed)
-        for settle in ("fire", "dynamics"):
-            out[seed, settle] = mesh, grow(mesh, dataclasses.replace(p, settle=settle), device=device,
-                                           progress=False)
+    for kind in ("lattice", "random"):
+        for seed in (0, 1):
+            mesh = build_mesh(48, kind=kind, jitter=0.1, rng=seed)
+            for settle in ("fire", "dynamics"):
+                out[kind, seed, settle] = mesh, grow(mesh, dataclasses.replace(p, settle=settle), device=device,
+                                                     progress=False)
     return out
 
 
+@pytest.mark.parametrize("kind", ["lattice", "random"])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_fire_keeps_the_statistics_of_the_dynamics(both_paths, seed):
-    """The faster path reaches the paper's kind of steady state: no collapsed cell, neighbours
-    as alike (Moran's I at least the dynamics' − 0.03) and the same spread of grown areas (mean,
-    5th and 95th percentile of A/A0 within 5 % of the dynamics on the same seed)."""
+def test_fire_keeps_the_statistics_of_the_dynamics(both_paths, seed, kind):
+    """The faster path reaches the paper's kind of steady state, on the lattice and on blue
+    noise: no collapsed cell, neighbours as alike (Moran's I at least the dynamics' − 0.03) and
+    the same spread of grown areas (mean, 5th and 95th percentile of A/A0 within 5 % of the
+    dynamics on the same seed)."""
     stats = {}
     for settle in ("fire", "dynamics"):
-        mesh, g = both_paths[seed, settle]
+        mesh, g = both_paths[kind, seed, settle]
         assert g.converged, f"{settle}: {g.steps} steps, residual {g.residual:.2e}"
         r = _ratios(mesh, g.mesh)
         assert r.min() > 0.15
@@ -149,7 +152,7 @@ def test_fire_keeps_the_statistics_of_the_dynamics(both_paths, seed):
     (i_fire, *fire), (i_dyn, *dyn) = stats["fire"], stats["dynamics"]
     assert i_fire >= i_dyn - 0.03
     np.testing.assert_allclose(fire, dyn, rtol=0.05)
-    assert both_paths[seed, "fire"][1].steps < both_paths[seed, "dynamics"][1].steps
+    assert both_paths[kind, seed, "fire"][1].steps < both_paths[kind, seed, "dynamics"][1].steps
 
 
 def test_the_solver_steps_through_both_phases_and_solve_equals_grow(small_params):
