@@ -348,8 +348,35 @@ class ExrStream:
             self._out.close()
 
 
+def _png_depth_and_colour(path: str | Path) -> tuple[int, int] | None:
+    """``(bit depth, colour type)`` from a PNG's IHDR chunk, or None if it is not a PNG."""
+    with open(path, "rb") as f:
+        head = f.read(26)
+    if len(head) < 26 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        return None
+    return head[24], head[25]
+
+
+def _read_png_16(path: str | Path) -> np.ndarray:
+    """A 16-bit colour PNG (RGB, RGBA, grey + alpha) at 16 bits, through OpenImageIO (Pillow
+    reads these at 8 bits); grey + alpha loses its alpha, as in :func:`read_png`."""
+    import OpenImageIO as oiio
+
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)  # the stored values, not premultiplied by alpha
+    buf = oiio.ImageBuf(str(path), 0, 0, config)
+    pixels = buf.get_pixels(oiio.UINT16) if not buf.has_error else None
+    if pixels is None or buf.has_error:
+        raise OSError(f"cannot read {str(path)!r}: {buf.geterror() or oiio.geterror()}")
+    pixels = np.asarray(pixels, dtype=np.uint16)
+    return pixels[..., 0].copy() if pixels.shape[-1] == 2 else pixels
+
+
 def read_png(path: str | Path, *, max_pixels: int | None = None) -> np.ndarray:
-    """Read an 8-bit or 16-bit grey PNG, or an 8-bit RGB PNG, as a NumPy array.
+    """Read a PNG as a NumPy array at its own bit depth: uint8 for 1- to 8-bit images, uint16
+    for 16-bit ones (grey, RGB and RGBA alike); ``(H, W)`` grey, ``(H, W, 3)`` RGB or
+    ``(H, W, 4)`` RGBA, the stored values untouched (no gamma or colour conversion, whatever
+    the file's tags say).
 
     Images are read as what they show: a palette image as RGB (RGBA with transparency; grey if
     every colour of it is grey), a 1-bit
@@ -362,6 +389,9 @@ def read_png(path: str | Path, *, max_pixels: int | None = None) -> np.ndarray:
         with Image.open(path) as im:
             if max_pixels is not None and im.width * im.height > max_pixels:
                 raise ValueError(f"{im.width}x{im.height} pixels is more than the {max_pixels} allowed")
+            layout = _png_depth_and_colour(path) if im.format == "PNG" else None
+            if layout is not None and layout[0] == 16 and layout[1] in (2, 4, 6):
+                return _read_png_16(path)
             if im.mode == "P":
                 rgb = np.array(im.convert("RGBA" if "transparency" in im.info else "RGB"))
                 grey = (rgb[..., 0] == rgb[..., 1]).all() and (rgb[..., 1] == rgb[..., 2]).all()

@@ -103,7 +103,8 @@ class Cells(str, enum.Enum):
     TRIANGLES = "triangles"
     """The grown triangles, as in the paper: nearly triangular cristae."""
     POLYGONS = "polygons"
-    """The polygon around each vertex of the grown mesh, short sides merged: 4 to 6 corners."""
+    """The polygon around each vertex of the grown mesh, short sides merged: 4 to 6 corners on
+    the lattice, 4 to 8 on the random mesh."""
 
 
 class NormalConvention(str, enum.Enum):

@@ -48,3 +48,40 @@ def test_failed_write_keeps_the_previous_file(tmp_path):
             tmp.write_text("new, half")
             raise RuntimeError("interrupted")
     assert target.read_text() == "old" and len(list(tmp_path.iterdir())) == 1
+
+
+@pytest.mark.parametrize("channels", [3, 4, 2])
+def test_16_bit_colour_pngs_are_read_at_16_bits_from_any_writer(tmp_path, channels):
+    """Pillow alone reads 16-bit RGB at 8 bits; read_png keeps every bit, for our writer's files
+    and for an independent writer's (pypng)."""
+    rng = np.random.default_rng(channels)
+    img = rng.integers(0, 65536, size=(23, 41, channels), dtype=np.uint16)
+    theirs = tmp_path / "pypng.png"
+    with open(theirs, "wb") as f:
+        png.Writer(41, 23, greyscale=channels <= 2, alpha=channels in (2, 4), bitdepth=16).write(
+            f, img.reshape(23, -1).tolist())
+    got = io.read_png(theirs)
+    assert got.dtype == np.uint16
+    np.testing.assert_array_equal(got, img[..., 0] if channels == 2 else img)  # grey + alpha: the grey
+    if channels == 3:
+        ours = tmp_path / "ours.png"
+        io.write_png(ours, img)
+        np.testing.assert_array_equal(io.read_png(ours), img)
+
+
+def test_normal_comparisons_are_exact_on_16_bit_files(tmp_path):
+    from leather_warp.testing import assert_normals_close
+
+    rng = np.random.default_rng(0)
+    n = rng.normal(size=(32, 32, 3))
+    n[..., 2] = np.abs(n[..., 2]) + 1.0
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    enc = np.round((n * 0.5 + 0.5) * 65535).astype(np.uint16)
+    path = tmp_path / "normal16.png"
+    io.write_png(path, enc)
+    assert assert_normals_close(path, path, max_degrees=1e-4) <= 1e-4  # the file against itself (arccos rounding)
+    nudged = enc.copy()
+    nudged[5, 7, 0] += 100  # 0.17° of one pixel: invisible at 8 bits, seen at 16
+    with pytest.raises(AssertionError, match="differ by up to 0.1"):
+        assert_normals_close(nudged, path, max_degrees=0.05, artifacts_dir=tmp_path / "art")
+    np.testing.assert_array_equal(io.read_png(path) >> 8, enc >> 8)
