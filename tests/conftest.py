@@ -30,9 +30,10 @@ def small_params():
 
 @pytest.fixture(scope="session")
 def small_growth(small_params, device):
-    p = small_params
-    mesh = build_mesh(p.mesh.side, jitter=p.mesh.jitter, rng=np.random.default_rng(p.seed))
-    return mesh, grow(mesh, p.growth, device=device, progress=False)
+    from leather_warp.generate import initial_mesh
+
+    mesh = initial_mesh(small_params)  # the params' own mesh (random), so generate(growth=) accepts it
+    return mesh, grow(mesh, small_params.growth, device=device, progress=False)
 
 
 @pytest.fixture(scope="session")

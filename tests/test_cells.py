@@ -30,10 +30,19 @@ def test_most_polygon_cristae_have_four_to_seven_corners(cells, small_growth):
     assert 0.1 < share[4:6].sum() < 0.95  # merging did happen, and not everywhere: a mix of shapes
 
 
-def test_merge_zero_gives_the_dual_hexagons(small_growth, small_params):
-    mesh, g = small_growth
+@pytest.mark.parametrize("kind", ["lattice", "random"])
+def test_merge_zero_gives_the_dual_polygons(kind, small_params, device):
+    """No merging: each cell has one corner per triangle around its vertex (six on the lattice,
+    4 to 9 on blue noise) and a sulcus crosses every mesh edge."""
+    from leather_warp.generate import initial_mesh
+    from leather_warp.growth import grow
+
+    mesh = initial_mesh(small_params.replace({"mesh.kind": kind}))
+    g = grow(mesh, small_params.growth, device=device, progress=False)
     c = polygon_cells(mesh, g.mesh, merge=0.0, sulcus_width=small_params.sulcus.width)
-    assert np.all(c.corner_counts == 6)  # six triangles around each lattice vertex
+    around = np.bincount(mesh.triangles.ravel(), minlength=mesh.vertex_count)
+    assert np.array_equal(c.corner_counts, around)
+    assert (around == 6).all() if kind == "lattice" else around.min() >= 4 and around.max() >= 7
     assert len(c.groove_edges) == mesh.edge_count  # one sulcus across every mesh edge
 
 

@@ -286,7 +286,8 @@ def rect_streamed(request, device, tmp_path_factory):
     from leather_warp.generate import generate_outputs
 
     p = LeatherParams().replace({"mesh.side": "20x12", "maps.size": 96, "maps.supersample": 2,
-                                 "crease.depth": 0.2, "mesh.border": request.param})
+                                 "crease.depth": 0.2, "mesh.border": request.param,
+                                 "mesh.kind": "random" if request.param == "periodic" else "lattice"})
     out = tmp_path_factory.mktemp(f"rect_{request.param}")
     generate_outputs(p, out, device=device, progress=False, band=RECT_BAND)
     return generate(p, device=device, progress=False), out

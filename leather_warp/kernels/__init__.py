@@ -5,8 +5,10 @@
 * :mod:`.splat` — rasterising rounded triangles, blobby pits and fading-cosine grooves
   (eq. 3-4) into a height image.
 * :mod:`.fields` — normals of a height image.
+* :mod:`.texture` — nearest-site labels (a rasterised periodic Voronoi diagram) and horizon-based
+  ambient occlusion of a height image.
 """
 
-from . import fields, mass_spring, splat
+from . import fields, mass_spring, splat, texture
 
-__all__ = ["fields", "mass_spring", "splat"]
+__all__ = ["fields", "mass_spring", "splat", "texture"]
