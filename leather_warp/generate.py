@@ -16,6 +16,7 @@ from .growth import GrowthResult, grow
 from .maps import normal_map
 from .mesh import Mesh, build_mesh
 from .outdir import output_set
+from .pbr import cell_sites
 from .params import Border, LeatherParams, ParamError, format_pair, map_shape
 from .bands import band_rows, cpu_workers
 from .stream import ArrayHeights, band_memory, write_maps
@@ -24,7 +25,8 @@ from .synthesis import HeightSynthesizer, synthesize_height
 __all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "coarse_side", "write_outputs",
            "generate_outputs", "memory_estimate", "address_space_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
 
-OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml")
+OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "basecolor.png",
+                "roughness.png", "ao.png", "orm.png", "params.toml")
 """The files :func:`write_outputs` writes into an output folder."""
 
 _BYTES_PER_PIXEL = 64
@@ -45,10 +47,10 @@ minus ``VmSize`` at the check minus :func:`memory_estimate`: 353 MiB at 2048², 
 _ARENA_BYTES = 64 * 2**20
 """Address space glibc reserves for each further worker thread's malloc arena [bytes]."""
 
-_DISK_BYTES_PER_PIXEL = 4 + 4 + 2 + 1 + 1
+_DISK_BYTES_PER_PIXEL = 4 + 4 + 2 + 1 + 1 + 3 + 1 + 1 + 3
 """Disk per pixel of :func:`generate_outputs`, beyond the normal map: the uncompressed EXR,
-the scratch file and the raw size of height, cavity and preview PNGs (deflate keeps them
-smaller) [bytes]."""
+the scratch file and the raw size of the height, cavity, preview, base colour, roughness, AO
+and ORM PNGs (deflate keeps them smaller) [bytes]."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -308,8 +310,9 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
 
     Files: ``height.exr`` (float32 heights [a]), ``height.png`` (16-bit, normalised, range in its
     text chunks), ``normal.png`` (RGB, ``maps.normal_bits`` per channel), ``cavity.png`` (8-bit,
-    1 in the sulci, for renders), ``preview.png`` (shaded relief) and ``params.toml`` (the fully
-    resolved parameters), band by band (:func:`leather_warp.stream.write_maps`, ``band`` rows
+    1 in the sulci), ``preview.png`` (shaded relief), the material's ``basecolor.png``,
+    ``roughness.png``, ``ao.png`` and ``orm.png`` (:mod:`leather_warp.pbr`) and ``params.toml``
+    (the fully resolved parameters), band by band (:func:`leather_warp.stream.write_maps`, ``band`` rows
     each), so the files are byte for byte those of :func:`generate_outputs` for the same
     parameters. The folder changes as one set (:func:`leather_warp.outdir.output_set`): staged
     beside it and swapped in whole, under its lock; files of the folder that are not part of the
@@ -319,7 +322,8 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     p = leather.params
     with output_set(out) as stage:
         source = ArrayHeights(leather.height, periodic=p.mesh.border is Border.PERIODIC)
-        write_maps(source, stage, p, extent=leather.initial_mesh.extent, device=device, band=band)
+        sites = cell_sites(leather.initial_mesh, leather.mesh, p)
+        write_maps(source, stage, p, extent=leather.initial_mesh.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", p.to_toml())
     return {name: out / name for name in OUTPUT_FILES}
 
@@ -351,6 +355,7 @@ def generate_outputs(
         creases = crease_network(params, device=device) if params.crease.depth > 0.0 else None
         source = HeightSynthesizer(initial, grown.mesh, params, supersample=params.maps.supersample,
                                    creases=creases, device=device)
-        write_maps(source, stage, params, extent=initial.extent, device=device, band=band)
+        sites = cell_sites(initial, grown.mesh, params)
+        write_maps(source, stage, params, extent=initial.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", params.to_toml())
     return grown, {name: out / name for name in OUTPUT_FILES}

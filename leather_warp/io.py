@@ -166,10 +166,28 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)) & 0xFFFFFFFF)
 
 
+def colour_chunks(encoding: str | None) -> bytes:
+    """The PNG chunks that say how a file's values are encoded, so that readers do not guess.
+
+    ``"srgb"`` (colour for display: base colour, previews): ``sRGB`` (perceptual intent), with
+    the ``gAMA`` 1/2.2 and ``cHRM`` (BT.709 primaries, D65) the PNG specification asks to go with
+    it. ``"linear"`` (data: normals, heights, roughness, AO): ``cICP`` (BT.709 primaries, linear
+    transfer, full range; PNG third edition) and ``gAMA`` 1.0. ``None``: none.
+    """
+    if encoding is None:
+        return b""
+    if encoding == "srgb":
+        chrm = struct.pack(">8I", 31270, 32900, 64000, 33000, 30000, 60000, 15000, 6000)
+        return _chunk(b"sRGB", b"\x00") + _chunk(b"gAMA", struct.pack(">I", 45455)) + _chunk(b"cHRM", chrm)
+    if encoding == "linear":
+        return _chunk(b"cICP", bytes([1, 8, 0, 1])) + _chunk(b"gAMA", struct.pack(">I", 100000))
+    raise ValueError(f"encoding = {encoding!r}: allowed 'srgb', 'linear' or None")
+
+
 class PngStream:
-    """A PNG written band by band into an open binary file: signature, ``IHDR`` and ``tEXt``
-    chunks at once, then one ``IDAT`` chunk per band (:func:`encode_png_band`, in order), then
-    ``IEND`` on :meth:`close`. Memory: one band.
+    """A PNG written band by band into an open binary file: signature, ``IHDR``, the colour
+    chunks (:func:`colour_chunks`) and ``tEXt`` chunks at once, then one ``IDAT`` chunk per band
+    (:func:`encode_png_band`, in order), then ``IEND`` on :meth:`close`. Memory: one band.
 
     Args:
         file: Binary file object open for writing.
@@ -177,10 +195,11 @@ class PngStream:
         bits: 8 or 16 per sample.
         channels: 1 (grey) or 3 (RGB).
         text: ``tEXt`` chunks (Latin-1 keys and values).
+        encoding: ``"srgb"``, ``"linear"`` or None (:func:`colour_chunks`).
     """
 
     def __init__(self, file, *, width: int, height: int, bits: int, channels: int,
-                 text: dict[str, str] | None = None) -> None:
+                 text: dict[str, str] | None = None, encoding: str | None = None) -> None:
         if bits not in (8, 16) or channels not in (1, 3):
             raise ValueError(f"PngStream: bits = {bits}, channels = {channels}: allowed 8/16 and 1/3")
         self._file = file
@@ -189,7 +208,8 @@ class PngStream:
         self._adler = 1
         self._done = False
         color_type = 0 if channels == 1 else 2
-        head = [b"\x89PNG\r\n\x1a\n", _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, color_type, 0, 0, 0))]
+        head = [b"\x89PNG\r\n\x1a\n", _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, color_type, 0, 0, 0)),
+                colour_chunks(encoding)]
         for k, v in (text or {}).items():
             head.append(_chunk(b"tEXt", k.encode("latin-1") + b"\0" + v.encode("latin-1")))
         file.write(b"".join(head))
@@ -218,7 +238,7 @@ class PngStream:
 
 
 def write_png(path: str | Path, image: np.ndarray, *, text: dict[str, str] | None = None,
-              band: int | None = None) -> None:
+              band: int | None = None, encoding: str | None = None) -> None:
     """Write an 8-bit (uint8) or 16-bit (uint16) grey or RGB PNG, with optional text chunks.
 
     A small encoder of its own (Pillow cannot save 16-bit RGB, and its adaptive filtering is
@@ -231,7 +251,8 @@ def write_png(path: str | Path, image: np.ndarray, *, text: dict[str, str] | Non
     h, w = img.shape[:2]
     layout = band_layout(h, w, band=band)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        png = PngStream(f, width=w, height=h, bits=bits, channels=1 if color_type == 0 else 3, text=text)
+        png = PngStream(f, width=w, height=h, bits=bits, channels=1 if color_type == 0 else 3, text=text,
+                        encoding=encoding)
         for b in ordered_map(lambda rr: encode_png_band(img[rr[0]:rr[1]], last=rr[1] == h), layout, cpu_workers()):
             png.write(b)
         png.close()

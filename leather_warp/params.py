@@ -37,6 +37,10 @@ __all__ = [
     "ParamError",
     "Border",
     "MeshKind",
+    "LeatherColor",
+    "LEATHER_COLORS",
+    "ColorParams",
+    "SurfaceParams",
     "Settle",
     "Cells",
     "NormalConvention",
@@ -105,6 +109,40 @@ class Cells(str, enum.Enum):
     POLYGONS = "polygons"
     """The polygon around each vertex of the grown mesh, short sides merged: 4 to 6 corners on
     the lattice, 4 to 8 on the random mesh."""
+
+
+class LeatherColor(str, enum.Enum):
+    """Named leather colours of ``basecolor.png`` (sRGB values in :data:`LEATHER_COLORS`)."""
+
+    DARK_BROWN = "dark-brown"
+    """A dark chocolate brown (the renders' leather before the material maps)."""
+    BLACK = "black"
+    """Automotive black, slightly warm."""
+    COGNAC = "cognac"
+    """A saturated orange-brown."""
+    TAN = "tan"
+    """A light yellowish brown."""
+    GREY = "grey"
+    """A neutral mid grey."""
+    OXBLOOD = "oxblood"
+    """A deep red-brown."""
+    NAVY = "navy"
+    """A dark blue."""
+    CREAM = "cream"
+    """An off-white."""
+
+
+LEATHER_COLORS = {
+    LeatherColor.DARK_BROWN: (69, 57, 50),
+    LeatherColor.BLACK: (30, 28, 27),
+    LeatherColor.COGNAC: (150, 80, 40),
+    LeatherColor.TAN: (190, 146, 104),
+    LeatherColor.GREY: (118, 117, 115),
+    LeatherColor.OXBLOOD: (88, 30, 32),
+    LeatherColor.NAVY: (36, 42, 62),
+    LeatherColor.CREAM: (220, 206, 182),
+}
+"""sRGB (8-bit) of each :class:`LeatherColor` on the cristae, before the per-cell variation."""
 
 
 class NormalConvention(str, enum.Enum):
@@ -387,6 +425,43 @@ class SulcusParams(_Validated):
 
 
 @dataclass(frozen=True, kw_only=True)
+class ColorParams(_Validated):
+    """The base colour of the material (``basecolor.png``): a named colour with the small
+    variations real leather has."""
+
+    _section = "color"
+    name: LeatherColor = _spec(LeatherColor.DARK_BROWN, choices=list(LeatherColor))
+    """The leather's colour on the cristae."""
+    value_jitter: float = _spec(0.08, 0.0, 0.5)
+    """Per-cell spread of the value (brightness), ± this fraction [1]."""
+    warmth_jitter: float = _spec(0.03, 0.0, 0.3)
+    """Per-cell spread of the warmth (red up, blue down, or the other way), ± this fraction [1]."""
+    mottle: float = _spec(0.06, 0.0, 0.5)
+    """Amplitude of a soft, tileable mottling of the value [1]."""
+    mottle_scale: float = _spec(6.0, 0.5, 100.0)
+    """Size of the mottling's blotches [a]."""
+    sulcus_darken: float = _spec(0.45, 0.0, 1.0)
+    """How much darker the bottom of a sulcus is than the cristae [1]."""
+    sulcus_desaturate: float = _spec(0.3, 0.0, 1.0)
+    """How much of its saturation the bottom of a sulcus loses [1]."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class SurfaceParams(_Validated):
+    """Roughness and ambient occlusion of the material (``roughness.png``, ``ao.png``, ``orm.png``)."""
+
+    _section = "surface"
+    roughness_crista: float = _spec(0.42, 0.0, 1.0)
+    """Roughness on the cristae (the renders' value before the material maps) [1]."""
+    roughness_sulcus: float = _spec(0.75, 0.0, 1.0)
+    """Roughness at the bottom of the sulci [1]."""
+    wear: float = _spec(0.08, 0.0, 1.0)
+    """How much smoother the highest, most worn tops of the cristae are [1]."""
+    ao_radius: float = _spec(0.6, 0.0, 10.0)
+    """How far the ambient occlusion looks for a horizon [a]; 0 writes an AO of 1 (none)."""
+
+
+@dataclass(frozen=True, kw_only=True)
 class CreaseParams(_Validated):
     """A coarse crease network over the fine cells (the paper's observation 3, seen from afar): a
     second, coarser mesh grown the same way, whose sulci are splatted deeper and wider."""
@@ -419,6 +494,9 @@ class MapParams(_Validated):
     """Bits per channel of normal.png: 8 or 16."""
     supersample: int = _spec(1, 1, 8)
     """Samples per pixel along each axis, box-averaged (anti-aliasing of fine grooves) [1]."""
+    tile_cm: float = _spec(8.0, 0.01, 1000.0)
+    """Physical width of one tile on the part [cm]: the scale the material files carry (a
+    rectangle's tile is ``tile_cm · cells_v / cells_u`` tall)."""
 
     def __post_init__(self):
         super().__post_init__()
@@ -434,6 +512,8 @@ _SECTIONS = {
     "dent": DentParams,
     "sulcus": SulcusParams,
     "crease": CreaseParams,
+    "color": ColorParams,
+    "surface": SurfaceParams,
     "maps": MapParams,
 }
 
@@ -451,6 +531,8 @@ class LeatherParams:
     dent: DentParams = field(default_factory=DentParams)
     sulcus: SulcusParams = field(default_factory=SulcusParams)
     crease: CreaseParams = field(default_factory=CreaseParams)
+    color: ColorParams = field(default_factory=ColorParams)
+    surface: SurfaceParams = field(default_factory=SurfaceParams)
     maps: MapParams = field(default_factory=MapParams)
 
     def __post_init__(self):

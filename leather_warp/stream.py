@@ -6,9 +6,14 @@ Two passes over the bands of :func:`leather_warp.bands.band_layout`:
    periodic map): ``normal.png`` and ``preview.png`` are encoded from it at once, its rows go to
    ``height.exr`` and to a raw float32 scratch file in the output folder, and the range of the
    heights is gathered.
-2. ``height.png`` (normalised to the whole map's range) and ``cavity.png`` (the whole map's
-   minimum and maximum) are encoded from the scratch file, read back band by band; the scratch
-   file is removed.
+2. ``height.png`` (normalised to the whole map's range), ``cavity.png`` (the whole map's
+   minimum and maximum) and the material's maps (:mod:`leather_warp.pbr`: base colour,
+   roughness, ambient occlusion and the ORM pack, which need the cavity and, for the occlusion,
+   rows of context around the band) are encoded from the scratch file, read back band by band;
+   the scratch file is removed.
+
+Every PNG says how its values are encoded (:func:`leather_warp.io.colour_chunks`): sRGB for
+``basecolor.png`` and ``preview.png``, linear for the data maps.
 
 Every band's work (synthesis, normals, shading, quantising, filtering and deflating) depends on
 that band alone, so bands run on parallel threads (:func:`leather_warp.bands.ordered_map`) and
@@ -34,10 +39,12 @@ from .kernels import fields
 from .bands import band_layout, band_rows, cpu_workers, ordered_map
 from .maps import encode_cavity, relief_band, texel_size
 from .params import LeatherParams
+from .pbr import BYTES_PER_PIXEL as PBR_BYTES_PER_PIXEL
+from .pbr import PBR_FILES, SurfaceMaps
 
 __all__ = ["HeightSource", "ArrayHeights", "write_maps", "MAP_FILES", "band_memory"]
 
-MAP_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png")
+MAP_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", *PBR_FILES)
 """The map files :func:`write_maps` writes."""
 
 
@@ -89,6 +96,7 @@ def band_memory(rows: int, cols: int, supersample: int = 1, normal_bits: int = 8
     splat = 2 * 4 * b * f * cols * f
     px = (b + 2) * cols
     per_px = 4 * 3 + 2 * 12 + 3 * normal_bits // 8 * 3 + 4 * 2 + 2 * 3  # heights, normals, encodings
+    per_px += PBR_BYTES_PER_PIXEL  # the material's maps
     return splat + per_px * px
 
 
@@ -98,6 +106,7 @@ def write_maps(
     params: LeatherParams,
     *,
     extent: float | tuple[float, float],
+    sites: np.ndarray | None = None,
     device: wp.context.Devicelike = None,
     band: int | None = None,
     threads: int | None = None,
@@ -110,6 +119,8 @@ def write_maps(
         params: For ``maps.normal_strength``, ``maps.normal_convention`` and ``maps.normal_bits``.
         extent: ``(width, height)`` of the map in lattice spacings, so each axis has its own texel
             (``width / W``, ``height / H``); one number is the width, with square texels.
+        sites: ``(C, 2)`` one point per crista [a] (:func:`leather_warp.pbr.cell_sites`), for
+            the base colour's per-cell variation; None gives every pixel the same cell.
         device: Warp device for the normals.
         band: Rows per band (default :func:`leather_warp.bands.band_rows`); any value gives the
             same pixels, tests use small ones.
@@ -129,6 +140,9 @@ def write_maps(
     texel = texel_size(extent, source.shape)
     periodic = source.periodic
     paths = {name: out / name for name in MAP_FILES}
+    ext = (float(extent[0]), float(extent[1])) if isinstance(extent, tuple) else (float(extent), float(extent) * h_rows / h_cols)
+    surface = SurfaceMaps(params, np.zeros((1, 2)) if sites is None else sites, extent=ext,
+                          period=ext if periodic else (0.0, 0.0), shape=(h_rows, h_cols), device=device)
     n_bands = len(layout)
 
     def pass1(k: int) -> _Pass1:
@@ -157,8 +171,8 @@ def write_maps(
         with os.fdopen(fd, "wb") as raw, open(tmp["normal.png"], "wb") as fn, open(tmp["preview.png"], "wb") as fp:
             exr = io.ExrStream(tmp["height.exr"], width=h_cols, height=h_rows)
             try:
-                normal = io.PngStream(fn, width=h_cols, height=h_rows, bits=normal_bits, channels=3)
-                preview = io.PngStream(fp, width=h_cols, height=h_rows, bits=8, channels=1)
+                normal = io.PngStream(fn, width=h_cols, height=h_rows, bits=normal_bits, channels=3, encoding="linear")
+                preview = io.PngStream(fp, width=h_cols, height=h_rows, bits=8, channels=1, encoding="srgb")
                 for b in ordered_map(pass1, range(n_bands), workers):
                     exr.write(b.rows)
                     raw.write(memoryview(b.rows).cast("B"))
@@ -174,22 +188,45 @@ def write_maps(
 
         # pass 2: the maps that need the whole map's range, from the scratch file
         row_bytes = 4 * h_cols
+        halo = surface.halo
 
-        def pass2(k: int) -> tuple[io.PngBand, io.PngBand]:
+        def read_rows(a: int, b: int) -> np.ndarray:
+            """Rows ``a … b − 1`` of the scratch file, wrapped (periodic) or clamped beyond the map."""
+            idx = np.arange(a, b)
+            idx = idx % h_rows if periodic else np.clip(idx, 0, h_rows - 1)
+            if a >= 0 and b <= h_rows:
+                h = np.fromfile(scratch, dtype=np.float32, count=(b - a) * h_cols, offset=a * row_bytes)
+                return h.reshape(b - a, h_cols)
+            with open(scratch, "rb") as f:
+                whole = np.memmap(f, dtype=np.float32, mode="r", shape=(h_rows, h_cols))
+                return np.array(whole[idx])
+
+        def pass2(k: int) -> tuple[io.PngBand, ...]:
             r0, r1 = layout[k]
-            h = np.fromfile(scratch, dtype=np.float32, count=(r1 - r0) * h_cols, offset=r0 * row_bytes)
-            h = h.reshape(r1 - r0, h_cols)
+            padded = read_rows(r0 - halo, r1 + halo)
+            h = padded[halo:padded.shape[0] - halo] if halo else padded
             last = k == n_bands - 1
+            with launch_lock:
+                mat = surface.band(padded, r0, lo, hi)
             return (io.encode_png_band(io.quantize_height(h, lo, hi), last=last),
-                    io.encode_png_band(encode_cavity(h, h_min=lo, h_max=hi), last=last))
+                    io.encode_png_band(encode_cavity(h, h_min=lo, h_max=hi), last=last),
+                    io.encode_png_band(mat.basecolor, last=last), io.encode_png_band(mat.roughness, last=last),
+                    io.encode_png_band(mat.ao, last=last), io.encode_png_band(mat.orm, last=last))
 
-        with open(tmp["height.png"], "wb") as fh, open(tmp["cavity.png"], "wb") as fc:
-            height_png = io.PngStream(fh, width=h_cols, height=h_rows, bits=16, channels=1,
-                                      text=io.height_png_text(lo, hi))
-            cavity = io.PngStream(fc, width=h_cols, height=h_rows, bits=8, channels=1)
-            for hb, cb in ordered_map(pass2, range(n_bands), workers):
-                height_png.write(hb)
-                cavity.write(cb)
-            height_png.close()
-            cavity.close()
+        names = ("height.png", "cavity.png", *PBR_FILES)
+        layouts = {"height.png": (16, 1, "linear"), "cavity.png": (8, 1, "linear"), "basecolor.png": (8, 3, "srgb"),
+                   "roughness.png": (8, 1, "linear"), "ao.png": (8, 1, "linear"), "orm.png": (8, 3, "linear")}
+        with contextlib.ExitStack() as files:
+            streams = []
+            for name in names:
+                bits, channels, encoding = layouts[name]
+                f = files.enter_context(open(tmp[name], "wb"))
+                streams.append(io.PngStream(f, width=h_cols, height=h_rows, bits=bits, channels=channels,
+                                            encoding=encoding,
+                                            text=io.height_png_text(lo, hi) if name == "height.png" else None))
+            for bands in ordered_map(pass2, range(n_bands), workers):
+                for stream, b in zip(streams, bands):
+                    stream.write(b)
+            for stream in streams:
+                stream.close()
     return paths

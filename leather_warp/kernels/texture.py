@@ -7,10 +7,10 @@ Plain arrays in, plain arrays out; nothing here knows about leather.
   (:func:`leather_warp.kernels.texture.site_grid` builds it in NumPy) keeps it to the sites of
   the 3 × 3 buckets around the pixel.
 * :func:`horizon_occlusion` is horizon-based ambient occlusion of a height field: in each of
-  ``directions`` azimuths it marches ``steps`` samples out to ``radius`` and keeps the highest
+  ``directions`` azimuths it looks at ``steps`` samples out to ``radius`` and keeps the highest
   elevation angle of the terrain seen from the pixel; the occlusion is the mean sine of those
-  horizon angles, ``AO = 1 − mean_d sin(θ_d)`` (Bavoil, Sainz & Dimitrov 2008, the
-  ``sin h`` form without the tangent term, for a height field seen from straight above).
+  horizon angles, ``AO = 1 − mean_d sin(θ_d)`` (horizon-based AO, Bavoil, Sainz & Dimitrov
+  2008, in its ``sin h`` form for a height field seen from straight above).
 
 Pixel ``(row, col)`` of a map of ``rows`` rows with ``scale`` pixels per unit length has its
 centre at ``((col + 0.5) / scale.x, (rows − row − 0.5) / scale.y)``: row 0 at the top, as in
@@ -26,7 +26,7 @@ from ._options import DETERMINISTIC_CPU
 
 wp.set_module_options(DETERMINISTIC_CPU)
 
-__all__ = ["label_nearest_site", "horizon_occlusion", "site_grid"]
+__all__ = ["label_nearest_site", "label_nearest_site_by_walk", "nearest_in_buckets", "horizon_occlusion", "horizon_offsets", "site_grid"]
 
 
 @wp.func
@@ -34,6 +34,47 @@ def _wrap_delta(d: float, period: float):
     if period > 0.0:
         return d - period * wp.round(d / period)
     return d
+
+
+@wp.func
+def _distance2(p: wp.vec2, q: wp.vec2, period: wp.vec2):
+    dx = _wrap_delta(p[0] - q[0], period[0])
+    dy = _wrap_delta(p[1] - q[1], period[1])
+    return dx * dx + dy * dy
+
+
+@wp.func
+def nearest_in_buckets(
+    q: wp.vec2,
+    sites: wp.array(dtype=wp.vec2),
+    bucket_start: wp.array(dtype=int),
+    bucket_sites: wp.array(dtype=int),
+    buckets: wp.vec2i,
+    bucket_size: wp.vec2,
+    period: wp.vec2,
+):
+    """The nearest site to ``q`` among those of the 3 × 3 buckets around it (−1 if none)."""
+    bi = int(wp.floor(q[0] / bucket_size[0]))
+    bj = int(wp.floor(q[1] / bucket_size[1]))
+    best = int(-1)
+    best_d = float(1.0e30)
+    for dj in range(-1, 2):
+        for di in range(-1, 2):
+            i = bi + di
+            j = bj + dj
+            if period[0] > 0.0:
+                i = (i % buckets[0] + buckets[0]) % buckets[0]
+            if period[1] > 0.0:
+                j = (j % buckets[1] + buckets[1]) % buckets[1]
+            if i >= 0 and j >= 0 and i < buckets[0] and j < buckets[1]:
+                b = j * buckets[0] + i
+                for k in range(bucket_start[b], bucket_start[b + 1]):
+                    s = bucket_sites[k]
+                    d = _distance2(sites[s], q, period)
+                    if d < best_d or (d == best_d and s < best):
+                        best_d = d
+                        best = s
+    return best
 
 
 @wp.kernel
@@ -64,97 +105,120 @@ def label_nearest_site(
         labels: ``(band rows, cols)`` output, the nearest site's index (−1 if none was found).
     """
     r, c = wp.tid()
-    row = row_begin + r
-    q = wp.vec2((float(c) + 0.5) / scale[0], (float(rows - row) - 0.5) / scale[1])
-    bi = int(wp.floor(q[0] / bucket_size[0]))
-    bj = int(wp.floor(q[1] / bucket_size[1]))
-    best = int(-1)
-    best_d = float(1.0e30)
-    for dj in range(-1, 2):
-        for di in range(-1, 2):
-            i = bi + di
-            j = bj + dj
-            if period[0] > 0.0:
-                i = (i % buckets[0] + buckets[0]) % buckets[0]
-            if period[1] > 0.0:
-                j = (j % buckets[1] + buckets[1]) % buckets[1]
-            if i < 0 or j < 0 or i >= buckets[0] or j >= buckets[1]:
-                continue
-            b = j * buckets[0] + i
-            for k in range(bucket_start[b], bucket_start[b + 1]):
-                s = bucket_sites[k]
-                dx = _wrap_delta(sites[s][0] - q[0], period[0])
-                dy = _wrap_delta(sites[s][1] - q[1], period[1])
-                d = dx * dx + dy * dy
-                if d < best_d or (d == best_d and s < best):
-                    best_d = d
-                    best = s
-    labels[r, c] = best
+    q = wp.vec2((float(c) + 0.5) / scale[0], (float(rows - row_begin - r) - 0.5) / scale[1])
+    labels[r, c] = nearest_in_buckets(q, sites, bucket_start, bucket_sites, buckets, bucket_size, period)
+
+
+@wp.kernel
+def label_nearest_site_by_walk(
+    sites: wp.array(dtype=wp.vec2),
+    neighbour_start: wp.array(dtype=int),
+    neighbours: wp.array(dtype=int),
+    bucket_start: wp.array(dtype=int),
+    bucket_sites: wp.array(dtype=int),
+    buckets: wp.vec2i,
+    bucket_size: wp.vec2,
+    period: wp.vec2,
+    scale: wp.vec2,
+    rows: int,
+    row_begin: int,
+    labels: wp.array2d(dtype=int),
+):
+    """:func:`label_nearest_site`, one thread a row, walking the sites' Delaunay graph.
+
+    The row's first pixel takes its site from the buckets; each next pixel starts from the site
+    of the one before and moves to a closer Delaunay neighbour for as long as there is one. On a
+    Delaunay triangulation such a greedy walk ends at the nearest site, so the labels are those
+    of :func:`label_nearest_site` (ties aside), for a few distances a pixel instead of the
+    buckets' dozens.
+
+    Args:
+        neighbour_start, neighbours: CSR of each site's Delaunay neighbours.
+        The others: as in :func:`label_nearest_site`.
+    """
+    r = wp.tid()
+    cols = labels.shape[1]
+    y = (float(rows - row_begin - r) - 0.5) / scale[1]
+    cur = int(-1)
+    for c in range(cols):
+        q = wp.vec2((float(c) + 0.5) / scale[0], y)
+        if cur < 0:
+            cur = nearest_in_buckets(q, sites, bucket_start, bucket_sites, buckets, bucket_size, period)
+        else:
+            d = _distance2(sites[cur], q, period)
+            moving = int(1)
+            while moving == 1:
+                moving = 0
+                step = cur
+                for k in range(neighbour_start[cur], neighbour_start[cur + 1]):
+                    n = neighbours[k]
+                    dn = _distance2(sites[n], q, period)
+                    if dn < d:
+                        d = dn
+                        step = n
+                if step != cur:
+                    cur = step
+                    moving = 1
+        labels[r, c] = cur
 
 
 @wp.kernel
 def horizon_occlusion(
     height: wp.array2d(dtype=float),
     halo: int,
-    texel: wp.vec2,
-    radius: float,
-    directions: int,
-    steps: int,
-    wrap_columns: int,
+    offsets: wp.array2d(dtype=wp.vec2i),
+    inv_distance: wp.array(dtype=float),
     ao: wp.array2d(dtype=float),
 ):
-    """Horizon-based ambient occlusion of a band of a height field (one thread a pixel).
+    """Horizon-based ambient occlusion of a padded band of a height field (one thread a pixel).
 
-    ``AO = 1 − (1/D) Σ_d max(0, max_k sin θ_dk)`` with ``sin θ = Δh / √(Δh² + s²)``, ``Δh`` the
-    rise of the terrain ``k·radius/steps`` away along azimuth ``d`` (``d·2π/D``, offset by half a
-    step on odd steps), ``s`` that distance. 1 is open sky; a pit as deep as it is wide gives about
-    0.3. Samples are bilinear.
+    ``AO = 1 − (1/D) Σ_d sin θ_d``, ``θ_d`` the highest elevation of the terrain seen from the
+    pixel along azimuth ``d``: ``tan θ_d = max(0, max_k Δh_k / s_k)`` over the samples ``k`` of that
+    azimuth, ``Δh_k`` their rise above the pixel and ``s_k`` their distance. 1 is open sky; the
+    bottom of a round pit as deep as it is wide gets about 0.3. Samples are whole pixels
+    (:func:`horizon_offsets` lays them out), so there is no interpolation and no wrapping here:
+    the caller pads the band by ``halo`` pixels on every side (wrapped on a periodic map).
 
     Args:
-        height: ``(band rows + 2·halo, cols)`` heights [L]: the band with ``halo`` rows above and
-            below (wrapped or repeated by the caller).
-        halo: Rows of context above and below; at least ``ceil(radius / texel.y)``.
-        texel: Size of a pixel along x and y [L].
-        radius: How far the horizon is searched [L].
-        directions: Azimuths D. steps: Samples per azimuth.
-        wrap_columns: 1 if columns wrap around (a periodic map), else they are clamped.
-        ao: ``(band rows, cols)`` output in ``[0, 1]``.
+        height: ``(rows + 2·halo, cols + 2·halo)`` heights [L].
+        halo: Padding on each side [pixels], at least the largest offset.
+        offsets: ``(D, K)`` pixel offsets ``(dx, dy)`` of the samples of each azimuth.
+        inv_distance: ``(K,)`` ``1/s_k`` [1/L]: the samples of every azimuth lie at the same
+            distances.
+        ao: ``(rows, cols)`` output in ``[0, 1]``.
     """
     r, c = wp.tid()
-    rows_in = height.shape[0]
-    cols = height.shape[1]
-    y0 = r + halo
-    h0 = height[y0, c]
+    y = r + halo
+    x = c + halo
+    h0 = height[y, x]
     total = float(0.0)
-    for d in range(directions):
-        phi = (float(d) + 0.5 * float(d % 2)) * 6.283185307179586 / float(directions)
-        ux = wp.cos(phi)
-        uy = wp.sin(phi)
+    n_dir = offsets.shape[0]
+    for d in range(n_dir):
         best = float(0.0)
-        for k in range(1, steps + 1):
-            s = radius * float(k) / float(steps)
-            fx = float(c) + ux * s / texel[0]
-            fy = float(y0) - uy * s / texel[1]  # +y up is towards row 0
-            x0 = int(wp.floor(fx))
-            yy = int(wp.floor(fy))
-            tx = fx - float(x0)
-            ty = fy - float(yy)
-            yy = wp.clamp(yy, 0, rows_in - 2)
-            xa = x0
-            xb = x0 + 1
-            if wrap_columns == 1:
-                xa = (xa % cols + cols) % cols
-                xb = (xb % cols + cols) % cols
-            else:
-                xa = wp.clamp(xa, 0, cols - 1)
-                xb = wp.clamp(xb, 0, cols - 1)
-            top = height[yy, xa] * (1.0 - tx) + height[yy, xb] * tx
-            bot = height[yy + 1, xa] * (1.0 - tx) + height[yy + 1, xb] * tx
-            rise = top * (1.0 - ty) + bot * ty - h0
-            if rise > 0.0:
-                best = wp.max(best, rise / wp.sqrt(rise * rise + s * s))
-        total += best
-    ao[r, c] = 1.0 - total / float(directions)
+        for k in range(offsets.shape[1]):
+            o = offsets[d, k]
+            best = wp.max(best, (height[y + o[1], x + o[0]] - h0) * inv_distance[k])
+        total += best / wp.sqrt(1.0 + best * best)
+    ao[r, c] = 1.0 - total / float(n_dir)
+
+
+def horizon_offsets(radius: float, texel: tuple[float, float], *, directions: int = 8,
+                    steps: int = 8) -> tuple[np.ndarray, np.ndarray, int]:
+    """Sample layout of :func:`horizon_occlusion`: ``directions`` azimuths, ``steps`` samples out
+    to ``radius`` [L] along each, rounded to whole pixels of size ``texel`` = ``(x, y)`` [L].
+
+    Returns:
+        ``(offsets (D, K, 2) int32 as (dx, dy) with +y down the rows, inv_distance (K,) [1/L],
+        halo [pixels])``; ``inv_distance`` is that of the nominal distances ``radius·k/steps``.
+    """
+    k = np.arange(1, steps + 1, dtype=np.float64)
+    dist = radius * k / steps
+    phi = 2.0 * np.pi * (np.arange(directions) + 0.5) / directions
+    dx = np.rint(np.cos(phi)[:, None] * dist[None, :] / texel[0]).astype(np.int32)
+    dy = np.rint(-np.sin(phi)[:, None] * dist[None, :] / texel[1]).astype(np.int32)
+    offsets = np.stack([dx, dy], axis=-1)
+    halo = int(np.abs(offsets).max()) if offsets.size else 0
+    return offsets, (1.0 / dist).astype(np.float32), halo
 
 
 def site_grid(sites: np.ndarray, extent: tuple[float, float], bucket: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int], tuple[float, float]]:

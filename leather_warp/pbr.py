@@ -1,0 +1,312 @@
+"""The map set of a PBR material, from the heights and the grown cells, band by band.
+
+Written by :func:`leather_warp.stream.write_maps` beside the height and normal maps; every map
+has the height map's size, tiles as it does, and matches it pixel for pixel.
+
+* ``basecolor.png`` (8-bit sRGB): the named colour of ``color.name`` on the cristae, varied per
+  cell (each pixel takes the cell of the nearest cell centre, a rasterised Voronoi diagram of the
+  grown cells, :func:`leather_warp.kernels.texture.label_nearest_site`) in value by
+  ``± color.value_jitter`` and in warmth by ``± color.warmth_jitter``, mottled by a soft
+  tileable value noise of ``color.mottle`` amplitude and ``color.mottle_scale`` blotches, and
+  darker (``color.sulcus_darken``) and less saturated (``color.sulcus_desaturate``) towards the
+  bottom of the sulci, by the cavity map. The variations are applied in linear light.
+* ``roughness.png`` (8-bit, linear): ``surface.roughness_crista`` on the cristae blending to
+  ``surface.roughness_sulcus`` at the bottom of the sulci by the cavity map, as the renderer's
+  blend of two BSDFs did, and ``surface.wear`` smoother on the highest tops.
+* ``ao.png`` (8-bit, linear): horizon-based ambient occlusion of the height field within
+  ``surface.ao_radius`` (:func:`leather_warp.kernels.texture.horizon_occlusion`), the heights
+  and distances both in lattice spacings, so the occlusion is that of the real relief.
+* ``orm.png`` (8-bit RGB, linear): R = AO, G = roughness, B = metallic (0), the glTF and Unreal
+  packing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from .cells import polygon_cells
+from .kernels import texture
+from .kernels._options import DETERMINISTIC_CPU
+from .kernels.texture import horizon_offsets
+from .mesh import Mesh, min_image, periodic_delaunay
+from .params import LEATHER_COLORS, Cells, LeatherParams
+
+wp.set_module_options(DETERMINISTIC_CPU)
+
+__all__ = ["PBR_FILES", "cell_sites", "SurfaceMaps", "srgb_to_linear", "linear_to_srgb8"]
+
+PBR_FILES = ("basecolor.png", "roughness.png", "ao.png", "orm.png")
+"""The files of the material's map set."""
+
+AO_DIRECTIONS = 8
+"""Azimuths the ambient occlusion searches."""
+AO_STEPS = 8
+"""Samples along each azimuth."""
+BYTES_PER_PIXEL = 4 * 4 + 2 * 8
+"""Memory per pixel of a band's material [bytes]: the padded heights, labels and AO on the
+device, their maps and encodings."""
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    """sRGB-encoded values in [0, 1] → linear light (IEC 61966-2-1)."""
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb8(c: np.ndarray) -> np.ndarray:
+    """Linear light → 8-bit sRGB (IEC 61966-2-1), clamped to [0, 1] first."""
+    c = np.clip(np.asarray(c, dtype=np.float32), 0.0, 1.0)
+    s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
+    return np.rint(s * 255.0).astype(np.uint8)
+
+
+def cell_sites(initial: Mesh, grown: Mesh, params: LeatherParams) -> np.ndarray:
+    """One point per crista [a], inside the domain: the centre of each polygonal cell
+    (``crista.cells = "polygons"``), or each grown triangle's centroid."""
+    period = grown.period
+    if params.crista.cells is Cells.POLYGONS:
+        cells = polygon_cells(initial, grown, merge=params.crista.merge, sulcus_width=params.sulcus.width)
+        sites = cells.center[cells.cell_offsets[:-1]].astype(np.float64)
+    else:
+        p = grown.points.astype(np.float64)
+        a = p[grown.triangles[:, 0]]
+        sites = a + (min_image(p[grown.triangles[:, 1]] - a, period)
+                     + min_image(p[grown.triangles[:, 2]] - a, period)) / 3.0
+    for axis, per in enumerate(period):
+        if per > 0.0:
+            sites[:, axis] = np.mod(sites[:, axis], per)
+    return sites
+
+
+def _value_noise(n: tuple[int, int], rng: np.random.Generator) -> np.ndarray:
+    """Random lattice values for a tileable value noise of ``n = (nu, nv)`` cells."""
+    return rng.uniform(-1.0, 1.0, size=(n[1], n[0])).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class SurfaceBand:
+    """The material maps of one band of rows, encoded as they are written."""
+
+    basecolor: np.ndarray
+    """``(rows, cols, 3)`` uint8 sRGB."""
+    roughness: np.ndarray
+    """``(rows, cols)`` uint8, linear."""
+    ao: np.ndarray
+    """``(rows, cols)`` uint8, linear."""
+    orm: np.ndarray
+    """``(rows, cols, 3)`` uint8: AO, roughness, metallic 0."""
+
+
+@wp.func
+def _noise_at(lattice: wp.array2d(dtype=float), u: float, v: float):
+    """Tileable value noise at ``(u, v)`` lattice cells, smoothstep-interpolated."""
+    nv = lattice.shape[0]
+    nu = lattice.shape[1]
+    fi = wp.floor(u)
+    fj = wp.floor(v)
+    fu = u - fi
+    fv = v - fj
+    su = fu * fu * (3.0 - 2.0 * fu)
+    sv = fv * fv * (3.0 - 2.0 * fv)
+    i0 = (int(fi) % nu + nu) % nu
+    j0 = (int(fj) % nv + nv) % nv
+    i1 = (i0 + 1) % nu
+    j1 = (j0 + 1) % nv
+    top = lattice[j0, i0] * (1.0 - su) + lattice[j0, i1] * su
+    bottom = lattice[j1, i0] * (1.0 - su) + lattice[j1, i1] * su
+    return top * (1.0 - sv) + bottom * sv
+
+
+@wp.func
+def _srgb8(c: float):
+    c = wp.clamp(c, 0.0, 1.0)
+    s = 12.92 * c
+    if c > 0.0031308:
+        s = 1.055 * wp.pow(c, 1.0 / 2.4) - 0.055
+    return wp.uint8(int(wp.floor(s * 255.0 + 0.5)))
+
+
+@wp.func
+def _unorm8(x: float):
+    return wp.uint8(int(wp.floor(wp.clamp(x, 0.0, 1.0) * 255.0 + 0.5)))
+
+
+@wp.kernel
+def _shade_material(
+    height: wp.array2d(dtype=float),
+    halo: int,
+    labels: wp.array2d(dtype=int),
+    ao: wp.array2d(dtype=float),
+    cell_value: wp.array(dtype=float),
+    cell_warmth: wp.array(dtype=float),
+    noise0: wp.array2d(dtype=float),
+    noise1: wp.array2d(dtype=float),
+    base: wp.vec3,
+    cavity_top: float,
+    cavity_bottom: float,
+    lo: float,
+    hi: float,
+    mottle: float,
+    darken: float,
+    desaturate: float,
+    rough_crista: float,
+    rough_sulcus: float,
+    wear: float,
+    row_begin: int,
+    rows: int,
+    basecolor: wp.array3d(dtype=wp.uint8),
+    roughness: wp.array2d(dtype=wp.uint8),
+    ao8: wp.array2d(dtype=wp.uint8),
+    orm: wp.array3d(dtype=wp.uint8),
+):
+    """Base colour, roughness, AO and ORM of one pixel (see the module text)."""
+    r, c = wp.tid()
+    cols = labels.shape[1]
+    h = height[r + halo, c + halo]
+    # the cavity of leather_warp.maps.cavity_map: smoothstep from a quarter of the highest crest
+    # down to half the deepest groove
+    cavity = float(0.0)
+    if cavity_top - cavity_bottom > 0.0:
+        t = wp.clamp((cavity_top - h) / (cavity_top - cavity_bottom), 0.0, 1.0)
+        cavity = t * t * (3.0 - 2.0 * t)
+    cell = labels[r, c]
+    u = (float(c) + 0.5) / float(cols)
+    v = (float(row_begin + r) + 0.5) / float(rows)
+    n = (2.0 / 3.0) * _noise_at(noise0, u * float(noise0.shape[1]), v * float(noise0.shape[0])) + (
+        1.0 / 3.0) * _noise_at(noise1, u * float(noise1.shape[1]), v * float(noise1.shape[0]))
+    value = cell_value[cell] * (1.0 + mottle * n)
+    warmth = cell_warmth[cell]
+    rgb = wp.vec3(base[0] * value * (1.0 + warmth), base[1] * value, base[2] * value * (1.0 - warmth))
+    luma = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
+    k = desaturate * cavity
+    rgb = rgb + (wp.vec3(luma, luma, luma) - rgb) * k
+    rgb = rgb * (1.0 - darken * cavity)
+    basecolor[r, c, 0] = _srgb8(rgb[0])
+    basecolor[r, c, 1] = _srgb8(rgb[1])
+    basecolor[r, c, 2] = _srgb8(rgb[2])
+    top = wp.clamp((h - lo) / wp.max(hi - lo, 1.0e-12), 0.0, 1.0)
+    rough = rough_crista + (rough_sulcus - rough_crista) * cavity - wear * top * top * (1.0 - cavity)
+    r8 = _unorm8(rough)
+    a8 = _unorm8(ao[r, c])
+    roughness[r, c] = r8
+    ao8[r, c] = a8
+    orm[r, c, 0] = a8
+    orm[r, c, 1] = r8
+    orm[r, c, 2] = wp.uint8(0)
+
+
+class SurfaceMaps:
+    """Set up once for a map, then :meth:`band` gives the material maps of any band of rows.
+
+    Args:
+        params: The ``color``, ``surface`` and ``seed`` parameters.
+        sites: ``(C, 2)`` one point per crista [a] (:func:`cell_sites`); each cell's colour
+            variation is drawn from the seed in this order.
+        extent: ``(W, H)`` of the domain [a].
+        period: Per axis, the period [a] or 0 where the map does not wrap.
+        shape: ``(rows, cols)`` of the map [pixels].
+        device: Warp device for the labels and the occlusion.
+    """
+
+    def __init__(self, params: LeatherParams, sites: np.ndarray, *, extent: tuple[float, float],
+                 period: tuple[float, float], shape: tuple[int, int], device: wp.context.Devicelike = None) -> None:
+        self.params = params
+        self.shape = rows, cols = int(shape[0]), int(shape[1])
+        self.extent = (float(extent[0]), float(extent[1]))
+        self.periodic = period[0] > 0.0
+        self.device = wp.get_device(device)
+        self._scale = wp.vec2(cols / self.extent[0], rows / self.extent[1])
+        self._period = wp.vec2(float(period[0]), float(period[1]))
+        texel = (self.extent[0] / cols, self.extent[1] / rows)
+        s = params.surface
+        offsets, inv_distance, halo = horizon_offsets(s.ao_radius, texel, directions=AO_DIRECTIONS, steps=AO_STEPS) \
+            if s.ao_radius > 0.0 else (np.zeros((1, 0, 2), np.int32), np.zeros(0, np.float32), 0)
+        self.halo = halo
+        """Rows of heights :meth:`band` needs above and below the band (and uses beside it)."""
+        sites = np.asarray(sites, dtype=np.float64).reshape(-1, 2)
+        n = len(sites)
+        bucket = 2.0 * math.sqrt(self.extent[0] * self.extent[1] / max(n, 1))  # beyond any cell's radius
+        start, order, buckets, size = texture.site_grid(sites, self.extent, bucket)
+        nb_start, nb = _site_neighbours(sites, (float(period[0]), float(period[1])), self.extent)
+        rng = np.random.default_rng([params.seed, 2])
+        jitter = rng.uniform(-1.0, 1.0, size=(max(n, 1), 2)).astype(np.float32)
+        c = params.color
+        nu = max(1, round(self.extent[0] / c.mottle_scale))
+        nv = max(1, round(self.extent[1] / c.mottle_scale))
+        noise = [_value_noise((nu, nv), rng), _value_noise((2 * nu, 2 * nv), rng)]
+        base = srgb_to_linear(np.array(LEATHER_COLORS[c.name], dtype=np.float64) / 255.0)
+        self._base = wp.vec3(*base.astype(np.float32))
+        with wp.ScopedDevice(self.device):
+            self._sites = wp.array(sites.astype(np.float32), dtype=wp.vec2)
+            self._start = wp.array(start, dtype=int)
+            self._order = wp.array(order, dtype=int)
+            self._nb_start = wp.array(nb_start, dtype=int)
+            self._nb = wp.array(nb, dtype=int)
+            self._offsets = wp.array(offsets, dtype=wp.vec2i)
+            self._inv_distance = wp.array(inv_distance, dtype=float)
+            self._cell_value = wp.array(1.0 + c.value_jitter * jitter[:, 0], dtype=float)
+            self._cell_warmth = wp.array(c.warmth_jitter * jitter[:, 1], dtype=float)
+            self._noise = [wp.array(a, dtype=float) for a in noise]
+        self._buckets, self._bucket_size = wp.vec2i(*buckets), wp.vec2(*size)
+        wp.load_module(texture, device=self.device)
+        wp.load_module(__name__, device=self.device)
+
+    def band(self, heights: np.ndarray, r0: int, lo: float, hi: float) -> SurfaceBand:
+        """The maps of rows ``r0 … r0 + len(heights) − 2·halo − 1``.
+
+        Args:
+            heights: The band's heights [a] with :attr:`halo` rows above and below (wrapped on
+                a periodic map, the border row repeated otherwise).
+            r0: The map row of the band's first row.
+            lo, hi: The whole map's height range (for the cavity).
+        """
+        halo = self.halo
+        h = np.asarray(heights, dtype=np.float32)
+        rows, cols = h.shape[0] - 2 * halo, h.shape[1]
+        padded = np.pad(h, ((0, 0), (halo, halo)), mode="wrap" if self.periodic else "edge") if halo else h
+        p = self.params
+        s, c = p.surface, p.color
+        with wp.ScopedDevice(self.device):
+            height = wp.array(np.ascontiguousarray(padded), dtype=float)
+            labels = wp.empty((rows, cols), dtype=int)
+            wp.launch(texture.label_nearest_site_by_walk, rows,
+                      inputs=[self._sites, self._nb_start, self._nb, self._start, self._order, self._buckets,
+                              self._bucket_size, self._period, self._scale, self.shape[0], r0], outputs=[labels])
+            ao = wp.ones((rows, cols), dtype=float)
+            if s.ao_radius > 0.0:
+                wp.launch(texture.horizon_occlusion, (rows, cols),
+                          inputs=[height, halo, self._offsets, self._inv_distance], outputs=[ao])
+            out = [wp.empty((rows, cols, 3), dtype=wp.uint8), wp.empty((rows, cols), dtype=wp.uint8),
+                   wp.empty((rows, cols), dtype=wp.uint8), wp.empty((rows, cols, 3), dtype=wp.uint8)]
+            wp.launch(_shade_material, (rows, cols),
+                      inputs=[height, halo, labels, ao, self._cell_value, self._cell_warmth, *self._noise, self._base,
+                              0.25 * max(hi, 0.0), 0.5 * min(lo, 0.0), lo, hi, c.mottle, c.sulcus_darken,
+                              c.sulcus_desaturate, s.roughness_crista, s.roughness_sulcus, s.wear, r0, self.shape[0]],
+                      outputs=out)
+            basecolor, roughness, ao8, orm = (a.numpy() for a in out)
+        return SurfaceBand(basecolor=basecolor, roughness=roughness, ao=ao8, orm=orm)
+
+
+def _site_neighbours(sites: np.ndarray, period: tuple[float, float], extent: tuple[float, float]
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """CSR ``(start, neighbours)`` of the sites' Delaunay graph (on the torus where periodic)."""
+    from scipy.spatial import Delaunay
+
+    n = len(sites)
+    if n < 4:  # too few to triangulate: every site a neighbour of every other
+        pairs = np.array([(i, j) for i in range(n) for j in range(n) if i != j], dtype=np.int64).reshape(-1, 2)
+    else:
+        if period[0] > 0.0 and period[1] > 0.0:
+            tris = periodic_delaunay(sites, period, margin=min(6.0 * math.sqrt(extent[0] * extent[1] / n),
+                                                               0.5 * min(period)))
+        else:
+            tris = Delaunay(sites).simplices
+        e = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]).astype(np.int64)
+        e = np.concatenate([e, e[:, ::-1]])
+        pairs = np.unique(e[:, 0] * n + e[:, 1])
+        pairs = np.stack([pairs // n, pairs % n], axis=1)
+    start = np.concatenate([[0], np.cumsum(np.bincount(pairs[:, 0], minlength=n))]) if n else np.zeros(1)
+    return start.astype(np.int32), pairs[:, 1].astype(np.int32)

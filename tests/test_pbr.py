@@ -1,0 +1,166 @@
+"""The material's map set (leather_warp.pbr): base colour, roughness, AO, ORM; the texture
+kernels on their own (nearest-site labels, horizon AO); the PNGs' colour tags."""
+
+import numpy as np
+import pytest
+import warp as wp
+from PIL import Image
+
+from leather_warp import io
+from leather_warp.generate import generate, write_outputs
+from leather_warp.kernels import texture
+from leather_warp.params import LEATHER_COLORS, LeatherColor, LeatherParams, ParamError
+from leather_warp.pbr import PBR_FILES
+
+P = LeatherParams().replace({"mesh.side": 16, "maps.size": 192})
+
+
+@pytest.fixture(scope="module")
+def leather(device):
+    return generate(P, device=device, progress=False)
+
+
+@pytest.fixture(scope="module")
+def folder(leather, device, tmp_path_factory):
+    out = tmp_path_factory.mktemp("pbr")
+    write_outputs(leather, out, device=device)
+    return out
+
+
+def _read(folder, name):
+    return io.read_png(folder / name)
+
+
+# -- the map set ----------------------------------------------------------------------------------
+def test_the_map_set_matches_the_height_pixel_for_pixel_and_is_tagged(folder):
+    shape = _read(folder, "height.png").shape
+    layout = {"basecolor.png": ("RGB", 3), "roughness.png": ("L", 1), "ao.png": ("L", 1), "orm.png": ("RGB", 3)}
+    for name in PBR_FILES:
+        mode, channels = layout[name]
+        with Image.open(folder / name) as im:
+            assert im.mode == mode and (im.height, im.width) == shape, name
+            info = im.info
+        if name == "basecolor.png":
+            assert "srgb" in info and info["gamma"] == pytest.approx(0.45455)
+        else:
+            assert "srgb" not in info and info["gamma"] == pytest.approx(1.0), name
+    orm, rough, ao = _read(folder, "orm.png"), _read(folder, "roughness.png"), _read(folder, "ao.png")
+    assert np.array_equal(orm[..., 0], ao) and np.array_equal(orm[..., 1], rough) and not orm[..., 2].any()
+    for name in ("normal.png", "height.png", "cavity.png"):
+        assert Image.open(folder / name).info.get("gamma") == pytest.approx(1.0), name
+    assert "srgb" in Image.open(folder / "preview.png").info
+
+
+def test_openimageio_reads_the_colour_spaces_from_the_tags(folder):
+    oiio = pytest.importorskip("OpenImageIO")
+    space = {n: oiio.ImageInput.open(str(folder / n)).spec().get_string_attribute("oiio:ColorSpace")
+             for n in ("basecolor.png", "normal.png", "roughness.png")}
+    assert "srgb" in space["basecolor.png"].lower()
+    assert "lin" in space["normal.png"].lower() and "lin" in space["roughness.png"].lower()
+
+
+def test_sulci_are_darker_less_saturated_and_rougher_than_the_cristae(folder):
+    cavity = _read(folder, "cavity.png") / 255.0
+    rgb = _read(folder, "basecolor.png").astype(float)
+    rough = _read(folder, "roughness.png") / 255.0
+    ao = _read(folder, "ao.png") / 255.0
+    crista, sulcus = cavity < 0.05, cavity > 0.9
+    assert crista.mean() > 0.2 and sulcus.mean() > 0.02
+    assert rgb[sulcus].mean() < 0.8 * rgb[crista].mean()
+    assert rough[sulcus].mean() > rough[crista].mean() + 0.2
+    assert ao[sulcus].mean() < ao[crista].mean() - 0.1
+    # per-cell variation: the cristae are not one flat colour
+    assert rgb[crista][:, 1].std() > 1.0
+
+
+def test_the_named_colour_sets_the_tone(leather, device, tmp_path):
+    means = {}
+    for name in (LeatherColor.COGNAC, LeatherColor.GREY):
+        p = P.replace({"color.name": name.value})
+        write_outputs(type(leather)(params=p, height=leather.height, normal=leather.normal,
+                                    initial_mesh=leather.initial_mesh, growth=leather.growth), tmp_path / name.value,
+                      device=device)
+        means[name] = _read(tmp_path / name.value, "basecolor.png").reshape(-1, 3).mean(axis=0)
+    cognac, grey = means[LeatherColor.COGNAC], means[LeatherColor.GREY]
+    assert cognac[0] > cognac[1] > cognac[2] + 20  # orange-brown
+    assert np.ptp(grey) < 4  # neutral
+    target = np.array(LEATHER_COLORS[LeatherColor.COGNAC], float)
+    assert np.all(cognac < target + 12)  # the cristae's colour, darkened in the sulci
+    with pytest.raises(ParamError, match="color.name = 'pink'"):
+        P.replace({"color.name": "pink"})
+
+
+def test_the_maps_tile_and_do_not_depend_on_the_bands(leather, device, tmp_path):
+    write_outputs(leather, tmp_path / "b5", device=device, band=5)
+    write_outputs(leather, tmp_path / "b64", device=device, band=64)
+    for name in PBR_FILES:
+        assert np.array_equal(_read(tmp_path / "b5", name), _read(tmp_path / "b64", name)), name
+    for name in ("ao.png", "roughness.png", "basecolor.png"):
+        img = _read(tmp_path / "b5", name).astype(float)
+        for axis in (0, 1):
+            steps = np.abs(np.diff(img, axis=axis)).mean()
+            seam = np.abs(np.take(img, 0, axis=axis) - np.take(img, -1, axis=axis)).mean()
+            assert seam < 1.6 * steps + 0.5, (name, axis, seam, steps)
+
+
+def test_the_same_parameters_give_the_same_bytes(leather, folder, device, tmp_path):
+    write_outputs(leather, tmp_path / "again", device=device)
+    for name in PBR_FILES:
+        assert (folder / name).read_bytes() == (tmp_path / "again" / name).read_bytes(), name
+
+
+# -- the kernels on their own ---------------------------------------------------------------------
+@pytest.mark.parametrize("periodic", [True, False])
+def test_nearest_site_labels_are_the_voronoi_diagram(periodic, device):
+    from scipy.spatial import cKDTree
+
+    from leather_warp.pbr import _site_neighbours
+
+    rng = np.random.default_rng(3)
+    w, h, rows, cols = 12.0, 8.0, 80, 120
+    sites = rng.uniform((0, 0), (w, h), size=(60, 2))
+    period = (w, h) if periodic else (0.0, 0.0)
+    start, order, buckets, size = texture.site_grid(sites, (w, h), 2.5)
+    nb_start, nb = _site_neighbours(sites, period, (w, h))
+    scale = wp.vec2(cols / w, rows / h)
+    yy, xx = np.mgrid[0:rows, 0:cols]
+    q = np.stack([(xx + 0.5) / scale[0], (rows - yy - 0.5) / scale[1]], -1).reshape(-1, 2)
+    tree = cKDTree(sites, boxsize=[w, h]) if periodic else cKDTree(sites)
+    want = tree.query(q)[1].reshape(rows, cols)
+    with wp.ScopedDevice(device):
+        args = dict(sites=wp.array(sites, dtype=wp.vec2), start=wp.array(start, dtype=int),
+                    order=wp.array(order, dtype=int))
+        per_pixel = wp.empty((rows, cols), dtype=int)
+        wp.launch(texture.label_nearest_site, (rows, cols),
+                  inputs=[args["sites"], args["start"], args["order"], wp.vec2i(*buckets), wp.vec2(*size),
+                          wp.vec2(*period), scale, rows, 0], outputs=[per_pixel])
+        walked = wp.empty((rows, cols), dtype=int)
+        wp.launch(texture.label_nearest_site_by_walk, rows,
+                  inputs=[args["sites"], wp.array(nb_start, dtype=int), wp.array(nb, dtype=int), args["start"],
+                          args["order"], wp.vec2i(*buckets), wp.vec2(*size), wp.vec2(*period), scale, rows, 0],
+                  outputs=[walked])
+    assert (per_pixel.numpy() == want).mean() > 0.999
+    assert np.array_equal(walked.numpy(), per_pixel.numpy())
+
+
+def test_horizon_occlusion_of_flat_ground_a_pit_and_a_wall(device):
+    offsets, inv_distance, halo = texture.horizon_offsets(1.0, (0.05, 0.05))
+    assert halo == np.abs(offsets).max() <= 20 and offsets.shape == (8, 8, 2)  # radius 1 at 0.05 a pixel
+    n = 64
+    yy, xx = np.mgrid[0:n + 2 * halo, 0:n + 2 * halo]
+    r = np.hypot(yy - (n / 2 + halo), xx - (n / 2 + halo)) * 0.05
+
+    def ao_of(height):
+        with wp.ScopedDevice(device):
+            out = wp.empty((n, n), dtype=float)
+            wp.launch(texture.horizon_occlusion, (n, n),
+                      inputs=[wp.array(height.astype(np.float32), dtype=float), halo, wp.array(offsets, dtype=wp.vec2i),
+                              wp.array(inv_distance, dtype=float)], outputs=[out])
+            return out.numpy()
+
+    assert np.allclose(ao_of(np.zeros_like(r)), 1.0)  # open sky
+    pit = ao_of(np.where(r < 0.5, -1.0, 0.0))  # a round pit as deep as it is wide
+    assert 0.15 < pit[n // 2, n // 2] < 0.45 and pit[0, 0] == pytest.approx(1.0)
+    wall = ao_of(np.where(xx >= halo + n // 2, 10.0, 0.0))  # a tall wall to the east
+    assert wall[n // 2, n // 2 - 1] == pytest.approx(0.5, abs=0.08)  # half the sky hidden
+    assert wall[n // 2, n // 2 + 5] == pytest.approx(1.0)  # on top of it
