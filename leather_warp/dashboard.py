@@ -1,119 +1,167 @@
-"""A car instrument-panel sample for look development: geometry, UVs at physical scale, PLY.
+"""A car instrument-panel section for look development: geometry, UVs at physical scale, PLY.
 
-World units are **centimetres**, z up, the driver looking along −y. The panel is a profile swept
-along x (60 cm wide): a top surface sweeping down from the windshield base (y ≈ −22) towards the
-driver, a rounded front lip and a front face falling away below it, with a cowl over the gauges
-(a 4 cm hump on the driver's side, x ≈ −16). The footprint is 60 × 25 cm.
+World units are **centimetres**, z up, the driver looking along −y. The section is 120 cm wide
+(x from −60 to 60), about 47 cm deep (y) and 36 cm tall (z): a top pad rising gently from the
+windshield base (y ≈ −42) and curving down over a rounded nose into a vertical face, with a
+groove across the face (z ≈ −9) where the upper skin panel meets the lower one. In front of the
+driver (x ≈ 25) the top pad rises 4 cm into an instrument-cluster hood (binnacle) whose visor
+overhangs the gauge recess by about 3 cm; its cheeks blend into the plain sweep over 16 cm on
+either side.
 
-UVs are arc lengths in centimetres: ``u`` along x, ``v`` along the profile, both measured on the
-surface, so a texture of one tile per ``tile_cm`` (``to_uv = scale(1/tile_cm)``; a rectangular
-tile ``scale(1/tile_u, 1/tile_v)``, see :mod:`leather_warp.render`) has the same
-physical grain size everywhere and is not stretched over the curves (the residual stretch over
-the cowl, where the surface curves in both directions, is below 2 %; see the tests). The
-orientation is such that ``∂p/∂u × ∂p/∂v`` points out of the surface, so tangent-space normal
-maps keep their handedness.
+The surface is a profile in (y, z) swept along x: a *plain* profile, and a *hood* profile with as
+many control points, identical to it at both ends; the hood weight ``a(x)`` (1 over the
+binnacle, 0 away from it, a C² ramp on the cheeks) blends them. Grid rows follow a profile
+parameter ``s`` [cm]: the arc length of whichever profile is longer there, with four times as
+many rows across the groove.
+
+Two UV sets, both in centimetres:
+
+* ``uvs`` (what the PLY carries): the part flattened, ``u = x`` and ``v`` the arc length along
+  the profile, so a tile of ``tile_cm`` has the same physical grain size wherever the part is a
+  sweep (all of it but the hood's cheeks, where the profile changes with x and the map shears;
+  see the tests for the measured stretch).
+* ``cut_uvs``: the flat skin as cut, before forming (see :mod:`leather_warp.forming`): the
+  pattern of the plain sweep (developable, so exact), stretched over the hood where the part
+  leaves the plain sweep.
+
+For both, ``∂p/∂u × ∂p/∂v`` points out of the surface, so tangent-space normal maps keep their
+handedness.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 __all__ = [
     "PANEL_WIDTH",
+    "HOOD",
     "Panel",
     "panel_grid",
     "profile_length",
+    "hood_weight",
     "write_ply",
     "read_ply",
     "closeup_target",
 ]
 
-PANEL_WIDTH = 60.0
+PANEL_WIDTH = 120.0
 """Panel width along x [cm]."""
 
-# Profile control points (y, z) [cm], from the windshield base to the bottom of the front face.
-_PROFILE = np.array(
-    [
-        [-22.0, 8.0],
-        [-17.0, 9.2],
-        [-11.0, 10.0],
-        [-5.0, 10.1],
-        [-0.5, 9.5],
-        [2.2, 8.3],
-        [3.3, 6.2],
-        [3.0, 4.0],
-        [2.4, 1.5],
-        [1.6, -0.5],
-    ]
-)
+# Profile control points (y, z) [cm], from the windshield base to the bottom of the lower face.
+_PLAIN = np.array([
+    [-42.0, 13.0], [-34.0, 14.6], [-26.0, 15.8], [-19.0, 16.5], [-13.0, 16.8], [-8.0, 16.6],
+    [-4.0, 15.9], [-1.2, 14.4], [0.6, 12.0], [1.4, 9.5], [1.7, 7.0], [1.8, 4.5], [1.7, 2.0],
+    [1.5, -0.5], [1.2, -3.0], [0.8, -5.5], [0.3, -8.0], [-0.3, -10.5], [-0.9, -13.0], [-1.5, -15.5],
+])
+# The binnacle: rising from the top pad, a visor lip at y ≈ 7 curling under into the recess
+# ceiling, the gauge face (leaning back at the top, towards the driver's eyes), the recess floor
+# and the face again, which it joins above the groove.
+_HOOD = _PLAIN.copy()
+_HOOD[3:14] = [
+    [-19.0, 17.0], [-13.0, 19.0], [-7.0, 20.6], [-1.0, 21.0], [3.0, 20.3], [4.6, 19.0], [3.6, 17.8],
+    [0.6, 17.4], [-2.2, 16.6], [-2.0, 11.5], [0.6, 9.0],
+]
 
-_COWL_X = (-15.0, 12.0)  # centre, half-width [cm]
-_COWL_HEIGHT = 2.5  # [cm]
+HOOD = (25.0, 10.0, 16.0)
+"""Binnacle along x: centre, half-width of the full hood, width of each cheek [cm]."""
+
+_GROOVE = (16.5, 0.45, 0.25)  # profile control-point position, half-width, depth [cm]
+_SAMPLES = 400  # spline samples per control segment
 
 
-def _catmull_rom(points: np.ndarray, samples_per_segment: int = 400) -> np.ndarray:
-    """Centripetal-free uniform Catmull–Rom through the points (ends duplicated)."""
+def _smoothstep(t: np.ndarray) -> np.ndarray:
+    """0 for t ≤ 0, 1 for t ≥ 1, C² in between (quintic)."""
+    a = np.clip(t, 0.0, 1.0)
+    return a * a * a * (a * (a * 6 - 15) + 10)
+
+
+def hood_weight(x: np.ndarray) -> np.ndarray:
+    """How much of the hood profile the section at ``x`` [cm] has: 1 over the binnacle, 0 away."""
+    centre, half, cheek = HOOD
+    return _smoothstep((half + cheek - np.abs(np.asarray(x, np.float64) - centre)) / cheek)
+
+
+def _catmull_rom(points: np.ndarray) -> np.ndarray:
+    """Uniform Catmull–Rom through the points (ends duplicated), ``_SAMPLES`` per segment."""
     p = np.vstack([points[0], points, points[-1]])
     out = []
-    t = np.linspace(0.0, 1.0, samples_per_segment, endpoint=False)[:, None]
+    t = np.linspace(0.0, 1.0, _SAMPLES, endpoint=False)[:, None]
     for i in range(1, len(p) - 2):
         p0, p1, p2, p3 = p[i - 1], p[i], p[i + 1], p[i + 2]
-        out.append(
-            0.5
-            * (
-                2 * p1
-                + (-p0 + p2) * t
-                + (2 * p0 - 5 * p1 + 4 * p2 - p3) * t**2
-                + (-p0 + 3 * p1 - 3 * p2 + p3) * t**3
-            )
-        )
+        out.append(0.5 * (2 * p1 + (-p0 + p2) * t + (2 * p0 - 5 * p1 + 4 * p2 - p3) * t**2
+                          + (-p0 + 3 * p1 - 3 * p2 + p3) * t**3))
     out.append(points[-1][None, :])
     return np.vstack(out)
 
 
-def _profile_table():
-    curve = _catmull_rom(_PROFILE)
-    seg = np.linalg.norm(np.diff(curve, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    return s, curve
+def _arc(curve: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
 
 
-_S_TABLE, _CURVE = _profile_table()
+def _tables():
+    """Dense tables over the spline samples: plain and hood curves (grooved), the plain
+    profile's arc length, and the row parameter ``s``."""
+    plain, hood = _catmull_rom(_PLAIN), _catmull_rom(_HOOD)
+    arc = _arc(plain)
+    where, half, depth = _GROOVE
+    centre = np.interp(where, np.arange(len(plain)) / _SAMPLES, arc)
+    t = (arc - centre) / half
+    dip = -depth * np.where(np.abs(t) < 1, (1 - t * t) ** 2, 0.0)  # C¹ U-shaped groove
+    assert np.allclose(plain[np.abs(t) < 1.5], hood[np.abs(t) < 1.5]), "the groove must lie where both profiles agree"
+    tangent = np.gradient(plain, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    normal = np.stack([-tangent[:, 1], tangent[:, 0]], 1)  # outward: the tangent turned +90°
+    plain, hood = plain + dip[:, None] * normal, hood + dip[:, None] * normal
+    arc = _arc(plain)
+    step = np.maximum(np.linalg.norm(np.diff(plain, axis=0), axis=1), np.linalg.norm(np.diff(hood, axis=0), axis=1))
+    mid = 0.5 * (t[1:] + t[:-1])
+    step *= 1.0 + 3.0 * (np.abs(mid) < 2.0)  # denser rows across the groove
+    s = np.concatenate([[0.0], np.cumsum(step)])
+    return plain, hood, arc, s
+
+
+_PLAIN_T, _HOOD_T, _ARC_T, _S_T = _tables()
 
 
 def profile_length() -> float:
-    """Arc length of the profile [cm]."""
-    return float(_S_TABLE[-1])
+    """Range of the profile parameter ``s`` [cm]."""
+    return float(_S_T[-1])
 
 
-def _profile(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(y, z) of the profile at arc length ``s`` [cm]."""
-    y = np.interp(s, _S_TABLE, _CURVE[:, 0])
-    z = np.interp(s, _S_TABLE, _CURVE[:, 1])
-    return y, z
-
-
-def _smooth_window(t: np.ndarray) -> np.ndarray:
-    """1 at t = 0, 0 for |t| ≥ 1, C² in between (a quintic smoothstep of 1 − |t|)."""
-    a = np.clip(1.0 - np.abs(t), 0.0, 1.0)
-    return a * a * a * (a * (a * 6 - 15) + 10)
+def _profiles(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Plain and hood (y, z) at profile parameter ``s`` [cm], each ``s.shape + (2,)``."""
+    plain = np.stack([np.interp(s, _S_T, _PLAIN_T[:, k]) for k in (0, 1)], -1)
+    hood = np.stack([np.interp(s, _S_T, _HOOD_T[:, k]) for k in (0, 1)], -1)
+    return plain, hood
 
 
 def _position(x: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Surface point at (x, s) [cm]: the swept profile plus the cowl hump."""
+    """Surface point at (x, s) [cm]."""
     x, s = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(s, dtype=np.float64))
-    y, z = _profile(s)
-    # the cowl rises over the top surface only (y between −18 and the lip), widest in the middle
-    along = _smooth_window((x - _COWL_X[0]) / _COWL_X[1])
-    across = _smooth_window((y + 7.0) / 12)
-    return np.stack([x, y, z + _COWL_HEIGHT * along * across], axis=-1)
+    plain, hood = _profiles(s)
+    yz = plain + hood_weight(x)[..., None] * (hood - plain)
+    return np.concatenate([x[..., None], yz], axis=-1)
 
 
-@dataclass(frozen=True)
+def _formed(x: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """True where the part leaves the plain sweep (the skin is stretched there by forming)."""
+    x, s = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(s, dtype=np.float64))
+    plain, hood = _profiles(s)
+    return (hood_weight(x) > 0) & (np.abs(hood - plain).max(-1) > 1e-9)
+
+
+def _cut_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The flat skin as cut [cm]: the plain sweep's pattern (x from the left edge, arc length of
+    the plain profile); over the hood, the pattern point is stretched to the part's point with the
+    same (x, s), which draws the skin along the profile, as forming does."""
+    x, s = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(s, dtype=np.float64))
+    return np.stack([x + PANEL_WIDTH / 2, np.interp(s, _S_T, _ARC_T)], axis=-1)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Panel:
     """A triangulated grid over (x, s) with positions, normals and physical UVs."""
 
@@ -122,34 +170,33 @@ class Panel:
     normals: np.ndarray
     """(N, 3) float32 unit vertex normals, out of the surface."""
     uvs: np.ndarray
-    """(N, 2) float32 arc-length UVs [cm]."""
+    """(N, 2) float32 flattened UVs [cm]."""
     faces: np.ndarray
     """(F, 3) int32 counter-clockwise seen from outside."""
     shape: tuple[int, int]
     """Grid size (rows along s, columns along x)."""
+    cut_uvs: np.ndarray | None = None
+    """(N, 2) float32 coordinates on the flat skin as cut, before forming [cm]."""
+    formed: np.ndarray | None = None
+    """(N,) bool: the vertex lies where forming stretches the skin (the hood and its cheeks)."""
 
 
-def _arc_uv(x: np.ndarray, s: np.ndarray, *, fine: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    """Arc lengths from the panel's origin edges (x = −30, s = 0) to every (x_i, s_j) [cm].
-
-    ``u`` integrates |∂p/∂x| along x at fixed s, ``v`` integrates |∂p/∂s| along s at fixed x, on a
-    grid ``fine`` times denser than the output and starting at the panel's edges, so a sub-grid
-    gets the same UVs as the whole panel.
-    """
-    x0 = -PANEL_WIDTH / 2
-    xs = np.unique(np.concatenate([np.linspace(x0, x.max(), max(2, int((x.max() - x0) * 8 * fine) + 2)), x]))
-    ss = np.unique(np.concatenate([np.linspace(0.0, s.max(), max(2, int(s.max() * 8 * fine) + 2)), s]))
-    # u: along x for each output s
-    px = _position(xs[None, :], s[:, None])
-    du = np.linalg.norm(np.diff(px, axis=1), axis=2)
-    u_full = np.concatenate([np.zeros((len(s), 1)), np.cumsum(du, axis=1)], axis=1)
-    u = np.stack([np.interp(x, xs, u_full[j]) for j in range(len(s))])
-    # v: along s for each output x
-    ps = _position(x[:, None], ss[None, :])
-    dv = np.linalg.norm(np.diff(ps, axis=1), axis=2)
-    v_full = np.concatenate([np.zeros((len(x), 1)), np.cumsum(dv, axis=1)], axis=1)
-    v = np.stack([np.interp(s, ss, v_full[i]) for i in range(len(x))], axis=1)
-    return u, v
+def _flat_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The part's flattening [cm]: ``u = x`` from the left edge, ``v`` the arc length along the
+    profile at that x, from the windshield edge. Exact (an isometry) wherever the part is a sweep,
+    which is everywhere but the hood's cheeks, where the profile changes with x; never folded
+    (``u`` grows with x, ``v`` with s), so the tangent frame keeps its handedness."""
+    x, s = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(s, dtype=np.float64))
+    fine = np.linspace(0.0, profile_length(), 4 * len(_S_T) // _SAMPLES * 40)
+    xs = np.unique(x)
+    p = _position(xs[:, None], fine[None, :])
+    arc = np.concatenate([np.zeros((len(xs), 1)), np.cumsum(np.linalg.norm(np.diff(p, axis=1), axis=2), 1)], 1)
+    col = np.searchsorted(xs, x)
+    v = np.empty_like(s)
+    for k in range(len(xs)):
+        m = col == k
+        v[m] = np.interp(s[m], fine, arc[k])
+    return np.stack([x + PANEL_WIDTH / 2, v], axis=-1)
 
 
 def _grid_normals(p: np.ndarray) -> np.ndarray:
@@ -169,105 +216,46 @@ def _grid_faces(rows: int, cols: int) -> np.ndarray:
     return np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
 
 
-_UV_GRID = (241, 161)  # base grid (columns along x, rows along s) on which the UVs are flattened
-
-
-@lru_cache(maxsize=1)
-def _uv_field() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Flattened UVs of the whole panel on the base grid: (x samples, s samples, (rows, cols, 2)).
-
-    Arc-length UVs are exact along each grid line but shear where the surface curves in two
-    directions (the cowl). They are relaxed with the package's own mass-spring kernels: every grid
-    edge and both diagonals of every cell become a spring whose rest length is its length on the
-    surface, so the map to the plane ends as-isometric-as-possible (a mass-spring flattening).
-    """
-    import warp as wp
-
-    from .kernels import mass_spring as ms
-
-    cols, rows = _UV_GRID
-    x = np.linspace(-PANEL_WIDTH / 2, PANEL_WIDTH / 2, cols)
-    s = np.linspace(0.0, profile_length(), rows)
-    p = _position(x[None, :], s[:, None])
-    u, v = _arc_uv(x, s)
-    uv = np.stack([u, v], axis=-1).reshape(-1, 2)
-    idx = np.arange(rows * cols).reshape(rows, cols)
-    pairs = np.concatenate(
-        [
-            np.stack([idx[:, :-1].ravel(), idx[:, 1:].ravel()], 1),
-            np.stack([idx[:-1, :].ravel(), idx[1:, :].ravel()], 1),
-            np.stack([idx[:-1, :-1].ravel(), idx[1:, 1:].ravel()], 1),
-            np.stack([idx[:-1, 1:].ravel(), idx[1:, :-1].ravel()], 1),
-        ]
-    ).astype(np.int32)
-    pf = p.reshape(-1, 3)
-    rest = np.linalg.norm(pf[pairs[:, 1]] - pf[pairs[:, 0]], axis=1).astype(np.float32)
-    inv_mass = np.ones(len(uv), np.float32)
-    inv_mass[0] = 0.0  # pin the origin corner; the rest is free
-    period = wp.vec2(0.0, 0.0)
-    with wp.ScopedDevice("cpu"):
-        x0 = wp.array(uv.astype(np.float32), dtype=wp.vec2)
-        v0 = wp.zeros_like(x0)
-        x1, v1, f = wp.empty_like(x0), wp.empty_like(x0), wp.zeros_like(x0)
-        e = wp.array(pairs, dtype=wp.vec2i)
-        r = wp.array(rest, dtype=float)
-        w = wp.array(inv_mass, dtype=float)
-        for _ in range(1500):
-            f.zero_()
-            wp.launch(ms.eval_springs, len(pairs), inputs=[x0, e, r, 0.25, period], outputs=[f])
-            wp.launch(ms.integrate_damped, len(uv), inputs=[x0, v0, f, w, 0.3, 1.0, period], outputs=[x1, v1])
-            x0, x1, v0, v1 = x1, x0, v1, v0
-        flat = x0.numpy().astype(np.float64)
-    return x, s, flat.reshape(rows, cols, 2)
-
-
-def _uv_at(x: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Bilinear interpolation of the flattened UV field at (x, s) [cm]."""
-    xs, ss, field = _uv_field()
-    fx = np.clip((x - xs[0]) / (xs[1] - xs[0]), 0, len(xs) - 1 - 1e-9)
-    fs = np.clip((s - ss[0]) / (ss[1] - ss[0]), 0, len(ss) - 1 - 1e-9)
-    i, j = np.floor(fs).astype(int), np.floor(fx).astype(int)
-    a, b = (fs - i)[..., None], (fx - j)[..., None]
-    return (
-        field[i, j] * (1 - a) * (1 - b)
-        + field[i, j + 1] * (1 - a) * b
-        + field[i + 1, j] * a * (1 - b)
-        + field[i + 1, j + 1] * a * b
-    )
-
-
 def panel_grid(
     *,
     x_range: tuple[float, float] = (-PANEL_WIDTH / 2, PANEL_WIDTH / 2),
     s_range: tuple[float, float] | None = None,
-    columns: int = 241,
-    rows: int = 161,
+    columns: int = 321,
+    rows: int = 241,
 ) -> Panel:
     """Tessellate (part of) the panel as a regular grid in (x, s).
 
     Args:
-        x_range: Range along the width [cm], within ±30.
-        s_range: Range of profile arc length [cm]; default the whole profile.
+        x_range: Range along the width [cm], within ±60.
+        s_range: Range of the profile parameter [cm]; default the whole profile.
         columns, rows: Grid vertices along x and along s.
     """
     s_range = s_range if s_range is not None else (0.0, profile_length())
     x = np.linspace(*x_range, columns)
     s = np.linspace(*s_range, rows)
-    p = _position(x[None, :], s[:, None])  # (rows, cols, 3)
-    uv = _uv_at(*np.broadcast_arrays(x[None, :], s[:, None]))
+    X, S = np.broadcast_arrays(x[None, :], s[:, None])
+    p = _position(X, S)  # (rows, cols, 3)
+    cut = _cut_uv(X, S).reshape(-1, 2).astype(np.float32)
+    uv = _flat_uv(X, S).reshape(-1, 2).astype(np.float32)
     n = _grid_normals(p)
     return Panel(
         positions=p.reshape(-1, 3).astype(np.float32),
         normals=n.reshape(-1, 3).astype(np.float32),
-        uvs=uv.reshape(-1, 2).astype(np.float32),
+        uvs=uv,
         faces=_grid_faces(rows, columns),
         shape=(rows, columns),
+        cut_uvs=cut,
+        formed=_formed(X, S).ravel(),
     )
+
+
+CLOSEUP_XS = (-25.0, 16.0)
+"""(x, s) of the close-up camera's target [cm]: the flat top pad on the passenger's side."""
 
 
 def closeup_target() -> tuple[np.ndarray, np.ndarray, float, float]:
     """A point on the flat part of the top surface for the macro camera: (point, normal, x, s)."""
-    x, s = 10.0, 16.0
+    x, s = CLOSEUP_XS
     p = _position(np.array([x]), np.array([s]))[0]
     eps = 1e-3
     du = _position(np.array([x + eps]), np.array([s]))[0] - _position(np.array([x - eps]), np.array([s]))[0]

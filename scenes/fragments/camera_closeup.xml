@@ -1,12 +1,12 @@
 <scene version="3.0.0">
-    <!-- macro view, about 4 cm across, of the flat part of the top surface at (10, -6.2, 10.1),
+    <!-- macro view, about 4 cm across, of the flat top pad on the passenger side at (-25, -26.25, 15.77),
          with a grazing light (19° above the surface by default; light_x/y/z is the direction it
          travels) that brings out single cristae, dents and sulci -->
     <sensor type="perspective">
         <float name="fov" value="24"/>
         <string name="fov_axis" value="x"/>
         <transform name="to_world">
-            <lookat origin="10, 0.2, 16.2" target="10, -6.2, 10.14" up="0, 0, 1"/>
+            <lookat origin="-25, -19.9, 21.8" target="-25, -26.25, 15.77" up="0, 0, 1"/>
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="$spp"/>

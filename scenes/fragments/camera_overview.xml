@@ -1,10 +1,10 @@
 <scene version="3.0.0">
-    <!-- the whole panel from the driver's side, slightly above -->
+    <!-- the whole section from behind the driver's seat, slightly above -->
     <sensor type="perspective">
         <float name="fov" value="50"/>
         <string name="fov_axis" value="x"/>
         <transform name="to_world">
-            <lookat origin="-12, 58, 44" target="-1, -8, 5" up="0, 0, 1"/>
+            <lookat origin="40, 95, 34" target="0, -10, 8" up="0, 0, 1"/>
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="$spp"/>

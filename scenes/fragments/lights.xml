@@ -9,7 +9,7 @@
     <!-- a soft area light above and behind the viewer -->
     <shape type="rectangle">
         <transform name="to_world">
-            <scale x="40" y="25"/>
+            <scale x="70" y="30"/>
             <lookat origin="0, 70, 90" target="0, -5, 5" up="0, 0, 1"/>
         </transform>
         <emitter type="area">
@@ -20,7 +20,7 @@
     <shape type="rectangle">
         <transform name="to_world">
             <scale x="200" y="200"/>
-            <translate z="-1.0"/>
+            <translate z="-16.5"/>
         </transform>
         <bsdf type="diffuse">
             <rgb name="reflectance" value="0.18, 0.18, 0.18"/>
