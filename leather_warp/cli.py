@@ -54,7 +54,10 @@ def _build_parser() -> argparse.ArgumentParser:
     ren = sub.add_parser("render", help="render the maps on the car-dashboard sample with Mitsuba 3")
     ren.add_argument("--maps", required=True, help="folder written by 'leather-warp generate'")
     ren.add_argument("--mode", default="bump", help="plain | normal | bump | displace (default: bump)")
-    ren.add_argument("--camera", default="overview", help="overview | closeup (default: overview)")
+    ren.add_argument("--camera", default="overview", help="overview | closeup | binnacle (default: overview)")
+    ren.add_argument("--forming", default="none",
+                     help="none | formed | compensated: the grain as designed, an even grain stretched by "
+                          "forming the skin onto the part, or a pre-distorted one that comes out even (default: none)")
     ren.add_argument("--spp", type=int, default=64, help="samples per pixel (default: 64)")
     ren.add_argument("--size", default=None, metavar="WxH", help="image size (default: 960x540 overview, 720x720 closeup)")
     ren.add_argument("--out", default=None, help="output PNG (default: <maps>/render_<camera>_<mode>.png)")
@@ -184,6 +187,9 @@ def _render(args) -> int:
     size = _parse_size(args.size) if args.size else default_size
     if not 0.0 < args.exposure <= 1e6:
         raise ParamError(f"--exposure = {args.exposure!r} is out of range: allowed 0 < exposure <= 1e6")
+    from .forming import check_forming
+
+    check_forming(args.forming)
     maps = read_maps(args.maps)
     out = Path(args.out) if args.out else Path(args.maps) / f"render_{args.camera}_{args.mode}.png"
     if out.is_dir():
@@ -199,7 +205,7 @@ def _render(args) -> int:
 
     _init_warp()
     image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=args.tile_cm,
-                   seed=args.seed, variant=args.variant, displace_density=args.density)
+                   seed=args.seed, variant=args.variant, displace_density=args.density, forming=args.forming)
     # under the folder's lock (a generate into that folder swaps it whole), each file atomic
     with folder_lock(out.parent if str(out.parent) else Path(".")):
         io.write_png(out, tonemap(image, args.exposure))

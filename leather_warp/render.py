@@ -45,7 +45,7 @@ __all__ = [
 ]
 
 MODES = ("plain", "normal", "bump", "displace")
-CAMERAS = ("overview", "closeup")
+CAMERAS = ("overview", "closeup", "binnacle")
 
 CLOSEUP_REGION = ((-29.0, -21.0), (12.0, 20.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
@@ -218,12 +218,16 @@ def displaced_panel(
     tile_cm: float | tuple[float, float],
     region: tuple[tuple[float, float], tuple[float, float]] | None,
     density: float,
+    forming: str = "none",
 ):
     """The panel (or a patch of it) tessellated at ``density`` vertices/cm and displaced.
 
     Each vertex moves along the surface normal by ``bump_scale · h(uv)`` [cm]; normals are then
     recomputed from the displaced grid. ``tile_cm``: the tile's width, or ``(width, height)`` [cm].
+    ``forming``: which texture coordinates (:func:`leather_warp.forming.forming_uvs`).
     """
+    from .forming import forming_uvs
+
     from .dashboard import PANEL_WIDTH, Panel, _grid_normals, panel_grid, profile_length
 
     (x0, x1), (s0, s1) = region if region is not None else ((-PANEL_WIDTH / 2, PANEL_WIDTH / 2), (0.0, profile_length()))
@@ -233,10 +237,11 @@ def displaced_panel(
         raise ParamError(f"--density = {density:g} makes {rows * cols:,} vertices on this view: allowed at most "
                          f"{MAX_DISPLACE_VERTICES:,} (about {MAX_DISPLACE_VERTICES * 200 // 2**30} GiB for Mitsuba)")
     base = panel_grid(x_range=(x0, x1), s_range=(s0, s1), columns=cols, rows=rows)
-    h = _sample_height(height, base.uvs.astype(np.float64), tile_cm)
+    uvs = forming_uvs(base, forming)
+    h = _sample_height(height, uvs.astype(np.float64), tile_cm)
     p = base.positions.astype(np.float64) + base.normals.astype(np.float64) * (bump_scale * h)[:, None]
     n = _grid_normals(p.reshape(rows, cols, 3)).reshape(-1, 3)
-    return Panel(positions=p.astype(np.float32), normals=n.astype(np.float32), uvs=base.uvs, faces=base.faces,
+    return Panel(positions=p.astype(np.float32), normals=n.astype(np.float32), uvs=uvs, faces=base.faces,
                  shape=(rows, cols))
 
 
@@ -253,6 +258,7 @@ def render(
     displace_density: float | None = None,
     max_depth: int = 5,
     light_elevation: float | None = None,
+    forming: str = "none",
 ) -> np.ndarray:
     """Render the panel with the leather maps; returns linear RGB, float32 ``(height, width, 3)``.
 
@@ -271,7 +277,13 @@ def render(
         max_depth: Longest light path.
         light_elevation: Close-up only: the grazing light's angle above the surface [degrees]
             (default: the scene's 19°), keeping its azimuth.
+        forming: ``none`` (the grain as designed), ``formed`` (an even grain on the flat skin,
+            stretched by forming) or ``compensated`` (a pre-distorted one that comes out even);
+            see :mod:`leather_warp.forming`.
     """
+    from .forming import check_forming
+
+    check_forming(forming)
     if mode not in MODES:
         raise ParamError(f"--mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
     if camera not in CAMERAS:
@@ -319,10 +331,17 @@ def render(
             from .dashboard import write_ply
 
             mesh = displaced_panel(folder.height, bump_scale=bump_scale, tile_cm=(tile_u, tile_v),
-                                   region=CLOSEUP_REGION if closeup else None, density=density)
+                                   region=CLOSEUP_REGION if closeup else None, density=density, forming=forming)
             ply = Path(tmp) / "displaced.ply"
             write_ply(ply, mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
             params["displaced"] = str(ply)
+        elif forming == "formed":  # the panel with the cut skin's coordinates
+            from .dashboard import panel_grid, write_ply
+
+            mesh = panel_grid()
+            ply = Path(tmp) / "formed.ply"
+            write_ply(ply, mesh.positions, mesh.normals, mesh.cut_uvs, mesh.faces)
+            params["panel"] = str(ply)
         scene = mi.load_file(str(scene_path), **{k: str(v) for k, v in params.items()})
         image = mi.render(scene, seed=seed, spp=spp)
         return np.array(image, dtype=np.float32)[..., :3]

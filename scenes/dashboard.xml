@@ -6,7 +6,7 @@
      `leather-warp render` fills in every default below from the maps folder and its options.
 
      mode:    plain | normal | bump | displace   (how the leather maps are applied)
-     camera:  overview | closeup
+     camera:  overview | closeup | binnacle
      maps:    folder written by `leather-warp generate` (height.exr, normal.png, cavity.png)
      uv_scale:   1 / (width of one texture tile in cm); the panel's UVs are in cm
      v_scale:    1 / (height of one texture tile in cm); = uv_scale for a square map, else

@@ -174,6 +174,7 @@ def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_pat
         (["--mode", "emboss"], "--mode = 'emboss' is not allowed"),
         (["--size", "big"], "is not of the form WIDTHxHEIGHT"),
         (["--spp", "0"], "--spp = 0 is out of range"),
+        (["--forming", "vacuum"], "--forming = 'vacuum' is not allowed: one of none, formed, compensated"),
         (["--maps", str(tmp_path / "none")], "is not a folder"),
     ]:
         base = ["render", "--maps", str(maps_dir), "--out", str(tmp_path / "x.png")]
@@ -184,22 +185,31 @@ def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_pat
 
 
 def test_panel_uvs_are_at_physical_scale():
-    """Texture space follows the surface: UV edge lengths match surface edge lengths."""
-    panel = panel_grid(columns=121, rows=81)
-    p, t = panel.positions[panel.faces], panel.uvs[panel.faces]
-    ratio = np.concatenate([np.linalg.norm(t[:, i] - t[:, j], axis=1) / np.linalg.norm(p[:, i] - p[:, j], axis=1)
-                            for i, j in ((0, 1), (1, 2), (2, 0))])
-    # measured: median 0.4 %, 99th percentile 3.4 %, largest 4.1 % (over the cowl, which curves
-    # in two directions and so cannot be flattened exactly)
-    assert np.percentile(np.abs(ratio - 1), 99) < 0.04 and np.abs(ratio - 1).max() < 0.05
+    """Texture space follows the surface: UV edge lengths match surface edge lengths wherever the
+    part is a sweep; only the columns of the hood's cheeks, where the profile changes with x,
+    shear (down to the bottom edge, since v is the arc length from the top)."""
+    from leather_warp.dashboard import hood_weight
+    from leather_warp.forming import stretch_ratios
+
+    panel = panel_grid(columns=161, rows=121)
+    ratio = stretch_ratios(panel.positions, panel.uvs, panel.faces).reshape(3, -1)
+    a = hood_weight(panel.positions[panel.faces][:, :, 0].astype(np.float64))
+    sweep = ((a == 0) | (a == 1)).all(1)
+    # measured on the shipped 321 × 241 grid: median 1.000, 95th percentile 1.011, max 2.43 (cheeks)
+    # (chords of this coarser grid cut the visor's tight curl: 3.5 % there, 0 elsewhere)
+    assert np.abs(ratio[:, sweep] - 1).max() < 0.04 and np.percentile(np.abs(ratio[:, sweep] - 1), 95) < 1e-3
+    assert np.percentile(ratio, 95) < 1.03
     extent = panel.positions.max(0) - panel.positions.min(0)
-    assert extent[0] == pytest.approx(60, abs=0.1) and 22 < extent[1] < 28
+    assert extent[0] == pytest.approx(120, abs=0.1) and 40 < extent[1] < 50 and 30 < extent[2] < 40
 
 
-def test_panel_uv_frame_is_right_handed():
-    """∂p/∂u × ∂p/∂v points along the outward normal everywhere: normal maps keep their handedness."""
-    panel = panel_grid(columns=61, rows=41)
-    p, t = panel.positions[panel.faces].astype(np.float64), panel.uvs[panel.faces].astype(np.float64)
+@pytest.mark.parametrize("which", ["uvs", "cut_uvs"])
+def test_panel_uv_frame_is_right_handed(which):
+    """∂p/∂u × ∂p/∂v points along the outward normal everywhere: normal maps keep their handedness,
+    with the design UVs and with the cut skin's."""
+    panel = panel_grid(columns=161, rows=121)
+    uvs = getattr(panel, which)
+    p, t = panel.positions[panel.faces].astype(np.float64), uvs[panel.faces].astype(np.float64)
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
     det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
@@ -207,6 +217,34 @@ def test_panel_uv_frame_is_right_handed():
     dpdv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) / det[:, None]
     n = panel.normals[panel.faces].mean(axis=1)
     assert (np.einsum("ij,ij->i", np.cross(dpdu, dpdv), n) > 0).all()
+
+
+def test_closeup_target_is_on_the_flat_top_pad():
+    from leather_warp.dashboard import _formed
+
+    p, n, x, s = closeup_target()
+    assert n[2] > 0.98 and not _formed(np.array(x), np.array(s))  # facing up, away from the hood
+    panel = panel_grid(columns=161, rows=121)
+    assert np.linalg.norm(panel.positions - p, axis=1).min() < 0.5  # on the panel
+
+
+def test_forming_elongates_cells_on_the_binnacle_and_compensation_undoes_it():
+    """Cell elongation σ1/σ2 of the Jacobian from texture space to the surface. Measured on the
+    shipped 321 × 241 grid (binnacle): an even grain after forming median 1.31, p95 5.50; a
+    compensated one after forming p95 1.003 (and on the flat skin, pre-squeezed, p95 5.50)."""
+    from leather_warp.forming import elongation, forming_uvs, hood_regions
+
+    panel = panel_grid(columns=161, rows=121)
+    hood = hood_regions(panel)["binnacle"]
+    formed = elongation(panel.positions, forming_uvs(panel, "formed"), panel.faces)[hood]
+    compensated = elongation(panel.positions, forming_uvs(panel, "compensated"), panel.faces)[hood]
+    assert np.median(formed) > 1.2 and np.percentile(formed, 95) > 4
+    assert np.percentile(compensated, 95) < 1.02
+    from leather_warp.dashboard import hood_weight
+
+    plain = (hood_weight(panel.positions[panel.faces][:, :, 0].astype(np.float64)) == 0).all(1)
+    # away from the hood forming changes nothing
+    assert np.allclose(panel.uvs[panel.faces][plain], panel.cut_uvs[panel.faces][plain], atol=1e-3)
 
 
 def test_fallback_to_scalar_warns_once_with_what_to_install(monkeypatch, capsys):
