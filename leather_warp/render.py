@@ -47,7 +47,7 @@ __all__ = [
 MODES = ("plain", "normal", "bump", "displace")
 CAMERAS = ("overview", "closeup", "binnacle")
 
-CLOSEUP_REGION = ((-29.0, -21.0), (12.0, 20.0))
+CLOSEUP_REGION = ((-30.0, -20.0), (9.0, 23.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
 displaced mesh for that camera covers only this patch."""
 
