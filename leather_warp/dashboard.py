@@ -52,17 +52,19 @@ PANEL_WIDTH = 120.0
 
 # Profile control points (y, z) [cm], from the windshield base to the bottom of the lower face.
 _PLAIN = np.array([
-    [-42.0, 13.0], [-34.0, 14.6], [-26.0, 15.8], [-19.0, 16.5], [-13.0, 16.8], [-8.0, 16.6],
-    [-4.0, 15.9], [-1.2, 14.4], [0.6, 12.0], [1.4, 9.5], [1.7, 7.0], [1.8, 4.5], [1.7, 2.0],
-    [1.5, -0.5], [1.2, -3.0], [0.8, -5.5], [0.3, -8.0], [-0.3, -10.5], [-0.9, -13.0], [-1.5, -15.5],
+    [-42.0, 10.0], [-34.0, 11.5], [-26.0, 12.8], [-19.0, 13.8], [-13.0, 14.4], [-8.0, 14.6],
+    [-4.0, 14.2], [-1.2, 13.0], [0.6, 11.0], [1.4, 8.8], [1.6, 6.5], [1.4, 4.0], [0.8, 1.5],
+    [0.0, -1.0], [-1.0, -3.5], [-2.4, -6.0], [-4.0, -8.5], [-5.8, -11.0], [-7.8, -13.5], [-10.0, -15.5],
 ])
-# The binnacle: rising from the top pad, a visor lip at y ≈ 7 curling under into the recess
-# ceiling, the gauge face (leaning back at the top, towards the driver's eyes), the recess floor
-# and the face again, which it joins above the groove.
+"""The plain section: a top pad rising gently from the windshield base, a rounded nose, and a
+face that falls and then recedes towards the floor (the knee area)."""
+# The binnacle: rising 9 cm out of the top pad, a visor lip at y ≈ 5.4 curling under into the
+# recess ceiling, the gauge face (leaning back at the top, towards the driver's eyes), the
+# recess floor and the face again, which it joins above the groove.
 _HOOD = _PLAIN.copy()
 _HOOD[3:14] = [
-    [-19.0, 17.0], [-13.0, 19.0], [-7.0, 20.6], [-1.0, 21.0], [3.0, 20.3], [4.6, 19.0], [3.6, 17.8],
-    [0.6, 17.4], [-2.2, 16.6], [-2.0, 11.5], [0.6, 9.0],
+    [-19.0, 15.2], [-13.0, 19.0], [-7.0, 22.2], [-1.0, 23.4], [3.6, 22.6], [5.4, 20.8], [3.8, 19.6],
+    [-2.0, 19.0], [-3.0, 12.0], [1.2, 10.6], [1.5, 5.0],
 ]
 
 HOOD = (25.0, 10.0, 16.0)

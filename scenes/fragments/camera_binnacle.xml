@@ -5,7 +5,7 @@
         <float name="fov" value="34"/>
         <string name="fov_axis" value="x"/>
         <transform name="to_world">
-            <lookat origin="40, 55, 52" target="22, -8, 17" up="0, 0, 1"/>
+            <lookat origin="42, 58, 50" target="22, -2, 17" up="0, 0, 1"/>
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="$spp"/>

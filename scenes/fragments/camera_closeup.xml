@@ -6,7 +6,7 @@
         <float name="fov" value="24"/>
         <string name="fov_axis" value="x"/>
         <transform name="to_world">
-            <lookat origin="-25, -19.9, 21.8" target="-25, -26.25, 15.77" up="0, 0, 1"/>
+            <lookat origin="-25, -19.9, 18.79" target="-25, -26.26, 12.76" up="0, 0, 1"/>
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="$spp"/>

@@ -4,7 +4,7 @@
         <float name="fov" value="50"/>
         <string name="fov_axis" value="x"/>
         <transform name="to_world">
-            <lookat origin="50, 125, 48" target="2, -10, 6" up="0, 0, 1"/>
+            <lookat origin="58, 108, 58" target="4, -12, 1" up="0, 0, 1"/>
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="$spp"/>
