@@ -177,10 +177,12 @@ class PngStream:
         bits: 8 or 16 per sample.
         channels: 1 (grey) or 3 (RGB).
         text: ``tEXt`` chunks (Latin-1 keys and values).
+        chunks: Ready-made chunks written right after ``IHDR``, e.g. the colour tags of
+            :func:`leather_warp.material.png_colour_chunks`.
     """
 
     def __init__(self, file, *, width: int, height: int, bits: int, channels: int,
-                 text: dict[str, str] | None = None) -> None:
+                 text: dict[str, str] | None = None, chunks: bytes = b"") -> None:
         if bits not in (8, 16) or channels not in (1, 3):
             raise ValueError(f"PngStream: bits = {bits}, channels = {channels}: allowed 8/16 and 1/3")
         self._file = file
@@ -189,7 +191,8 @@ class PngStream:
         self._adler = 1
         self._done = False
         color_type = 0 if channels == 1 else 2
-        head = [b"\x89PNG\r\n\x1a\n", _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, color_type, 0, 0, 0))]
+        head = [b"\x89PNG\r\n\x1a\n", _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, color_type, 0, 0, 0)),
+                chunks]
         for k, v in (text or {}).items():
             head.append(_chunk(b"tEXt", k.encode("latin-1") + b"\0" + v.encode("latin-1")))
         file.write(b"".join(head))
@@ -218,8 +221,9 @@ class PngStream:
 
 
 def write_png(path: str | Path, image: np.ndarray, *, text: dict[str, str] | None = None,
-              band: int | None = None) -> None:
-    """Write an 8-bit (uint8) or 16-bit (uint16) grey or RGB PNG, with optional text chunks.
+              band: int | None = None, chunks: bytes = b"") -> None:
+    """Write an 8-bit (uint8) or 16-bit (uint16) grey or RGB PNG, with optional text chunks and
+    ready-made ``chunks`` after ``IHDR`` (colour tags: :func:`leather_warp.material.png_colour_chunks`).
 
     A small encoder of its own (Pillow cannot save 16-bit RGB, and its adaptive filtering is
     slow): the PNG "Up" filter, computed in NumPy, then ISA-L's deflate at :data:`PNG_LEVEL`,
@@ -231,7 +235,8 @@ def write_png(path: str | Path, image: np.ndarray, *, text: dict[str, str] | Non
     h, w = img.shape[:2]
     layout = band_layout(h, w, band=band)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        png = PngStream(f, width=w, height=h, bits=bits, channels=1 if color_type == 0 else 3, text=text)
+        png = PngStream(f, width=w, height=h, bits=bits, channels=1 if color_type == 0 else 3, text=text,
+                        chunks=chunks)
         for b in ordered_map(lambda rr: encode_png_band(img[rr[0]:rr[1]], last=rr[1] == h), layout, cpu_workers()):
             png.write(b)
         png.close()

@@ -1,0 +1,605 @@
+"""Material descriptions for a maps folder: MaterialX, USD and glTF files that carry each map's
+colour space, the normal-map convention and the physical tile size, so that nobody sets them
+by hand in the receiving tool.
+
+The three files are text (``material.mtlx`` XML, ``material.usda``, ``material.gltf`` JSON with
+its small buffer embedded as a data URI) written by this module alone: writing them needs none
+of MaterialX, USD or a glTF library (the tests validate them with those).
+
+Scale. One tile is ``maps.tile_cm`` wide (params.toml, default :data:`DEFAULT_TILE_CM`) and
+``tile_cm · cv / cu`` tall for ``mesh.side = [cu, cv]``. The USD and MaterialX materials expect
+real-world UVs in centimetres (1 UV unit = 1 cm, the USD stage's ``metersPerUnit = 0.01``) and
+scale them by ``1 / tile size`` (UsdTransform2d; a MaterialX ``multiply`` by the nodegraph input
+``tile_scale``, which is ``(1, 1)`` for UVs that run 0–1 over one tile). The glTF plane is one
+tile, in metres, with UVs 0–1 over it.
+
+Normals. ``normal.png`` is OpenGL tangent space (+Y up, green = up) unless the folder was made
+with ``maps.normal_convention = "directx"``: MaterialX and USD then flip green in the material;
+glTF defines its normal textures as +Y up and has no flip, so a DirectX folder is refused there.
+
+Example:
+    >>> from leather_warp.material import write_materials
+    >>> paths = write_materials("out")  # doctest: +SKIP
+    >>> sorted(p.name for p in paths)  # doctest: +SKIP
+    ['material.gltf', 'material.mtlx', 'material.usda']
+"""
+
+from __future__ import annotations
+
+import base64
+import enum
+import json
+import math
+import struct
+import tomllib
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+from xml.sax.saxutils import quoteattr
+
+from .params import ParamError
+
+__all__ = [
+    "DEFAULT_TILE_CM",
+    "MaterialFormat",
+    "ColourKind",
+    "MapsFolder",
+    "read_maps_folder",
+    "parse_formats",
+    "materialx_text",
+    "usda_text",
+    "gltf_text",
+    "write_materials",
+    "png_colour_chunks",
+    "PNG_COLOUR_KIND",
+]
+
+DEFAULT_TILE_CM = 8.0
+"""Tile width when params.toml has no ``maps.tile_cm`` [cm]."""
+
+
+class MaterialFormat(str, enum.Enum):
+    """A material description that :func:`write_materials` can write."""
+
+    MTLX = "mtlx"
+    """MaterialX 1.38 document, ``standard_surface``: ``material.mtlx``."""
+    USD = "usd"
+    """USD text layer, ``UsdPreviewSurface`` on a one-tile plane: ``material.usda``."""
+    GLTF = "gltf"
+    """glTF 2.0, ``pbrMetallicRoughness`` on a one-tile plane: ``material.gltf``."""
+
+    @property
+    def file_name(self) -> str:
+        """The file written into the maps folder."""
+        return {"mtlx": "material.mtlx", "usd": "material.usda", "gltf": "material.gltf"}[self.value]
+
+    @property
+    def maps(self) -> tuple[str, ...]:
+        """The map files the description refers to."""
+        if self is MaterialFormat.GLTF:
+            return ("basecolor.png", "orm.png", "normal.png")
+        return ("basecolor.png", "roughness.png", "ao.png", "normal.png", "height.png")
+
+
+def parse_formats(names: Iterable[str]) -> tuple[MaterialFormat, ...]:
+    """``--format`` values (repeatable; ``all`` for every format) → formats, in a fixed order.
+
+    Raises:
+        ParamError: An unknown name (one line naming the allowed ones).
+    """
+    allowed = [f.value for f in MaterialFormat]
+    chosen: set[MaterialFormat] = set()
+    for name in names:
+        if name == "all":
+            chosen.update(MaterialFormat)
+        elif name in allowed:
+            chosen.add(MaterialFormat(name))
+        else:
+            raise ParamError(f"--format = {name!r} is not allowed: one of {', '.join(allowed)}, all")
+    return tuple(f for f in MaterialFormat if f in chosen)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MapsFolder:
+    """What the material files need to know about a maps folder (from its params.toml)."""
+
+    path: Path
+    """The folder."""
+    tile_cm: float
+    """Physical width of one tile [cm]."""
+    cells: tuple[int, int]
+    """``mesh.side`` as (across, down) [lattice spacings]."""
+    normal_convention: str
+    """``"opengl"`` (+Y up) or ``"directx"`` (green flipped)."""
+    height_range: tuple[float, float] | None
+    """(min, max) of ``height.png`` from its text chunks [lattice spacings]; None without them."""
+
+    @property
+    def tile_size_cm(self) -> tuple[float, float]:
+        """Width and height of one tile [cm]."""
+        cu, cv = self.cells
+        return self.tile_cm, self.tile_cm * cv / cu
+
+    @property
+    def spacing_cm(self) -> float:
+        """One lattice spacing, the unit of the heights [cm]."""
+        return self.tile_cm / self.cells[0]
+
+
+def _png_text(path: Path) -> dict[str, str]:
+    """The ``tEXt`` chunks of a PNG before its image data (reads only the head of the file)."""
+    out: dict[str, str] = {}
+    with open(path, "rb") as f:
+        if f.read(8) != b"\x89PNG\r\n\x1a\n":
+            return out
+        while True:
+            head = f.read(8)
+            if len(head) < 8:
+                return out
+            length, kind = struct.unpack(">I4s", head)
+            if kind in (b"IDAT", b"IEND"):
+                return out
+            data = f.read(length)
+            f.read(4)  # CRC
+            if kind == b"tEXt" and b"\0" in data:
+                key, _, value = data.partition(b"\0")
+                out[key.decode("latin-1")] = value.decode("latin-1")
+
+
+def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple(MaterialFormat)) -> MapsFolder:
+    """Check that ``path`` holds params.toml and every map that ``formats`` refer to; read the
+    tile size, the domain's aspect and the normal convention.
+
+    Raises:
+        ParamError: Not a folder, params.toml missing or unreadable, or maps missing (one line).
+    """
+    folder = Path(path)
+    if not folder.is_dir():
+        raise ParamError(f"--maps = {str(folder)!r} is not a folder: give a folder written by 'leather-warp generate'")
+    needed = ["params.toml", *dict.fromkeys(m for f in formats for m in f.maps)]
+    missing = [name for name in needed if not (folder / name).is_file()]
+    if missing:
+        raise ParamError(f"--maps = {str(folder)!r} lacks {', '.join(missing)}: "
+                         "give a folder written by 'leather-warp generate'")
+    try:
+        params = tomllib.loads((folder / "params.toml").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ParamError(f"--maps = {str(folder)!r}: params.toml cannot be read: {exc}") from None
+    maps = params.get("maps", {})
+    side = params.get("mesh", {}).get("side", 1)
+    cells = (side, side) if isinstance(side, (int, float)) else tuple(side)
+    tile_cm = maps.get("tile_cm", DEFAULT_TILE_CM)
+    if (len(cells) != 2 or not all(isinstance(c, (int, float)) and c > 0 for c in cells)
+            or not isinstance(tile_cm, (int, float)) or not (math.isfinite(tile_cm) and tile_cm > 0)):
+        raise ParamError(f"--maps = {str(folder)!r}: params.toml has mesh.side = {side!r}, "
+                         f"maps.tile_cm = {tile_cm!r}: allowed positive numbers")
+    height_range = None
+    if (folder / "height.png").is_file():
+        text = _png_text(folder / "height.png")
+        try:
+            height_range = (float(text["height_min"]), float(text["height_max"]))
+        except (KeyError, ValueError):
+            height_range = None
+    return MapsFolder(path=folder, tile_cm=float(tile_cm), cells=(int(cells[0]), int(cells[1])),
+                      normal_convention=str(maps.get("normal_convention", "opengl")), height_range=height_range)
+
+
+def _num(x: float) -> str:
+    """A float in the shortest form that reads back exactly (``0.125``, ``8``)."""
+    text = repr(float(x))
+    return text[:-2] if text.endswith(".0") else text
+
+
+# --- MaterialX ------------------------------------------------------------------------------
+
+def materialx_text(folder: MapsFolder) -> str:
+    """``material.mtlx``: a MaterialX 1.38 ``standard_surface`` material over the folder's maps.
+
+    Base colour ``basecolor.png`` (``srgb_texture``) times ``ao.png`` (standard_surface has no
+    occlusion input); ``roughness.png`` → ``specular_roughness``; ``normal.png`` (no colour
+    space: vectors are never converted) through a ``normalmap`` node, MaterialX's convention
+    being OpenGL's (a DirectX folder's green is flipped first); ``height.png`` → a
+    ``displacement`` shader in cm. Every image reads the UVs times the nodegraph input
+    ``tile_scale`` = 1 / tile size [1/cm], documented in the file.
+    """
+    w, h = folder.tile_size_cm
+    directx = folder.normal_convention == "directx"
+    lines = [
+        '<?xml version="1.0"?>',
+        f'<materialx version="1.38" colorspace="lin_rec709" doc={quoteattr(_doc_line(folder))}>',
+        '  <nodegraph name="NG_leather">',
+        f'    <input name="tile_scale" type="vector2" value="{_num(1 / w)}, {_num(1 / h)}" '
+        f'doc={quoteattr(f"Tiles per UV unit: one tile is {_num(w)} cm x {_num(h)} cm, for UVs in centimetres (1 UV unit = 1 cm); set 1, 1 for UVs that run 0-1 over one tile.")} />',
+        '    <texcoord name="uv" type="vector2" />',
+        '    <multiply name="uv_tiled" type="vector2">',
+        '      <input name="in1" type="vector2" nodename="uv" />',
+        '      <input name="in2" type="vector2" interfacename="tile_scale" />',
+        '    </multiply>',
+    ]
+
+    def image(name: str, kind: str, file: str, colorspace: str | None = None) -> None:
+        cs = f' colorspace="{colorspace}"' if colorspace else ""
+        lines.extend([
+            f'    <image name="{name}" type="{kind}">',
+            f'      <input name="file" type="filename" value="{file}"{cs} />',
+            '      <input name="texcoord" type="vector2" nodename="uv_tiled" />',
+            '      <input name="uaddressmode" type="string" value="periodic" />',
+            '      <input name="vaddressmode" type="string" value="periodic" />',
+            '    </image>',
+        ])
+
+    image("basecolor_image", "color3", "basecolor.png", "srgb_texture")
+    image("ao_image", "float", "ao.png")
+    lines.extend([
+        '    <multiply name="basecolor_ao" type="color3">',
+        '      <input name="in1" type="color3" nodename="basecolor_image" />',
+        '      <input name="in2" type="float" nodename="ao_image" />',
+        '    </multiply>',
+    ])
+    image("roughness_image", "float", "roughness.png")
+    image("normal_image", "vector3", "normal.png")
+    normal_in = "normal_image"
+    if directx:  # green g → 1 − g: DirectX (−Y) to MaterialX's OpenGL (+Y) convention
+        lines.extend([
+            '    <multiply name="normal_flip" type="vector3">',
+            '      <input name="in1" type="vector3" nodename="normal_image" />',
+            '      <input name="in2" type="vector3" value="1, -1, 1" />',
+            '    </multiply>',
+            '    <add name="normal_opengl" type="vector3">',
+            '      <input name="in1" type="vector3" nodename="normal_flip" />',
+            '      <input name="in2" type="vector3" value="0, 1, 0" />',
+            '    </add>',
+        ])
+        normal_in = "normal_opengl"
+    lines.extend([
+        '    <normalmap name="normal_map" type="vector3">',
+        f'      <input name="in" type="vector3" nodename="{normal_in}" />',
+        '    </normalmap>',
+    ])
+    has_height = folder.height_range is not None
+    if has_height:
+        lo, hi = (v * folder.spacing_cm for v in folder.height_range)
+        image("height_image", "float", "height.png")
+        lines.extend([
+            '    <multiply name="height_span" type="float">',
+            '      <input name="in1" type="float" nodename="height_image" />',
+            f'      <input name="in2" type="float" value="{_num(hi - lo)}" />',
+            '    </multiply>',
+            f'    <add name="height_cm" type="float" doc="Height above the surface [cm]: height.png spans {_num(lo)} to {_num(hi)} cm.">',
+            '      <input name="in1" type="float" nodename="height_span" />',
+            f'      <input name="in2" type="float" value="{_num(lo)}" />',
+            '    </add>',
+        ])
+    lines.extend([
+        '    <output name="base_color_out" type="color3" nodename="basecolor_ao" />',
+        '    <output name="roughness_out" type="float" nodename="roughness_image" />',
+        '    <output name="normal_out" type="vector3" nodename="normal_map" />',
+    ])
+    if has_height:
+        lines.append('    <output name="height_out" type="float" nodename="height_cm" />')
+    lines.extend([
+        '  </nodegraph>',
+        '  <standard_surface name="SR_leather" type="surfaceshader">',
+        '    <input name="base" type="float" value="1" />',
+        '    <input name="base_color" type="color3" nodegraph="NG_leather" output="base_color_out" />',
+        '    <input name="metalness" type="float" value="0" />',
+        '    <input name="specular" type="float" value="1" />',
+        '    <input name="specular_roughness" type="float" nodegraph="NG_leather" output="roughness_out" />',
+        '    <input name="normal" type="vector3" nodegraph="NG_leather" output="normal_out" />',
+        '  </standard_surface>',
+    ])
+    if has_height:
+        lines.extend([
+            '  <displacement name="D_leather" type="displacementshader" doc="Scene units: cm.">',
+            '    <input name="displacement" type="float" nodegraph="NG_leather" output="height_out" />',
+            '    <input name="scale" type="float" value="1" />',
+            '  </displacement>',
+        ])
+    lines.extend([
+        '  <surfacematerial name="M_leather" type="material">',
+        '    <input name="surfaceshader" type="surfaceshader" nodename="SR_leather" />',
+    ])
+    if has_height:
+        lines.append('    <input name="displacementshader" type="displacementshader" nodename="D_leather" />')
+    lines.extend(['  </surfacematerial>', '</materialx>', ''])
+    return "\n".join(lines)
+
+
+def _doc_line(folder: MapsFolder) -> str:
+    w, h = folder.tile_size_cm
+    return (f"leather_warp material: one tile is {_num(w)} cm x {_num(h)} cm; "
+            f"normal.png is {folder.normal_convention} tangent space; basecolor sRGB, other maps linear.")
+
+
+# --- USD ------------------------------------------------------------------------------------
+
+def usda_text(folder: MapsFolder) -> str:
+    """``material.usda``: a ``UsdPreviewSurface`` material and a one-tile plane bound to it.
+
+    Stage in cm (``metersPerUnit = 0.01``), Z up. The plane's ``st`` runs over the tile's size in
+    cm and a ``UsdTransform2d`` scales it by 1 / tile size, so the material tiles right on any
+    mesh with centimetre UVs. Textures: ``basecolor.png`` ``sourceColorSpace = "sRGB"``, the rest
+    ``"raw"``; the normal map is decoded with scale 2 and bias −1 as UsdPreviewSurface expects
+    (green negated for a DirectX folder); ``ao.png`` → ``occlusion``; ``height.png`` →
+    ``displacement`` in cm.
+    """
+    w, h = folder.tile_size_cm
+    mat = "/Leather/Materials/Leather"
+    gy = -2 if folder.normal_convention == "directx" else 2
+
+    def texture(name: str, file: str, space: str, outputs: str, extra: str = "") -> str:
+        return f'''
+            def Shader "{name}"
+            {{
+                uniform token info:id = "UsdUVTexture"
+                asset inputs:file = @{file}@
+                token inputs:sourceColorSpace = "{space}"
+                float2 inputs:st.connect = <{mat}/TileScale.outputs:result>
+                token inputs:wrapS = "repeat"
+                token inputs:wrapT = "repeat"{extra}
+                {outputs}
+            }}
+'''
+
+    has_height = folder.height_range is not None
+    displacement = texture_height = ""
+    if has_height:
+        lo, hi = (v * folder.spacing_cm for v in folder.height_range)
+        displacement = f"\n                float inputs:displacement.connect = <{mat}/Height.outputs:r>"
+        texture_height = texture("Height", "height.png", "raw", "float outputs:r",
+                                 f"\n                float4 inputs:scale = ({_num(hi - lo)}, {_num(hi - lo)}, {_num(hi - lo)}, 1)"
+                                 f"\n                float4 inputs:bias = ({_num(lo)}, {_num(lo)}, {_num(lo)}, 0)")
+    surface_outputs = f"token outputs:surface.connect = <{mat}/Surface.outputs:surface>"
+    if has_height:
+        surface_outputs += f"\n            token outputs:displacement.connect = <{mat}/Surface.outputs:displacement>"
+    texture_normal = texture("Normal", "normal.png", "raw", "float3 outputs:rgb",
+                             f"\n                float4 inputs:scale = (2, {gy}, 2, 1)"
+                             f"\n                float4 inputs:bias = (-1, {-gy // 2}, -1, 0)")
+    x0, x1, y0, y1 = _num(-w / 2), _num(w / 2), _num(-h / 2), _num(h / 2)
+    return f'''#usda 1.0
+(
+    defaultPrim = "Leather"
+    doc = "{_doc_line(folder)} Units: cm (metersPerUnit 0.01); the material expects UVs (st) in cm."
+    metersPerUnit = 0.01
+    upAxis = "Z"
+)
+
+def Xform "Leather" (
+    kind = "component"
+)
+{{
+    def Mesh "Tile" (
+        prepend apiSchemas = ["MaterialBindingAPI"]
+    )
+    {{
+        uniform bool doubleSided = 0
+        float3[] extent = [({x0}, {y0}, 0), ({x1}, {y1}, 0)]
+        int[] faceVertexCounts = [4]
+        int[] faceVertexIndices = [0, 1, 2, 3]
+        rel material:binding = <{mat}>
+        normal3f[] normals = [(0, 0, 1), (0, 0, 1), (0, 0, 1), (0, 0, 1)] (
+            interpolation = "vertex"
+        )
+        point3f[] points = [({x0}, {y0}, 0), ({x1}, {y0}, 0), ({x1}, {y1}, 0), ({x0}, {y1}, 0)]
+        texCoord2f[] primvars:st = [(0, 0), ({_num(w)}, 0), ({_num(w)}, {_num(h)}), (0, {_num(h)})] (
+            interpolation = "vertex"
+        )
+        uniform token subdivisionScheme = "none"
+    }}
+
+    def Scope "Materials"
+    {{
+        def Material "Leather"
+        {{
+            {surface_outputs}
+
+            def Shader "Surface"
+            {{
+                uniform token info:id = "UsdPreviewSurface"
+                color3f inputs:diffuseColor.connect = <{mat}/BaseColor.outputs:rgb>
+                float inputs:metallic = 0
+                normal3f inputs:normal.connect = <{mat}/Normal.outputs:rgb>
+                float inputs:occlusion.connect = <{mat}/AO.outputs:r>
+                float inputs:roughness.connect = <{mat}/Roughness.outputs:r>
+                int inputs:useSpecularWorkflow = 0{displacement}
+                token outputs:displacement
+                token outputs:surface
+            }}
+
+            def Shader "StReader"
+            {{
+                uniform token info:id = "UsdPrimvarReader_float2"
+                string inputs:varname = "st"
+                float2 outputs:result
+            }}
+
+            def Shader "TileScale" (
+                doc = "st in cm to tiles: one tile is {_num(w)} cm x {_num(h)} cm"
+            )
+            {{
+                uniform token info:id = "UsdTransform2d"
+                float2 inputs:in.connect = <{mat}/StReader.outputs:result>
+                float2 inputs:scale = ({_num(1 / w)}, {_num(1 / h)})
+                float2 outputs:result
+            }}
+{texture("BaseColor", "basecolor.png", "sRGB", "float3 outputs:rgb")}\
+{texture("Roughness", "roughness.png", "raw", "float outputs:r")}\
+{texture("AO", "ao.png", "raw", "float outputs:r")}\
+{texture_normal}\
+{texture_height}\
+        }}
+    }}
+}}
+'''
+
+
+# --- glTF -----------------------------------------------------------------------------------
+
+_GL_FLOAT, _GL_UNSIGNED_SHORT = 5126, 5123
+_GL_ARRAY_BUFFER, _GL_ELEMENT_ARRAY_BUFFER = 34962, 34963
+_GL_REPEAT, _GL_LINEAR, _GL_LINEAR_MIPMAP_LINEAR = 10497, 9729, 9987
+
+
+def gltf_text(folder: MapsFolder) -> str:
+    """``material.gltf``: glTF 2.0, one tile as a plane in metres (Y up, normal +Y, the image's
+    top towards −Z), UVs 0–1 over it (glTF's origin: the image's top left), tangents +X.
+
+    Material ``pbrMetallicRoughness``: ``baseColorTexture`` = basecolor.png (sRGB, as glTF
+    defines it); ``metallicRoughnessTexture`` = orm.png (glTF reads G = roughness,
+    B = metallic); ``occlusionTexture`` = orm.png (R); ``normalTexture`` = normal.png, which
+    glTF defines as +Y up, the OpenGL convention.
+
+    Raises:
+        ParamError: The folder's normal map is DirectX convention (glTF has no green flip).
+    """
+    if folder.normal_convention == "directx":
+        raise ParamError(f"--maps = {str(folder.path)!r} has a DirectX normal.png (maps.normal_convention = "
+                         "'directx') and glTF's normal textures are OpenGL (+Y up): generate with 'opengl' for glTF")
+    w, h = (s / 100.0 for s in folder.tile_size_cm)  # metres
+    x0, x1, z0, z1 = -w / 2, w / 2, -h / 2, h / 2
+    positions = [(x0, 0.0, z0), (x1, 0.0, z0), (x1, 0.0, z1), (x0, 0.0, z1)]  # z0: the image's top
+    normals = [(0.0, 1.0, 0.0)] * 4
+    tangents = [(1.0, 0.0, 0.0, 1.0)] * 4  # bitangent = cross(n, t)·w = −Z: towards the top
+    uvs = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+    indices = [0, 2, 1, 0, 3, 2]  # counter-clockwise seen from +Y
+
+    views, accessors, blob = [], [], bytearray()
+
+    def add(values, fmt: str, kind: str, count: int, *, component: int, target: int, bounds: bool = False) -> int:
+        data = b"".join(struct.pack("<" + fmt, *(v if isinstance(v, tuple) else (v,))) for v in values)
+        views.append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(data), "target": target})
+        blob.extend(data)
+        blob.extend(b"\0" * (-len(blob) % 4))
+        acc = {"bufferView": len(views) - 1, "componentType": component, "count": count, "type": kind}
+        if bounds:
+            cols = list(zip(*values))
+            acc["min"] = [min(c) for c in cols]
+            acc["max"] = [max(c) for c in cols]
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    attrs = {
+        "POSITION": add(positions, "3f", "VEC3", 4, component=_GL_FLOAT, target=_GL_ARRAY_BUFFER, bounds=True),
+        "NORMAL": add(normals, "3f", "VEC3", 4, component=_GL_FLOAT, target=_GL_ARRAY_BUFFER),
+        "TANGENT": add(tangents, "4f", "VEC4", 4, component=_GL_FLOAT, target=_GL_ARRAY_BUFFER),
+        "TEXCOORD_0": add(uvs, "2f", "VEC2", 4, component=_GL_FLOAT, target=_GL_ARRAY_BUFFER),
+    }
+    index = add(indices, "H", "SCALAR", 6, component=_GL_UNSIGNED_SHORT, target=_GL_ELEMENT_ARRAY_BUFFER)
+    tw, th = folder.tile_size_cm
+    doc = {
+        "asset": {"version": "2.0", "generator": "leather_warp",
+                  "copyright": "", "extras": {"description": _doc_line(folder)}},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"name": "LeatherTile", "mesh": 0}],
+        "meshes": [{"name": "LeatherTile", "primitives": [{"attributes": attrs, "indices": index, "material": 0}]}],
+        "materials": [{
+            "name": "Leather",
+            "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicRoughnessTexture": {"index": 1},
+                                     "metallicFactor": 1.0, "roughnessFactor": 1.0},
+            "normalTexture": {"index": 2, "scale": 1.0},
+            "occlusionTexture": {"index": 1, "strength": 1.0},
+            "extras": {"tile_cm": [tw, th], "normal_convention": "opengl (+Y up), as glTF defines it"},
+        }],
+        "textures": [{"sampler": 0, "source": i} for i in range(3)],
+        "images": [{"uri": "basecolor.png"}, {"uri": "orm.png"}, {"uri": "normal.png"}],
+        "samplers": [{"magFilter": _GL_LINEAR, "minFilter": _GL_LINEAR_MIPMAP_LINEAR,
+                      "wrapS": _GL_REPEAT, "wrapT": _GL_REPEAT}],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [{"byteLength": len(blob),
+                     "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(blob)).decode("ascii")}],
+    }
+    del doc["asset"]["copyright"]
+    return json.dumps(doc, indent=1) + "\n"
+
+
+_WRITERS = {MaterialFormat.MTLX: materialx_text, MaterialFormat.USD: usda_text, MaterialFormat.GLTF: gltf_text}
+
+
+def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str] = tuple(MaterialFormat), *,
+                    lock: bool = True) -> list[Path]:
+    """Write the material descriptions of ``formats`` into the maps folder ``maps_dir``.
+
+    Each file is written atomically; with ``lock`` (the default) under the folder's lock
+    (:func:`leather_warp.outdir.folder_lock`), so that a ``generate`` into the same folder cannot
+    swap it meanwhile. A caller that already holds the lock, or writes into a staging folder,
+    passes ``lock=False``. Cheap: text only, no MaterialX, USD or glTF library.
+
+    Args:
+        maps_dir: Folder written by ``leather-warp generate``.
+        formats: ``MaterialFormat`` members or their names.
+        lock: Take the folder's lock while writing.
+
+    Returns:
+        The paths written, in the order of ``formats``.
+
+    Raises:
+        ParamError: Missing maps or params.toml, or a DirectX folder for glTF (one line).
+        OutputBusy: Another run holds the folder's lock.
+    """
+    import contextlib
+
+    from .io import write_text
+    from .outdir import folder_lock
+
+    chosen = tuple(MaterialFormat(f) for f in formats)
+    folder = read_maps_folder(maps_dir, chosen)
+    texts = [(folder.path / f.file_name, _WRITERS[f](folder)) for f in chosen]  # all checks before any write
+    with folder_lock(folder.path) if lock else contextlib.nullcontext():
+        for path, text in texts:
+            write_text(path, text)
+    return [path for path, _ in texts]
+
+
+# --- PNG colour tags ------------------------------------------------------------------------
+
+class ColourKind(str, enum.Enum):
+    """What a PNG's samples mean, for its colour chunks (:func:`png_colour_chunks`)."""
+
+    SRGB = "srgb"
+    """Colour to look at, sRGB-encoded: basecolor.png, preview.png."""
+    LINEAR = "linear"
+    """Data stored linearly: height, normal, roughness, ao, orm, cavity."""
+
+
+PNG_COLOUR_KIND = {
+    "basecolor.png": ColourKind.SRGB,
+    "preview.png": ColourKind.SRGB,
+    "height.png": ColourKind.LINEAR,
+    "normal.png": ColourKind.LINEAR,
+    "cavity.png": ColourKind.LINEAR,
+    "roughness.png": ColourKind.LINEAR,
+    "ao.png": ColourKind.LINEAR,
+    "orm.png": ColourKind.LINEAR,
+}
+"""The colour kind of each map file the package writes."""
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)) & 0xFFFFFFFF)
+
+
+def png_colour_chunks(kind: ColourKind | str) -> bytes:
+    """The colour-space chunks to insert after a PNG's ``IHDR`` (before any ``IDAT``).
+
+    ``srgb``: ``sRGB`` (perceptual intent) with the ``gAMA`` 45455 and ``cHRM`` fallbacks the
+    PNG specification asks sRGB writers to add, then ``cICP`` (BT.709 primaries, sRGB transfer,
+    full range). ``linear``: ``gAMA`` 100000 (gamma 1.0: the stored values are linear) and
+    ``cICP`` (BT.709 primaries, linear transfer, full range). A reader that knows ``cICP`` uses it
+    over the others; OpenImageIO 3.2 names the first ``srgb_rec709_scene`` and the second
+    ``lin_rec709_scene`` in ``oiio:ColorSpace``.
+
+    Args:
+        kind: ``"srgb"`` or ``"linear"`` (:class:`ColourKind`).
+
+    Returns:
+        The chunks' bytes, each with its length and CRC.
+    """
+    kind = ColourKind(kind)
+    if kind is ColourKind.SRGB:
+        white_and_primaries = (31270, 32900, 64000, 33000, 30000, 60000, 15000, 6000)  # ×1e5, BT.709 / D65
+        return (_chunk(b"sRGB", b"\x00") + _chunk(b"gAMA", struct.pack(">I", 45455))
+                + _chunk(b"cHRM", struct.pack(">8I", *white_and_primaries)) + _chunk(b"cICP", bytes((1, 13, 0, 1))))
+    return _chunk(b"gAMA", struct.pack(">I", 100000)) + _chunk(b"cICP", bytes((1, 8, 0, 1)))
