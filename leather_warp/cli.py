@@ -1,4 +1,4 @@
-"""Command line: ``leather-warp generate``, ``leather-warp render`` and ``leather-warp presets``.
+"""Command line: ``leather-warp generate``, ``render``, ``export`` and ``presets``.
 
 ``main(argv=None)`` runs in-process and returns the exit code: 0 on success, 2 on bad input
 (one line on stderr, no traceback, no output file touched).
@@ -64,6 +64,11 @@ def _build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--seed", type=int, default=0, help="sampler seed (default: 0)")
     ren.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb; cuda for cuda_ad_rgb)")
     ren.add_argument("--density", type=float, default=None, help="displace mode: vertices per cm")
+
+    exp = sub.add_parser("export", help="write material files (MaterialX, USD, glTF) for a maps folder")
+    exp.add_argument("--maps", required=True, help="folder written by 'leather-warp generate'")
+    exp.add_argument("--format", dest="formats", action="append", default=None, metavar="FORMAT",
+                     help="mtlx | usd | gltf | all (repeatable; default: all)")
 
     sub.add_parser("presets", help="list the presets with a one-line description")
     return parser
@@ -209,6 +214,15 @@ def _render(args) -> int:
     return 0
 
 
+def _export(args) -> int:
+    from .material import parse_formats, write_materials
+
+    formats = parse_formats(args.formats or ["all"])
+    paths = write_materials(args.maps, formats)
+    print(f"wrote {', '.join(p.name for p in paths)} to {args.maps.rstrip('/')}/")
+    return 0
+
+
 class Terminated(BaseException):
     """Raised in the main thread by SIGTERM, so that it unwinds like Ctrl-C (staging removed)."""
 
@@ -257,6 +271,8 @@ def _run(args) -> int:
             return 0
         if args.command == "render":
             return _render(args)
+        if args.command == "export":
+            return _export(args)
         return _generate(args)
     except ParamError as exc:
         print(f"leather-warp: error: {exc}", file=sys.stderr)

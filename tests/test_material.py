@@ -1,0 +1,319 @@
+"""Material files (MaterialX, USD, glTF) for a maps folder, checked with the real libraries,
+``leather-warp export``, and the PNG colour chunks."""
+
+import json
+import shutil
+import subprocess
+import sys
+import tomllib
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from leather_warp import io
+from leather_warp.cli import main
+from leather_warp.material import (
+    DEFAULT_TILE_CM,
+    ColourKind,
+    MaterialFormat,
+    png_colour_chunks,
+    read_maps_folder,
+    write_materials,
+)
+from leather_warp.outdir import folder_lock
+from leather_warp.params import ParamError
+
+
+def add_stand_in_maps(folder):
+    """# stand-in until the map set lands: basecolor, roughness, ao and orm PNGs made from
+    cavity.png, so the material files have every map they name. Delete on merge."""
+    cavity = np.asarray(Image.open(folder / "cavity.png").convert("L"), dtype=np.float32) / 255.0
+    base = np.array([0.35, 0.18, 0.10], np.float32) * (1.0 - 0.5 * cavity[..., None])
+    rough = np.rint((0.55 + 0.3 * cavity) * 255).astype(np.uint8)
+    ao = np.rint((1.0 - 0.6 * cavity) * 255).astype(np.uint8)
+    io.write_png(folder / "basecolor.png", np.rint(base * 255).astype(np.uint8))
+    io.write_png(folder / "roughness.png", rough)
+    io.write_png(folder / "ao.png", ao)
+    io.write_png(folder / "orm.png", np.stack([ao, rough, np.zeros_like(ao)], axis=-1))
+
+
+def tile_cm_of(folder):
+    """``maps.tile_cm`` of the folder's params.toml, 8.0 where it has none yet."""
+    with open(folder / "params.toml", "rb") as f:
+        return tomllib.load(f).get("maps", {}).get("tile_cm", 8.0)
+
+
+@pytest.fixture(scope="module")
+def maps_dir(tmp_path_factory, device):
+    out = tmp_path_factory.mktemp("maps")
+    assert main(["generate", "--quick", "--out", str(out), "--no-progress", "--device", device]) == 0
+    add_stand_in_maps(out)
+    write_materials(out)
+    return out
+
+
+@pytest.fixture()
+def rect_dir(maps_dir, tmp_path):
+    """A copy of the folder whose params.toml says a 24x12 domain and 10 cm tiles."""
+    out = tmp_path / "rect"
+    shutil.copytree(maps_dir, out)
+    text = (out / "params.toml").read_text()
+    lines = [("side = [24, 12]" if line.startswith("side =") else line) for line in text.splitlines()]
+    i = lines.index("[maps]")
+    lines.insert(i + 1, "tile_cm = 10.0")
+    (out / "params.toml").write_text("\n".join(lines) + "\n")
+    return out
+
+
+def _directx_copy(maps_dir, tmp_path):
+    out = tmp_path / "dx"
+    shutil.copytree(maps_dir, out)
+    text = (out / "params.toml").read_text().replace('normal_convention = "opengl"', 'normal_convention = "directx"')
+    (out / "params.toml").write_text(text)
+    return out
+
+
+def test_tile_size_comes_from_params_toml_with_the_default(maps_dir, rect_dir):
+    assert read_maps_folder(maps_dir).tile_size_cm == (tile_cm_of(maps_dir),) * 2
+    assert tile_cm_of(maps_dir) == DEFAULT_TILE_CM
+    rect = read_maps_folder(rect_dir)
+    assert rect.tile_size_cm == (10.0, 5.0) and rect.cells == (24, 12)
+    assert rect.spacing_cm == pytest.approx(10.0 / 24)
+
+
+# --- MaterialX ------------------------------------------------------------------------------
+
+def _mtlx(path):
+    mx = pytest.importorskip("MaterialX")
+    doc = mx.createDocument()
+    mx.readFromXmlFile(doc, str(path))
+    std = mx.createDocument()
+    mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), std)
+    doc.importLibrary(std)
+    return mx, doc
+
+
+def test_materialx_document_validates_and_every_node_has_its_definition(maps_dir):
+    mx, doc = _mtlx(maps_dir / "material.mtlx")
+    ok, message = doc.validate()
+    assert ok, message
+    graph = doc.getNodeGraph("NG_leather")
+    assert all(n.getNodeDef() is not None for n in [*graph.getNodes(), *doc.getNodes()])
+    files = {n.getInputValue("file"): n.getInput("file").getColorSpace() for n in graph.getNodes("image")}
+    assert files == {"basecolor.png": "srgb_texture", "ao.png": "", "roughness.png": "", "normal.png": "",
+                     "height.png": ""}
+    assert doc.getColorSpace() == "lin_rec709"  # so the grey maps read as linear
+    assert graph.getNodes("normalmap")[0].getInput("in").getNodeName() == "normal_image"
+    scale = graph.getInput("tile_scale").getValue()
+    assert (scale[0], scale[1]) == pytest.approx((1 / 8.0, 1 / 8.0))
+    material = doc.getNode("M_leather")
+    assert material.getInput("surfaceshader").getNodeName() == "SR_leather"
+    assert material.getInput("displacementshader").getNodeName() == "D_leather"
+
+
+def test_materialx_rectangular_tile_and_directx_flip(rect_dir, tmp_path):
+    write_materials(rect_dir, ["mtlx"])
+    _, doc = _mtlx(rect_dir / "material.mtlx")
+    scale = doc.getNodeGraph("NG_leather").getInput("tile_scale").getValue()
+    assert (scale[0], scale[1]) == pytest.approx((1 / 10.0, 1 / 5.0))
+    dx = _directx_copy(rect_dir, tmp_path)
+    write_materials(dx, ["mtlx"])
+    _, doc = _mtlx(dx / "material.mtlx")
+    ok, message = doc.validate()
+    assert ok, message
+    graph = doc.getNodeGraph("NG_leather")
+    assert graph.getNodes("normalmap")[0].getInput("in").getNodeName() == "normal_opengl"
+
+
+# --- USD ------------------------------------------------------------------------------------
+
+def _usd_problems(path):
+    """What usdchecker's rules find; the shader-property rule is left out: it needs the shader
+    definitions (shaderDefs.usda), which the usd-core wheel does not ship."""
+    UsdUtils = pytest.importorskip("pxr.UsdUtils")
+    if not hasattr(UsdUtils, "ComplianceChecker"):
+        pytest.skip("this usd-core has no ComplianceChecker (removed in 26.x)")
+    checker = UsdUtils.ComplianceChecker(rootPackageOnly=False, skipVariants=False, verbose=False)
+    checker._rules = [r for r in checker._rules if type(r).__name__ != "ShaderPropertyTypeConformanceChecker"]
+    checker.CheckCompliance(str(path))
+    return checker.GetErrors() + checker.GetFailedChecks() + checker.GetWarnings()
+
+
+def test_usd_layer_opens_binds_the_material_and_passes_the_checker(maps_dir):
+    from pxr import Usd, UsdGeom, UsdShade
+
+    stage = Usd.Stage.Open(str(maps_dir / "material.usda"))
+    assert UsdGeom.GetStageMetersPerUnit(stage) == 0.01 and UsdGeom.GetStageUpAxis(stage) == "Z"
+    tile = stage.GetPrimAtPath("/Leather/Tile")
+    material = UsdShade.MaterialBindingAPI(tile).ComputeBoundMaterial()[0]
+    surface = material.ComputeSurfaceSource()[0]
+    assert surface.GetIdAttr().Get() == "UsdPreviewSurface"
+    spaces = {}
+    for name in ("diffuseColor", "roughness", "occlusion", "normal"):
+        source = surface.GetInput(name).GetConnectedSources()[0][0].source
+        shader = UsdShade.Shader(source)
+        spaces[name] = (shader.GetInput("file").Get().path, shader.GetInput("sourceColorSpace").Get())
+    assert spaces == {"diffuseColor": ("basecolor.png", "sRGB"), "roughness": ("roughness.png", "raw"),
+                      "occlusion": ("ao.png", "raw"), "normal": ("normal.png", "raw")}
+    scale = UsdShade.Shader(stage.GetPrimAtPath("/Leather/Materials/Leather/TileScale")).GetInput("scale").Get()
+    assert tuple(scale) == pytest.approx((1 / 8.0, 1 / 8.0))
+    st = np.array(UsdGeom.PrimvarsAPI(tile).GetPrimvar("st").Get())
+    assert np.ptp(st, axis=0) == pytest.approx([8.0, 8.0])  # cm UVs: one tile after TileScale
+    points = np.array(UsdGeom.Mesh(tile).GetPointsAttr().Get())
+    assert np.ptp(points, axis=0) == pytest.approx([8.0, 8.0, 0.0])
+    assert _usd_problems(maps_dir / "material.usda") == []
+
+
+def test_usd_directx_folder_negates_green_in_the_decode(maps_dir, tmp_path):
+    from pxr import Usd, UsdShade
+
+    dx = _directx_copy(maps_dir, tmp_path)
+    write_materials(dx, ["usd"])
+    stage = Usd.Stage.Open(str(dx / "material.usda"))
+    normal = UsdShade.Shader(stage.GetPrimAtPath("/Leather/Materials/Leather/Normal"))
+    assert tuple(normal.GetInput("scale").Get()) == (2, -2, 2, 1)
+    assert tuple(normal.GetInput("bias").Get()) == (-1, 1, -1, 0)  # g → 1 − 2g: DirectX's −Y to +Y
+
+
+# --- glTF -----------------------------------------------------------------------------------
+
+def test_gltf_loads_and_its_accessors_describe_one_tile_in_metres(rect_dir):
+    pygltflib = pytest.importorskip("pygltflib")
+    write_materials(rect_dir, ["gltf"])
+    gltf = pygltflib.GLTF2().load(str(rect_dir / "material.gltf"))
+    assert gltf.asset.version == "2.0"
+    gltf.convert_buffers(pygltflib.BufferFormat.BINARYBLOB)
+    blob = gltf.binary_blob()
+    assert len(blob) == gltf.buffers[0].byteLength
+
+    def read(index, dtype, width):
+        acc = gltf.accessors[index]
+        view = gltf.bufferViews[acc.bufferView]
+        data = np.frombuffer(blob, dtype, count=acc.count * width, offset=view.byteOffset + (acc.byteOffset or 0))
+        return acc, data.reshape(acc.count, width) if width > 1 else data
+
+    prim = gltf.meshes[0].primitives[0]
+    acc, pos = read(prim.attributes.POSITION, "<f4", 3)
+    assert acc.count == 4 and acc.type == "VEC3"
+    assert acc.min == pytest.approx(pos.min(axis=0).tolist()) and acc.max == pytest.approx(pos.max(axis=0).tolist())
+    assert acc.max == pytest.approx([0.05, 0.0, 0.025])  # 10 cm x 5 cm, centred, metres
+    _, normals = read(prim.attributes.NORMAL, "<f4", 3)
+    _, tangents = read(prim.attributes.TANGENT, "<f4", 4)
+    assert (normals == [0, 1, 0]).all() and (tangents == [1, 0, 0, 1]).all()
+    _, uv = read(prim.attributes.TEXCOORD_0, "<f4", 2)
+    # u along +X; v = 0 (the image's top) at −Z, the side the bitangent cross(n, t) points to
+    assert np.allclose(uv[:, 0], (pos[:, 0] + 0.05) / 0.1) and np.allclose(uv[:, 1], (pos[:, 2] + 0.025) / 0.05)
+    acc, idx = read(prim.indices, "<u2", 1)
+    assert acc.count == 6 and set(idx.tolist()) == {0, 1, 2, 3}
+    a, b, c = pos[idx[:3]]
+    assert np.cross(b - a, c - a)[1] > 0  # front face towards +Y, the normal
+    mat = gltf.materials[prim.material]
+    uri = [gltf.images[gltf.textures[i].source].uri for i in range(len(gltf.textures))]
+    pbr = mat.pbrMetallicRoughness
+    assert uri[pbr.baseColorTexture.index] == "basecolor.png"
+    assert uri[pbr.metallicRoughnessTexture.index] == "orm.png" == uri[mat.occlusionTexture.index]
+    assert uri[mat.normalTexture.index] == "normal.png"
+    assert all((rect_dir / u).is_file() for u in uri)
+    assert mat.extras["tile_cm"] == [10.0, 5.0]
+
+
+def test_gltf_refuses_a_directx_folder(maps_dir, tmp_path):
+    dx = _directx_copy(maps_dir, tmp_path)
+    with pytest.raises(ParamError, match="DirectX"):
+        write_materials(dx, ["gltf"])
+    assert not (dx / "material.gltf").exists() or (dx / "material.gltf").read_bytes() == (
+        maps_dir / "material.gltf").read_bytes()
+
+
+def test_writing_needs_none_of_the_validating_libraries(maps_dir):
+    code = ("import sys; from leather_warp.material import write_materials; write_materials(sys.argv[1]); "
+            "print([m for m in ('pxr', 'MaterialX', 'pygltflib') if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code, str(maps_dir)], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+# --- leather-warp export --------------------------------------------------------------------
+
+def test_export_writes_the_chosen_formats(maps_dir, tmp_path, capsys):
+    out = tmp_path / "m"
+    shutil.copytree(maps_dir, out)
+    for f in MaterialFormat:
+        (out / f.file_name).unlink()
+    assert main(["export", "--maps", str(out), "--format", "usd", "--format", "mtlx"]) == 0
+    assert sorted(p.name for p in out.glob("material.*")) == ["material.mtlx", "material.usda"]
+    assert "wrote material.mtlx, material.usda" in capsys.readouterr().out
+    assert main(["export", "--maps", str(out)]) == 0
+    assert json.loads((out / "material.gltf").read_text())["asset"]["version"] == "2.0"
+    assert not list(out.glob(".*.tmp*"))
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--format", "x"], "--format = 'x' is not allowed: one of mtlx, usd, gltf, all"),
+    (["--format", "gltf", "--format", "obj"], "--format = 'obj' is not allowed: one of mtlx, usd, gltf, all"),
+    ("no-folder", "is not a folder"),
+    ("no-orm", "lacks orm.png"),
+    ("no-params", "lacks params.toml"),
+])
+def test_export_bad_input_is_one_line_and_exit_code_2(args, message, maps_dir, tmp_path, capsys):
+    folder = tmp_path / "m"
+    shutil.copytree(maps_dir, folder)
+    if args == "no-folder":
+        folder, args = tmp_path / "missing", []
+    elif args == "no-orm":
+        (folder / "orm.png").unlink()
+        args = ["--format", "gltf"]
+    elif args == "no-params":
+        (folder / "params.toml").unlink()
+        args = []
+    before = {p.name: p.read_bytes() for p in folder.iterdir()} if folder.exists() else {}
+    assert main(["export", "--maps", str(folder), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("leather-warp: error: ") and message in err
+    assert "Traceback" not in err
+    after = {p.name: p.read_bytes() for p in folder.iterdir()} if folder.exists() else {}
+    assert after == before
+
+
+def test_export_refuses_a_folder_another_run_holds(maps_dir, capsys):
+    with folder_lock(maps_dir):
+        assert main(["export", "--maps", str(maps_dir)]) == 1
+    assert "being written by another leather-warp run" in capsys.readouterr().err
+
+
+# --- PNG colour chunks ----------------------------------------------------------------------
+
+@pytest.mark.parametrize(("kind", "pillow", "oiio_space"), [
+    ("srgb", {"srgb": 0, "gamma": 0.45455}, "srgb_rec709_scene"),
+    ("linear", {"gamma": 1.0}, "lin_rec709_scene"),
+])
+def test_png_colour_chunks_are_read_by_pillow_and_openimageio(kind, pillow, oiio_space, tmp_path):
+    oiio = pytest.importorskip("OpenImageIO")
+    image = np.arange(48, dtype=np.uint8).reshape(4, 4, 3)
+    path = tmp_path / f"{kind}.png"
+    io.write_png(path, image, chunks=png_colour_chunks(kind))
+    with Image.open(path) as im:
+        im.load()  # checks every CRC
+        assert {k: im.info[k] for k in pillow} == pillow
+        assert (np.asarray(im) == image).all()  # the tags change no stored value
+    spec = oiio.ImageBuf(str(path)).spec()
+    assert spec.get_string_attribute("oiio:ColorSpace") == oiio_space
+    assert tuple(spec.getattribute("CICP")) == ((1, 13, 0, 1) if kind == "srgb" else (1, 8, 0, 1))
+    # an untagged PNG is sRGB to OpenImageIO: the reason data maps need their gAMA / cICP
+    io.write_png(tmp_path / "bare.png", image)
+    assert oiio.ImageBuf(str(tmp_path / "bare.png")).spec().get_string_attribute("oiio:ColorSpace") == "srgb_rec709_scene"
+
+
+def test_png_colour_chunks_come_before_the_image_data(tmp_path):
+    path = tmp_path / "a.png"
+    io.write_png(path, np.zeros((2, 2), np.uint8), chunks=png_colour_chunks(ColourKind.LINEAR), text={"k": "v"})
+    data = path.read_bytes()
+    kinds, at = [], 8
+    while at < len(data):
+        (length,), kind = np.frombuffer(data[at:at + 4], ">u4"), data[at + 4:at + 8]
+        kinds.append(kind.decode())
+        at += 12 + int(length)
+    assert kinds[:4] == ["IHDR", "gAMA", "cICP", "tEXt"] and kinds[-1] == "IEND"
+    assert set(kinds[4:-1]) == {"IDAT"}  # one per band
+    with pytest.raises(ValueError):
+        png_colour_chunks("cmyk")
