@@ -2,6 +2,7 @@
 ``leather-warp export``, and the PNG colour chunks."""
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -317,3 +318,41 @@ def test_png_colour_chunks_come_before_the_image_data(tmp_path):
     assert set(kinds[4:-1]) == {"IDAT"}  # one per band
     with pytest.raises(ValueError):
         png_colour_chunks("cmyk")
+
+
+# --- scripts/check_blender.py ---------------------------------------------------------------
+
+SCRIPT = __import__("pathlib").Path(__file__).resolve().parents[1] / "scripts" / "check_blender.py"
+
+
+def test_check_blender_analytic_shading_of_a_ramp_is_closed_form():
+    sys.path.insert(0, str(SCRIPT.parent))
+    try:
+        import check_blender
+    finally:
+        sys.path.remove(str(SCRIPT.parent))
+    rows = 32
+    y_up = (rows - 1 - np.arange(rows, dtype=np.float64))[:, None] * np.ones((1, 8))
+    light = np.array([0.0, math.cos(0.5), math.sin(0.5)])
+    # a slope rising towards the top (+y) faces away from a sun at the top: n = (0, −k, 1)/|…|
+    shade = check_blender.analytic_shading(0.25 * y_up, extent=(8, rows), strength=1.0, light=light)
+    n = np.array([0.0, -0.25, 1.0]) / math.hypot(0.25, 1.0)
+    assert shade[4:-4] == pytest.approx(max(n @ light, 0.0) / n[2])  # away from the wrapped rows
+
+
+def test_check_blender_without_bpy_is_one_line_and_exit_code_2(maps_dir):
+    import os
+
+    python = os.environ.get("LEATHER_WARP_BPY_PYTHON")  # a venv's python with bpy: run it for real
+    proc = subprocess.run([python or sys.executable, str(SCRIPT), "--maps", str(maps_dir)],
+                          capture_output=True, text=True, timeout=300)
+    if python:
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert "PASS" in proc.stdout
+        return
+    try:
+        import bpy  # noqa: F401
+    except ImportError:
+        assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "no bpy module" in proc.stderr
+    else:
+        assert proc.returncode == 0, proc.stdout + proc.stderr
