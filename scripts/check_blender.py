@@ -6,9 +6,9 @@ convention), which must agree clearly worse.
 Runs in a virtual environment of its own with Blender's ``bpy`` module (it pins its own numpy;
 keep it out of the package's environment). The script installs nothing::
 
-    python3.11 -m venv /work/venv-bpy && /work/venv-bpy/bin/pip install bpy   # bpy 5.0: Python 3.11
+    python3.11 -m venv ~/venv-bpy && ~/venv-bpy/bin/pip install bpy   # Python 3.11 gets bpy 5.0.1
     leather-warp generate --quick --out out && leather-warp export --maps out --format gltf
-    /work/venv-bpy/bin/python scripts/check_blender.py --maps out
+    ~/venv-bpy/bin/python scripts/check_blender.py --maps out
 
 What it measures. Two renders from straight above (orthographic, the tile filling the frame):
 sun at ``--elevation`` degrees coming from the image's top edge (+Y, where the OpenGL
