@@ -169,16 +169,17 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
 def colour_chunks(encoding: str | None) -> bytes:
     """The PNG chunks that say how a file's values are encoded, so that readers do not guess.
 
-    ``"srgb"`` (colour for display: base colour, previews): ``sRGB`` (perceptual intent), with
-    the ``gAMA`` 1/2.2 and ``cHRM`` (BT.709 primaries, D65) the PNG specification asks to go with
-    it. ``"linear"`` (data: normals, heights, roughness, AO): ``cICP`` (BT.709 primaries, linear
+    ``"srgb"`` (colour for display: base colour, previews): ``cICP`` (BT.709 primaries, the sRGB
+    transfer, full range) and ``sRGB`` (perceptual intent), with the ``gAMA`` 1/2.2 and ``cHRM``
+    (BT.709 primaries, D65) the PNG specification asks to go with it. ``"linear"`` (data: normals, heights, roughness, AO): ``cICP`` (BT.709 primaries, linear
     transfer, full range; PNG third edition) and ``gAMA`` 1.0. ``None``: none.
     """
     if encoding is None:
         return b""
     if encoding == "srgb":
         chrm = struct.pack(">8I", 31270, 32900, 64000, 33000, 30000, 60000, 15000, 6000)
-        return _chunk(b"sRGB", b"\x00") + _chunk(b"gAMA", struct.pack(">I", 45455)) + _chunk(b"cHRM", chrm)
+        return (_chunk(b"cICP", bytes([1, 13, 0, 1])) + _chunk(b"sRGB", b"\x00")
+                + _chunk(b"gAMA", struct.pack(">I", 45455)) + _chunk(b"cHRM", chrm))
     if encoding == "linear":
         return _chunk(b"cICP", bytes([1, 8, 0, 1])) + _chunk(b"gAMA", struct.pack(">I", 100000))
     raise ValueError(f"encoding = {encoding!r}: allowed 'srgb', 'linear' or None")
