@@ -17,17 +17,34 @@ from .maps import normal_map
 from .mesh import Mesh, build_mesh
 from .outdir import output_set
 from .pbr import cell_sites
-from .params import Border, LeatherParams, ParamError, format_pair, map_shape
+from .params import Border, LeatherParams, NormalConvention, ParamError, format_pair, map_shape
 from .bands import band_rows, cpu_workers
 from .stream import ArrayHeights, band_memory, write_maps
 from .synthesis import HeightSynthesizer, synthesize_height
 
 __all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "coarse_side", "write_outputs",
-           "generate_outputs", "memory_estimate", "address_space_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
+           "generate_outputs", "output_files", "memory_estimate", "address_space_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
 
 OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "basecolor.png",
-                "roughness.png", "ao.png", "orm.png", "params.toml")
-"""The files :func:`write_outputs` writes into an output folder."""
+                "roughness.png", "ao.png", "orm.png", "params.toml", "material.mtlx", "material.usda", "material.gltf")
+"""The files :func:`write_outputs` writes into an output folder (``material.gltf`` only with
+``maps.normal_convention = "opengl"``: glTF has no way to say the other)."""
+
+
+def _write_materials(stage: Path, params: LeatherParams) -> None:
+    """The material descriptions (:mod:`leather_warp.material`) beside the maps in ``stage``."""
+    from .material import MaterialFormat, write_materials
+
+    formats = [f for f in MaterialFormat
+               if f is not MaterialFormat.GLTF or params.maps.normal_convention is NormalConvention.OPENGL]
+    write_materials(stage, formats, lock=False)
+
+
+def output_files(params: LeatherParams) -> tuple[str, ...]:
+    """The files an output folder of ``params`` holds (:data:`OUTPUT_FILES`, less glTF for DirectX normals)."""
+    if params.maps.normal_convention is NormalConvention.OPENGL:
+        return OUTPUT_FILES
+    return tuple(f for f in OUTPUT_FILES if f != "material.gltf")
 
 _BYTES_PER_PIXEL = 64
 """Upper estimate of host memory per pixel of :func:`generate`, which holds the maps [bytes]:
@@ -325,7 +342,8 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
         sites = cell_sites(leather.initial_mesh, leather.mesh, p)
         write_maps(source, stage, p, extent=leather.initial_mesh.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", p.to_toml())
-    return {name: out / name for name in OUTPUT_FILES}
+        _write_materials(stage, p)
+    return {name: out / name for name in output_files(p)}
 
 
 def generate_outputs(
@@ -358,4 +376,5 @@ def generate_outputs(
         sites = cell_sites(initial, grown.mesh, params)
         write_maps(source, stage, params, extent=initial.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", params.to_toml())
-    return grown, {name: out / name for name in OUTPUT_FILES}
+        _write_materials(stage, params)
+    return grown, {name: out / name for name in output_files(params)}
