@@ -162,6 +162,6 @@ def test_set_side_and_one_number_size_give_the_same_maps(rect_out, tmp_path, dev
     rc = main(["generate", "--quick", "--set", "mesh.side=24x12", "--size", "256", "--out", str(tmp_path),
                "--no-progress", "--device", device])
     assert rc == 0
-    for name in OUTPUT_FILES[:-1]:
+    for name in [n for n in OUTPUT_FILES if n != "params.toml"]:
         assert (tmp_path / name).read_bytes() == (rect_out / name).read_bytes(), name
     assert load_config(tmp_path / "params.toml").maps.size == 256

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from leather_warp import generate, io
-from leather_warp.generate import crease_network
+from leather_warp.generate import OUTPUT_FILES, crease_network
 from leather_warp.bands import BAND_PIXELS, MIN_BANDS, band_layout, band_rows
 from leather_warp.maps import cavity_map, encode_normals, normal_map, shaded_relief
 from leather_warp.params import LeatherParams
@@ -314,7 +314,7 @@ def test_rectangular_streamed_maps_have_the_pixels_of_the_in_memory_path(rect_st
     assert not np.array_equal(_pil(out / "normal.png"), wrong)
     for name in ("height.png", "normal.png", "cavity.png", "preview.png"):
         assert len(_idat(out / name)) == 12, name
-    assert sorted(p.name for p in out.iterdir()) == sorted((*MAP_FILES, "params.toml"))
+    assert sorted(p.name for p in out.iterdir()) == sorted(OUTPUT_FILES)
 
 
 def test_rectangular_bands_wrap_at_band_edges_and_at_every_border(rect_streamed, device):
