@@ -11,7 +11,10 @@ by band (:func:`generate_outputs`, what the CLI runs). The Warp kernels live in 
 know nothing about leather.
 """
 
-from .generate import Leather, generate, generate_outputs, write_outputs
+import importlib
+import sys
+import types
+
 from .params import LeatherParams, ParamError, load_config, load_preset, preset_names, resolve
 
 __all__ = [
@@ -28,3 +31,27 @@ __all__ = [
 ]
 
 __version__ = "0.1.0"
+
+_LAZY = {"Leather", "generate", "generate_outputs", "write_outputs"}
+"""Names of :mod:`.generate`, which imports Warp (about half a second): bound on first use, so that
+``leather-warp render`` and ``import leather_warp.render`` start without Warp."""
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        module = importlib.import_module(f"{__name__}.generate")
+        globals().update({n: getattr(module, n) for n in _LAZY})
+        return globals()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+class _Package(types.ModuleType):
+    def __setattr__(self, name, value):
+        # importing the submodule leather_warp.generate binds it here; the package's name
+        # `generate` stays the function, as when it was imported eagerly
+        if name in _LAZY and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

@@ -59,7 +59,9 @@ def _build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--size", default=None, metavar="WxH", help="image size (default: 960x540 overview, 720x720 closeup)")
     ren.add_argument("--out", default=None, help="output PNG (default: <maps>/render_<camera>_<mode>.png)")
     ren.add_argument("--exr", action="store_true", help="also write the linear render as EXR beside the PNG")
-    ren.add_argument("--tile-cm", type=float, default=8.0, help="physical size of one texture tile in cm (default: 8)")
+    ren.add_argument("--tile-cm", default="8", metavar="CM|WxH|whole",
+                     help="one texture tile's width in cm (default: 8; its height from the map's aspect), "
+                          "WxH in cm, or 'whole': the maps once over the whole part (a grain that never repeats)")
     ren.add_argument("--exposure", type=float, default=1.0, help="linear exposure before the sRGB curve (default: 1)")
     ren.add_argument("--seed", type=int, default=0, help="sampler seed (default: 0)")
     ren.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb; cuda for cuda_ad_rgb)")
@@ -167,7 +169,7 @@ def _parse_size(text: str) -> tuple[int, int]:
 
 def _render(args) -> int:
     from . import io
-    from .render import read_maps, render, tonemap
+    from .render import parse_tile_cm, read_maps, render, tonemap
 
     if not 0 <= args.seed < 2**32:
         raise ParamError(f"--seed = {args.seed} is out of range: allowed 0 <= seed < 4294967296")
@@ -184,7 +186,9 @@ def _render(args) -> int:
     size = _parse_size(args.size) if args.size else default_size
     if not 0.0 < args.exposure <= 1e6:
         raise ParamError(f"--exposure = {args.exposure!r} is out of range: allowed 0 < exposure <= 1e6")
+    tile_cm = parse_tile_cm(args.tile_cm)
     maps = read_maps(args.maps)
+    maps.tile_size(tile_cm)  # a tile that does not fit the maps' aspect: refused before anything is written
     out = Path(args.out) if args.out else Path(args.maps) / f"render_{args.camera}_{args.mode}.png"
     if out.is_dir():
         raise ParamError(f"--out = {str(out)!r} is a folder: give the PNG's file name")
@@ -197,8 +201,9 @@ def _render(args) -> int:
     _check_out_dir(out.parent if str(out.parent) else Path("."), create=True)
     from .outdir import folder_lock
 
-    _init_warp()
-    image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=args.tile_cm,
+    if args.mode == "displace":  # the displaced mesh's UVs are flattened by Warp kernels
+        _init_warp()
+    image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=tile_cm,
                    seed=args.seed, variant=args.variant, displace_density=args.density)
     # under the folder's lock (a generate into that folder swaps it whole), each file atomic
     with folder_lock(out.parent if str(out.parent) else Path(".")):

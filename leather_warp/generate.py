@@ -14,6 +14,7 @@ from . import io
 from .grain import growth_axis
 from .growth import GrowthResult, grow
 from .maps import normal_map
+from .memory import _address_space_headroom, _available_memory, _cgroup_headroom  # noqa: F401 - patched in tests
 from .mesh import Mesh, build_mesh
 from .outdir import output_set
 from .params import Border, LeatherParams, ParamError, format_pair, map_shape
@@ -104,61 +105,6 @@ def _size_text(params: LeatherParams) -> str:
     rows, cols = map_shape(params)
     shape = "" if isinstance(params.maps.size, tuple) or rows == cols else f" ({cols}x{rows} pixels)"
     return f"maps.size = {format_pair(params.maps.size)}{shape}"
-
-
-def _cgroup_headroom(root: str | Path = "/sys/fs/cgroup") -> int | None:
-    """Bytes this process's cgroup may still allocate (its limit minus its use), if it has a limit."""
-    root = Path(root)
-    pairs = (("memory.max", "memory.current"),  # cgroup v2
-             ("memory/memory.limit_in_bytes", "memory/memory.usage_in_bytes"))  # v1
-    for limit_name, usage_name in pairs:
-        try:
-            limit = (root / limit_name).read_text().strip()
-            usage = int((root / usage_name).read_text().strip())
-        except (OSError, ValueError):
-            continue
-        if limit.isdigit() and int(limit) < 2**60:  # "max", or v1's huge "unlimited"
-            return max(0, int(limit) - usage)
-    return None
-
-
-def _available_memory() -> int | None:
-    """Memory this process may still use [bytes]: the machine's available memory, or less where
-    its cgroup (a container, a CI job) sets a lower limit. ``RLIMIT_AS`` is checked apart
-    (:func:`_address_space_headroom`), since it counts address space, not memory."""
-    have = None
-    try:
-        with open("/proc/meminfo", encoding="ascii") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    have = int(line.split()[1]) * 1024
-                    break
-    except OSError:
-        pass
-    if have is None:
-        try:
-            have = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-        except (ValueError, OSError, AttributeError):
-            have = None
-    room = _cgroup_headroom()
-    if room is not None:
-        have = room if have is None else min(have, room)
-    return have
-
-
-def _address_space_headroom() -> int | None:
-    """Bytes of address space left under ``RLIMIT_AS`` (``ulimit -v``), if it is set."""
-    import resource
-
-    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
-    if soft == resource.RLIM_INFINITY:
-        return None
-    try:
-        with open("/proc/self/status", encoding="ascii") as f:
-            used = next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmSize:"))
-    except (OSError, StopIteration, ValueError):
-        used = 0
-    return max(0, soft - used)
 
 
 def address_space_estimate(params: LeatherParams, *, in_memory: bool = False) -> int:

@@ -11,6 +11,9 @@ tessellated copy of the panel moved along its normals by the height map).
 Tiles: one tile of the maps is ``tile_cm`` wide (along u, the panel's x); a rectangular map
 (``mesh.side = [cells_u, cells_v]``) is ``tile_cm · cells_v / cells_u`` tall, so its cells keep
 their shape on the panel (``uv_scale`` and ``v_scale`` of the scene, :meth:`MapsFolder.tile_size`).
+``tile_cm`` may also be ``(width, height)`` or ``"whole"``: the maps stretched once over the
+part's UV extent (:func:`part_extent`), a grain that never repeats; either must match the map's
+aspect within :data:`TILE_ASPECT_TOLERANCE`.
 
 Variants: ``cuda_ad_rgb`` when asked for and a GPU is there, else ``llvm_ad_rgb`` (needs a system
 libLLVM ≥ 16: ``apt-get install -y libllvm19`` on Debian/Ubuntu), else ``scalar_rgb`` with a
@@ -42,6 +45,9 @@ __all__ = [
     "tonemap",
     "displaced_panel",
     "CLOSEUP_REGION",
+    "TILE_ASPECT_TOLERANCE",
+    "part_extent",
+    "parse_tile_cm",
 ]
 
 MODES = ("plain", "normal", "bump", "displace")
@@ -51,7 +57,39 @@ CLOSEUP_REGION = ((6.0, 14.0), (12.0, 20.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
 displaced mesh for that camera covers only this patch."""
 
+TILE_ASPECT_TOLERANCE = 0.01
+"""Largest relative difference between a tile's aspect (width / height) and its map's
+(``cells_u / cells_v``) that ``tile_cm = (w, h)`` or ``"whole"`` accepts [1]: at 1 % the cells
+stretch by at most 1 % one way, below the UV flattening's own 3.4 % (99th percentile)."""
+
 _VARIANT: str | None = None
+
+
+def part_extent() -> tuple[float, float]:
+    """``(width, height)`` of the part's UV extent [cm]: the panel's width along u and its
+    profile's arc length along v (:mod:`leather_warp.dashboard`)."""
+    from .dashboard import PANEL_WIDTH, profile_length
+
+    return float(PANEL_WIDTH), profile_length()
+
+
+def parse_tile_cm(text: str) -> float | tuple[float, float] | str:
+    """``--tile-cm`` as given: ``"8"`` → 8.0, ``"60x34.1"`` → (60.0, 34.1), ``"whole"``."""
+    text = text.strip().lower()
+    if text == "whole":
+        return text
+    try:
+        parts = [float(p) for p in text.split("x")]
+    except ValueError:
+        parts = []
+    if len(parts) not in (1, 2) or not all(np.isfinite(parts)):
+        raise ParamError(f"--tile-cm = {text!r} is not a tile size: allowed CM (the tile's width, e.g. 8), "
+                         "WxH in cm (e.g. 30x17.06) or 'whole' (the maps once over the whole part)")
+    return parts[0] if len(parts) == 1 else (parts[0], parts[1])
+
+
+def _format_tile(tile_cm) -> str:
+    return tile_cm if isinstance(tile_cm, str) else "x".join(f"{t:g}" for t in np.atleast_1d(tile_cm))
 
 
 def scene_file() -> Path:
@@ -114,10 +152,44 @@ class MapsFolder:
         """``(cells_u, cells_v)`` of the domain the maps cover [lattice spacings]."""
         return self.side if isinstance(self.side, tuple) else (self.side, self.side)
 
-    def tile_size(self, tile_cm: float) -> tuple[float, float]:
-        """``(width, height)`` of one tile on the panel [cm] for a tile ``tile_cm`` wide."""
+    def tile_size(self, tile_cm: float | tuple[float, float] | str) -> tuple[float, float]:
+        """``(width, height)`` of one tile on the panel [cm].
+
+        ``tile_cm``: the tile's width (its height follows the map's aspect), ``(width, height)``,
+        or ``"whole"`` for the part's UV extent (:func:`part_extent`). The last two must match the
+        map's aspect within :data:`TILE_ASPECT_TOLERANCE`; else a one-line :class:`ParamError`
+        that says which ``--side``/``--size`` would match.
+        """
         cells_u, cells_v = self.cells_uv
-        return tile_cm, (tile_cm if cells_u == cells_v else tile_cm * cells_v / cells_u)
+        if tile_cm == "whole":
+            width, height = part_extent()
+        elif isinstance(tile_cm, str):
+            raise ParamError(f"--tile-cm = {tile_cm!r} is not allowed: a width in cm, (width, height) or 'whole'")
+        elif isinstance(tile_cm, tuple):
+            width, height = tile_cm
+        else:
+            return tile_cm, (tile_cm if cells_u == cells_v else tile_cm * cells_v / cells_u)
+        if not (0.01 <= width <= 1000 and 0.01 <= height <= 1000):
+            raise ParamError(f"--tile-cm = {_format_tile(tile_cm)} is out of range: allowed 0.01 to 1000 cm a side")
+        if abs((width / height) / (cells_u / cells_v) - 1.0) > TILE_ASPECT_TOLERANCE:
+            raise ParamError(self._aspect_message(tile_cm, width, height))
+        return width, height
+
+    def _aspect_message(self, tile_cm, width: float, height: float) -> str:
+        cells_u, cells_v = self.cells_uv
+        cols = self.height.shape[1]
+        # the narrowest domain at least as wide as this one whose aspect matches well within the tolerance
+        match_u = next(u for u in range(max(8, cells_u), 8 * max(8, cells_u))
+                       if abs(u / max(1, round(u * height / width)) / (width / height) - 1) <= TILE_ASPECT_TOLERANCE / 2)
+        match_v = round(match_u * height / width)
+        match_cols = round(cols * match_u / cells_u)
+        what = (f"the part's UV extent, {width:g}x{height:.2f} cm" if tile_cm == "whole"
+                else f"a {width:g}x{height:g} cm tile")
+        return (f"--tile-cm = {_format_tile(tile_cm)}: {what} (aspect {width / height:.3f}) does not match "
+                f"--maps = {str(self.path)!r}, mesh.side = {cells_u}x{cells_v} (aspect {cells_u / cells_v:.3f}): allowed "
+                f"maps within {TILE_ASPECT_TOLERANCE:.0%} of the tile's aspect, e.g. leather-warp generate --side "
+                f"{match_u}x{match_v} --size {match_cols}x{round(match_cols * match_v / match_u)}, or --tile-cm "
+                f"{width:g}x{width * cells_v / cells_u:.4g} for these maps")
 
 
 REQUIRED = ("height.exr", "normal.png", "cavity.png", "params.toml")
@@ -134,7 +206,7 @@ cavity maps as read, and Mitsuba's float textures and bump of them."""
 
 def _check_map_memory(path: Path) -> None:
     """Refuse, before reading them, maps that would not fit in what this process may use."""
-    from .generate import _address_space_headroom, _available_memory
+    from .memory import _address_space_headroom, _available_memory
 
     try:
         import OpenImageIO as oiio
@@ -247,11 +319,11 @@ def render(
     camera: str = "overview",
     spp: int = 64,
     size: tuple[int, int] = (960, 540),
-    tile_cm: float = 8.0,
+    tile_cm: float | tuple[float, float] | str = 8.0,
     seed: int = 0,
     variant: str | None = None,
     displace_density: float | None = None,
-    max_depth: int = 5,
+    max_depth: int = 3,
     light_elevation: float | None = None,
 ) -> np.ndarray:
     """Render the panel with the leather maps; returns linear RGB, float32 ``(height, width, 3)``.
@@ -263,12 +335,14 @@ def render(
         spp: Samples per pixel.
         size: (width, height) [pixels].
         tile_cm: Physical width of one texture tile [cm]; a rectangular map's tile is
-            ``tile_cm · cells_v / cells_u`` tall (:meth:`MapsFolder.tile_size`).
+            ``tile_cm · cells_v / cells_u`` tall. Or ``(width, height)`` [cm], or ``"whole"``:
+            the maps once over the part's UV extent (:meth:`MapsFolder.tile_size`).
         seed: Sampler seed.
         variant: Mitsuba variant or ``"cuda"``/``"cpu"`` (see :func:`select_variant`).
         displace_density: Tessellation for ``displace`` [vertices/cm]; default 200 for the
             close-up patch, 12 for the whole panel in the overview.
-        max_depth: Longest light path.
+        max_depth: Longest light path: 3 (direct light and one indirect bounce) by default; 5
+            changes the overview's mean by 0.1 % and costs about 10 % more time.
         light_elevation: Close-up only: the grazing light's angle above the surface [degrees]
             (default: the scene's 19°), keeping its azimuth.
     """
@@ -281,15 +355,15 @@ def render(
     width, height = size
     if not (16 <= width <= 16384 and 16 <= height <= 16384):
         raise ParamError(f"--size = {width}x{height} is out of range: allowed 16..16384 on each side")
-    if not 0.01 <= tile_cm <= 1000:
+    if isinstance(tile_cm, (int, float)) and not 0.01 <= tile_cm <= 1000:
         raise ParamError(f"--tile-cm = {tile_cm!r} is out of range: allowed 0.01 <= tile_cm <= 1000")
     folder = maps if isinstance(maps, MapsFolder) else read_maps(maps)
+    tile_u, tile_v = folder.tile_size(tile_cm)
     scene_path = scene_file()
     select_variant(variant)
     import mitsuba as mi
 
-    tile_u, tile_v = folder.tile_size(tile_cm)
-    bump_scale = tile_cm / folder.cells_uv[0]  # cm per lattice spacing
+    bump_scale = tile_u / folder.cells_uv[0]  # cm per lattice spacing
     params = dict(
         spp=spp,
         width=width,

@@ -311,11 +311,10 @@ def test_a_huge_grain_field_is_refused_before_it_is_decoded(tmp_path, monkeypatc
 
 
 def test_maps_too_big_for_memory_are_refused_before_render_reads_them(two_sets, monkeypatch, capsys):
-    import importlib
+    import leather_warp.memory as memory
 
-    generate_module = importlib.import_module("leather_warp.generate")  # the package exports a function of that name
     root, _ = two_sets
-    monkeypatch.setattr(generate_module, "_available_memory", lambda: 128 * 128 * 64 - 1)  # 128² maps, one byte short
+    monkeypatch.setattr(memory, "_available_memory", lambda: 128 * 128 * 64 - 1)  # 128² maps, one byte short
     assert main(["render", "--maps", str(root / "s1"), "--out", str(root / "never.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "128x128 pixels need about" in err[0]
