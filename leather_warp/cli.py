@@ -285,7 +285,14 @@ def _run(args) -> int:
 
 def main_entry() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    code = main()
+    if sys.argv[1:2] == ["render"]:
+        # Dr.Jit's and Mitsuba's teardown at exit takes 0.15–0.3 s and has nothing left to do: every
+        # file is written and closed, the kernel cache is written as kernels compile
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -348,6 +348,22 @@ class ExrStream:
             self._out.close()
 
 
+def png_size(path: str | Path) -> tuple[int, int]:
+    """``(width, height)`` of a PNG, its chunks' checksums verified, no pixel decoded (a few
+    milliseconds where decoding a 1024² RGB map takes 30–80 ms); ``ValueError`` or ``OSError``
+    if it is not a readable PNG."""
+    previous, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
+    try:
+        with Image.open(path) as im:
+            if im.format != "PNG":
+                raise ValueError(f"{path} is {im.format}, not PNG")
+            size = im.size
+            im.verify()
+        return size
+    finally:
+        Image.MAX_IMAGE_PIXELS = previous
+
+
 def read_png(path: str | Path, *, max_pixels: int | None = None) -> np.ndarray:
     """Read an 8-bit or 16-bit grey PNG, or an 8-bit RGB PNG, as a NumPy array.
 

@@ -244,13 +244,13 @@ def read_maps(path: str | Path) -> MapsFolder:
         raise ParamError(f"--maps = {str(path)!r}: height.exr is not a readable single-channel EXR") from None
     if height.ndim != 2 or not np.isfinite(height).all():
         raise ParamError(f"--maps = {str(path)!r}: height.exr must be a 2-D map of finite values, got {height.shape}")
-    for name in ("normal.png", "cavity.png"):
+    for name in ("normal.png", "cavity.png"):  # headers only: Mitsuba decodes what the mode uses
         try:
-            img = io.read_png(path / name)
+            cols, rows = io.png_size(path / name)
         except Exception:  # noqa: BLE001
             raise ParamError(f"--maps = {str(path)!r}: {name} is not a readable PNG") from None
-        if img.shape[:2] != height.shape:
-            raise ParamError(f"--maps = {str(path)!r}: {name} is {img.shape[:2]}, height.exr is {height.shape}")
+        if (rows, cols) != height.shape:
+            raise ParamError(f"--maps = {str(path)!r}: {name} is {(rows, cols)}, height.exr is {height.shape}")
     params = load_config(path / "params.toml")
     rows, cols = height.shape
     try:
@@ -397,7 +397,11 @@ def render(
             ply = Path(tmp) / "displaced.ply"
             write_ply(ply, mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
             params["displaced"] = str(ply)
-        scene = mi.load_file(str(scene_path), **{k: str(v) for k, v in params.items()})
+        try:
+            scene = mi.load_file(str(scene_path), **{k: str(v) for k, v in params.items()})
+        except RuntimeError as exc:  # a map whose header read but whose pixels do not decode
+            last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+            raise ParamError(f"--maps = {str(folder.path)!r}: Mitsuba could not load the scene: {last}") from None
         image = mi.render(scene, seed=seed, spp=spp)
         return np.array(image, dtype=np.float32)[..., :3]
 

@@ -4,6 +4,7 @@ time, the whole command, the preview render.
     python3 scripts/bench.py                 # the full table (several minutes on 2 cores)
     python3 scripts/bench.py --quick         # tiny sizes, one repeat: checks the script runs
     python3 scripts/bench.py --device cuda:0 # the same table on a GPU
+    python3 scripts/bench.py --only render   # the render rows alone: end to end and by phase
 
 Prints a markdown table and writes ``bench.json`` (``--json PATH``). Every timing is repeated
 (``--repeat``, default 3) and reported as the median with its spread (min–max). Peak memory is
@@ -72,12 +73,132 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown CPU"
 
 
+RENDER_PROBE = r"""
+import json, sys, time
+started = time.time()
+t0 = time.perf_counter()
+from leather_warp import cli, io
+import leather_warp.render as R
+import mitsuba as mi, drjit as dr
+phases = {"imports": time.perf_counter() - t0}
+
+
+def timed_phase(name, fn):
+    def wrapper(*a, **k):
+        t = time.perf_counter()
+        result = fn(*a, **k)
+        if name == "render":  # mi.render returns a lazy image: run its kernel here
+            dr.eval(result)
+            dr.sync_thread()
+        phases[name] = phases.get(name, 0.0) + time.perf_counter() - t
+        return result
+    return wrapper
+
+
+# the command's own path, each phase timed where it happens
+R.select_variant = timed_phase("variant", R.select_variant)
+R.read_maps = timed_phase("read maps", R.read_maps)
+mi.load_file = timed_phase("scene load", mi.load_file)
+mi.render = timed_phase("render", mi.render)
+io.write_png = timed_phase("write", io.write_png)
+R.tonemap = timed_phase("write", R.tonemap)
+dr.set_flag(dr.JitFlag.KernelHistory, True)
+t = time.perf_counter()
+rc = cli.main(sys.argv[1:])
+phases["command"] = time.perf_counter() - t
+history = dr.kernel_history()
+phases["jit compile"] = sum(h.get("codegen_time", 0) + h.get("backend_time", 0) for h in history) / 1000
+phases["kernels"] = len(history)
+phases["started"] = started
+phases["ended"] = time.time()
+print(json.dumps(phases), flush=True)
+import os
+os._exit(rc)  # as cli.main_entry ends a render: without Dr.Jit's teardown
+
+"""
+"""Runs ``leather-warp render ARGS`` in-process with each phase timed where the command does it
+(imports, variant, reading the maps, Mitsuba's scene load, the render kernel, tonemap + PNG);
+``read maps`` counts the checks' reads too, ``jit compile`` is Dr.Jit's own codegen + backend
+time (a cache hit costs only the codegen)."""
+
+
+def render_rows(row, sub, tmp: str, maps: str, *, quick: bool, repeat: int) -> None:
+    """Rows of ``leather-warp render``: end to end in fresh processes (overview and close-up, a
+    cold and a warm Dr.Jit kernel cache), and the split of one warm overview run by phase."""
+    png = os.path.join(tmp, "r.png")
+    cases = {"overview": ["--size", "96x54", "--spp", "4"] if quick else ["--size", "960x540", "--spp", "64"],
+             "closeup": ["--size", "72x72", "--spp", "4"] if quick else ["--size", "720x720", "--spp", "64"]}
+    labels = {"overview": "96x54, 4 spp" if quick else "960x540, 64 spp",
+              "closeup": "72x72, 4 spp" if quick else "720x720, 64 spp"}
+    base = [sys.executable, "-m", "leather_warp.cli", "render", "--maps", maps, "--out", png]
+    start = [sub([sys.executable, "-c", "pass"]) for _ in range(repeat)]
+    row("Python start (python -c pass)", statistics.median(start), min(start), max(start),
+        note="in every fresh process below")
+    cold_cache = os.path.join(tmp, "drjit-cold")
+    t = sub(base + cases["overview"], env={"DRJIT_CACHE_DIR": cold_cache})
+    row(f"leather-warp render overview {labels['overview']}, cold Dr.Jit cache", t, t, t,
+        note="end to end, llvm_ad_rgb, an empty DRJIT_CACHE_DIR: every kernel compiled")
+    warm = {}
+    for camera in ("overview", "closeup"):
+        cmd = base + ["--camera", camera] + cases[camera]
+        sub(cmd)  # the kernel cache (~/.drjit) and the page cache warm
+        times = [sub(cmd) for _ in range(repeat)]
+        warm[camera] = statistics.median(times)
+        row(f"leather-warp render {camera} {labels[camera]}", warm[camera], min(times), max(times),
+            note="end to end, llvm_ad_rgb, warm Dr.Jit cache" + (
+                f"; {warm[camera] / t:.2f}× the cold run" if camera == "overview" else ""))
+    # the split: the same warm overview command, each phase timed in-process
+    runs = []
+    inner = ("imports", "variant", "read maps", "scene load", "render", "write")
+    for _ in range(repeat):
+        spawned = time.time()
+        proc = subprocess.run([sys.executable, "-c", RENDER_PROBE, "render", "--maps", maps, "--out", png]
+                              + cases["overview"], check=True, capture_output=True, text=True, cwd=ROOT)
+        done = time.time()
+        r = json.loads(proc.stdout.strip().splitlines()[-1])
+        r["start"] = r["started"] - spawned
+        r["other"] = r["command"] - sum(r.get(p, 0.0) for p in inner if p != "imports")
+        r["exit"] = done - r["ended"]
+        r["total"] = done - spawned
+        runs.append(r)
+    total = statistics.median(r["total"] for r in runs)
+    notes = {
+        "start": "Python's start, to the probe's first line",
+        "imports": "leather_warp.cli, .render, .io, mitsuba, drjit",
+        "variant": "set_variant and a first tiny kernel",
+        "read maps": "height.exr, normal.png, cavity.png read and checked, params.toml",
+        "scene load": "mi.load_file: the XML, the PLY and the textures into Mitsuba",
+        "write": "tonemap and the PNG",
+        "other": "argument checks, the memory check, the output folder's lock",
+        "exit": "os._exit, as the command ends a render (Dr.Jit's teardown skipped: 0.15-0.3 s)",
+    }
+    for phase in ("start", *inner, "other", "exit"):
+        values = [r.get(phase, 0.0) for r in runs]
+        note = f"{100 * statistics.median(values) / total:.0f} %; {notes.get(phase, '')}"
+        if phase == "render":
+            jit = statistics.median(r["jit compile"] for r in runs)
+            note += (f"the kernels (warm cache); of it Dr.Jit codegen + compile {jit:.3g} s, "
+                     f"{runs[-1]['kernels']} kernels")
+        row(f"render overview split: {phase}", statistics.median(values), min(values), max(values), note=note)
+    values = [r["total"] for r in runs]
+    row("render overview split: total", total, min(values), max(values), note="the probe's process, end to end")
+
+
+def _write_json(args, device: str, quick: bool, rows: list[dict]) -> int:
+    Path(args.json).write_text(json.dumps({"machine": _cpu_name(), "cpus": os.cpu_count(), "device": device,
+                                           "quick": quick, "rows": rows}, indent=2))
+    print(f"\nwrote {args.json}")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description="leather_warp benchmarks")
     ap.add_argument("--quick", action="store_true", help="tiny sizes, one repeat (CI smoke test)")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default="bench.json")
+    ap.add_argument("--only", choices=["render"], default=None,
+                    help="only the rows of one section: render (its maps generated first; a minute)")
     args = ap.parse_args()
 
     import warp as wp
@@ -103,6 +224,20 @@ def main() -> int:
     print(f"machine: {_cpu_name()}, {os.cpu_count()} logical CPUs; Python {platform.python_version()}, "
           f"Warp {wp.__version__}, device {device}")
     print("\n| case | median [s] | spread [s] | peak RSS [MiB] | note |\n|---|---|---|---|---|")
+
+    def sub(cmd, env=None):
+        """Wall time of one run of ``cmd`` [s]."""
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, **(env or {})}, cwd=ROOT)
+        return time.perf_counter() - t
+
+    if args.only == "render":
+        with tempfile.TemporaryDirectory() as tmp:
+            out = os.path.join(tmp, "out")
+            sub([sys.executable, "-m", "leather_warp.cli", "generate", "--out", out, "--no-progress"]
+                + (["--quick"] if quick else []))
+            render_rows(row, sub, tmp, out, quick=quick, repeat=repeat)
+        return _write_json(args, device, quick, rows)
 
     base = load_preset("default")
     side_ref = 24 if quick else 140
@@ -244,12 +379,6 @@ def main() -> int:
             note=f"{none_mb:.1f} MB, {100 * (none_mb / zip_mb - 1):+.1f} % size, {te[0] / ts[0]:.1f}× the speed")
 
     # --- compile time, whole command, render: in fresh processes ------------------------------
-    def sub(cmd, env=None):
-        """Wall time of one run of ``cmd`` [s]."""
-        t = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, **(env or {})}, cwd=ROOT)
-        return time.perf_counter() - t
-
     # A child forked from this process counts this process's pages in its peak RSS until it
     # execs, so each command runs under a small launcher that reports its own child's peak.
     launcher = ("import resource, subprocess, sys; rc = subprocess.call(sys.argv[1:]); "
@@ -319,18 +448,9 @@ def main() -> int:
             note=f"end to end; {growth_line[len('growth: '):]}; seam/interior step u {su:.2f}, v {sv:.2f}")
         subprocess.run(["rm", "-rf", panel], check=True)
 
-        rcmd = [sys.executable, "-m", "leather_warp.cli", "render", "--maps", out, "--out", os.path.join(tmp, "r.png")]
-        rcmd += ["--size", "96x54", "--spp", "4"] if quick else ["--size", "960x540", "--spp", "64"]
-        sub(rcmd)
-        times = [sub(rcmd) for _ in range(repeat)]
-        row("leather-warp render overview " + ("96x54, 4 spp" if quick else "960x540, 64 spp"),
-            statistics.median(times), min(times), max(times), note="end to end, llvm_ad_rgb")
+        render_rows(row, sub, tmp, out, quick=quick, repeat=repeat)
 
-    Path(args.json).write_text(json.dumps({"machine": _cpu_name(), "cpus": os.cpu_count(), "device": device,
-                                           "quick": quick, "rows": rows}, indent=2))
-    print(f"\nwrote {args.json}")
-    return 0
-
+    return _write_json(args, device, quick, rows)
 
 if __name__ == "__main__":
     sys.exit(main())
