@@ -285,3 +285,59 @@ def test_maps_whose_aspect_does_not_fit_their_params_are_refused(tmp_path):
     with pytest.raises(ParamError, match=r"height.exr is 64x64 pixels, which does not fit the aspect of "
                                          r"mesh.side = 24x12 in its params.toml"):
         read_maps(folder)
+
+
+def test_whole_tile_stretches_the_maps_once_over_the_part(tmp_path, variant, monkeypatch, capsys):
+    """--tile-cm whole: one map over the part's UV extent (dashboard.PANEL_WIDTH × profile_length());
+    WxH in cm likewise; both refused in one line, with a --side/--size that fits, when the map's
+    aspect is off by more than 1 %."""
+    import leather_warp.render as R
+    from leather_warp.cli import main
+    from leather_warp.dashboard import PANEL_WIDTH, profile_length
+
+    width, height = R.part_extent()
+    assert (width, height) == (PANEL_WIDTH, profile_length())
+    folder = _write_maps(tmp_path / "whole", np.zeros((34, 60), np.float32), side=(30, 17))  # aspect 0.3 % off
+    maps = read_maps(folder)
+    assert maps.tile_size("whole") == (width, height)
+    assert maps.tile_size((30.0, 17.0)) == (30.0, 17.0)
+    assert R.parse_tile_cm("whole") == "whole" and R.parse_tile_cm("30x17.5") == (30.0, 17.5)
+    assert R.parse_tile_cm(" 8 ") == 8.0
+    seen = []
+    real = mi.load_file
+    monkeypatch.setattr(mi, "load_file", lambda path, **kw: seen.append(kw) or real(path, **kw))
+    img = render(maps, mode="bump", spp=1, size=(24, 16), tile_cm="whole", max_depth=2)
+    assert np.isfinite(img).all()
+    assert float(seen[0]["uv_scale"]) == pytest.approx(1 / width) and float(seen[0]["v_scale"]) == pytest.approx(1 / height)
+    assert float(seen[0]["bump_scale"]) == pytest.approx(width / 30)  # cm per lattice spacing
+
+    square = _write_maps(tmp_path / "square", np.zeros((32, 32), np.float32), side=16)
+    for tile, message in [
+        ("whole", "--tile-cm = whole: the part's UV extent, 60x34.11 cm (aspect 1.759) does not match --maps = "),
+        ("60x20", "--tile-cm = 60x20: a 60x20 cm tile (aspect 3.000) does not match"),
+        ("big", "--tile-cm = 'big' is not a tile size: allowed CM"),
+        ("0x5", "--tile-cm = 0x5 is out of range"),
+    ]:
+        out = tmp_path / "never.png"
+        assert main(["render", "--maps", str(square), "--tile-cm", tile, "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and message in err
+        assert not out.exists()
+
+
+def test_the_suggested_domain_fits_the_part(tmp_path, capsys):
+    """The --side/--size named by the aspect error is accepted by generate and by --tile-cm whole."""
+    import re
+
+    from leather_warp.cli import main
+    from leather_warp.params import map_dims
+
+    square = _write_maps(tmp_path / "square", np.zeros((32, 32), np.float32), side=16)
+    assert main(["render", "--maps", str(square), "--tile-cm", "whole", "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("leather-warp: error: --tile-cm = whole")
+    side, size = re.search(r"--side (\d+x\d+) --size (\d+x\d+)", err).groups()
+    (cu, cv), (w, h) = (tuple(map(int, t.split("x"))) for t in (side, size))
+    map_dims((w, h), (cu, cv), where="maps.size", lo=1)  # generate takes this pair
+    folder = _write_maps(tmp_path / "fits", np.zeros((h, w), np.float32), side=(cu, cv))
+    assert read_maps(folder).tile_size("whole") is not None

@@ -40,3 +40,18 @@ def test_compare_baseline_writes_its_labelled_sheet_and_table(tmp_path):
     with Image.open(out) as im:
         assert im.size == (3 * 128 + 16, 128)
     assert not list(tmp_path.glob("*.tmp.png"))
+
+
+def test_render_previews_shows_the_tile_and_the_whole_part_side_by_side_and_caches_the_whole_map(tmp_path):
+    cmd = [sys.executable, str(ROOT / "scripts" / "render_previews.py"), "--quick", "--out", str(tmp_path)]
+    first = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert first.returncode == 0, first.stderr[-2000:]
+    assert "whole-part maps 30x17 at 128 px" in first.stdout
+    from PIL import Image
+
+    with Image.open(tmp_path / "tile_vs_whole.png") as im:
+        assert im.size == (2 * 96, 54 + 22)  # two labelled overviews of --quick's 96x54
+    assert (tmp_path / "contact_sheet.png").is_file()
+    second = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert second.returncode == 0, second.stderr[-2000:]
+    assert "whole-part maps: reusing" in second.stdout  # the slow map is grown once
