@@ -122,9 +122,23 @@ os._exit(rc)  # as cli.main_entry ends a render: without Dr.Jit's teardown
 time (a cache hit costs only the codegen)."""
 
 
+def _run_cpu(cmd: list[str], env: dict | None = None) -> tuple[float, float]:
+    """(wall s, CPU s: user + system of the child) of one run of ``cmd``."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, **(env or {})}, cwd=ROOT)
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
 def render_rows(row, sub, tmp: str, maps: str, *, quick: bool, repeat: int) -> None:
     """Rows of ``leather-warp render``: end to end in fresh processes (overview and close-up, a
-    cold and a warm Dr.Jit kernel cache), and the split of one warm overview run by phase."""
+    cold and a warm Dr.Jit kernel cache), and the split of one warm overview run by phase. The
+    notes give the command's CPU seconds too: on a machine shared with other jobs the wall time
+    grows, the CPU time much less, and on 2 idle cores the wall is at least half of it."""
     png = os.path.join(tmp, "r.png")
     cases = {"overview": ["--size", "96x54", "--spp", "4"] if quick else ["--size", "960x540", "--spp", "64"],
              "closeup": ["--size", "72x72", "--spp", "4"] if quick else ["--size", "720x720", "--spp", "64"]}
@@ -135,18 +149,20 @@ def render_rows(row, sub, tmp: str, maps: str, *, quick: bool, repeat: int) -> N
     row("Python start (python -c pass)", statistics.median(start), min(start), max(start),
         note="in every fresh process below")
     cold_cache = os.path.join(tmp, "drjit-cold")
-    t = sub(base + cases["overview"], env={"DRJIT_CACHE_DIR": cold_cache})
+    t, cpu = _run_cpu(base + cases["overview"], env={"DRJIT_CACHE_DIR": cold_cache})
     row(f"leather-warp render overview {labels['overview']}, cold Dr.Jit cache", t, t, t,
-        note="end to end, llvm_ad_rgb, an empty DRJIT_CACHE_DIR: every kernel compiled")
+        note=f"end to end, llvm_ad_rgb, an empty DRJIT_CACHE_DIR: every kernel compiled; CPU {cpu:.3g} s")
     warm = {}
     for camera in ("overview", "closeup"):
         cmd = base + ["--camera", camera] + cases[camera]
         sub(cmd)  # the kernel cache (~/.drjit) and the page cache warm
-        times = [sub(cmd) for _ in range(repeat)]
+        runs = [_run_cpu(cmd) for _ in range(repeat)]
+        times = [r[0] for r in runs]
         warm[camera] = statistics.median(times)
-        row(f"leather-warp render {camera} {labels[camera]}", warm[camera], min(times), max(times),
-            note="end to end, llvm_ad_rgb, warm Dr.Jit cache" + (
-                f"; {warm[camera] / t:.2f}× the cold run" if camera == "overview" else ""))
+        note = f"end to end, llvm_ad_rgb, warm Dr.Jit cache; CPU {statistics.median(r[1] for r in runs):.3g} s"
+        if camera == "overview":
+            note += f"; {warm[camera] / t:.2f}× the cold run"
+        row(f"leather-warp render {camera} {labels[camera]}", warm[camera], min(times), max(times), note=note)
     # the split: the same warm overview command, each phase timed in-process
     runs = []
     inner = ("imports", "variant", "read maps", "scene load", "render", "write")
@@ -166,7 +182,7 @@ def render_rows(row, sub, tmp: str, maps: str, *, quick: bool, repeat: int) -> N
         "start": "Python's start, to the probe's first line",
         "imports": "leather_warp.cli, .render, .io, mitsuba, drjit",
         "variant": "set_variant and a first tiny kernel",
-        "read maps": "height.exr, normal.png, cavity.png read and checked, params.toml",
+        "read maps": "height.exr read and checked, the PNGs' headers and checksums, params.toml",
         "scene load": "mi.load_file: the XML, the PLY and the textures into Mitsuba",
         "write": "tonemap and the PNG",
         "other": "argument checks, the memory check, the output folder's lock",
