@@ -57,6 +57,9 @@ CLOSEUP_REGION = ((6.0, 14.0), (12.0, 20.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
 displaced mesh for that camera covers only this patch."""
 
+DEFAULT_TILE_CM = 8.0
+"""Width of one tile on the panel when ``tile_cm`` is not given [cm]."""
+
 TILE_ASPECT_TOLERANCE = 0.01
 """Largest relative difference between a tile's aspect (width / height) and its map's
 (``cells_u / cells_v``) that ``tile_cm = (w, h)`` or ``"whole"`` accepts [1]: at 1 % the cells
@@ -178,18 +181,27 @@ class MapsFolder:
     def _aspect_message(self, tile_cm, width: float, height: float) -> str:
         cells_u, cells_v = self.cells_uv
         cols = self.height.shape[1]
-        # the narrowest domain at least as wide as this one whose aspect matches well within the tolerance
-        match_u = next(u for u in range(max(8, cells_u), 8 * max(8, cells_u))
-                       if abs(u / max(1, round(u * height / width)) / (width / height) - 1) <= TILE_ASPECT_TOLERANCE / 2)
+        # the cells these maps have on the default tile, over the tile asked for: the nearest
+        # domain (mesh.side: 8 to 1024 a side) whose aspect matches well within the tolerance
+        per_cm = cells_u / DEFAULT_TILE_CM
+        want = min(1024, max(8, round(width * per_cm)))
+
+        def fits(u):
+            v = round(u * height / width)
+            return 8 <= v <= 1024 and abs(u / v / (width / height) - 1) <= TILE_ASPECT_TOLERANCE / 2
+
+        match_u = min((u for u in range(8, 1025) if fits(u)), key=lambda u: abs(u - want), default=want)
         match_v = round(match_u * height / width)
         match_cols = round(cols * match_u / cells_u)
         what = (f"the part's UV extent, {width:g}x{height:.2f} cm" if tile_cm == "whole"
                 else f"a {width:g}x{height:g} cm tile")
         return (f"--tile-cm = {_format_tile(tile_cm)}: {what} (aspect {width / height:.3f}) does not match "
-                f"--maps = {str(self.path)!r}, mesh.side = {cells_u}x{cells_v} (aspect {cells_u / cells_v:.3f}): allowed "
-                f"maps within {TILE_ASPECT_TOLERANCE:.0%} of the tile's aspect, e.g. leather-warp generate --side "
-                f"{match_u}x{match_v} --size {match_cols}x{round(match_cols * match_v / match_u)}, or --tile-cm "
-                f"{width:g}x{width * cells_v / cells_u:.4g} for these maps")
+                f"--maps = {str(self.path)!r}, mesh.side = {cells_u}x{cells_v} (aspect {cells_u / cells_v:.3f}): "
+                f"allowed maps within {TILE_ASPECT_TOLERANCE:.0%} of the tile's aspect, e.g. leather-warp generate "
+                f"--side {match_u}x{match_v} --size {match_cols}x{round(match_cols * match_v / match_u)} "
+                f"({match_u / width:.3g} cells/cm, the cell size these maps have on the default "
+                f"{DEFAULT_TILE_CM:g} cm tile), "
+                f"or --tile-cm {width:g}x{width * cells_v / cells_u:.4g} for these maps")
 
 
 REQUIRED = ("height.exr", "normal.png", "cavity.png", "params.toml")
@@ -319,7 +331,7 @@ def render(
     camera: str = "overview",
     spp: int = 64,
     size: tuple[int, int] = (960, 540),
-    tile_cm: float | tuple[float, float] | str = 8.0,
+    tile_cm: float | tuple[float, float] | str = DEFAULT_TILE_CM,
     seed: int = 0,
     variant: str | None = None,
     displace_density: float | None = None,
