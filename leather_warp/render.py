@@ -199,7 +199,7 @@ class MapsFolder:
                 f"--maps = {str(self.path)!r}, mesh.side = {cells_u}x{cells_v} (aspect {cells_u / cells_v:.3f}): "
                 f"allowed maps within {TILE_ASPECT_TOLERANCE:.0%} of the tile's aspect, e.g. leather-warp generate "
                 f"--side {match_u}x{match_v} --size {match_cols}x{round(match_cols * match_v / match_u)} "
-                f"({match_u / width:.3g} cells/cm, the cell size these maps have on the default "
+                f"({match_u / width:.3g} cells/cm; these maps have {per_cm:.3g} on the default "
                 f"{DEFAULT_TILE_CM:g} cm tile), "
                 f"or --tile-cm {width:g}x{width * cells_v / cells_u:.4g} for these maps")
 
