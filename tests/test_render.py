@@ -341,3 +341,26 @@ def test_the_suggested_domain_fits_the_part(tmp_path, capsys):
     map_dims((w, h), (cu, cv), where="maps.size", lo=1)  # generate takes this pair
     folder = _write_maps(tmp_path / "fits", np.zeros((h, w), np.float32), side=(cu, cv))
     assert read_maps(folder).tile_size("whole") is not None
+
+
+def test_a_map_that_passes_its_checksums_but_does_not_decode_is_one_clear_error(tmp_path, maps_dir, variant):
+    """read_maps checks the PNGs' headers and chunk checksums without decoding them; a map whose
+    compressed pixels are garbage (with correct checksums) is Mitsuba's to find: one line, too."""
+    import shutil
+    import struct
+    import zlib
+
+    from leather_warp.cli import main
+
+    bad = tmp_path / "bad"
+    shutil.copytree(maps_dir, bad)
+    data = bytearray((bad / "normal.png").read_bytes())
+    at = data.index(b"IDAT") - 4
+    length = struct.unpack(">I", data[at:at + 4])[0]
+    garbage = bytes(np.random.default_rng(0).integers(0, 256, length, dtype=np.uint8))
+    data[at + 8:at + 8 + length] = garbage
+    data[at + 8 + length:at + 12 + length] = struct.pack(">I", zlib.crc32(b"IDAT" + garbage))
+    (bad / "normal.png").write_bytes(bytes(data))
+    assert read_maps(bad).path == bad  # the checksums hold
+    with pytest.raises(ParamError, match="Mitsuba could not load the scene"):
+        render(bad, mode="normal", spp=1, size=(16, 16), max_depth=2)
