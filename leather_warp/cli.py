@@ -62,7 +62,9 @@ def _build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--size", default=None, metavar="WxH", help="image size (default: 960x540 overview, 720x720 closeup)")
     ren.add_argument("--out", default=None, help="output PNG (default: <maps>/render_<camera>_<mode>.png)")
     ren.add_argument("--exr", action="store_true", help="also write the linear render as EXR beside the PNG")
-    ren.add_argument("--tile-cm", type=float, default=8.0, help="physical size of one texture tile in cm (default: 8)")
+    ren.add_argument("--tile-cm", default="8", metavar="CM|WxH|whole",
+                     help="one texture tile's width in cm (default: 8; its height from the map's aspect), "
+                          "WxH in cm, or 'whole': the maps once over the whole part (a grain that never repeats)")
     ren.add_argument("--exposure", type=float, default=1.0, help="linear exposure before the sRGB curve (default: 1)")
     ren.add_argument("--seed", type=int, default=0, help="sampler seed (default: 0)")
     ren.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb; cuda for cuda_ad_rgb)")
@@ -175,7 +177,7 @@ def _parse_size(text: str) -> tuple[int, int]:
 
 def _render(args) -> int:
     from . import io
-    from .render import read_maps, render, tonemap
+    from .render import parse_tile_cm, read_maps, render, tonemap
 
     if not 0 <= args.seed < 2**32:
         raise ParamError(f"--seed = {args.seed} is out of range: allowed 0 <= seed < 4294967296")
@@ -195,7 +197,9 @@ def _render(args) -> int:
     from .forming import check_forming
 
     check_forming(args.forming)
+    tile_cm = parse_tile_cm(args.tile_cm)
     maps = read_maps(args.maps)
+    maps.tile_size(tile_cm)  # a tile that does not fit the maps' aspect: refused before anything is written
     out = Path(args.out) if args.out else Path(args.maps) / f"render_{args.camera}_{args.mode}.png"
     if out.is_dir():
         raise ParamError(f"--out = {str(out)!r} is a folder: give the PNG's file name")
@@ -208,8 +212,9 @@ def _render(args) -> int:
     _check_out_dir(out.parent if str(out.parent) else Path("."), create=True)
     from .outdir import folder_lock
 
-    _init_warp()
-    image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=args.tile_cm,
+    if args.mode == "displace":  # the displaced mesh is built by Warp kernels
+        _init_warp()
+    image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=tile_cm,
                    seed=args.seed, variant=args.variant, displace_density=args.density, forming=args.forming)
     # under the folder's lock (a generate into that folder swaps it whole), each file atomic
     with folder_lock(out.parent if str(out.parent) else Path(".")):
@@ -302,7 +307,14 @@ def _run(args) -> int:
 
 def main_entry() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    code = main()
+    if sys.argv[1:2] == ["render"]:
+        # Dr.Jit's and Mitsuba's teardown at exit takes 0.15–0.3 s and has nothing left to do: every
+        # file is written and closed, the kernel cache is written as kernels compile
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -394,6 +394,22 @@ def _read_png_16(path: str | Path) -> np.ndarray:
     return pixels[..., 0].copy() if pixels.shape[-1] == 2 else pixels
 
 
+def png_size(path: str | Path) -> tuple[int, int]:
+    """``(width, height)`` of a PNG, its chunks' checksums verified, no pixel decoded (a few
+    milliseconds where decoding a 1024² RGB map takes 30–80 ms); ``ValueError`` or ``OSError``
+    if it is not a readable PNG."""
+    previous, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
+    try:
+        with Image.open(path) as im:
+            if im.format != "PNG":
+                raise ValueError(f"{path} is {im.format}, not PNG")
+            size = im.size
+            im.verify()
+        return size
+    finally:
+        Image.MAX_IMAGE_PIXELS = previous
+
+
 def read_png(path: str | Path, *, max_pixels: int | None = None) -> np.ndarray:
     """Read a PNG as a NumPy array at its own bit depth: uint8 for 1- to 8-bit images, uint16
     for 16-bit ones (grey, RGB and RGBA alike); ``(H, W)`` grey, ``(H, W, 3)`` RGB or
