@@ -98,11 +98,18 @@ def _format_tile(tile_cm) -> str:
 
 
 def scene_file() -> Path:
-    """``scenes/dashboard.xml`` of this checkout (override the folder with $LEATHER_WARP_SCENES)."""
-    root = Path(os.environ.get("LEATHER_WARP_SCENES", Path(__file__).resolve().parent.parent / "scenes"))
+    """``dashboard.xml`` of the installed package's scenes (``leather_warp.scenes``, the
+    repository's ``scenes/``); override the folder with $LEATHER_WARP_SCENES."""
+    override = os.environ.get("LEATHER_WARP_SCENES")
+    if override:
+        root = Path(override)
+    else:
+        from importlib.resources import files
+
+        root = Path(str(files("leather_warp.scenes")))
     path = root / "dashboard.xml"
     if not path.is_file():
-        raise ParamError(f"scene = {str(path)!r} not found: run from a checkout of leather_warp or set LEATHER_WARP_SCENES")
+        raise ParamError(f"scene = {str(path)!r} not found: reinstall leather_warp or set LEATHER_WARP_SCENES")
     return path
 
 
@@ -206,16 +213,16 @@ class MapsFolder:
                 f"or --tile-cm {width:g}x{width * cells_v / cells_u:.4g} for these maps")
 
 
-REQUIRED = ("height.exr", "normal.png", "cavity.png", "params.toml")
+REQUIRED = ("height.exr", "normal.png", "basecolor.png", "roughness.png", "params.toml")
 
 
 MAX_DISPLACE_VERTICES = 40_000_000
 """Largest displaced mesh ``render`` builds (Mitsuba holds ~200 bytes a vertex) [1]."""
 
 
-RENDER_BYTES_PER_PIXEL = 64
-"""Upper estimate of the memory ``render`` needs per map pixel [bytes]: the height, normal and
-cavity maps as read, and Mitsuba's float textures and bump of them."""
+RENDER_BYTES_PER_PIXEL = 80
+"""Upper estimate of the memory ``render`` needs per map pixel [bytes]: the height, normal,
+base colour and roughness maps as read, and Mitsuba's float textures and bump of them."""
 
 
 def _check_map_memory(path: Path) -> None:
@@ -258,7 +265,7 @@ def read_maps(path: str | Path) -> MapsFolder:
         raise ParamError(f"--maps = {str(path)!r}: height.exr is not a readable single-channel EXR") from None
     if height.ndim != 2 or not np.isfinite(height).all():
         raise ParamError(f"--maps = {str(path)!r}: height.exr must be a 2-D map of finite values, got {height.shape}")
-    for name in ("normal.png", "cavity.png"):  # headers only: Mitsuba decodes what the mode uses
+    for name in ("normal.png", "basecolor.png", "roughness.png"):  # headers only: Mitsuba decodes what it uses
         try:
             cols, rows = io.png_size(path / name)
         except Exception:  # noqa: BLE001

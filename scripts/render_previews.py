@@ -11,8 +11,10 @@ preset name, camera, mode and render time under each picture.
 
 The first row of the sheet, and ``tile_vs_whole.png`` at full size, show the default preset's
 overview twice: its 8 cm tile repeated over the panel (``--tile-cm 8``) and one map stretched once
-over the whole part (``--tile-cm whole``), grown on a ``--whole-side`` domain (default 360x205:
-the default preset's 6 cells/cm over the part's 60 × 34.1 cm). That map takes minutes to grow
+over the whole part (``--tile-cm whole``), grown on a ``--whole-side`` domain (default 360x303:
+3 cells/cm over the part's 120 × 101 cm UV extent, half the default preset's 6 cells/cm, which
+would need 720x606 cells), and the tile at the same 3 cells/cm (``--tile-cm 16``), so the two
+differ only in the repeat. That map takes minutes to grow
 (README, *A grain for the whole part*), so it is kept in ``<out>/whole_<side>_<size>/`` and
 reused while its params.toml matches (``--regrow`` makes it anew).
 """
@@ -28,7 +30,7 @@ from PIL import Image, ImageDraw
 
 from leather_warp import generate, generate_outputs, load_config, load_preset, preset_names, write_outputs
 from leather_warp.params import ParamError, map_shape
-from leather_warp.render import REQUIRED, read_maps, render, tonemap
+from leather_warp.render import REQUIRED, part_extent, read_maps, render, tonemap
 
 THUMB = (480, 270)
 LABEL_H = 22
@@ -68,7 +70,7 @@ def main() -> None:
     ap.add_argument("--mode", default="bump")
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--tile-cm", type=float, default=8.0)
-    ap.add_argument("--whole-side", default="360x205", help="domain of the whole-part map (mesh.side)")
+    ap.add_argument("--whole-side", default="360x303", help="domain of the whole-part map (mesh.side)")
     ap.add_argument("--whole-size", type=int, default=4096, help="its width in pixels (maps.size)")
     ap.add_argument("--regrow", action="store_true", help="grow the whole-part map even if it is cached")
     ap.add_argument("--quick", action="store_true", help="tiny maps and images, for tests")
@@ -80,7 +82,7 @@ def main() -> None:
     scale = 10 if args.quick else 1
     overview, closeup = (960 // scale, 540 // scale), (540 // scale, 540 // scale)
     if args.quick:
-        args.spp, args.whole_side, args.whole_size = 2, "30x17", 128
+        args.spp, args.whole_side, args.whole_size = 2, "30x25", 128
         args.presets = args.presets or ["default"]
     cells = []
 
@@ -91,7 +93,10 @@ def main() -> None:
     whole = whole_part_maps(out / f"whole_{args.whole_side}_{args.whole_size}", side=args.whole_side,
                             size=args.whole_size, regrow=args.regrow)
     pair = []
-    for maps, tile_cm, what in ((tile_maps, args.tile_cm, f"{args.tile_cm:g} cm tile, repeated"),
+    # the tile at the whole-part map's cells per cm, so that the pair differs only in the repeat
+    whole_cells = int(args.whole_side.split("x")[0])
+    pair_tile_cm = round(p.mesh.cells_uv[0] * part_extent()[0] / whole_cells, 2)
+    for maps, tile_cm, what in ((tile_maps, pair_tile_cm, f"{pair_tile_cm:g} cm tile, repeated"),
                                 (whole, "whole", f"whole part, {args.whole_side} cells, one map")):
         t = time.perf_counter()
         img = tonemap(render(read_maps(maps), mode=args.mode, camera="overview", spp=args.spp, size=overview,

@@ -39,6 +39,9 @@ def _write_maps(folder, height, side=24):
     io.write_exr(folder / "height.exr", height)
     io.write_png(folder / "normal.png", encode_normals(normal_map(height, extent=extent, periodic=False)))
     io.write_png(folder / "cavity.png", np.rint(cavity_map(np.zeros_like(height)) * 255).astype(np.uint8))
+    # the material of a flat, even leather: one base colour, one roughness
+    io.write_png(folder / "basecolor.png", np.full((*height.shape, 3), (69, 57, 50), np.uint8), encoding="srgb")
+    io.write_png(folder / "roughness.png", np.full(height.shape, 107, np.uint8), encoding="linear")
     size = list(height.shape[::-1]) if isinstance(side, tuple) else height.shape[1]
     io.write_text(folder / "params.toml", LeatherParams().replace({"mesh.side": side, "maps.size": size}).to_toml())
     return folder
@@ -150,11 +153,11 @@ def test_missing_or_malformed_maps_folder_is_one_clear_error(tmp_path, maps_dir)
     with pytest.raises(ParamError, match="is not a folder"):
         read_maps(tmp_path / "nope")
     (tmp_path / "empty").mkdir()
-    with pytest.raises(ParamError, match="lacks height.exr, normal.png, cavity.png, params.toml"):
+    with pytest.raises(ParamError, match="lacks height.exr, normal.png, basecolor.png, roughness.png, params.toml"):
         read_maps(tmp_path / "empty")
     bad = tmp_path / "bad"
     bad.mkdir()
-    for name in ("normal.png", "cavity.png", "params.toml"):
+    for name in ("normal.png", "basecolor.png", "roughness.png", "params.toml"):
         (bad / name).write_bytes((maps_dir / name).read_bytes())
     (bad / "height.exr").write_bytes(b"not an exr")
     with pytest.raises(ParamError, match="height.exr is not a readable single-channel EXR"):
@@ -271,7 +274,7 @@ def test_fallback_to_scalar_warns_once_with_what_to_install(monkeypatch, capsys)
 
 def test_rectangular_maps_make_a_tile_of_their_aspect(tmp_path, variant, monkeypatch):
     """A 24 × 12 domain with --tile-cm 8: one tile is 8 cm wide and 4 cm tall. Every bitmap of the
-    scene (height, normals, cavity) maps uv by scale(1/8, −1/4), and the bump scale is cm per
+    scene (height, normals, base colour, roughness) maps uv by scale(1/8, −1/4), and the bump scale is cm per
     lattice spacing along the width."""
     rng = np.random.default_rng(0)
     folder = _write_maps(tmp_path / "rect", (0.02 * rng.random((32, 64))).astype(np.float32), side=(24, 12))
@@ -294,7 +297,7 @@ def test_rectangular_maps_make_a_tile_of_their_aspect(tmp_path, variant, monkeyp
         assert kw["mode"] != "bump" or float(kw["bump_scale"]) == 8 / 24
         params = mi.traverse(scene)
         to_uv = [np.array(params[k].matrix) for k in params.keys() if k.endswith("to_uv")]
-        assert len(to_uv) == 2  # the cavity map and the mode's own map
+        assert len(to_uv) == 3  # base colour, roughness and the mode's own map
         for m in to_uv:
             assert m[0, 0] == pytest.approx(1 / 8) and m[1, 1] == pytest.approx(-1 / 4)
 
@@ -318,27 +321,28 @@ def test_displacement_lookup_wraps_a_rectangular_tile_both_ways():
 def test_maps_whose_aspect_does_not_fit_their_params_are_refused(tmp_path):
     folder = _write_maps(tmp_path / "rect", np.zeros((32, 64), np.float32), side=(24, 12))
     io.write_exr(folder / "height.exr", np.zeros((64, 64), np.float32))
-    for name in ("normal.png", "cavity.png"):
-        io.write_png(folder / name, np.zeros((64, 64, 3) if name == "normal.png" else (64, 64), np.uint8))
+    for name in ("normal.png", "basecolor.png", "roughness.png"):
+        io.write_png(folder / name, np.zeros((64, 64) if name == "roughness.png" else (64, 64, 3), np.uint8))
     with pytest.raises(ParamError, match=r"height.exr is 64x64 pixels, which does not fit the aspect of "
                                          r"mesh.side = 24x12 in its params.toml"):
         read_maps(folder)
 
 
 def test_whole_tile_stretches_the_maps_once_over_the_part(tmp_path, variant, monkeypatch, capsys):
-    """--tile-cm whole: one map over the part's UV extent (dashboard.PANEL_WIDTH × profile_length());
+    """--tile-cm whole: one map over the part's UV extent (the UVs of scenes/dashboard.ply, in cm);
     WxH in cm likewise; both refused in one line, with a --side/--size that fits, when the map's
     aspect is off by more than 1 %."""
     import leather_warp.render as R
     from leather_warp.cli import main
-    from leather_warp.dashboard import PANEL_WIDTH, profile_length
+    from leather_warp.dashboard import PANEL_WIDTH, read_ply
 
     width, height = R.part_extent()
-    assert (width, height) == (PANEL_WIDTH, profile_length())
-    folder = _write_maps(tmp_path / "whole", np.zeros((34, 60), np.float32), side=(30, 17))  # aspect 0.3 % off
+    uv = read_ply(R.scene_file().parent / "dashboard.ply").uvs
+    assert width == PANEL_WIDTH and height == pytest.approx(float(uv[:, 1].max() - uv[:, 1].min()), abs=0.01)
+    folder = _write_maps(tmp_path / "whole", np.zeros((52, 62), np.float32), side=(31, 26))  # aspect 0.3 % off
     maps = read_maps(folder)
     assert maps.tile_size("whole") == (width, height)
-    assert maps.tile_size((30.0, 17.0)) == (30.0, 17.0)
+    assert maps.tile_size((31.0, 26.0)) == (31.0, 26.0)
     assert R.parse_tile_cm("whole") == "whole" and R.parse_tile_cm("30x17.5") == (30.0, 17.5)
     assert R.parse_tile_cm(" 8 ") == 8.0
     seen = []
@@ -347,11 +351,11 @@ def test_whole_tile_stretches_the_maps_once_over_the_part(tmp_path, variant, mon
     img = render(maps, mode="bump", spp=1, size=(24, 16), tile_cm="whole", max_depth=2)
     assert np.isfinite(img).all()
     assert float(seen[0]["uv_scale"]) == pytest.approx(1 / width) and float(seen[0]["v_scale"]) == pytest.approx(1 / height)
-    assert float(seen[0]["bump_scale"]) == pytest.approx(width / 30)  # cm per lattice spacing
+    assert float(seen[0]["bump_scale"]) == pytest.approx(width / 31)  # cm per lattice spacing
 
     square = _write_maps(tmp_path / "square", np.zeros((32, 32), np.float32), side=16)
     for tile, message in [
-        ("whole", "--tile-cm = whole: the part's UV extent, 60x34.11 cm (aspect 1.759) does not match --maps = "),
+        ("whole", "--tile-cm = whole: the part's UV extent, 120x100.96 cm (aspect 1.189) does not match --maps = "),
         ("60x20", "--tile-cm = 60x20: a 60x20 cm tile (aspect 3.000) does not match"),
         ("big", "--tile-cm = 'big' is not a tile size: allowed CM"),
         ("0x5", "--tile-cm = 0x5 is out of range"),

@@ -46,7 +46,7 @@ def test_render_previews_shows_the_tile_and_the_whole_part_side_by_side_and_cach
     cmd = [sys.executable, str(ROOT / "scripts" / "render_previews.py"), "--quick", "--out", str(tmp_path)]
     first = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert first.returncode == 0, first.stderr[-2000:]
-    assert "whole-part maps 30x17 at 128 px" in first.stdout
+    assert "whole-part maps 30x25 at 128 px" in first.stdout
     from PIL import Image
 
     with Image.open(tmp_path / "tile_vs_whole.png") as im:
