@@ -7,7 +7,10 @@ Each picture is the preset's shaded-relief preview: the whole tile scaled to 512
 256² crop of its top-left corner shown at 2× (nearest neighbour, so pixels stay honest).
 For the ``default`` preset it also renders the dashboard overview (960×540) and close-up
 (540×540) in bump mode at 64 spp, as ``leather-warp render`` does; for the named leathers
-(every preset but the paper's) the close-up, for the README gallery.
+(every preset but the paper's) the close-up, for the README gallery. For ``default`` also the
+binnacle with an even grain (``--forming none``) beside the grain stretched by forming
+(``--forming formed``), 480×360 each at 64 spp, and ``default_material.png``: crops of its base
+colour, roughness, AO and normal maps side by side.
 """
 
 from __future__ import annotations
@@ -52,6 +55,19 @@ def main(names: list[str]) -> None:
                 for camera, res in cameras:
                     img = tonemap(render(tmp, mode="bump", camera=camera, spp=64, size=res))
                     Image.fromarray(img).save(HERE / f"{name}_{camera}.png", optimize=True)
+                if name == "default":
+                    pair = [tonemap(render(tmp, mode="bump", camera="binnacle", spp=64, size=(480, 360),
+                                           forming=forming)) for forming in ("none", "formed")]
+                    both = Image.new("RGB", (2 * 480 + 8, 360), (255, 255, 255))
+                    for k, img in enumerate(pair):
+                        both.paste(Image.fromarray(img), (k * (480 + 8), 0))
+                    both.save(HERE / "binnacle_none_vs_formed.png", optimize=True)
+                    maps = [Image.open(Path(tmp) / f).convert("RGB").crop((0, 0, 256, 256))
+                            for f in ("basecolor.png", "roughness.png", "ao.png", "normal.png")]
+                    strip = Image.new("RGB", (4 * 256 + 3 * 8, 256), (255, 255, 255))
+                    for k, img in enumerate(maps):
+                        strip.paste(img, (k * (256 + 8), 0))
+                    strip.save(HERE / "default_material.png", optimize=True)
         g = leather.growth
         print(f"{name}: {size}² map, growth {g.steps} steps, residual {g.residual:.1e} -> {HERE / (name + '.png')}")
 
