@@ -41,10 +41,14 @@ def _write_materials(stage: Path, params: LeatherParams) -> None:
 
 
 def output_files(params: LeatherParams) -> tuple[str, ...]:
-    """The files an output folder of ``params`` holds (:data:`OUTPUT_FILES`, less glTF for DirectX normals)."""
-    if params.maps.normal_convention is NormalConvention.OPENGL:
-        return OUTPUT_FILES
-    return tuple(f for f in OUTPUT_FILES if f != "material.gltf")
+    """The files an output folder of ``params`` holds: :data:`OUTPUT_FILES`, less glTF for
+    DirectX normals, less the material's maps and files with ``maps.material = false``."""
+    from .pbr import PBR_FILES
+
+    drop = set() if params.maps.normal_convention is NormalConvention.OPENGL else {"material.gltf"}
+    if not params.maps.material:
+        drop |= {*PBR_FILES, "material.mtlx", "material.usda", "material.gltf"}
+    return tuple(f for f in OUTPUT_FILES if f not in drop)
 
 _BYTES_PER_PIXEL = 64
 """Upper estimate of host memory per pixel of :func:`generate`, which holds the maps [bytes]:
@@ -287,7 +291,8 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
         sites = cell_sites(leather.initial_mesh, leather.mesh, p)
         write_maps(source, stage, p, extent=leather.initial_mesh.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", p.to_toml())
-        _write_materials(stage, p)
+        if p.maps.material:
+            _write_materials(stage, p)
     return {name: out / name for name in output_files(p)}
 
 
@@ -321,5 +326,6 @@ def generate_outputs(
         sites = cell_sites(initial, grown.mesh, params)
         write_maps(source, stage, params, extent=initial.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", params.to_toml())
-        _write_materials(stage, params)
+        if params.maps.material:
+            _write_materials(stage, params)
     return grown, {name: out / name for name in output_files(params)}

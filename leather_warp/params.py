@@ -494,6 +494,10 @@ class MapParams(_Validated):
     """Bits per channel of normal.png: 8 or 16."""
     supersample: int = _spec(1, 1, 8)
     """Samples per pixel along each axis, box-averaged (anti-aliasing of fine grooves) [1]."""
+    material: bool = _spec(True)
+    """Write the material: ``basecolor.png``, ``roughness.png``, ``ao.png``, ``orm.png`` and the
+    MaterialX, USD and glTF files; false writes the relief maps only (about half the time of a
+    big map; ``render`` needs the material)."""
     tile_cm: float = _spec(8.0, 0.01, 1000.0)
     """Physical width of one tile on the part [cm]: the scale the material files carry (a
     rectangle's tile is ``tile_cm · cells_v / cells_u`` tall)."""

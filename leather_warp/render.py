@@ -255,8 +255,10 @@ def read_maps(path: str | Path) -> MapsFolder:
         raise ParamError(f"--maps = {str(path)!r} is not a folder: give the --out folder of leather-warp generate")
     missing = [name for name in REQUIRED if not (path / name).is_file()]
     if missing:
+        hint = " (with maps.material = true: the scene renders the material)" \
+            if set(missing) <= {"basecolor.png", "roughness.png"} else ""
         raise ParamError(
-            f"--maps = {str(path)!r} lacks {', '.join(missing)}: run leather-warp generate --out {path} first"
+            f"--maps = {str(path)!r} lacks {', '.join(missing)}: run leather-warp generate --out {path} first{hint}"
         )
     _check_map_memory(path)
     try:

@@ -139,10 +139,12 @@ def write_maps(
     m = params.maps
     texel = texel_size(extent, source.shape)
     periodic = source.periodic
-    paths = {name: out / name for name in MAP_FILES}
+    names = MAP_FILES if m.material else tuple(n for n in MAP_FILES if n not in PBR_FILES)
+    paths = {name: out / name for name in names}
     ext = (float(extent[0]), float(extent[1])) if isinstance(extent, tuple) else (float(extent), float(extent) * h_rows / h_cols)
     surface = SurfaceMaps(params, np.zeros((1, 2)) if sites is None else sites, extent=ext,
-                          period=ext if periodic else (0.0, 0.0), shape=(h_rows, h_cols), device=device)
+                          period=ext if periodic else (0.0, 0.0), shape=(h_rows, h_cols), device=device) \
+        if m.material else None
     n_bands = len(layout)
 
     def pass1(k: int) -> _Pass1:
@@ -188,7 +190,7 @@ def write_maps(
 
         # pass 2: the maps that need the whole map's range, from the scratch file
         row_bytes = 4 * h_cols
-        halo = surface.halo
+        halo = surface.halo if surface is not None else 0
 
         def read_rows(a: int, b: int) -> np.ndarray:
             """Rows ``a … b − 1`` of the scratch file, wrapped (periodic) or clamped beyond the map."""
@@ -206,14 +208,16 @@ def write_maps(
             padded = read_rows(r0 - halo, r1 + halo)
             h = padded[halo:padded.shape[0] - halo] if halo else padded
             last = k == n_bands - 1
+            relief = (io.encode_png_band(io.quantize_height(h, lo, hi), last=last),
+                      io.encode_png_band(encode_cavity(h, h_min=lo, h_max=hi), last=last))
+            if not m.material:
+                return relief
             with launch_lock:
                 mat = surface.band(padded, r0, lo, hi)
-            return (io.encode_png_band(io.quantize_height(h, lo, hi), last=last),
-                    io.encode_png_band(encode_cavity(h, h_min=lo, h_max=hi), last=last),
-                    io.encode_png_band(mat.basecolor, last=last), io.encode_png_band(mat.roughness, last=last),
+            return (*relief, io.encode_png_band(mat.basecolor, last=last), io.encode_png_band(mat.roughness, last=last),
                     io.encode_png_band(mat.ao, last=last), io.encode_png_band(mat.orm, last=last))
 
-        names = ("height.png", "cavity.png", *PBR_FILES)
+        names = ("height.png", "cavity.png", *(PBR_FILES if m.material else ()))
         layouts = {"height.png": (16, 1, "linear"), "cavity.png": (8, 1, "linear"), "basecolor.png": (8, 3, "srgb"),
                    "roughness.png": (8, 1, "linear"), "ao.png": (8, 1, "linear"), "orm.png": (8, 3, "linear")}
         with contextlib.ExitStack() as files:

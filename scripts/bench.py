@@ -5,6 +5,7 @@ time, the whole command, the preview render.
     python3 scripts/bench.py --quick         # tiny sizes, one repeat: checks the script runs
     python3 scripts/bench.py --device cuda:0 # the same table on a GPU
     python3 scripts/bench.py --only render   # the render rows alone: end to end and by phase
+    python3 scripts/bench.py --only generate # generate end to end, with and without the material
 
 Prints a markdown table and writes ``bench.json`` (``--json PATH``). Every timing is repeated
 (``--repeat``, default 3) and reported as the median with its spread (min–max). Peak memory is
@@ -213,8 +214,9 @@ def main() -> int:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default="bench.json")
-    ap.add_argument("--only", choices=["render"], default=None,
-                    help="only the rows of one section: render (its maps generated first; a minute)")
+    ap.add_argument("--only", choices=["render", "generate"], default=None,
+                    help="only the rows of one section: render (its maps generated first; a minute) or "
+                         "generate (2048², 8192², 16384², with and without the material; a few minutes)")
     args = ap.parse_args()
 
     import warp as wp
@@ -246,6 +248,58 @@ def main() -> int:
         t = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, **(env or {})}, cwd=ROOT)
         return time.perf_counter() - t
+
+    # A child forked from this process counts this process's pages in its peak RSS until it
+    # execs, so each command runs under a small launcher that reports its own child's peak.
+    launcher = ("import resource, subprocess, sys; rc = subprocess.call(sys.argv[1:]); "
+                "sys.stderr.write(f'\\nmaxrss_kib={resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss}\\n'); "
+                "sys.exit(rc)")
+
+    def sub_rss(cmd, env=None, *, want_stdout=False):
+        """(wall s, peak RSS MiB of the command[, its stdout]) of one run of ``cmd``."""
+        with tempfile.TemporaryFile() as stdout:
+            t = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-c", launcher, *cmd], stdout=stdout, stderr=subprocess.PIPE,
+                                  env={**os.environ, **(env or {})}, cwd=ROOT)
+            dt = time.perf_counter() - t
+            err = proc.stderr.decode(errors="replace")
+            if proc.returncode:
+                raise subprocess.CalledProcessError(proc.returncode, cmd, stderr=err)
+            stdout.seek(0)
+            text = stdout.read().decode()
+        kib = int(err.rsplit("maxrss_kib=", 1)[1].split()[0])
+        return (dt, kib / 1024, text) if want_stdout else (dt, kib / 1024)
+
+    def generate_rows(tmp):
+        """``leather-warp generate`` end to end: 2048² (warm, median of ``repeat``), 8192² and 16384²
+        (one run each, with the command's peak RSS), each with the material and without it
+        (``maps.material = false``: the relief maps only)."""
+        out = os.path.join(tmp, "out")
+        for material in (True, False):
+            extra = [] if material else ["--set", "maps.material=false"]
+            what = "" if material else " (maps.material=false)"
+            cmd = [sys.executable, "-m", "leather_warp.cli", "generate", "--out", out, "--no-progress", "--device",
+                   device, *extra]
+            cmd += ["--quick"] if quick else ["--size", "2048"]
+            sub(cmd)  # warm the caches
+            times = [sub(cmd) for _ in range(repeat)]
+            row("leather-warp generate " + ("--quick" if quick else "--size 2048") + what, statistics.median(times),
+                min(times), max(times), note="end to end, warm kernel cache")
+            # big maps, streamed band by band: wall time and the command's own peak RSS, one run each
+            for size in ([512] if quick else [8192, 16384]):
+                big = os.path.join(tmp, f"out{size}")
+                t, rss = sub_rss([sys.executable, "-m", "leather_warp.cli", "generate", "--out", big, "--no-progress",
+                                  "--device", device, "--size", str(size), *extra])
+                mib = sum(f.stat().st_size for f in Path(big).iterdir()) / 2**20
+                row(f"leather-warp generate --size {size}{what}", t, t, t, rss,
+                    note=f"end to end; peak RSS of the command; {mib:.0f} MiB of files")
+                subprocess.run(["rm", "-rf", big], check=True)
+        return out
+
+    if args.only == "generate":
+        with tempfile.TemporaryDirectory() as tmp:
+            generate_rows(tmp)
+        return _write_json(args, device, quick, rows)
 
     if args.only == "render":
         with tempfile.TemporaryDirectory() as tmp:
@@ -395,27 +449,6 @@ def main() -> int:
             note=f"{none_mb:.1f} MB, {100 * (none_mb / zip_mb - 1):+.1f} % size, {te[0] / ts[0]:.1f}× the speed")
 
     # --- compile time, whole command, render: in fresh processes ------------------------------
-    # A child forked from this process counts this process's pages in its peak RSS until it
-    # execs, so each command runs under a small launcher that reports its own child's peak.
-    launcher = ("import resource, subprocess, sys; rc = subprocess.call(sys.argv[1:]); "
-                "sys.stderr.write(f'\\nmaxrss_kib={resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss}\\n'); "
-                "sys.exit(rc)")
-
-    def sub_rss(cmd, env=None, *, want_stdout=False):
-        """(wall s, peak RSS MiB of the command[, its stdout]) of one run of ``cmd``."""
-        with tempfile.TemporaryFile() as stdout:
-            t = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-c", launcher, *cmd], stdout=stdout, stderr=subprocess.PIPE,
-                                  env={**os.environ, **(env or {})}, cwd=ROOT)
-            dt = time.perf_counter() - t
-            err = proc.stderr.decode(errors="replace")
-            if proc.returncode:
-                raise subprocess.CalledProcessError(proc.returncode, cmd, stderr=err)
-            stdout.seek(0)
-            text = stdout.read().decode()
-        kib = int(err.rsplit("maxrss_kib=", 1)[1].split()[0])
-        return (dt, kib / 1024, text) if want_stdout else (dt, kib / 1024)
-
     def seam_ratios(height: np.ndarray) -> tuple[float, float]:
         """Mean |step| across the left/right and top/bottom seams over the mean interior step."""
         h = height.astype(np.float64)
@@ -435,22 +468,7 @@ def main() -> int:
         row("kernel compile, cold cache", cold, cold, cold)
         row("kernel load, warm cache", warm, warm, warm, note=f"{cold / max(warm, 1e-9):.0f}× faster")
 
-        out = os.path.join(tmp, "out")
-        cmd = [sys.executable, "-m", "leather_warp.cli", "generate", "--out", out, "--no-progress", "--device", device]
-        cmd += ["--quick"] if quick else ["--size", "2048"]
-        sub(cmd)  # warm the caches
-        times = [sub(cmd) for _ in range(repeat)]
-        row("leather-warp generate " + ("--quick" if quick else "--size 2048"), statistics.median(times), min(times),
-            max(times), note="end to end, warm kernel cache")
-        # big maps, streamed band by band: wall time and the command's own peak RSS, one run each
-        for size in ([512] if quick else [8192, 16384]):
-            big = os.path.join(tmp, f"out{size}")
-            t, rss = sub_rss([sys.executable, "-m", "leather_warp.cli", "generate", "--out", big, "--no-progress",
-                              "--device", device, "--size", str(size)])
-            mib = sum(f.stat().st_size for f in Path(big).iterdir()) / 2**20
-            row(f"leather-warp generate --size {size}", t, t, t, rss,
-                note=f"end to end; peak RSS of the command; {mib:.0f} MiB of files")
-            subprocess.run(["rm", "-rf", big], check=True)
+        out = generate_rows(tmp)
         # a whole instrument panel, one grain that never repeats: 720x300 cells at 8192x3413
         side, size = ("24x10", "256x107") if quick else ("720x300", "8192x3413")
         panel = os.path.join(tmp, "panel")

@@ -164,3 +164,19 @@ def test_horizon_occlusion_of_flat_ground_a_pit_and_a_wall(device):
     wall = ao_of(np.where(xx >= halo + n // 2, 10.0, 0.0))  # a tall wall to the east
     assert wall[n // 2, n // 2 - 1] == pytest.approx(0.5, abs=0.08)  # half the sky hidden
     assert wall[n // 2, n // 2 + 5] == pytest.approx(1.0)  # on top of it
+
+
+def test_without_the_material_only_the_relief_is_written_and_render_says_why(tmp_path, device, capsys):
+    from leather_warp.cli import main
+    from leather_warp.generate import output_files
+
+    out = tmp_path / "relief"
+    assert main(["generate", "--quick", "--set", "maps.material=false", "--out", str(out), "--no-progress",
+                 "--device", device]) == 0
+    p = P.replace({"maps.material": False})
+    assert sorted(q.name for q in out.iterdir()) == sorted(output_files(p))
+    assert not any((out / name).exists() for name in (*PBR_FILES, "material.mtlx", "material.gltf"))
+    capsys.readouterr()
+    assert main(["render", "--maps", str(out), "--out", str(tmp_path / "r.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "lacks basecolor.png, roughness.png" in err[0] and "maps.material = true" in err[0]
