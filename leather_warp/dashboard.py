@@ -1,11 +1,11 @@
 """A car instrument-panel section for look development: geometry, UVs at physical scale, PLY.
 
 World units are **centimetres**, z up, the driver looking along −y. The section is 120 cm wide
-(x from −60 to 60), about 47 cm deep (y) and 36 cm tall (z): a top pad rising gently from the
-windshield base (y ≈ −42) and curving down over a rounded nose into a vertical face, with a
-groove across the face (z ≈ −9) where the upper skin panel meets the lower one. In front of the
-driver (x ≈ 25) the top pad rises 4 cm into an instrument-cluster hood (binnacle) whose visor
-overhangs the gauge recess by about 3 cm; its cheeks blend into the plain sweep over 16 cm on
+(x from −60 to 60), about 47 cm deep (y) and 39 cm tall (z): a top pad rising gently from the
+windshield base (y ≈ −42) and curving down over a rounded nose into a face that falls and then
+recedes towards the knees, with a groove across the face where the upper skin panel meets the
+lower one. In front of the driver (x ≈ 25) the top pad rises 9 cm into an instrument-cluster hood
+(binnacle) whose visor overhangs the gauge recess by about 3 cm; its cheeks blend into the plain sweep over 16 cm on
 either side.
 
 The surface is a profile in (y, z) swept along x: a *plain* profile, and a *hood* profile with as
