@@ -222,8 +222,8 @@ def panel_grid(
     *,
     x_range: tuple[float, float] = (-PANEL_WIDTH / 2, PANEL_WIDTH / 2),
     s_range: tuple[float, float] | None = None,
-    columns: int = 321,
-    rows: int = 241,
+    columns: int = 281,
+    rows: int = 211,
 ) -> Panel:
     """Tessellate (part of) the panel as a regular grid in (x, s).
 

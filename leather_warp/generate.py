@@ -288,7 +288,7 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     p = leather.params
     with output_set(out) as stage:
         source = ArrayHeights(leather.height, periodic=p.mesh.border is Border.PERIODIC)
-        sites = cell_sites(leather.initial_mesh, leather.mesh, p)
+        sites = cell_sites(leather.initial_mesh, leather.mesh, p) if p.maps.material else None
         write_maps(source, stage, p, extent=leather.initial_mesh.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", p.to_toml())
         if p.maps.material:
@@ -323,7 +323,7 @@ def generate_outputs(
         creases = crease_network(params, device=device) if params.crease.depth > 0.0 else None
         source = HeightSynthesizer(initial, grown.mesh, params, supersample=params.maps.supersample,
                                    creases=creases, device=device)
-        sites = cell_sites(initial, grown.mesh, params)
+        sites = cell_sites(initial, grown.mesh, params, cells=source.cells) if params.maps.material else None
         write_maps(source, stage, params, extent=initial.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", params.to_toml())
         if params.maps.material:

@@ -281,7 +281,7 @@ def _orient_and_edges(points: np.ndarray, triangles: np.ndarray, period: tuple[f
     return np.unique(np.sort(edges, axis=1), axis=0).astype(np.int32)
 
 
-def periodic_delaunay(points: np.ndarray, period: tuple[float, float], *, margin: float = 4.0) -> np.ndarray:
+def periodic_delaunay(points: np.ndarray, period: tuple[float, float], *, margin: float | None = None) -> np.ndarray:
     """Delaunay triangulation of ``points`` on the torus ``[0, W) × [0, H)``.
 
     The points and their copies shifted by ±W, ±H that lie within ``margin`` of the domain are
@@ -294,7 +294,8 @@ def periodic_delaunay(points: np.ndarray, period: tuple[float, float], *, margin
         points: ``(V, 2)`` positions in ``[0, W) × [0, H)`` [any length unit].
         period: ``(W, H)``.
         margin: Width of the band of copies around the domain [same unit]; it must exceed the
-            largest circumradius, a few spacings for blue noise.
+            largest circumradius. Default: six mean spacings (uniform random points leave holes a
+            few spacings wide; relaxed ones far less), at most half the shorter period.
 
     Returns:
         ``(2V, 3)`` int32 vertex indices, in no particular orientation.
@@ -306,6 +307,8 @@ def periodic_delaunay(points: np.ndarray, period: tuple[float, float], *, margin
 
     p = np.asarray(points, dtype=np.float64)
     w, h = float(period[0]), float(period[1])
+    if margin is None:
+        margin = min(6.0 * np.sqrt(w * h / max(len(p), 1)), 0.5 * min(w, h))
     ext, ids = [p], [np.arange(len(p))]
     for dx in (-w, 0.0, w):
         for dy in (-h, 0.0, h):
@@ -376,15 +379,8 @@ def lloyd_relax(points: np.ndarray, period: tuple[float, float], steps: int) -> 
     """
     p = np.mod(np.asarray(points, dtype=np.float64), np.array(period))
     for _ in range(int(steps)):
-        p = _voronoi_centroids(p, periodic_delaunay(p, period, margin=_margin(p, period)), period)
+        p = _voronoi_centroids(p, periodic_delaunay(p, period), period)
     return p
-
-
-def _margin(points: np.ndarray, period: tuple[float, float]) -> float:
-    """Band of periodic copies wide enough for any circumcircle of these points: six mean
-    spacings (uniform random points leave holes a few spacings wide; relaxed ones far less)."""
-    spacing = np.sqrt(period[0] * period[1] / max(len(points), 1))
-    return min(6.0 * spacing, 0.5 * min(period))
 
 
 def _random_mesh(width: float, height: float, relax: int, rng: np.random.Generator) -> Mesh:
@@ -393,7 +389,7 @@ def _random_mesh(width: float, height: float, relax: int, rng: np.random.Generat
     count = max(8, int(round(width * height * 2.0 / np.sqrt(3.0))))
     points = rng.uniform((0.0, 0.0), (width, height), size=(count, 2))
     points = lloyd_relax(points, period, relax)
-    triangles = periodic_delaunay(points, period, margin=_margin(points, period))
+    triangles = periodic_delaunay(points, period)
     edges = _orient_and_edges(points, triangles, period)
     return Mesh(
         points=points.astype(np.float32),

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .cells import polygon_cells
+from .cells import PolygonCells, polygon_cells
 from .kernels import texture
 from .kernels._options import DETERMINISTIC_CPU
 from .kernels.texture import horizon_offsets
@@ -63,12 +63,14 @@ def linear_to_srgb8(c: np.ndarray) -> np.ndarray:
     return np.rint(s * 255.0).astype(np.uint8)
 
 
-def cell_sites(initial: Mesh, grown: Mesh, params: LeatherParams) -> np.ndarray:
+def cell_sites(initial: Mesh, grown: Mesh, params: LeatherParams, *, cells: PolygonCells | None = None) -> np.ndarray:
     """One point per crista [a], inside the domain: the centre of each polygonal cell
-    (``crista.cells = "polygons"``), or each grown triangle's centroid."""
+    (``crista.cells = "polygons"``; pass ``cells`` where they are already built, e.g.
+    :attr:`leather_warp.synthesis.HeightSynthesizer.cells`), or each grown triangle's centroid."""
     period = grown.period
     if params.crista.cells is Cells.POLYGONS:
-        cells = polygon_cells(initial, grown, merge=params.crista.merge, sulcus_width=params.sulcus.width)
+        if cells is None:
+            cells = polygon_cells(initial, grown, merge=params.crista.merge, sulcus_width=params.sulcus.width)
         sites = cells.center[cells.cell_offsets[:-1]].astype(np.float64)
     else:
         p = grown.points.astype(np.float64)
@@ -230,7 +232,7 @@ class SurfaceMaps:
         n = len(sites)
         bucket = 2.0 * math.sqrt(self.extent[0] * self.extent[1] / max(n, 1))  # beyond any cell's radius
         start, order, buckets, size = texture.site_grid(sites, self.extent, bucket)
-        nb_start, nb = _site_neighbours(sites, (float(period[0]), float(period[1])), self.extent)
+        nb_start, nb = _site_neighbours(sites, (float(period[0]), float(period[1])))
         rng = np.random.default_rng([params.seed, 2])
         jitter = rng.uniform(-1.0, 1.0, size=(max(n, 1), 2)).astype(np.float32)
         c = params.color
@@ -290,8 +292,7 @@ class SurfaceMaps:
         return SurfaceBand(basecolor=basecolor, roughness=roughness, ao=ao8, orm=orm)
 
 
-def _site_neighbours(sites: np.ndarray, period: tuple[float, float], extent: tuple[float, float]
-                     ) -> tuple[np.ndarray, np.ndarray]:
+def _site_neighbours(sites: np.ndarray, period: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """CSR ``(start, neighbours)`` of the sites' Delaunay graph (on the torus where periodic)."""
     from scipy.spatial import Delaunay
 
@@ -300,8 +301,7 @@ def _site_neighbours(sites: np.ndarray, period: tuple[float, float], extent: tup
         pairs = np.array([(i, j) for i in range(n) for j in range(n) if i != j], dtype=np.int64).reshape(-1, 2)
     else:
         if period[0] > 0.0 and period[1] > 0.0:
-            tris = periodic_delaunay(sites, period, margin=min(6.0 * math.sqrt(extent[0] * extent[1] / n),
-                                                               0.5 * min(period)))
+            tris = periodic_delaunay(sites, period)
         else:
             tris = Delaunay(sites).simplices
         e = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]).astype(np.int64)

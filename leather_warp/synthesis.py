@@ -169,9 +169,11 @@ class HeightSynthesizer:
         blob_count = d.count if d.depth > 0.0 and d.radius > 0.0 else 0
         self._norm = fading_cosine_norm(s.frequency)
         self._polygons = c.cells == Cells.POLYGONS
+        self.cells = None
+        """The polygonal cells (:func:`leather_warp.cells.polygon_cells`), or None in the triangle mode."""
         with wp.ScopedDevice(device):
             if self._polygons:
-                cells = polygon_cells(initial, grown, merge=c.merge, sulcus_width=s.width)
+                self.cells = cells = polygon_cells(initial, grown, merge=c.merge, sulcus_width=s.width)
                 self._x = wp.array(cells.groove_points, dtype=wp.vec2)
                 self._edges = wp.array(cells.groove_edges, dtype=wp.vec2i)
                 self._widths = wp.array(cells.groove_half_width, dtype=float)

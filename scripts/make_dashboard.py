@@ -2,7 +2,7 @@
 
     python3 scripts/make_dashboard.py
 
-120 × 47 cm section with a binnacle, 321 × 241 vertices, UVs in centimetres. Prints the UV
+120 × 47 cm section with a binnacle, 281 × 211 vertices (3.3 MiB), UVs in centimetres. Prints the UV
 stretch it measured (surface / UV edge length per triangle edge) and the forming numbers of
 :mod:`leather_warp.forming`.
 """

@@ -121,7 +121,7 @@ def test_nearest_site_labels_are_the_voronoi_diagram(periodic, device):
     sites = rng.uniform((0, 0), (w, h), size=(60, 2))
     period = (w, h) if periodic else (0.0, 0.0)
     start, order, buckets, size = texture.site_grid(sites, (w, h), 2.5)
-    nb_start, nb = _site_neighbours(sites, period, (w, h))
+    nb_start, nb = _site_neighbours(sites, period)
     scale = wp.vec2(cols / w, rows / h)
     yy, xx = np.mgrid[0:rows, 0:cols]
     q = np.stack([(xx + 0.5) / scale[0], (rows - yy - 0.5) / scale[1]], -1).reshape(-1, 2)

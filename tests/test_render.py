@@ -198,7 +198,7 @@ def test_panel_uvs_are_at_physical_scale():
     ratio = stretch_ratios(panel.positions, panel.uvs, panel.faces).reshape(3, -1)
     a = hood_weight(panel.positions[panel.faces][:, :, 0].astype(np.float64))
     sweep = ((a == 0) | (a == 1)).all(1)
-    # measured on the shipped 321 × 241 grid: median 1.000, 95th percentile 1.013, max 2.38 (cheeks)
+    # measured on the shipped 281 × 211 grid: median 1.000, 95th percentile 1.013, max 2.38 (cheeks)
     # (chords of this coarser grid cut the visor's tight curl: 3.5 % there, 0 elsewhere)
     assert np.abs(ratio[:, sweep] - 1).max() < 0.04 and np.percentile(np.abs(ratio[:, sweep] - 1), 95) < 1e-3
     assert np.percentile(ratio, 95) < 1.03
@@ -233,8 +233,8 @@ def test_closeup_target_is_on_the_flat_top_pad():
 
 def test_forming_elongates_cells_on_the_binnacle_and_compensation_undoes_it():
     """Cell elongation σ1/σ2 of the Jacobian from texture space to the surface. Measured on the
-    shipped 321 × 241 grid (binnacle): an even grain after forming median 1.54, p95 3.50; a
-    compensated one after forming p95 1.003 (and on the flat skin, pre-squeezed, p95 3.50)."""
+    shipped 281 × 211 grid (binnacle): an even grain after forming median 1.53, p95 3.55; a
+    compensated one after forming p95 1.004 (and on the flat skin, pre-squeezed, p95 3.55)."""
     from leather_warp.forming import elongation, forming_uvs, hood_regions
 
     panel = panel_grid(columns=161, rows=121)
