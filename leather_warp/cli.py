@@ -76,6 +76,16 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="mtlx | usd | gltf | all (repeatable; default: all)")
 
     sub.add_parser("presets", help="list the presets with a one-line description")
+
+    stu = sub.add_parser("studio", help="tune a leather in the browser: live preview, close-up render, A/B, export")
+    stu.add_argument("--port", type=int, default=8000, help="port to listen on (default: 8000)")
+    stu.add_argument("--host", default="127.0.0.1",
+                     help="address to listen on (default: 127.0.0.1, this machine only; anything else is said loudly)")
+    stu.add_argument("--root", default="studio-exports",
+                     help="folder the exports go into; no export leaves it (default: ./studio-exports)")
+    stu.add_argument("--device", default=None, help="Warp device of the previews: cpu (default) or cuda:0")
+    stu.add_argument("--no-render", action="store_true", help="maps and statistics only, no Mitsuba close-up")
+    stu.add_argument("--verbose", action="store_true", help="show Warp's start-up and compile messages")
     return parser
 
 
@@ -234,6 +244,29 @@ def _export(args) -> int:
     return 0
 
 
+def _studio(args) -> int:
+    if not 1 <= args.port <= 65535:
+        raise ParamError(f"--port = {args.port} is out of range: allowed 1 <= port <= 65535")
+    root = Path(args.root)
+    if root.exists() and not root.is_dir():
+        raise ParamError(f"--root = {args.root!r} is a file, not a folder")
+    _init_warp(args.verbose)
+    device = str(_pick_device(args.device)) if args.device else None
+    import socket
+
+    try:  # a clear line for a port in use or an address that is not this host's
+        family = socket.AF_INET6 if ":" in args.host else socket.AF_INET
+        with socket.socket(family, socket.SOCK_STREAM) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            probe.bind((args.host, args.port))
+    except OSError as exc:
+        raise ParamError(f"--host/--port = {args.host}:{args.port} cannot be listened on: {exc.strerror or exc}") from None
+    from .studio import serve
+
+    serve(host=args.host, port=args.port, root=root, device=device, render=not args.no_render)
+    return 0
+
+
 class Terminated(BaseException):
     """Raised in the main thread by SIGTERM, so that it unwinds like Ctrl-C (staging removed)."""
 
@@ -284,6 +317,8 @@ def _run(args) -> int:
             return _render(args)
         if args.command == "export":
             return _export(args)
+        if args.command == "studio":
+            return _studio(args)
         return _generate(args)
     except ParamError as exc:
         print(f"leather-warp: error: {exc}", file=sys.stderr)

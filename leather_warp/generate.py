@@ -226,6 +226,7 @@ def generate(
     device: wp.context.Devicelike = None,
     progress: bool | None = None,
     growth: GrowthResult | None = None,
+    creases: tuple[Mesh, Mesh] | None = None,
 ) -> Leather:
     """Grow the mesh and synthesise the maps, without touching the disk.
 
@@ -235,6 +236,8 @@ def generate(
         progress: Show a growth progress bar (default: when stderr is a terminal).
         growth: A growth already computed for the same ``mesh``, ``growth`` parameters and seed
             (e.g. to synthesise one grown mesh at several sizes); skips the simulation.
+        creases: The crease network :func:`crease_network` gives for the same parameters (a
+            cache of it); computed when ``None`` and ``crease.depth > 0``.
 
     Returns:
         A :class:`Leather` with height, normal and the meshes.
@@ -254,8 +257,9 @@ def generate(
         grown = growth
     else:
         initial, grown = grow_mesh(params, device=device, progress=progress)
-    creases = None
-    if params.crease.depth > 0.0:
+    if params.crease.depth <= 0.0:
+        creases = None
+    elif creases is None:
         creases = crease_network(params, device=device)
     height = synthesize_height(initial, grown.mesh, params, supersample=params.maps.supersample, creases=creases,
                                device=device)

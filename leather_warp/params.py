@@ -62,6 +62,8 @@ __all__ = [
     "map_dims",
     "parse_pair",
     "format_pair",
+    "FieldInfo",
+    "describe_fields",
 ]
 
 
@@ -654,13 +656,78 @@ def map_shape(params: "LeatherParams") -> tuple[int, int]:
     return map_dims(params.maps.size, params.mesh.cells_uv)
 
 
-def describe_fields() -> list[tuple[str, Any, str]]:
-    """(dotted name, default, allowed) for every parameter, for documentation and ``--help``."""
-    rows = [("seed", 0, "0 <= seed < 2**32")]
-    for name, cls in _SECTIONS.items():
+@dataclass(frozen=True, kw_only=True)
+class FieldInfo:
+    """What one parameter is and what it allows, read off its declaration (for forms and docs)."""
+
+    name: str
+    """Dotted name, ``section.field`` (``seed`` has no section)."""
+    section: str
+    """The section (``mesh``, ``growth``, ...); ``""`` for ``seed``."""
+    kind: str
+    """``int``, ``float``, ``bool``, ``enum``, ``pair`` (one number or two) or ``str``."""
+    default: Any
+    """The default, enums as their string value, pairs as ``"N"``/``"WxH"`` text."""
+    lo: float | None
+    hi: float | None
+    lo_open: bool
+    hi_open: bool
+    choices: tuple[str, ...]
+    """The allowed values of an enum."""
+    unit: str
+    """The unit the docstring gives in brackets at its end (``a``, ``1``, ``degrees``), or ``""``."""
+    help: str
+    """The field's docstring, on one line."""
+    allowed: str
+    """What is allowed, as the one-line error messages say it."""
+
+
+def _attribute_docs(cls) -> dict[str, str]:
+    """Attribute docstrings (the string literal after each field) of a dataclass, from its source."""
+    import ast
+    import inspect
+    import textwrap
+
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    except (OSError, TypeError):  # no source (a frozen build): no help text
+        return {}
+    body = tree.body[0].body
+    docs = {}
+    for node, nxt in zip(body, body[1:]):
+        if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and isinstance(nxt, ast.Expr)
+                and isinstance(nxt.value, ast.Constant) and isinstance(nxt.value.value, str)):
+            docs[node.target.id] = " ".join(nxt.value.value.split())
+    return docs
+
+
+def describe_fields() -> list[FieldInfo]:
+    """Every parameter of :class:`LeatherParams`, in declaration order, with its range, choices,
+    unit and help text, all read off the declarations in this module (the one source that
+    ``leather-warp studio`` builds its controls from)."""
+    seed_help = "Seed of the initial mesh, the dent positions and the colour variation [1]."
+    rows = [FieldInfo(name="seed", section="", kind="int", default=0, lo=0, hi=2**32 - 1, lo_open=False,
+                      hi_open=False, choices=(), unit="1", help=seed_help,
+                      allowed="an integer 0 <= seed < 4294967296")]
+    for section, cls in _SECTIONS.items():
+        docs = _attribute_docs(cls)
         for f in dataclasses.fields(cls):
-            d = f.default.value if isinstance(f.default, enum.Enum) else f.default
-            rows.append((f"{name}.{f.name}", d, _allowed(f)))
+            m, d = f.metadata, f.default
+            if m.get("pair"):
+                kind, default = "pair", format_pair(d)
+            elif isinstance(d, enum.Enum):
+                kind, default = "enum", d.value
+            elif isinstance(d, bool):
+                kind, default = "bool", d
+            else:
+                kind, default = type(d).__name__, d
+            text = docs.get(f.name, "")
+            unit = re.search(r"\[([^\[\]]+)\]\.?\s*$", text) or re.search(r"\[([^\[\],]+)\]", text)
+            rows.append(FieldInfo(
+                name=f"{section}.{f.name}", section=section, kind=kind, default=default, lo=m.get("lo"),
+                hi=m.get("hi"), lo_open=bool(m.get("lo_open")), hi_open=bool(m.get("hi_open")),
+                choices=tuple(c.value for c in m.get("choices") or ()), unit=unit.group(1) if unit else "",
+                help=text, allowed=_allowed(f)))
     return rows
 
 

@@ -7,27 +7,8 @@ import pytest
 
 from leather_warp.growth import grow
 from leather_warp.mesh import build_mesh, triangle_areas
+from leather_warp.metrics import morans_i, triangle_adjacency
 from leather_warp.params import load_preset, preset_names
-
-
-def triangle_adjacency(triangles):
-    """Pairs of triangles sharing an edge."""
-    t = len(triangles)
-    e = np.concatenate([np.sort(triangles[:, [0, 1]], 1), np.sort(triangles[:, [1, 2]], 1),
-                        np.sort(triangles[:, [2, 0]], 1)])
-    owner = np.tile(np.arange(t), 3)
-    key = e[:, 0].astype(np.int64) * (triangles.max() + 1) + e[:, 1]
-    order = np.argsort(key, kind="stable")
-    k, o = key[order], owner[order]
-    same = k[1:] == k[:-1]
-    return o[:-1][same], o[1:][same]
-
-
-def morans_i(values, pairs):
-    """Moran's I with binary weights over the given neighbour pairs."""
-    a, b = pairs
-    z = values - values.mean()
-    return len(values) / (2 * len(a)) * (2 * np.sum(z[a] * z[b])) / np.sum(z * z)
 
 
 def _ratios(mesh, grown):

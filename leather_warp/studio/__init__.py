@@ -1,0 +1,48 @@
+"""``leather-warp studio``: tune a leather in the browser and see it on the part.
+
+A local web app (FastAPI, served by uvicorn; every asset comes from this package, nothing from a
+CDN) whose controls are made from the parameter declarations themselves
+(:func:`leather_warp.params.describe_fields`): ranges, units, help text and choices come from
+:mod:`leather_warp.params`, so the form cannot drift from the command line. A change regenerates
+the preview in a worker (:class:`~leather_warp.studio.engine.Engine`): the newest change wins,
+the growth is reused when only the synthesis changed, and a Mitsuba close-up follows, few samples
+first. Exports write the whole output set under ``--root`` with the command line itself.
+
+    leather-warp studio [--port 8000] [--host 127.0.0.1] [--root DIR]
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .engine import Engine, Request, check_export_name, validate
+
+__all__ = ["serve", "Engine", "Request", "check_export_name", "validate", "LOCAL_HOSTS"]
+
+LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+"""Hosts that only this machine can reach."""
+
+
+def serve(*, host: str = "127.0.0.1", port: int = 8000, root: str | Path = "studio-exports",
+          device: str | None = None, render: bool = True) -> None:
+    """Start the studio and serve it until interrupted (Ctrl-C stops it cleanly)."""
+    import uvicorn
+
+    from .app import create_app
+
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    engine = Engine(root, device=device, render=render)
+    shown = f"[{host}]" if ":" in host else host
+    if host not in LOCAL_HOSTS:
+        bar = "!" * 78
+        print(f"{bar}\nleather-warp studio: listening on {host}, NOT only on this machine: anyone who can reach "
+              f"port {port}\nof this host can use the studio and write exports under {root.resolve()}\n{bar}",
+              file=sys.stderr, flush=True)
+    print(f"leather-warp studio: open http://{shown}:{port}/  (exports go to {root.resolve()}; Ctrl-C stops)",
+          flush=True)
+    try:
+        uvicorn.run(create_app(engine), host=host, port=port, log_level="warning")
+    finally:
+        engine.close()

@@ -1,0 +1,124 @@
+"""The studio's HTTP side: a FastAPI app over one :class:`~leather_warp.studio.engine.Engine`.
+
+Routes (all JSON but the page, its assets and the images):
+
+* ``GET /``, ``GET /static/…``: the page, its script and style (all served from the package).
+* ``GET /api/fields``: every parameter's declaration (:func:`leather_warp.params.describe_fields`),
+  the presets with their descriptions, the preview sizes.
+* ``GET /api/preset/{name}``: the preset's values, dotted names.
+* ``POST /api/preview`` ``{preset, values, preview_size}``: queue a preview; 422 with
+  ``{"errors": {field: message}}`` for a bad value.
+* ``GET /api/status``: the running job and the newest variant.
+* ``GET /api/variant/{id}/{file}``: a map of a variant (``preview.png``, ``height.png`` …),
+  ``render.png`` (the newest pass), ``stats`` (JSON), ``params.toml``.
+* ``POST /api/pin/{id}``, ``POST /api/cancel``.
+* ``POST /api/export`` ``{preset, values, name}``: write the whole output set into ``--root/name``.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..params import describe_fields, load_preset, preset_descriptions
+from .engine import PREVIEW_FILES, PREVIEW_SIZES, Engine, Request
+
+__all__ = ["create_app"]
+
+
+def _flat(params) -> dict[str, Any]:
+    d = params.to_dict()
+    out: dict[str, Any] = {"seed": d.pop("seed")}
+    for section, values in d.items():
+        for k, v in values.items():
+            out[f"{section}.{k}"] = "x".join(map(str, v)) if isinstance(v, list) else v
+    return out
+
+
+def create_app(engine: Engine):
+    """The ASGI app of the studio, serving ``engine``."""
+    from fastapi import Body, FastAPI, HTTPException
+    from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, PlainTextResponse, Response
+    from fastapi.staticfiles import StaticFiles
+
+    static = Path(str(resources.files("leather_warp.studio") / "static"))
+    app = FastAPI(title="leather-warp studio", docs_url=None, redoc_url=None, openapi_url=None)
+    app.mount("/static", StaticFiles(directory=static), name="static")
+
+    def request_of(body: dict) -> Request:
+        values = body.get("values") or {}
+        if not isinstance(values, dict):
+            raise HTTPException(422, "values must be an object of dotted names")
+        size = body.get("preview_size", 512)
+        return Request(preset=str(body.get("preset", "default")), values=values,
+                       preview_size=size if isinstance(size, int) else -1)
+
+    @app.get("/", response_class=HTMLResponse)
+    def index():
+        return HTMLResponse((static / "index.html").read_text(encoding="utf-8"))
+
+    @app.get("/api/fields")
+    def fields():
+        rows = []
+        for f in describe_fields():
+            row = {k: getattr(f, k) for k in ("name", "section", "kind", "default", "lo", "hi", "lo_open",
+                                               "hi_open", "choices", "unit", "help", "allowed")}
+            rows.append(row)
+        return {"fields": rows, "presets": preset_descriptions(), "preview_sizes": list(PREVIEW_SIZES),
+                "root": str(engine.root)}
+
+    @app.get("/api/preset/{name}")
+    def preset(name: str):
+        if name not in preset_descriptions():
+            raise HTTPException(404, f"preset {name!r} is not known")
+        return _flat(load_preset(name))
+
+    @app.post("/api/preview")
+    def preview(body: dict = Body(...)):
+        job, errors = engine.submit(request_of(body))
+        if errors:
+            return JSONResponse({"errors": errors}, status_code=422)
+        return {"job": job}
+
+    @app.post("/api/export")
+    def export(body: dict = Body(...)):
+        job, errors = engine.export(request_of(body), body.get("name", ""))
+        if errors:
+            return JSONResponse({"errors": errors}, status_code=422)
+        return {"job": job}
+
+    @app.post("/api/cancel")
+    def cancel():
+        engine.cancel()
+        return {"ok": True}
+
+    @app.post("/api/pin/{variant_id}")
+    def pin(variant_id: int):
+        if not engine.pin(variant_id):
+            raise HTTPException(404, f"variant {variant_id} is gone")
+        return {"pinned": variant_id}
+
+    @app.get("/api/status")
+    def status():
+        return engine.status()
+
+    @app.get("/api/variant/{variant_id}/{name}")
+    def variant_file(variant_id: int, name: str):
+        v = engine.variant(variant_id)
+        if v is None:
+            raise HTTPException(404, f"variant {variant_id} is gone")
+        headers = {"Cache-Control": "no-store"}
+        if name == "stats":
+            return JSONResponse({**v.stats, "seconds": v.seconds, "render_spp": v.render_spp}, headers=headers)
+        if name == "params.toml":
+            return PlainTextResponse(v.params.to_toml(), headers=headers)
+        if name == "render.png":
+            if v.render is None:
+                raise HTTPException(404, "not rendered yet")
+            return Response(v.render, media_type="image/png", headers=headers)
+        if name not in PREVIEW_FILES:
+            raise HTTPException(404, f"{name} is not a map of the studio")
+        return FileResponse(v.folder / name, media_type="image/png", headers={"Cache-Control": "max-age=3600"})
+
+    return app

@@ -1,0 +1,256 @@
+"""leather-warp studio: the form comes from the declarations, the engine's caching, cancelling and
+safety, and the whole app driven in the system's headless Chromium."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from leather_warp.generate import initial_mesh, output_files
+from leather_warp.params import LeatherParams, ParamError, _SECTIONS, describe_fields, load_config
+from leather_warp.studio import Engine, Request, check_export_name, validate
+
+SMALL = {"mesh.side": 16, "crease.depth": 0.0}
+
+
+def test_every_parameter_is_described_with_its_range_unit_and_help():
+    fields = {f.name: f for f in describe_fields()}
+    names = {"seed"} | {f"{s}.{f.name}" for s, cls in _SECTIONS.items() for f in dataclasses.fields(cls)}
+    assert set(fields) == names
+    for f in fields.values():
+        assert f.help, f.name
+        if f.kind in ("int", "float"):
+            assert f.lo is not None and f.hi is not None, f.name
+    assert fields["crista.alpha"].lo == 0.5 and fields["crista.alpha"].hi == 3.0
+    assert fields["sulcus.width"].unit == "a" and fields["grain.direction"].unit == "degrees"
+    assert fields["growth.spring_stiffness"].unit == "M/step²" and fields["maps.size"].unit == "pixels"
+    assert fields["color.name"].choices[:2] == ("dark-brown", "black")
+    assert fields["mesh.side"].kind == "pair" and fields["mesh.side"].default == "48"
+    assert fields["maps.material"].kind == "bool"
+
+
+def test_a_bad_value_gets_the_command_lines_message_beside_its_field():
+    _, errors = validate(Request(values={"crista.alpha": 9, "sulcus.width": 0.1}))
+    cli = subprocess.run([sys.executable, "-m", "leather_warp", "generate", "--set", "crista.alpha=9", "--out",
+                          os.devnull], capture_output=True, text=True)
+    assert cli.returncode == 2
+    assert list(errors) == ["crista.alpha"]
+    assert cli.stderr.strip() == f"leather-warp: error: {errors['crista.alpha']}"
+    # a combination that no single field breaks is put on the field it names
+    _, errors = validate(Request(values={"mesh.border": "free"}))
+    assert list(errors) == ["mesh.border"] and "mesh.kind" in errors["mesh.border"]
+    _, errors = validate(Request(values={"crista.nope": 1}))
+    assert "crista.nope" in errors
+    params, errors = validate(Request(preset="pebble", values={"seed": 3}))
+    assert not errors and params.seed == 3
+
+
+def test_export_names_cannot_leave_the_root(tmp_path):
+    root = tmp_path / "root"
+    root.mkdir()
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (root / "link").symlink_to(outside)
+    (root / "file").write_text("x")
+    assert check_export_name(root, "a/b-1.2_c") == root.resolve() / "a" / "b-1.2_c"
+    for bad in ["", "..", "../x", "a/../../x", "/tmp/x", "a\\..\\x", "link", "link/x", "file/x", "./x", "a//b",
+                "x" * 80, "a b", "~/x"]:
+        with pytest.raises(ParamError, match="export folder"):
+            check_export_name(root, bad)
+    assert not any(outside.iterdir())
+
+
+def _wait(engine: Engine, job: int, timeout: float = 120.0) -> dict:
+    t = time.monotonic()
+    while time.monotonic() - t < timeout:
+        s = engine.status()
+        if s["id"] == job and s["state"] in ("done", "failed", "cancelled"):
+            return s
+        time.sleep(0.02)
+    raise AssertionError(f"job {job} did not finish: {engine.status()}")
+
+
+@pytest.fixture
+def engine(tmp_path):
+    e = Engine(tmp_path / "root", render=False)
+    yield e
+    e.close()
+
+
+def test_a_newer_change_cancels_the_running_preview_and_the_growth_is_reused(engine):
+    slow = Request(values={**SMALL, "mesh.side": 40}, preview_size=256)
+    first, errors = engine.submit(slow)
+    assert not errors
+    while "growth" not in engine.status()["stage"]:
+        time.sleep(0.005)
+    second, _ = engine.submit(Request(values=SMALL, preview_size=256))
+    s = _wait(engine, second)
+    assert s["state"] == "done" and s["variant"]["id"] == second
+    assert engine.variant(first) is None  # the first was stopped before it published anything
+    simulated = engine.simulations
+    # only the crista changes: the same grown mesh, no simulation
+    third, _ = engine.submit(Request(values={**SMALL, "crista.alpha": 1.3}, preview_size=256))
+    s = _wait(engine, third)
+    assert s["state"] == "done"
+    a, b = engine.variant(second), engine.variant(third)
+    assert engine.simulations == simulated and a.stats["steps"] == b.stats["steps"]
+    assert a.stats["morans_i"] == b.stats["morans_i"]
+    assert (b.folder / "preview.png").read_bytes() != (a.folder / "preview.png").read_bytes()
+    assert b.params.crista.alpha == 1.3 and b.params.maps.size == 1024  # the export size stays
+
+
+def test_the_statistics_are_the_growths(engine):
+    job, _ = engine.submit(Request(values=SMALL, preview_size=256))
+    _wait(engine, job)
+    st = engine.variant(job).stats
+    corners = {int(k): v for k, v in st["corners"].items()}
+    vertices = initial_mesh(engine.variant(job).params).vertex_count
+    assert sum(corners.values()) == st["cells"] == vertices  # one polygonal crista per vertex
+    assert min(k for k, v in corners.items() if v) >= 4 and sum(st["area_ratio"]["counts"]) == 2 * vertices
+    assert 0.1 < st["morans_i"] < 1 and st["area_ratio"]["p5"] < st["area_ratio"]["mean"] < st["area_ratio"]["p95"]
+    assert st["converged"]
+
+
+def test_an_export_is_a_whole_set_that_generate_reproduces(engine, tmp_path):
+    values = {**SMALL, "maps.size": 128, "crista.alpha": 1.4}
+    job, errors = engine.export(Request(values=values), "runs/first")
+    assert not errors
+    s = _wait(engine, job)
+    assert s["state"] == "done", s
+    result = s["last_export"]["result"]
+    folder = Path(result["folder"])
+    assert folder == (tmp_path / "root" / "runs" / "first").resolve()
+    params = load_config(folder / "params.toml")
+    assert params == LeatherParams().replace(values)
+    assert sorted(result["files"]) == sorted(output_files(params))
+    again = tmp_path / "again"
+    subprocess.run([sys.executable, "-m", "leather_warp", "generate", "--config", str(folder / "params.toml"),
+                    "--out", str(again)], check=True, capture_output=True)
+    for name in output_files(params):
+        assert (again / name).read_bytes() == (folder / name).read_bytes(), name
+    job, errors = engine.export(Request(values=values), "../escape")
+    assert job == 0 and "export" in errors
+
+
+def test_a_failing_job_is_reported_and_the_engine_goes_on(engine):
+    (engine.root / "taken").write_text("x")
+    job, errors = engine.export(Request(values=SMALL), "taken")
+    assert job == 0 and "is a file" in errors["export"]
+    # a direction-field image that does not exist passes the form and fails in the job
+    job, errors = engine.submit(Request(values={**SMALL, "grain.amount": 0.3, "grain.field": "/nonexistent.png"},
+                                        preview_size=256))
+    assert not errors
+    s = _wait(engine, job)
+    assert s["state"] == "failed" and "grain.field" in s["message"] and "\n" not in s["message"]
+    job, _ = engine.submit(Request(values=SMALL, preview_size=256))
+    assert _wait(engine, job)["state"] == "done"
+
+
+# -- the real browser ----------------------------------------------------------------------------
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMEDRIVER = shutil.which("chromedriver")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def studio(tmp_path):
+    port = _free_port()
+    root = tmp_path / "exports"
+    proc = subprocess.Popen([sys.executable, "-m", "leather_warp", "studio", "--port", str(port), "--root", str(root)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    line = proc.stdout.readline()
+    assert f"http://127.0.0.1:{port}/" in line, line
+    yield f"http://127.0.0.1:{port}/", root, proc
+    proc.terminate()
+    proc.wait(timeout=20)
+
+
+@pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVER), reason="needs Debian's chromium and chromium-driver "
+                    "(apt-get install chromium chromium-driver, as .ci/run does)")
+def test_the_studio_in_a_real_browser(studio, tmp_path):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    url, root, proc = studio
+    options = webdriver.ChromeOptions()
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1500,1000"):
+        options.add_argument(arg)
+    options.binary_location = CHROMIUM
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    wait = WebDriverWait(driver, 90, poll_frequency=0.05)
+    try:
+        driver.get(url)
+        tile = driver.find_element(By.ID, "preview-tile")
+        wait.until(lambda d: tile.get_attribute("data-variant") != "0")
+        first = tile.get_attribute("data-variant")
+        wait.until(lambda d: int(d.find_element(By.ID, "render").get_attribute("data-spp")) > 0)
+        driver.find_element(By.ID, "pin").click()  # A/B: the first variant is A
+        ab = driver.find_element(By.ID, "ab")
+        wait.until(lambda d: ab.is_displayed())
+        # a slider moved with the keyboard, as a user does: the preview changes
+        slider = driver.find_element(By.CSS_SELECTOR, 'input[type=range][name="crista.alpha"]')
+        slider.send_keys(Keys.ARROW_RIGHT * 30)
+        box = driver.find_element(By.ID, "f-crista.alpha")
+        assert float(box.get_attribute("value")) == pytest.approx(2.3)
+        wait.until(lambda d: tile.get_attribute("data-variant") not in ("0", first))
+        second = tile.get_attribute("data-variant")
+        a_src = driver.find_element(By.ID, "ab-a").get_attribute("src")
+        wait.until(lambda d: f"/variant/{second}/" in d.find_element(By.ID, "ab-b").get_attribute("src"))
+        assert f"/variant/{first}/preview.png" in a_src
+        # a bad value: the command line's message beside the control, and the server goes on
+        box.clear()
+        box.send_keys("9")
+        error = driver.find_element(By.CSS_SELECTOR, '.field-error[data-for="crista.alpha"]')
+        wait.until(lambda d: "out of range" in error.text)
+        assert error.text == "crista.alpha = 9.0 is out of range: allowed 0.5 <= alpha <= 3.0"
+        box.clear()
+        box.send_keys("2.3")
+        wait.until(lambda d: error.text == "")
+        # export: a whole set that the command shown reproduces byte for byte
+        name = driver.find_element(By.ID, "export-name")
+        name.clear()
+        name.send_keys("../outside")
+        driver.find_element(By.ID, "export-button").click()
+        export_error = driver.find_element(By.CSS_SELECTOR, '.field-error[data-for="export"]')
+        wait.until(lambda d: "not allowed" in export_error.text)
+        name.clear()
+        name.send_keys("browser-test")
+        driver.find_element(By.ID, "export-button").click()
+        result = driver.find_element(By.ID, "export-result")
+        wait.until(lambda d: result.is_displayed())
+        folder = Path(result.get_attribute("data-folder"))
+        assert folder == (root / "browser-test").resolve()
+        command = driver.find_element(By.ID, "export-command").text
+        assert command.startswith("leather-warp generate --config params.toml --out ")
+        toml = driver.find_element(By.ID, "export-toml").text
+        assert "alpha = 2.3" in toml
+        artifacts = os.environ.get("LEATHER_WARP_ARTIFACTS")
+        if artifacts:
+            Path(artifacts).mkdir(parents=True, exist_ok=True)
+            driver.save_screenshot(str(Path(artifacts) / "studio.png"))
+    finally:
+        driver.quit()
+    params = load_config(folder / "params.toml")
+    assert params.crista.alpha == 2.3
+    again = tmp_path / "again"
+    subprocess.run([sys.executable, "-m", "leather_warp", "generate", "--config", str(folder / "params.toml"),
+                    "--out", str(again)], check=True, capture_output=True)
+    for file in output_files(params):
+        assert (again / file).read_bytes() == (folder / file).read_bytes(), file
+    assert proc.poll() is None  # the server survived the bad value and the bad path
