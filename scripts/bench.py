@@ -6,6 +6,7 @@ time, the whole command, the preview render.
     python3 scripts/bench.py --device cuda:0 # the same table on a GPU
     python3 scripts/bench.py --only render   # the render rows alone: end to end and by phase
     python3 scripts/bench.py --only generate # generate end to end, with and without the material
+    python3 scripts/bench.py --only studio   # leather-warp studio: a change to its new preview, the close-up
 
 Prints a markdown table and writes ``bench.json`` (``--json PATH``). Every timing is repeated
 (``--repeat``, default 3) and reported as the median with its spread (min–max). Peak memory is
@@ -201,6 +202,85 @@ def render_rows(row, sub, tmp: str, maps: str, *, quick: bool, repeat: int) -> N
     row("render overview split: total", total, min(values), max(values), note="the probe's process, end to end")
 
 
+def studio_rows(row, tmp: str, *, quick: bool, repeat: int, device: str) -> None:
+    """``leather-warp studio`` in a child process, driven over HTTP as its page drives it: the
+    time from posting a change to the new variant's maps being published (what the page then
+    shows), for a change the growth cache covers (``crista.alpha``) and two it does not
+    (``growth.gain``, ``seed``); and the close-up render's two passes after the maps. The page adds
+    its debounce (150 ms) and up to one poll interval (150 ms) to what a person sees."""
+    import socket
+    import urllib.request
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    cmd = [sys.executable, "-m", "leather_warp", "studio", "--port", str(port), "--root", os.path.join(tmp, "exports")]
+    if device != "cpu":
+        cmd += ["--device", device]
+    t_start = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        proc.stdout.readline()
+
+        def call(path, body=None):
+            data = None if body is None else json.dumps(body).encode()
+            req = urllib.request.Request(url + path, data=data, headers={"Content-Type": "application/json"})
+            with urllib.request.urlopen(req, timeout=120) as r:
+                return json.loads(r.read())
+
+        while True:
+            try:
+                call("/api/status")
+                break
+            except OSError:
+                time.sleep(0.05)
+        row("studio: start-up to serving", time.perf_counter() - t_start, time.perf_counter() - t_start,
+            time.perf_counter() - t_start, note="child process: imports, Warp init, the server")
+        size = 256 if quick else 512
+        values = {"mesh.side": 16} if quick else {}
+
+        def change(extra):
+            """(s to the maps, s to the first render pass, s to the last) of one change."""
+            t = time.perf_counter()
+            job = call("/api/preview", {"preset": "default", "values": {**values, **extra}, "preview_size": size})["job"]
+            maps = first = None
+            while True:
+                st = call("/api/status")
+                v = st["variant"]
+                now = time.perf_counter() - t
+                if v and v["id"] == job:
+                    maps = maps or now
+                    if v["render_spp"] and first is None:
+                        first = now
+                    if st["id"] == job and st["state"] == "done":
+                        return maps, first - maps, now - maps
+                if st["id"] == job and st["state"] in ("failed", "cancelled"):
+                    raise RuntimeError(st)
+                time.sleep(0.01)
+
+        change({})  # the first variant: kernels loaded, Mitsuba's JIT warm
+        cases = [("crista.alpha", [1.8, 2.2, 2.4, 1.6, 2.6]), ("growth.gain", [0.039, 0.041, 0.0395, 0.0405, 0.042]),
+                 ("seed", [1, 2, 3, 4, 5])]
+        renders = []
+        for key, options in cases:
+            times = []
+            for value in options[:repeat]:
+                maps, first, last = change({key: value})
+                times.append(maps)
+                renders.append((first, last))
+            why = "growth cached: synthesis and maps only" if key == "crista.alpha" else "growth simulated again"
+            row(f"studio: change {key} → new {size}² preview", statistics.median(times), min(times), max(times),
+                note=f"{why}; server side, the page adds ≤ 0.3 s")
+        for i, what in ((0, "first pass, 4 spp"), (1, "refined, 64 spp")):
+            t = [r[i] for r in renders]
+            row(f"studio: close-up 360² after the maps, {what}", statistics.median(t), min(t), max(t),
+                note="Mitsuba in the studio's process, warm")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+
+
 def _write_json(args, device: str, quick: bool, rows: list[dict]) -> int:
     Path(args.json).write_text(json.dumps({"machine": _cpu_name(), "cpus": os.cpu_count(), "device": device,
                                            "quick": quick, "rows": rows}, indent=2))
@@ -214,9 +294,10 @@ def main() -> int:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default="bench.json")
-    ap.add_argument("--only", choices=["render", "generate"], default=None,
-                    help="only the rows of one section: render (its maps generated first; a minute) or "
-                         "generate (2048², 8192², 16384², with and without the material; a few minutes)")
+    ap.add_argument("--only", choices=["render", "generate", "studio"], default=None,
+                    help="only the rows of one section: render (its maps generated first; a minute), "
+                         "generate (2048², 8192², 16384², with and without the material; a few minutes) or "
+                         "studio (the studio served in a child process, driven over HTTP; a minute)")
     args = ap.parse_args()
 
     import warp as wp
@@ -299,6 +380,11 @@ def main() -> int:
     if args.only == "generate":
         with tempfile.TemporaryDirectory() as tmp:
             generate_rows(tmp)
+        return _write_json(args, device, quick, rows)
+
+    if args.only == "studio":
+        with tempfile.TemporaryDirectory() as tmp:
+            studio_rows(row, tmp, quick=quick, repeat=repeat, device=device)
         return _write_json(args, device, quick, rows)
 
     if args.only == "render":

@@ -25,6 +25,18 @@ def test_bench_quick_runs_and_writes_its_table(tmp_path):
     assert all(r["median_s"] > 0 for r in rows)
 
 
+def test_bench_studio_quick_drives_the_studio_over_http(tmp_path):
+    out = tmp_path / "bench.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench.py"), "--only", "studio", "--quick", "--json",
+                           str(out)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    cases = [r["case"] for r in json.loads(out.read_text())["rows"]]
+    assert "studio: start-up to serving" in cases
+    for key in ("crista.alpha", "growth.gain", "seed"):
+        assert f"studio: change {key} → new 256² preview" in cases
+    assert sum("close-up 360²" in c for c in cases) == 2
+
+
 def test_compare_baseline_writes_its_labelled_sheet_and_table(tmp_path):
     out = tmp_path / "cmp.png"
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "compare_baseline.py"), "--size", "128", "--side",

@@ -107,6 +107,48 @@ def test_a_newer_change_cancels_the_running_preview_and_the_growth_is_reused(eng
     assert b.params.crista.alpha == 1.3 and b.params.maps.size == 1024  # the export size stays
 
 
+def test_the_cancel_button_stops_a_long_preview_and_an_export(engine, tmp_path):
+    job, _ = engine.submit(Request(values={**SMALL, "mesh.side": 64}, preview_size=256))
+    while "growth" not in engine.status()["stage"]:
+        time.sleep(0.005)
+    engine.cancel()
+    assert _wait(engine, job, timeout=10)["state"] == "cancelled" and engine.variant(job) is None
+    # an export is the command line in a child: cancelling interrupts it, nothing is left behind
+    job, _ = engine.export(Request(values={**SMALL, "mesh.side": 64, "maps.size": 256}), "stopped")
+    while "export" not in engine.status()["stage"]:
+        time.sleep(0.005)
+    time.sleep(1.0)  # inside the growth
+    engine.cancel()
+    s = _wait(engine, job, timeout=20)
+    assert s["state"] == "cancelled" and s["last_export"]["state"] == "cancelled"
+    assert not (engine.root / "stopped").exists() or not any((engine.root / "stopped").iterdir())
+
+
+def test_the_command_line_refuses_a_bad_port_and_warns_of_a_public_host(tmp_path):
+    bad = subprocess.run([sys.executable, "-m", "leather_warp", "studio", "--port", "70000"], capture_output=True,
+                         text=True)
+    assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
+        "leather-warp: error: --port = 70000 is out of range: allowed 1 <= port <= 65535"]
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        taken = subprocess.run([sys.executable, "-m", "leather_warp", "studio", "--port", str(port), "--root",
+                                str(tmp_path)], capture_output=True, text=True)
+    assert taken.returncode == 2 and "cannot be listened on" in taken.stderr and "Traceback" not in taken.stderr
+    port = _free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "leather_warp", "studio", "--host", "0.0.0.0", "--port", str(port),
+                             "--root", str(tmp_path), "--no-render"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        warning = [proc.stderr.readline() for _ in range(3)]
+        assert "NOT only on this machine" in warning[1] and "0.0.0.0" in warning[1]
+        assert f":{port}/" in proc.stdout.readline()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+
+
 def test_the_statistics_are_the_growths(engine):
     job, _ = engine.submit(Request(values=SMALL, preview_size=256))
     _wait(engine, job)

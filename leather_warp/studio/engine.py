@@ -9,9 +9,10 @@ raising :class:`Cancelled` inside the worker, so the server never waits on it.
 
 What a preview job does, and what it reuses:
 
-1. the initial mesh and its growth, cached by the fields that decide them (seed, ``mesh``,
-   ``growth``, ``grain``): a change of the crista, sulcus, colour or map fields skips the
-   simulation; the crease network likewise (and ``crease.scale``);
+1. the initial mesh and its growth, cached by the fields that decide them (seed and ``mesh``;
+   and ``growth``, ``grain``): a change of the crista, sulcus, colour or map fields skips the
+   simulation, a change of the growth keeps the initial mesh; the crease network likewise (and
+   ``crease.scale``);
 2. the maps at the preview size (:func:`leather_warp.generate.generate` and
    :func:`~leather_warp.generate.write_outputs` into a folder of the variant's own), and the cell
    statistics;
@@ -236,6 +237,7 @@ class Engine:
         self._pinned: set[int] = set()
         self._growth_cache: OrderedDict[tuple, tuple] = OrderedDict()
         self._crease_cache: OrderedDict[tuple, tuple] = OrderedDict()
+        self._mesh_cache: OrderedDict[tuple, Any] = OrderedDict()
         self._export_proc: subprocess.Popen | None = None
         self._last_export: dict[str, Any] | None = None
         self._stop = False
@@ -373,7 +375,11 @@ class Engine:
             return self._growth_cache[key]
         self._set(stage="initial mesh", progress=0.0)
         self.simulations += 1
-        initial = initial_mesh(params)
+        mesh_key = key[:2]  # a growth change keeps the initial mesh (the Lloyd relaxation is ~0.2 s)
+        initial = self._mesh_cache.pop(mesh_key, None) or initial_mesh(params)
+        self._mesh_cache[mesh_key] = initial
+        while len(self._mesh_cache) > 4:
+            self._mesh_cache.popitem(last=False)
         self.check()
         limit = params.growth.max_steps
         with GrowthSolver(initial, params.growth, growth_axis=growth_axis(initial, params.grain),
