@@ -8,7 +8,8 @@
 Stages (each takes plain arrays and parameters): :mod:`.params` → :mod:`.mesh` → :mod:`.growth`
 → :mod:`.synthesis` → :mod:`.maps` → :mod:`.io`; :mod:`.stream` writes an output folder band
 by band (:func:`generate_outputs`, what the CLI runs). The Warp kernels live in :mod:`.kernels` and
-know nothing about leather.
+know nothing about leather. :func:`sweep` runs variants on Dask (:mod:`.sweeps`); :mod:`.studio`
+is the browser app.
 """
 
 import importlib
@@ -27,6 +28,7 @@ __all__ = [
     "load_preset",
     "preset_names",
     "resolve",
+    "sweep",
     "write_outputs",
 ]
 
@@ -38,6 +40,11 @@ _LAZY = {"Leather", "generate", "generate_outputs", "write_outputs"}
 
 
 def __getattr__(name):
+    if name == "sweep":  # leather_warp.sweep(...): variant sweeps on Dask (leather_warp.sweeps)
+        from .sweeps import sweep
+
+        globals()["sweep"] = sweep
+        return sweep
     if name in _LAZY:
         module = importlib.import_module(f"{__name__}.generate")
         globals().update({n: getattr(module, n) for n in _LAZY})

@@ -12,7 +12,7 @@ from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Iterable, Iterator, TypeVar
 
-__all__ = ["BAND_PIXELS", "MIN_BANDS", "band_rows", "band_layout", "ordered_map", "cpu_workers"]
+__all__ = ["BAND_PIXELS", "MIN_BANDS", "THREADS_ENV", "band_rows", "band_layout", "ordered_map", "cpu_workers"]
 
 BAND_PIXELS = 2**21
 """Largest band of the splat layers [samples]: ``rows · supersample × cols · supersample``
@@ -45,9 +45,26 @@ def band_layout(rows: int, cols: int, supersample: int = 1, *, band: int | None 
     return [(r, min(r + b, rows)) for r in range(0, rows, b)]
 
 
+THREADS_ENV = "LEATHER_WARP_THREADS"
+"""Environment variable that sets :func:`cpu_workers` (``leather-warp sweep`` sets it in each
+worker, so that two workers on two cores do not run four threads)."""
+
+
 def cpu_workers() -> int:
-    """Worker threads for band work on the CPU: the cores, up to 4."""
-    return max(1, min(4, os.cpu_count() or 1))
+    """Worker threads for CPU work (the growth's vertex ranges, the bands of the synthesis and
+    the writers): ``$LEATHER_WARP_THREADS`` if set, else the cores this process may run on, up to
+    4. Results never depend on it (the growth's ranges and the bands are summed in a fixed order)."""
+    env = os.environ.get(THREADS_ENV, "").strip()
+    if env:
+        try:
+            return max(1, int(env))
+        except ValueError:
+            pass
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(1, min(4, cores))
 
 
 def ordered_map(fn: Callable[[T], R], items: Iterable[T], workers: int, *, ahead: int | None = None) -> Iterator[R]:

@@ -77,6 +77,27 @@ def _build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("presets", help="list the presets with a one-line description")
 
+    swp = sub.add_parser("sweep", help="generate a grid of variants on Dask (a LocalCluster or a running cluster)")
+    swp.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
+                     help="a swept parameter and its values, e.g. --grid crista.alpha=1.3,2,2.7 (repeatable)")
+    swp.add_argument("--seeds", default=None, metavar="A-B|A,B,...", help="seeds of every variant, e.g. 0-3")
+    swp.add_argument("--variants", default=None, metavar="FILE",
+                     help="variants from a file: TOML [[variant]] tables of section.name keys, or CSV columns")
+    swp.add_argument("--preset", default=None, help="base preset (default: 'default')")
+    swp.add_argument("--config", default=None, help="base TOML file of parameters")
+    swp.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                     help="override one base parameter (repeatable)")
+    swp.add_argument("--size", default=None, metavar="N|WxH", help="map size of every variant (maps.size)")
+    swp.add_argument("--out", default="sweep", help="sweep folder: OUT/<id>/, OUT/index.csv, OUT/contact_sheet.png")
+    swp.add_argument("--workers", type=int, default=None,
+                     help="worker processes of the embedded LocalCluster (default: the cores, up to 4)")
+    swp.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
+                     help="a running Dask scheduler instead (its workers need leather_warp and OUT at the same path)")
+    swp.add_argument("--render", default=None, help="closeup | overview: one render per variant (default: none)")
+    swp.add_argument("--spp", type=int, default=32, help="samples per pixel of the renders (default: 32)")
+    swp.add_argument("--max-variants", type=int, default=1000, help="refuse larger sweeps (default: 1000)")
+    swp.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
+
     stu = sub.add_parser("studio", help="tune a leather in the browser: live preview, close-up render, A/B, export")
     stu.add_argument("--port", type=int, default=8000, help="port to listen on (default: 8000)")
     stu.add_argument("--host", default="127.0.0.1",
@@ -244,6 +265,27 @@ def _export(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from .sweeps import sweep
+
+    overrides = dict(parse_assignment(s) for s in args.sets)
+    if args.size is not None:
+        overrides["maps.size"] = args.size
+    if not 1 <= args.spp <= 65536:
+        raise ParamError(f"--spp = {args.spp} is out of range: allowed 1 <= spp <= 65536")
+    out = Path(args.out)
+    _check_out_dir(out)
+    records = sweep(grid=args.grid, seeds=args.seeds, variants=args.variants, preset=args.preset or "default",
+                    config=args.config, overrides=overrides, out=out, workers=args.workers, scheduler=args.scheduler,
+                    render=args.render, spp=args.spp, max_variants=args.max_variants,
+                    progress=False if args.no_progress else True)
+    failed = sum(r["status"] == "failed" for r in records)
+    print(f"wrote {out / 'index.csv'} and {out / 'contact_sheet.png'}: {len(records)} variants, "
+          f"{sum(r['status'] == 'done' for r in records)} made, {sum(r['status'] == 'skipped' for r in records)} "
+          f"already there, {failed} failed")
+    return 1 if failed else 0
+
+
 def _studio(args) -> int:
     if not 1 <= args.port <= 65535:
         raise ParamError(f"--port = {args.port} is out of range: allowed 1 <= port <= 65535")
@@ -319,6 +361,8 @@ def _run(args) -> int:
             return _export(args)
         if args.command == "studio":
             return _studio(args)
+        if args.command == "sweep":
+            return _sweep(args)
         return _generate(args)
     except ParamError as exc:
         print(f"leather-warp: error: {exc}", file=sys.stderr)

@@ -37,7 +37,6 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import os
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -46,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from .bands import cpu_workers
 from .kernels import mass_spring as ms
 from .mesh import Mesh, edge_lengths, triangle_areas
 from .params import GrowthParams, Settle
@@ -202,7 +202,7 @@ class GrowthSolver:
         inv_mass = np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32)
         offsets, corner_slots = slot_layout(mesh)
         spring_rest, spring_share = triangle_springs(mesh, p.spring_stiffness)
-        threads = 1 if device.is_cuda else max(1, min(4, os.cpu_count() or 1, nv // 2048))
+        threads = 1 if device.is_cuda else max(1, min(cpu_workers(), nv // 2048))
         self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
         blocks = -(-nv // fire.block)
 

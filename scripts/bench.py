@@ -7,6 +7,7 @@ time, the whole command, the preview render.
     python3 scripts/bench.py --only render   # the render rows alone: end to end and by phase
     python3 scripts/bench.py --only generate # generate end to end, with and without the material
     python3 scripts/bench.py --only studio   # leather-warp studio: a change to its new preview, the close-up
+    python3 scripts/bench.py --only sweep    # 8 variants one after another against leather-warp sweep on Dask
 
 Prints a markdown table and writes ``bench.json`` (``--json PATH``). Every timing is repeated
 (``--repeat``, default 3) and reported as the median with its spread (min–max). Peak memory is
@@ -281,6 +282,73 @@ def studio_rows(row, tmp: str, *, quick: bool, repeat: int, device: str) -> None
         proc.wait(timeout=30)
 
 
+SEQUENTIAL = r"""
+import sys
+from leather_warp.cli import _init_warp
+_init_warp()
+from leather_warp import generate_outputs, load_preset
+base = load_preset("default").replace({"maps.size": int(sys.argv[2]), "mesh.side": int(sys.argv[3])})
+n = 0
+for alpha in (1.4, 1.8, 2.2, 2.6):
+    for seed in (0, 1):
+        generate_outputs(base.replace({"crista.alpha": alpha, "seed": seed}), f"{sys.argv[1]}/{n}", progress=False)
+        n += 1
+"""
+
+CLUSTER_UP = r"""
+import logging, sys, time
+t = time.perf_counter()
+from distributed import Client, LocalCluster
+from leather_warp.sweeps import _WarmUp
+if __name__ == "__main__":
+    n = int(sys.argv[1])
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, silence_logs=logging.ERROR,
+                           dashboard_address=":0")
+    client = Client(cluster)
+    client.register_plugin(_WarmUp(1), name=_WarmUp.name)
+    up = time.perf_counter() - t
+    t = time.perf_counter()
+    client.gather(client.map(abs, range(-200, 0)))
+    print(up, (time.perf_counter() - t) / 200)
+    client.close()
+    cluster.close()
+"""
+
+
+def sweep_rows(row, tmp: str, *, quick: bool) -> None:
+    """8 variants of the default preset (``crista.alpha`` × 4, seeds 0–1; 512², side 48, or
+    tiny with ``--quick``): one after another in one process, against ``leather-warp sweep`` on a
+    LocalCluster of 2 workers and of 1 worker, each a fresh process end to end (imports,
+    cluster start-up and all). The scheduler's own cost: the cluster's start-up (2 workers, the
+    kernels loaded) and the round trip of a trivial task."""
+    size, side = (128, 16) if quick else (512, 48)
+    seq = os.path.join(tmp, "seq")
+
+    def run(cmd):
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
+        return time.perf_counter() - t
+
+    t_seq = run([sys.executable, "-c", SEQUENTIAL, seq, str(size), str(side)])
+    row("sweep: 8 variants one after another, one process", t_seq, t_seq, t_seq,
+        note=f"{size}², side {side}; imports and Warp start-up included")
+    times = {}
+    for workers in (2, 1):
+        out = os.path.join(tmp, f"sweep{workers}")
+        times[workers] = t = run([sys.executable, "-m", "leather_warp", "sweep", "--grid",
+                                  "crista.alpha=1.4,1.8,2.2,2.6", "--seeds", "0-1", "--size", str(size),
+                                  "--set", f"mesh.side={side}", "--workers", str(workers), "--out", out,
+                                  "--no-progress"])
+        row(f"sweep: leather-warp sweep, {workers} worker{'s' if workers > 1 else ''}", t, t, t,
+            note=f"× {t_seq / t:.2f} against one after another (> 1: faster); index and contact sheet included")
+    code = subprocess.run([sys.executable, "-c", CLUSTER_UP, "2"], check=True, capture_output=True, text=True,
+                          cwd=ROOT).stdout.split()
+    up, trip = float(code[0]), float(code[1])
+    row("sweep: LocalCluster start-up, 2 workers, kernels loaded", up, up, up, note="part of every sweep that runs")
+    row("sweep: scheduler round trip of a trivial task", trip, trip, trip,
+        note=f"per variant; 1 worker's total overhead per variant: {(times[1] - t_seq) / 8:.2f} s")
+
+
 def _write_json(args, device: str, quick: bool, rows: list[dict]) -> int:
     Path(args.json).write_text(json.dumps({"machine": _cpu_name(), "cpus": os.cpu_count(), "device": device,
                                            "quick": quick, "rows": rows}, indent=2))
@@ -294,10 +362,11 @@ def main() -> int:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default="bench.json")
-    ap.add_argument("--only", choices=["render", "generate", "studio"], default=None,
+    ap.add_argument("--only", choices=["render", "generate", "studio", "sweep"], default=None,
                     help="only the rows of one section: render (its maps generated first; a minute), "
                          "generate (2048², 8192², 16384², with and without the material; a few minutes) or "
-                         "studio (the studio served in a child process, driven over HTTP; a minute)")
+                         "studio (the studio served in a child process, driven over HTTP; a minute) or "
+                         "sweep (8 variants in one process against leather-warp sweep; two minutes)")
     args = ap.parse_args()
 
     import warp as wp
@@ -380,6 +449,11 @@ def main() -> int:
     if args.only == "generate":
         with tempfile.TemporaryDirectory() as tmp:
             generate_rows(tmp)
+        return _write_json(args, device, quick, rows)
+
+    if args.only == "sweep":
+        with tempfile.TemporaryDirectory() as tmp:
+            sweep_rows(row, tmp, quick=quick)
         return _write_json(args, device, quick, rows)
 
     if args.only == "studio":

@@ -1,0 +1,571 @@
+"""Variant sweeps on Dask: ``leather-warp sweep`` and :func:`sweep`.
+
+The variants are the product of a grid (``--grid crista.alpha=1.3,2,2.7``), the rows of a file
+(TOML ``[[variant]]`` tables of ``--set``-style keys, or a CSV with one column per key) and the
+seeds (``--seeds 0-3``), each on top of a preset or config. Each variant is one ``generate``
+(and with ``render``, one close-up or overview render) into ``OUT/<id>/``, where ``id`` is a
+short hash of the variant's fully resolved parameters: the same variant always lands in the same
+folder, whatever else the sweep holds.
+
+The tasks run on a Dask ``distributed`` cluster: by default a ``LocalCluster`` of worker
+processes on this machine (one thread each; the package's own CPU threads per worker are the
+cores divided among the workers, :data:`leather_warp.bands.THREADS_ENV`), or any running
+cluster given by its scheduler address (its workers need this package installed and must see
+``OUT`` at the same path). Each worker loads the Warp kernels once, when it starts.
+
+It behaves like a batch system: a variant that fails (a combination of values no field allows
+alone, a map too large for the memory) is recorded in the index with its one-line error and the
+others go on; a rerun skips every variant whose folder is already the whole set its parameters
+make (``params.toml`` identical, every file there: folders change as one set, see
+:mod:`leather_warp.outdir`), so a killed sweep resumes where it was; Ctrl-C stops the cluster.
+At the end: ``OUT/index.csv`` and ``OUT/contact_sheet.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io as _io
+import itertools
+import json
+import os
+import re
+import signal
+import sys
+import threading
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+from .params import LeatherParams, ParamError, describe_fields, parse_assignment, resolve
+
+__all__ = ["SweepVariant", "parse_grid", "parse_seeds", "read_variants", "expand", "variant_id", "sweep",
+           "run_variant", "is_whole_set", "contact_sheet", "MAX_VARIANTS", "RENDERS"]
+
+MAX_VARIANTS = 1000
+"""Default limit on the variants of one sweep (``--max-variants``)."""
+
+RENDERS = {"closeup": (360, 360), "overview": (480, 270)}
+"""Renders a sweep can make per variant, and their size [pixels]."""
+
+RECORD = "sweep-record.json"
+"""What a finished variant's folder keeps of its run (steps, wall time), for a resumed index."""
+
+
+def _keys() -> set[str]:
+    return {f.name for f in describe_fields()}
+
+
+def _check_key(key: str, where: str) -> str:
+    if key not in _keys():
+        raise ParamError(f"{where} {key!r} is not a parameter: allowed section.name, e.g. crista.alpha "
+                         "(see leather-warp generate --help)")
+    return key
+
+
+def _value(key: str, text: str) -> Any:
+    return parse_assignment(f"{key}={text}")[1]
+
+
+def parse_grid(items: Sequence[str]) -> list[tuple[str, list[Any]]]:
+    """``["crista.alpha=1.3,2", "seed=1,2"]`` → ``[("crista.alpha", [1.3, 2]), ("seed", [1, 2])]``.
+
+    Each item is ``section.name=v1,v2,…`` (values read as ``--set`` reads them); a key twice, an
+    unknown key, no ``=`` or an empty value is a one-line :class:`ParamError`."""
+    grid: list[tuple[str, list[Any]]] = []
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ParamError(f"--grid {item!r} is not of the form section.name=v1,v2,...")
+        _check_key(key, "--grid")
+        values = [v.strip() for v in raw.split(",")]
+        if not raw.strip() or any(v == "" for v in values):
+            raise ParamError(f"--grid {item!r} has an empty value: allowed section.name=v1,v2,... with no empty item")
+        if key in (k for k, _ in grid):
+            raise ParamError(f"--grid {key} is given twice: put all its values in one --grid")
+        grid.append((key, [_value(key, v) for v in values]))
+    return grid
+
+
+def parse_seeds(text: str | None) -> list[int] | None:
+    """``"0-3"`` → ``[0, 1, 2, 3]``; ``"0,5,7"``; ``"4"``; ``None`` → ``None`` (the base's seed)."""
+    if text is None:
+        return None
+    seeds: list[int] = []
+    for part in text.split(","):
+        m = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", part)
+        if not m:
+            raise ParamError(f"--seeds = {text!r} is not of the form A-B or A,B,C: allowed e.g. 0-3 or 0,5,7")
+        a, b = int(m.group(1)), int(m.group(2) or m.group(1))
+        if b < a or b >= 2**32:
+            raise ParamError(f"--seeds = {text!r}: {part.strip()} is not a rising range of seeds below 4294967296")
+        if b - a >= 100_000:
+            raise ParamError(f"--seeds = {text!r}: {part.strip()} holds more than 100000 seeds")
+        seeds.extend(range(a, b + 1))
+    return list(dict.fromkeys(seeds))
+
+
+def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def read_variants(path: str | Path) -> list[dict[str, Any]]:
+    """The variants of a file: TOML ``[[variant]]`` tables (``"crista.alpha" = 1.3`` or
+    ``crista.alpha = 1.3``), or a CSV whose header names the keys and each row a variant."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParamError(f"--variants = {str(path)!r} cannot be read: {getattr(exc, 'strerror', None) or exc}") from None
+    rows: list[dict[str, Any]] = []
+    if path.suffix.lower() == ".csv":
+        reader = csv.DictReader(_io.StringIO(text))
+        for key in reader.fieldnames or []:
+            _check_key(key.strip(), f"--variants {path.name}: column")
+        for n, row in enumerate(reader, start=2):
+            if None in row:
+                raise ParamError(f"--variants {path.name}: line {n} has more values than the header has columns")
+            rows.append({k.strip(): _value(k.strip(), v.strip()) for k, v in row.items() if v is not None and v.strip()})
+    else:
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ParamError(f"--variants = {str(path)!r} is not valid TOML: {exc}") from None
+        tables = data.get("variant")
+        if not isinstance(tables, list) or set(data) - {"variant"}:
+            raise ParamError(f"--variants = {str(path)!r}: allowed a list of [[variant]] tables and nothing else")
+        for table in tables:
+            flat = _flatten(table)
+            for key in flat:
+                _check_key(key, f"--variants {path.name}: key")
+            rows.append(flat)
+    if not rows:
+        raise ParamError(f"--variants = {str(path)!r} holds no variant")
+    return rows
+
+
+_OWN_FIELD = re.compile(r"is out of range|is not allowed: one of|is not an? (number|integer|boolean|string|integer pair)"
+                        r"|is not finite|is not of the form|is not one number or two")
+
+
+def _check_value(base: LeatherParams, key: str, value: Any, where: str) -> None:
+    """Raise if ``value`` is one that ``key``'s own field refuses (its type, range or choices);
+    a value refused only together with other values (an aspect, a border with a mesh kind) is
+    left to its variants, which record it."""
+    try:
+        base.replace({key: value})
+    except ParamError as exc:
+        if str(exc).startswith(f"{key} = ") and _OWN_FIELD.search(str(exc)):
+            raise ParamError(f"{where}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class SweepVariant:
+    """One variant: its swept values, and its parameters (or why it has none)."""
+
+    values: dict[str, Any]
+    """The values this variant sets (swept keys, file columns, ``seed``)."""
+    params: LeatherParams | None
+    error: str = ""
+    """The one-line error when the values make no valid parameters (a combination)."""
+
+    @property
+    def id(self) -> str:
+        if self.params is not None:
+            return variant_id(self.params)
+        return "invalid-" + hashlib.sha256(json.dumps(self.values, sort_keys=True, default=str).encode()).hexdigest()[:8]
+
+
+def variant_id(params: LeatherParams) -> str:
+    """A short stable id of the fully resolved parameters: 12 hex digits of the SHA-256 of their TOML."""
+    return hashlib.sha256(params.to_toml().encode()).hexdigest()[:12]
+
+
+def expand(base: LeatherParams, grid: Sequence[tuple[str, Sequence[Any]]] = (),
+           rows: Sequence[Mapping[str, Any]] | None = None, seeds: Sequence[int] | None = None,
+           *, max_variants: int = MAX_VARIANTS) -> list[SweepVariant]:
+    """Every combination of the file's ``rows`` (or one empty row), the ``grid`` and the
+    ``seeds``, in that order of nesting (the last seed varies fastest). Refuses (one line) an
+    empty sweep or one of more than ``max_variants`` before building any of it."""
+    rows = list(rows) if rows else [{}]
+    sizes = [len(v) for _, v in grid]
+    count = len(rows) * (len(seeds) if seeds else 1)
+    for n in sizes:
+        count *= n
+    if count == 0:
+        raise ParamError("the sweep is empty: give --grid key=v1,v2, a --variants file or --seeds")
+    if count > max_variants:
+        raise ParamError(f"the sweep has {count} variants, more than --max-variants = {max_variants}: "
+                         "allowed a smaller grid, or raise --max-variants")
+    for key, values in grid:  # a value its own field refuses is bad input, not a failed variant
+        for value in values:
+            _check_value(base, key, value, f"--grid {key}={value}")
+    for n, row in enumerate(rows, start=1):
+        for key, value in row.items():
+            _check_value(base, key, value, f"--variants row {n}")
+    out = []
+    keys = [k for k, _ in grid]
+    for row in rows:
+        for combo in itertools.product(*[v for _, v in grid]):
+            for seed in (seeds or [None]):
+                values = {**row, **dict(zip(keys, combo))}
+                if seed is not None:
+                    values["seed"] = seed
+                try:
+                    out.append(SweepVariant(values=values, params=base.replace(values)))
+                except ParamError as exc:
+                    out.append(SweepVariant(values=values, params=None, error=str(exc)))
+    return out
+
+
+def is_whole_set(folder: Path, params: LeatherParams, render: str | None = None) -> bool:
+    """``folder`` holds every file ``generate`` makes for ``params`` (and the render), made by
+    exactly these parameters."""
+    from .generate import output_files
+
+    try:
+        if (folder / "params.toml").read_text(encoding="utf-8") != params.to_toml():
+            return False
+    except (OSError, UnicodeDecodeError):
+        return False
+    names = list(output_files(params)) + ([f"render_{render}.png"] if render else [])
+    return all((folder / n).is_file() for n in names)
+
+
+def run_variant(params_toml: str, folder: str, render: str | None = None, spp: int = 32) -> dict[str, Any]:
+    """One variant, as a Dask task: ``generate`` into ``folder`` (and the render), or nothing if
+    it is already a whole set. Returns ``{status, steps, seconds, files, error}``; never raises
+    for a failure of the variant itself (its one line is in ``error``)."""
+    from .generate import check_memory, generate_outputs, output_files
+    from .params import _read_toml_text
+
+    t0 = time.perf_counter()
+    out = Path(folder)
+    try:
+        params = LeatherParams.from_dict(_read_toml_text(params_toml, "variant"))
+        if is_whole_set(out, params, render):
+            record = _read_record(out)
+            return {"status": "skipped", "steps": record.get("steps", ""), "seconds": record.get("seconds", ""),
+                    "files": _files(out), "error": ""}
+        steps = _read_record(out).get("steps", "")
+        if not is_whole_set(out, params):
+            check_memory(params)
+            growth, _ = generate_outputs(params, out, progress=False)
+            steps = int(growth.steps)
+        if render:
+            _render(out, render, spp)
+        seconds = round(time.perf_counter() - t0, 3)
+        from . import io
+
+        io.write_text(out / RECORD, json.dumps({"steps": steps, "seconds": seconds}))
+        return {"status": "done", "steps": steps, "seconds": seconds, "files": _files(out), "error": ""}
+    except (ParamError, OSError, MemoryError, RuntimeError, ValueError) as exc:
+        line = (str(exc).strip().splitlines() or [type(exc).__name__])[-1 if isinstance(exc, RuntimeError) else 0]
+        return {"status": "failed", "steps": "", "seconds": round(time.perf_counter() - t0, 3), "files": "",
+                "error": line if isinstance(exc, ParamError) else f"{type(exc).__name__}: {line}"}
+
+
+def _read_record(folder: Path) -> dict[str, Any]:
+    try:
+        return json.loads((folder / RECORD).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+
+
+def _files(folder: Path) -> str:
+    return " ".join(sorted(p.name for p in folder.iterdir() if p.is_file() and p.name != RECORD))
+
+
+def _render(folder: Path, camera: str, spp: int) -> None:
+    from . import io
+    from .outdir import folder_lock
+    from .render import render, tonemap
+
+    image = render(folder, camera=camera, spp=spp, size=RENDERS[camera])
+    with folder_lock(folder):
+        io.write_png(folder / f"render_{camera}.png", tonemap(image))
+
+
+def _worker_plugin_base():
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    return WorkerPlugin
+
+
+class _WarmUp(_worker_plugin_base()):
+    """Dask worker plugin: Warp quietly initialised and the kernels loaded once per worker, the
+    package's CPU threads set to this worker's share of the cores."""
+
+    name = "leather-warp-warm-up"
+
+    def __init__(self, threads: int):
+        self.threads = threads
+
+    def setup(self, worker=None):
+        from .bands import THREADS_ENV
+
+        os.environ[THREADS_ENV] = str(self.threads)
+        from .cli import _init_warp
+
+        _init_warp()
+        import warp as wp
+
+        from .kernels import fields, mass_spring, splat, texture
+
+        for module in (mass_spring, splat, fields, texture):
+            wp.load_module(module, device="cpu")
+
+    def teardown(self, worker=None):
+        pass
+
+
+def _progress(total: int, bar: bool):
+    if bar:
+        from tqdm import tqdm
+
+        return tqdm(total=total, unit="variant", desc="sweep", file=sys.stderr, dynamic_ncols=True)
+    return None
+
+
+def contact_sheet(records: Sequence[Mapping[str, Any]], out_dir: Path, keys: Sequence[str], path: Path,
+                  *, thumb: int = 192) -> Path:
+    """A labelled grid of the variants' renders (or previews): rows follow the first swept key,
+    columns the combinations of the others (the second key slowest), a failed variant is a grey
+    cell with its error's start."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    row_key = keys[0] if keys else None
+    col_keys = list(keys[1:])
+
+    def label(rec, ks):
+        return ", ".join(f"{k}={rec[k]}" for k in ks) or "variant"
+
+    rows = list(dict.fromkeys(str(r.get(row_key, "")) for r in records)) if row_key else [""]
+    cols = list(dict.fromkeys(label(r, col_keys) for r in records))
+    font = ImageFont.load_default(size=13)
+    left, top, pad = 150 if row_key else 8, 40, 6
+    w = left + len(cols) * (thumb + pad) + pad
+    h = top + len(rows) * (thumb + pad + 18) + pad
+    sheet = Image.new("RGB", (w, h), (32, 30, 29))
+    draw = ImageDraw.Draw(sheet)
+    for j, c in enumerate(cols):
+        draw.text((left + j * (thumb + pad), 8), c[:28], fill=(230, 225, 220), font=font)
+        if len(c) > 28:
+            draw.text((left + j * (thumb + pad), 22), c[28:56], fill=(230, 225, 220), font=font)
+    for i, r in enumerate(rows):
+        if row_key:
+            draw.text((8, top + i * (thumb + pad + 18) + thumb // 2), f"{row_key}={r}"[:22],
+                      fill=(230, 225, 220), font=font)
+    for rec in records:
+        i = rows.index(str(rec.get(row_key, ""))) if row_key else 0
+        j = cols.index(label(rec, col_keys))
+        x, y = left + j * (thumb + pad), top + i * (thumb + pad + 18)
+        folder = out_dir / rec["id"]
+        image = next((folder / n for n in sorted(folder.glob("render_*.png"))), folder / "preview.png")
+        if rec["status"] != "failed" and image.is_file():
+            with Image.open(image) as im:
+                im = im.convert("RGB")
+                s = min(im.size)
+                im = im.crop(((im.width - s) // 2, (im.height - s) // 2, (im.width + s) // 2, (im.height + s) // 2))
+                sheet.paste(im.resize((thumb, thumb), Image.LANCZOS), (x, y))
+            draw.text((x, y + thumb + 2), rec["id"], fill=(165, 157, 149), font=font)
+        else:
+            draw.rectangle((x, y, x + thumb - 1, y + thumb - 1), fill=(70, 40, 38))
+            import textwrap
+
+            for n, line in enumerate(textwrap.wrap(rec.get("error") or rec["status"], 24)[:10]):
+                draw.text((x + 6, y + 6 + n * 16), line, fill=(255, 150, 140), font=font)
+            draw.text((x, y + thumb + 2), "failed", fill=(255, 123, 107), font=font)
+    import numpy as np
+
+    from . import io
+
+    io.write_png(path, np.asarray(sheet), encoding="srgb")
+    return path
+
+
+def _index(records: Sequence[Mapping[str, Any]], keys: Sequence[str], path: Path) -> Path:
+    from . import io
+
+    buf = _io.StringIO()
+    columns = ["id", *[k for k in keys if k != "seed"], "seed", "status", "steps", "wall_s", "files", "error"]
+    writer = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for rec in records:
+        writer.writerow({**rec, "wall_s": rec.get("seconds", "")})
+    io.write_text(path, buf.getvalue())
+    return path
+
+
+def sweep(
+    *,
+    grid: Sequence[str] | Sequence[tuple[str, Sequence[Any]]] = (),
+    seeds: str | Sequence[int] | None = None,
+    variants: str | Path | None = None,
+    preset: str | None = "default",
+    config: str | Path | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    out: str | Path = "sweep",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    render: str | None = None,
+    spp: int = 32,
+    max_variants: int = MAX_VARIANTS,
+    progress: bool | None = None,
+    log=None,
+) -> list[dict[str, Any]]:
+    """Run a sweep (see the module's text) and return the index as a list of records.
+
+    Args:
+        grid: ``["crista.alpha=1.3,2", …]`` or ``[("crista.alpha", [1.3, 2]), …]``.
+        seeds: ``"0-3"``, ``"0,5"`` or a list of seeds.
+        variants: A TOML or CSV file of variants (:func:`read_variants`).
+        preset, config, overrides: The base, as ``generate`` resolves it.
+        out: The sweep's folder: ``OUT/<id>/``, ``OUT/index.csv``, ``OUT/contact_sheet.png``.
+        workers: Worker processes of the embedded ``LocalCluster`` (default: the cores, at most 4).
+        scheduler: Address of a running Dask scheduler (``tcp://host:8786``) instead.
+        render: ``"closeup"`` or ``"overview"``: one render per variant.
+        spp: Samples per pixel of the renders.
+        max_variants: Refuse larger sweeps before anything runs.
+        progress: A bar on a terminal, lines every few seconds otherwise (default: a bar on a
+            terminal, silent otherwise); ``False``: silent.
+        log: Where the lines go (default: stderr).
+
+    Returns:
+        One dict per variant: ``id``, the swept values, ``seed``, ``status`` (``done``,
+        ``skipped``, ``failed``), ``steps``, ``seconds``, ``files``, ``error``.
+    """
+    log = log or sys.stderr
+    if render is not None and render not in RENDERS:
+        raise ParamError(f"--render = {render!r} is not allowed: one of {', '.join(RENDERS)}")
+    if workers is not None and not 1 <= workers <= 64:
+        raise ParamError(f"--workers = {workers!r} is out of range: allowed 1 <= workers <= 64")
+    if not isinstance(max_variants, int) or max_variants < 1:
+        raise ParamError(f"--max-variants = {max_variants!r} is out of range: allowed an integer >= 1")
+    parsed = parse_grid(grid) if grid and isinstance(next(iter(grid)), str) else [(k, list(v)) for k, v in grid]
+    seed_list = parse_seeds(seeds) if isinstance(seeds, str) or seeds is None else list(seeds)
+    rows = read_variants(variants) if variants is not None else None
+    if not parsed and rows is None and not seed_list:
+        raise ParamError("the sweep is empty: give --grid key=v1,v2, a --variants file or --seeds")
+    base = resolve(preset=preset, config=config, overrides=overrides)
+    todo = expand(base, parsed, rows, seed_list, max_variants=max_variants)
+    keys = list(dict.fromkeys([*(k for r in rows or [] for k in r), *(k for k, _ in parsed)]))
+    if seed_list:
+        keys.append("seed")
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    records: dict[str, dict[str, Any]] = {}
+    order: list[str] = []
+    for v in todo:
+        rec = {"id": v.id, **{k: v.values.get(k, "") for k in keys}, "seed": v.params.seed if v.params else v.values.get("seed", ""),
+               "status": "pending", "steps": "", "seconds": "", "files": "", "error": v.error}
+        if v.id in records:  # two rows that resolve to the same parameters: one folder, one run
+            continue
+        order.append(v.id)
+        records[v.id] = rec
+        if v.params is None:
+            rec["status"] = "failed"
+    runnable = []
+    for v in {v.id: v for v in todo if v.params is not None}.values():
+        folder = out_dir / v.id
+        if is_whole_set(folder, v.params, render):  # made by an earlier run: nothing to do
+            record = _read_record(folder)
+            records[v.id].update(status="skipped", steps=record.get("steps", ""), seconds=record.get("seconds", ""),
+                                 files=_files(folder))
+        else:
+            runnable.append(v)
+    if not runnable:
+        if progress is not False:
+            print(f"sweep: all {len(order)} variants are already in {out_dir}", file=log, flush=True)
+        result = [records[i] for i in order]
+        _index(result, keys, out_dir / "index.csv")
+        contact_sheet(result, out_dir, keys, out_dir / "contact_sheet.png")
+        return result
+
+    from distributed import Client, LocalCluster, as_completed
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    cluster = None
+    bar = None
+    show = progress if progress is not None else sys.stderr.isatty()
+    try:
+        if scheduler:
+            client = Client(scheduler, timeout="20s")
+            threads = 1
+        else:
+            n = workers or max(1, min(4, cores))
+            import logging
+
+            # the workers start with SIGINT ignored (an ignored signal stays ignored in a child): a
+            # Ctrl-C, which the terminal sends to every process of the group, stops this process,
+            # which then closes the cluster, instead of each worker dying with a traceback
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+            try:
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                       silence_logs=logging.ERROR, dashboard_address=":0")
+            finally:
+                if previous is not None:
+                    signal.signal(signal.SIGINT, previous)
+            client = Client(cluster)
+            threads = max(1, cores // n)
+        client.register_plugin(_WarmUp(threads), name=_WarmUp.name)
+        link = getattr(client, "dashboard_link", None) if (scheduler or _has_bokeh()) else None
+        if show is not False:
+            where = f"scheduler {scheduler}" if scheduler else f"a LocalCluster of {len(client.scheduler_info()['workers'])} workers"
+            print(f"sweep: {len(order)} variants ({len(runnable)} to run) on {where}" +
+                  (f"; dashboard {link}" if link else ""), file=log, flush=True)
+        futures = {client.submit(run_variant, v.params.to_toml(), str((out_dir / v.id).resolve()), render, spp,
+                                 key=f"leather-warp-{v.id}", pure=False): v.id for v in runnable}
+        bar = _progress(len(futures), bool(show) and sys.stderr.isatty())
+        started, last, done, failed = time.monotonic(), time.monotonic(), 0, 0
+        for fut in as_completed(futures):
+            vid = futures[fut]
+            try:
+                result = fut.result()
+            except Exception as exc:  # the worker died (memory), or the cluster went away
+                result = {"status": "failed", "error": f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"}
+            records[vid].update(result)
+            done += 1
+            failed += result["status"] == "failed"
+            running = min(len(futures) - done, len(client.scheduler_info()["workers"]))
+            eta = (time.monotonic() - started) / done * (len(futures) - done)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(failed=failed, running=running, refresh=False)
+            elif show and (time.monotonic() - last >= 5.0 or done == len(futures)):
+                last = time.monotonic()
+                print(f"sweep: {done}/{len(futures)} done, {failed} failed, {running} running, ETA {eta:.0f} s",
+                      file=log, flush=True)
+        client.close()
+    finally:
+        if bar is not None:
+            bar.close()
+        if cluster is not None:
+            cluster.close()
+    result = [records[i] for i in order]
+    _index(result, keys, out_dir / "index.csv")
+    contact_sheet(result, out_dir, [k for k in keys], out_dir / "contact_sheet.png")
+    return result
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _has_bokeh() -> bool:
+    try:
+        import bokeh  # noqa: F401
+    except ImportError:
+        return False
+    return True

@@ -1,0 +1,163 @@
+"""leather-warp sweep on a real Dask LocalCluster of 2 workers, quick sizes."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from leather_warp.generate import output_files
+from leather_warp.params import LeatherParams, ParamError, load_config, load_preset
+from leather_warp.sweeps import expand, is_whole_set, parse_grid, parse_seeds, read_variants, sweep, variant_id
+
+QUICK = {"mesh.side": 16, "maps.size": 96}
+
+
+def _index(out: Path) -> list[dict[str, str]]:
+    with open(out / "index.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_the_grid_expands_as_stated():
+    base = load_preset("default").replace(QUICK)
+    grid = parse_grid(["crista.alpha=1.3,2,2.7", "sulcus.width=0.1,0.14"])
+    assert grid == [("crista.alpha", [1.3, 2, 2.7]), ("sulcus.width", [0.1, 0.14])]
+    variants = expand(base, grid, seeds=parse_seeds("0-3"))
+    assert len(variants) == 3 * 2 * 4
+    assert [v.values for v in variants[:5]] == [
+        {"crista.alpha": 1.3, "sulcus.width": 0.1, "seed": s} for s in range(4)] + [
+        {"crista.alpha": 1.3, "sulcus.width": 0.14, "seed": 0}]
+    assert all(v.params.crista.alpha == v.values["crista.alpha"] and v.params.seed == v.values["seed"]
+               for v in variants)
+    assert len({v.id for v in variants}) == 24  # the id is the resolved parameters' hash
+    assert variants[0].id == variant_id(base.replace(variants[0].values))
+    assert parse_seeds("0,5,7") == [0, 5, 7] and parse_seeds("4") == [4]
+    assert parse_grid(["mesh.side=16,20x10"]) == [("mesh.side", [16, "20x10"])]
+
+
+@pytest.mark.parametrize("grid, seeds, message", [
+    (["crista.nope=1,2"], None, "'crista.nope' is not a parameter"),
+    (["crista.alpha"], None, "is not of the form section.name=v1,v2"),
+    (["crista.alpha=1,,2"], None, "has an empty value"),
+    (["crista.alpha=9"], None, "--grid crista.alpha=9: crista.alpha = 9.0 is out of range"),
+    (["crista.alpha=1", "crista.alpha=2"], None, "is given twice"),
+    ([], None, "the sweep is empty"),
+    (["crista.alpha=1,2"], "0-999", "more than --max-variants = 1000"),
+    ([], "2-1", "is not a rising range"),
+    ([], "a-b", "is not of the form A-B"),
+])
+def test_bad_grids_are_one_line_errors_before_anything_runs(grid, seeds, message, tmp_path):
+    with pytest.raises(ParamError, match=message.replace("(", r"\(").replace(".", r"\.")) as err:
+        sweep(grid=grid, seeds=seeds, out=tmp_path / "s", progress=False)
+    assert "\n" not in str(err.value)
+    assert not (tmp_path / "s").exists()
+    proc = subprocess.run([sys.executable, "-m", "leather_warp", "sweep", *[a for g in grid for a in ("--grid", g)],
+                           *(["--seeds", seeds] if seeds else []), "--out", str(tmp_path / "s")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+
+
+def test_variants_from_toml_and_csv_files(tmp_path):
+    toml = tmp_path / "v.toml"
+    toml.write_text('[[variant]]\n"crista.alpha" = 1.3\n\n[[variant]]\ncrista.alpha = 2.7\nsulcus.width = 0.2\n')
+    assert read_variants(toml) == [{"crista.alpha": 1.3}, {"crista.alpha": 2.7, "sulcus.width": 0.2}]
+    table = tmp_path / "v.csv"
+    table.write_text("crista.alpha,color.name\n1.3,tan\n2.7,black\n")
+    assert read_variants(table) == [{"crista.alpha": 1.3, "color.name": "tan"},
+                                    {"crista.alpha": 2.7, "color.name": "black"}]
+    (tmp_path / "bad.csv").write_text("crista.nope\n1\n")
+    with pytest.raises(ParamError, match="column 'crista.nope' is not a parameter"):
+        read_variants(tmp_path / "bad.csv")
+
+
+def test_a_sweep_on_two_workers_makes_whole_sets_an_index_and_a_contact_sheet(tmp_path):
+    out = tmp_path / "sweep"
+    # a 96x96 map on a 16x8 domain: each value is fine alone, the combination fails and is recorded
+    base = {**QUICK, "maps.size": "96x96"}
+    grid = ["crista.alpha=1.3,2.7", "mesh.side=16,16x8"]
+    records = sweep(grid=grid, seeds="0-1", overrides=base, out=out, workers=2, progress=False)
+    assert len(records) == 8
+    failed = [r for r in records if r["status"] == "failed"]
+    assert len(failed) == 4 and all(r["mesh.side"] == "16x8" for r in failed)
+    assert all(r["error"].startswith("maps.size = 96x96 does not match the aspect") for r in failed)
+    done = [r for r in records if r["status"] == "done"]
+    assert len(done) == 4
+    for r in done:
+        params = load_config(out / r["id"] / "params.toml")
+        assert params == LeatherParams().replace({**base, "crista.alpha": r["crista.alpha"], "seed": r["seed"]})
+        assert r["id"] == variant_id(params) and is_whole_set(out / r["id"], params)
+        assert r["steps"] > 0 and r["seconds"] > 0
+    rows = _index(out)
+    assert [r["id"] for r in rows] == [r["id"] for r in records]
+    assert list(rows[0])[:4] == ["id", "crista.alpha", "mesh.side", "seed"]
+    assert {r["status"] for r in rows} == {"done", "failed"}
+    # the sweep's maps are generate's bytes
+    one = done[0]
+    again = tmp_path / "again"
+    subprocess.run([sys.executable, "-m", "leather_warp", "generate", "--config", str(out / one["id"] / "params.toml"),
+                    "--out", str(again)], check=True, capture_output=True)
+    for name in output_files(load_config(again / "params.toml")):
+        assert (again / name).read_bytes() == (out / one["id"] / name).read_bytes(), name
+    from PIL import Image
+
+    with Image.open(out / "contact_sheet.png") as sheet:
+        # 2 rows (crista.alpha) × 4 columns (mesh.side × seed) of 192-pixel thumbnails and labels
+        assert sheet.size == (150 + 4 * 198 + 6, 40 + 2 * 216 + 6)
+        cell = sheet.convert("RGB").crop((150, 40, 150 + 192, 40 + 192))
+        assert len(set(cell.getdata())) > 50  # a picture, not an empty cell
+    # a rerun finds everything made: nothing runs, the index says so
+    again_records = sweep(grid=grid, seeds="0-1", overrides=base, out=out, workers=2, progress=False)
+    assert [r["status"] for r in again_records if r["status"] != "failed"] == ["skipped"] * 4
+
+
+def test_a_killed_sweep_resumes_without_redoing_finished_variants(tmp_path):
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "leather_warp", "sweep", "--grid", "crista.alpha=1.1,1.5,1.9,2.3,2.7",
+           "--grid", "mesh.side=16,24", "--set", "maps.size=256", "--workers", "2", "--out", str(out),
+           "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 120
+    finished: list[Path] = []
+    while time.monotonic() < deadline and len(finished) < 2:
+        finished = [p for p in out.glob("*/sweep-record.json")] if out.exists() else []
+        time.sleep(0.05)
+    assert len(finished) >= 2, "no variant finished in time"
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its cluster, at once
+    proc.wait()
+    made = {p.parent.name: (p.parent / "height.exr").stat().st_mtime_ns for p in out.glob("*/sweep-record.json")}
+    assert 2 <= len(made) < 10 and not (out / "index.csv").exists()
+    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    rows = _index(out)
+    assert len(rows) == 10
+    status = {r["id"]: r["status"] for r in rows}
+    for vid, mtime in made.items():
+        assert status[vid] == "skipped" and (out / vid / "height.exr").stat().st_mtime_ns == mtime
+    assert sum(s == "done" for s in status.values()) == 10 - len(made)
+    assert all(is_whole_set(out / vid, load_config(out / vid / "params.toml")) for vid in status)
+
+
+def test_ctrl_c_stops_the_sweep_and_its_cluster(tmp_path):
+    out = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-m", "leather_warp", "sweep", "--grid", "mesh.side=40,48",
+                             "--seeds", "0-3", "--workers", "2", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    line = proc.stderr.readline()  # the cluster is up
+    assert "LocalCluster of 2 workers" in line, line
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline:  # the workers close with the cluster, within seconds
+        left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        if not left:
+            break
+        time.sleep(0.2)
+    assert left == []  # no worker process left behind
