@@ -241,15 +241,21 @@ def studio_rows(row, tmp: str, *, quick: bool, repeat: int, device: str) -> None
         size = 256 if quick else 512
         values = {"mesh.side": 16} if quick else {}
 
+        drafts = []
+
         def change(extra):
-            """(s to the maps, s to the first render pass, s to the last) of one change."""
+            """(s to the maps, s to the first render pass, s to the last) of one change; the time
+            to a draft, where there is one, goes to ``drafts``."""
             t = time.perf_counter()
             job = call("/api/preview", {"preset": "default", "values": {**values, **extra}, "preview_size": size})["job"]
-            maps = first = None
+            maps = first = draft = None
             while True:
                 st = call("/api/status")
                 v = st["variant"]
                 now = time.perf_counter() - t
+                if v and v["id"] == -job and draft is None:
+                    draft = now
+                    drafts.append(now)
                 if v and v["id"] == job:
                     maps = maps or now
                     if v["render_spp"] and first is None:
@@ -261,6 +267,7 @@ def studio_rows(row, tmp: str, *, quick: bool, repeat: int, device: str) -> None
                 time.sleep(0.01)
 
         change({})  # the first variant: kernels loaded, Mitsuba's JIT warm
+        drafts.clear()
         cases = [("crista.alpha", [1.8, 2.2, 2.4, 1.6, 2.6]), ("growth.gain", [0.039, 0.041, 0.0395, 0.0405, 0.042]),
                  ("seed", [1, 2, 3, 4, 5])]
         renders = []
@@ -273,6 +280,10 @@ def studio_rows(row, tmp: str, *, quick: bool, repeat: int, device: str) -> None
             why = "growth cached: synthesis and maps only" if key == "crista.alpha" else "growth simulated again"
             row(f"studio: change {key} → new {size}² preview", statistics.median(times), min(times), max(times),
                 note=f"{why}; server side, the page adds ≤ 0.3 s")
+            if drafts:
+                row(f"studio: change {key} → its draft {size}² preview", statistics.median(drafts), min(drafts),
+                    max(drafts), note="the mesh after the damped phase, before FIRE settles it")
+                drafts.clear()
         for i, what in ((0, "first pass, 4 spp"), (1, "refined, 64 spp")):
             t = [r[i] for r in renders]
             row(f"studio: close-up 360² after the maps, {what}", statistics.median(t), min(t), max(t),

@@ -149,6 +149,21 @@ def test_the_command_line_refuses_a_bad_port_and_warns_of_a_public_host(tmp_path
         proc.wait(timeout=20)
 
 
+def test_a_simulated_growth_shows_a_draft_first_then_the_settled_variant(engine):
+    job, _ = engine.submit(Request(values={**SMALL, "seed": 5}, preview_size=256))
+    seen = set()
+    while engine.status()["state"] != "done" or engine.status()["id"] != job:
+        v = engine.status()["variant"]
+        if v:
+            seen.add((v["id"], v["draft"]))
+        time.sleep(0.002)
+    assert (-job, True) in seen and engine.status()["variant"]["id"] == job
+    final = engine.variant(job)
+    assert not final.draft and final.stats["converged"] and engine.variant(-job) is None  # the draft is gone
+    # the draft was the mesh after the damped phase: settle_after steps
+    assert final.stats["steps"] > final.params.growth.settle_after
+
+
 def test_the_statistics_are_the_growths(engine):
     job, _ = engine.submit(Request(values=SMALL, preview_size=256))
     _wait(engine, job)
@@ -239,7 +254,8 @@ def test_the_studio_in_a_real_browser(studio, tmp_path):
     try:
         driver.get(url)
         tile = driver.find_element(By.ID, "preview-tile")
-        wait.until(lambda d: tile.get_attribute("data-variant") != "0")
+        # the default's growth is simulated: a draft (a negative id) comes first, then the settled one
+        wait.until(lambda d: int(tile.get_attribute("data-variant")) > 0)
         first = tile.get_attribute("data-variant")
         wait.until(lambda d: int(d.find_element(By.ID, "render").get_attribute("data-spp")) > 0)
         driver.find_element(By.ID, "pin").click()  # A/B: the first variant is A

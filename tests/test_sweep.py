@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from leather_warp.generate import output_files
@@ -110,7 +111,7 @@ def test_a_sweep_on_two_workers_makes_whole_sets_an_index_and_a_contact_sheet(tm
         # 2 rows (crista.alpha) × 4 columns (mesh.side × seed) of 192-pixel thumbnails and labels
         assert sheet.size == (150 + 4 * 198 + 6, 40 + 2 * 216 + 6)
         cell = sheet.convert("RGB").crop((150, 40, 150 + 192, 40 + 192))
-        assert len(set(cell.getdata())) > 50  # a picture, not an empty cell
+        assert len(np.unique(np.asarray(cell).reshape(-1, 3), axis=0)) > 50  # a picture, not an empty cell
     # a rerun finds everything made: nothing runs, the index says so
     again_records = sweep(grid=grid, seeds="0-1", overrides=base, out=out, workers=2, progress=False)
     assert [r["status"] for r in again_records if r["status"] != "failed"] == ["skipped"] * 4

@@ -15,7 +15,9 @@ What a preview job does, and what it reuses:
    ``crease.scale``);
 2. the maps at the preview size (:func:`leather_warp.generate.generate` and
    :func:`~leather_warp.generate.write_outputs` into a folder of the variant's own), and the cell
-   statistics;
+   statistics; when the growth is simulated, first a *draft* (variant ``-job``) from the mesh as
+   the damped phase leaves it (``growth.settle_after`` steps: the cells' sizes are set, the last
+   local rearrangements are not), then the settled one (variant ``job``), which replaces it;
 3. a Mitsuba close-up of the material on the instrument panel, first at few samples, then
    refined; each pass is published as soon as it is done.
 
@@ -150,6 +152,8 @@ class Variant:
     seconds: dict[str, float]
     render: bytes | None = None
     render_spp: int = 0
+    draft: bool = False
+    """Made from the mesh as the damped phase left it (id ``-job``); the settled one follows."""
 
 
 @dataclass
@@ -291,7 +295,7 @@ class Engine:
             job["elapsed"] = time.monotonic() - self._job.started if self._job.started else 0.0
             latest = next(reversed(self._variants.values()), None)
             job["variant"] = None if latest is None else {
-                "id": latest.id, "render_spp": latest.render_spp, "seconds": latest.seconds}
+                "id": latest.id, "render_spp": latest.render_spp, "seconds": latest.seconds, "draft": latest.draft}
             job["pinned"] = sorted(self._pinned)
             job["last_export"] = self._last_export
             return job
@@ -364,7 +368,7 @@ class Engine:
                     self._last_export = {"id": job_id, "state": self._job.state, "message": self._job.message,
                                          "result": self._job.result}
 
-    def _grow(self, params: LeatherParams):
+    def _grow(self, params: LeatherParams, on_draft=None):
         from ..generate import initial_mesh
         from ..grain import growth_axis
         from ..growth import GrowthSolver
@@ -385,8 +389,12 @@ class Engine:
         with GrowthSolver(initial, params.growth, growth_axis=growth_axis(initial, params.grain),
                           device=self.device) as solver:
             while not solver.converged and solver.remaining > 0:
+                before = solver.phase
                 solver.step()
                 self.check()
+                if on_draft is not None and before == "dynamics" and solver.phase == "fire" and not solver.converged:
+                    on_draft(initial, solver.result())  # a first look while FIRE settles it
+                    self.check()
                 # the residual falls by orders of magnitude: show its log progress to the tolerance
                 tol = params.growth.tolerance
                 frac = 0.0 if solver.residual <= 0 else min(1.0, max(0.0, np.log(1e-1 / max(solver.residual, tol))
@@ -413,37 +421,47 @@ class Engine:
         return self._crease_cache[key]
 
     def _preview(self, job_id: int, params: LeatherParams, size: int) -> None:
-        from ..generate import generate, write_outputs
-        from ..params import format_pair
-
         t0 = time.perf_counter()
         preview = params.replace({"maps.size": size})
-        initial, grown = self._grow(preview)
-        t1 = time.perf_counter()
-        creases = self._creases(preview)
-        self.check()
-        self._set(stage="maps", progress=1.0)
-        leather = generate(preview, growth=grown, creases=creases, device=self.device)
-        self.check()
-        folder = self._work / f"v{job_id}"
-        write_outputs(leather, folder, device=self.device)
-        stats = cell_statistics(initial, grown.mesh, preview)
-        stats.update(steps=int(grown.steps), residual=float(grown.residual), converged=bool(grown.converged),
-                     domain=format_pair(preview.mesh.side), map_shape=list(preview.map_shape))
-        t2 = time.perf_counter()
-        variant = Variant(id=job_id, params=params, preview_size=size, folder=folder, stats=stats,
-                          seconds={"growth": t1 - t0, "maps": t2 - t1, "total": t2 - t0})
-        self._publish(variant)
+
+        def draft(initial, grown):  # the maps of the mesh as the damped phase leaves it
+            self._maps(-job_id, params, preview, initial, grown, t0, draft=True)
+
+        initial, grown = self._grow(preview, on_draft=draft)
+        variant = self._maps(job_id, params, preview, initial, grown, t0)
         if not self.do_render:
             return
+        t2 = time.perf_counter()
         for spp in self.render_passes:
             self.check()
             self._set(stage=f"close-up render, {spp} spp")
-            image = self._render(folder, params, spp)
+            image = self._render(variant.folder, params, spp)
             with self._lock:
                 variant.render, variant.render_spp = image, spp
                 variant.seconds[f"render_{spp}spp"] = time.perf_counter() - t2
             t2 = time.perf_counter()
+
+    def _maps(self, variant_id: int, params: LeatherParams, preview: LeatherParams, initial, grown, t0: float,
+              *, draft: bool = False) -> Variant:
+        from ..generate import generate, write_outputs
+        from ..params import format_pair
+
+        t1 = time.perf_counter()
+        creases = self._creases(preview)
+        self.check()
+        self._set(stage="maps of the draft" if draft else "maps")
+        leather = generate(preview, growth=grown, creases=creases, device=self.device)
+        self.check()
+        folder = self._work / f"v{variant_id}"
+        write_outputs(leather, folder, device=self.device)
+        stats = cell_statistics(initial, grown.mesh, preview)
+        stats.update(steps=int(grown.steps), residual=float(grown.residual), converged=bool(grown.converged),
+                     domain=format_pair(preview.mesh.side), map_shape=list(preview.map_shape), draft=draft)
+        t2 = time.perf_counter()
+        variant = Variant(id=variant_id, params=params, preview_size=preview.maps.size, folder=folder, stats=stats,
+                          seconds={"growth": t1 - t0, "maps": t2 - t1, "total": t2 - t0}, draft=draft)
+        self._publish(variant)
+        return variant
 
     def _render(self, folder: Path, params: LeatherParams, spp: int) -> bytes:
         from ..render import render, tonemap
@@ -455,6 +473,13 @@ class Engine:
 
     def _publish(self, variant: Variant) -> None:
         with self._lock:
+            if not variant.draft:  # the settled variant replaces its draft
+                gone = self._variants.pop(-variant.id, None)
+                if gone is not None and gone.id not in self._pinned:
+                    shutil.rmtree(gone.folder, ignore_errors=True)
+                elif gone is not None:
+                    self._variants[gone.id] = gone
+                    self._variants.move_to_end(gone.id, last=False)
             self._variants[variant.id] = variant
             old = [v for v in self._variants if v not in self._pinned][:-self.keep]
             for vid in old:

@@ -144,6 +144,7 @@ function url(id, name) { return `/api/variant/${id}/${name}`; }
 
 async function showVariant(v) {
   state.variant = v.id;
+  state.renderSpp = 0;  // the last render stays until this variant's first pass is there
   const tile = $("preview-tile");
   tile.style.backgroundImage = `url(${url(v.id, "preview.png")})`;
   tile.dataset.variant = v.id;
@@ -161,7 +162,9 @@ async function showVariant(v) {
     `steps        ${s.steps}${s.converged ? "" : " (limit)"}\nresidual     ${s.residual.toExponential(1)}\n` +
     `domain       ${s.domain}\nmap          ${s.map_shape[1]}×${s.map_shape[0]}\n` +
     `growth       ${s.seconds.growth.toFixed(2)} s\nmaps         ${s.seconds.maps.toFixed(2)} s`;
-  $("variant-info").textContent = `variant ${v.id}` + (state.pinned ? ` — A is variant ${state.pinned}` : "");
+  $("variant-info").textContent = (v.id < 0 ? `draft of variant ${-v.id} (the growth is still settling)` : `variant ${v.id}`)
+    + (state.pinned ? ` — A is variant ${state.pinned}` : "");
+  tile.dataset.draft = v.id < 0 ? "1" : "0";
   updateAB();
 }
 
@@ -199,7 +202,7 @@ async function poll() {
     $("job-progress").value = s.state === "running" ? s.progress : (s.state === "done" ? 1 : 0);
     if (s.state === "running" && s.kind === "export") $("job-progress").removeAttribute("value");
     if (s.variant && s.variant.id !== state.variant) await showVariant(s.variant);
-    if (s.variant && s.variant.id === state.variant && s.variant.render_spp !== state.renderSpp) {
+    if (s.variant && s.variant.id === state.variant && s.variant.render_spp > 0 && s.variant.render_spp !== state.renderSpp) {
       state.renderSpp = s.variant.render_spp;
       $("render").src = url(state.variant, "render.png") + `?spp=${state.renderSpp}`;
       $("render").dataset.spp = state.renderSpp;
