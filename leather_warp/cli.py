@@ -33,7 +33,13 @@ def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="leather-warp", description="Grow leather textures with a mass-spring model.")
     parser.add_argument("--version", action="version", version=f"leather-warp {__version__}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
+    for add in (_add_generate, _add_render, _add_export, _add_sweep, _add_studio):
+        add(sub)
+    sub.add_parser("presets", help="list the presets with a one-line description")
+    return parser
 
+
+def _add_generate(sub) -> None:
     gen = sub.add_parser("generate", help="grow a mesh and write height, normal and preview maps")
     gen.add_argument("--preset", default=None, help="preset name (default: 'default'); see 'leather-warp presets'")
     gen.add_argument("--config", default=None, help="TOML file of parameters, e.g. an earlier out/params.toml")
@@ -51,6 +57,8 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="no growth progress (a bar on a terminal, else a line every 5 s on stderr)")
     gen.add_argument("--verbose", action="store_true", help="show Warp's start-up and compile messages")
 
+
+def _add_render(sub) -> None:
     ren = sub.add_parser("render", help="render the maps on the car-dashboard sample with Mitsuba 3")
     ren.add_argument("--maps", required=True, help="folder written by 'leather-warp generate'")
     ren.add_argument("--mode", default="bump", help="plain | normal | bump | displace (default: bump)")
@@ -70,13 +78,15 @@ def _build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb; cuda for cuda_ad_rgb)")
     ren.add_argument("--density", type=float, default=None, help="displace mode: vertices per cm")
 
+
+def _add_export(sub) -> None:
     exp = sub.add_parser("export", help="write material files (MaterialX, USD, glTF) for a maps folder")
     exp.add_argument("--maps", required=True, help="folder written by 'leather-warp generate'")
     exp.add_argument("--format", dest="formats", action="append", default=None, metavar="FORMAT",
                      help="mtlx | usd | gltf | all (repeatable; default: all)")
 
-    sub.add_parser("presets", help="list the presets with a one-line description")
 
+def _add_sweep(sub) -> None:
     swp = sub.add_parser("sweep", help="generate a grid of variants on Dask (a LocalCluster or a running cluster)")
     swp.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
                      help="a swept parameter and its values, e.g. --grid crista.alpha=1.3,2,2.7 (repeatable)")
@@ -98,6 +108,8 @@ def _build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--max-variants", type=int, default=1000, help="refuse larger sweeps (default: 1000)")
     swp.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
 
+
+def _add_studio(sub) -> None:
     stu = sub.add_parser("studio", help="tune a leather in the browser: live preview, close-up render, A/B, export")
     stu.add_argument("--port", type=int, default=8000, help="port to listen on (default: 8000)")
     stu.add_argument("--host", default="127.0.0.1",
@@ -107,7 +119,6 @@ def _build_parser() -> argparse.ArgumentParser:
     stu.add_argument("--device", default=None, help="Warp device of the previews: cpu (default) or cuda:0")
     stu.add_argument("--no-render", action="store_true", help="maps and statistics only, no Mitsuba close-up")
     stu.add_argument("--verbose", action="store_true", help="show Warp's start-up and compile messages")
-    return parser
 
 
 def _check_out_dir(path: Path, *, create: bool = False) -> None:

@@ -203,7 +203,6 @@ def materialx_text(folder: MapsFolder) -> str:
     ``tile_scale`` = 1 / tile size [1/cm], documented in the file.
     """
     w, h = folder.tile_size_cm
-    directx = folder.normal_convention == "directx"
     lines = [
         '<?xml version="1.0"?>',
         f'<materialx version="1.38" colorspace="lin_rec709" doc={quoteattr(_doc_line(folder))}>',
@@ -216,31 +215,50 @@ def materialx_text(folder: MapsFolder) -> str:
         '      <input name="in2" type="vector2" interfacename="tile_scale" />',
         '    </multiply>',
     ]
+    has_height = folder.height_range is not None
+    lines += _mtlx_colour_nodes() + _mtlx_normal_nodes(folder.normal_convention == "directx")
+    if has_height:
+        lines += _mtlx_height_nodes(folder)
+    lines += [
+        '    <output name="base_color_out" type="color3" nodename="basecolor_ao" />',
+        '    <output name="roughness_out" type="float" nodename="roughness_image" />',
+        '    <output name="normal_out" type="vector3" nodename="normal_map" />',
+    ]
+    if has_height:
+        lines.append('    <output name="height_out" type="float" nodename="height_cm" />')
+    return "\n".join(lines + ['  </nodegraph>'] + _mtlx_material(has_height))
 
-    def image(name: str, kind: str, file: str, colorspace: str | None = None) -> None:
-        cs = f' colorspace="{colorspace}"' if colorspace else ""
-        lines.extend([
-            f'    <image name="{name}" type="{kind}">',
-            f'      <input name="file" type="filename" value="{file}"{cs} />',
-            '      <input name="texcoord" type="vector2" nodename="uv_tiled" />',
-            '      <input name="uaddressmode" type="string" value="periodic" />',
-            '      <input name="vaddressmode" type="string" value="periodic" />',
-            '    </image>',
-        ])
 
-    image("basecolor_image", "color3", "basecolor.png", "srgb_texture")
-    image("ao_image", "float", "ao.png")
-    lines.extend([
-        '    <multiply name="basecolor_ao" type="color3">',
-        '      <input name="in1" type="color3" nodename="basecolor_image" />',
-        '      <input name="in2" type="float" nodename="ao_image" />',
-        '    </multiply>',
-    ])
-    image("roughness_image", "float", "roughness.png")
-    image("normal_image", "vector3", "normal.png")
+def _mtlx_image(name: str, kind: str, file: str, colorspace: str | None = None) -> list[str]:
+    """An ``image`` node reading ``file`` at the tiled UVs, wrapping in both directions."""
+    cs = f' colorspace="{colorspace}"' if colorspace else ""
+    return [
+        f'    <image name="{name}" type="{kind}">',
+        f'      <input name="file" type="filename" value="{file}"{cs} />',
+        '      <input name="texcoord" type="vector2" nodename="uv_tiled" />',
+        '      <input name="uaddressmode" type="string" value="periodic" />',
+        '      <input name="vaddressmode" type="string" value="periodic" />',
+        '    </image>',
+    ]
+
+
+def _mtlx_colour_nodes() -> list[str]:
+    """Base colour times AO, and the roughness."""
+    return (_mtlx_image("basecolor_image", "color3", "basecolor.png", "srgb_texture")
+            + _mtlx_image("ao_image", "float", "ao.png")
+            + ['    <multiply name="basecolor_ao" type="color3">',
+               '      <input name="in1" type="color3" nodename="basecolor_image" />',
+               '      <input name="in2" type="float" nodename="ao_image" />',
+               '    </multiply>']
+            + _mtlx_image("roughness_image", "float", "roughness.png"))
+
+
+def _mtlx_normal_nodes(directx: bool) -> list[str]:
+    """The normal map through a ``normalmap`` node (a DirectX map's green flipped first)."""
+    lines = _mtlx_image("normal_image", "vector3", "normal.png")
     normal_in = "normal_image"
     if directx:  # green g → 1 − g: DirectX (−Y) to MaterialX's OpenGL (+Y) convention
-        lines.extend([
+        lines += [
             '    <multiply name="normal_flip" type="vector3">',
             '      <input name="in1" type="vector3" nodename="normal_image" />',
             '      <input name="in2" type="vector3" value="1, -1, 1" />',
@@ -249,36 +267,33 @@ def materialx_text(folder: MapsFolder) -> str:
             '      <input name="in1" type="vector3" nodename="normal_flip" />',
             '      <input name="in2" type="vector3" value="0, 1, 0" />',
             '    </add>',
-        ])
+        ]
         normal_in = "normal_opengl"
-    lines.extend([
+    return lines + [
         '    <normalmap name="normal_map" type="vector3">',
         f'      <input name="in" type="vector3" nodename="{normal_in}" />',
         '    </normalmap>',
-    ])
-    has_height = folder.height_range is not None
-    if has_height:
-        lo, hi = (v * folder.spacing_cm for v in folder.height_range)
-        image("height_image", "float", "height.png")
-        lines.extend([
-            '    <multiply name="height_span" type="float">',
-            '      <input name="in1" type="float" nodename="height_image" />',
-            f'      <input name="in2" type="float" value="{_num(hi - lo)}" />',
-            '    </multiply>',
-            f'    <add name="height_cm" type="float" doc="Height above the surface [cm]: height.png spans {_num(lo)} to {_num(hi)} cm.">',
-            '      <input name="in1" type="float" nodename="height_span" />',
-            f'      <input name="in2" type="float" value="{_num(lo)}" />',
-            '    </add>',
-        ])
-    lines.extend([
-        '    <output name="base_color_out" type="color3" nodename="basecolor_ao" />',
-        '    <output name="roughness_out" type="float" nodename="roughness_image" />',
-        '    <output name="normal_out" type="vector3" nodename="normal_map" />',
-    ])
-    if has_height:
-        lines.append('    <output name="height_out" type="float" nodename="height_cm" />')
-    lines.extend([
-        '  </nodegraph>',
+    ]
+
+
+def _mtlx_height_nodes(folder: MapsFolder) -> list[str]:
+    """``height.png`` scaled to the height above the surface in cm."""
+    lo, hi = (v * folder.spacing_cm for v in folder.height_range)
+    return _mtlx_image("height_image", "float", "height.png") + [
+        '    <multiply name="height_span" type="float">',
+        '      <input name="in1" type="float" nodename="height_image" />',
+        f'      <input name="in2" type="float" value="{_num(hi - lo)}" />',
+        '    </multiply>',
+        f'    <add name="height_cm" type="float" doc="Height above the surface [cm]: height.png spans {_num(lo)} to {_num(hi)} cm.">',
+        '      <input name="in1" type="float" nodename="height_span" />',
+        f'      <input name="in2" type="float" value="{_num(lo)}" />',
+        '    </add>',
+    ]
+
+
+def _mtlx_material(has_height: bool) -> list[str]:
+    """The ``standard_surface``, the displacement shader and the material, and the file's end."""
+    lines = [
         '  <standard_surface name="SR_leather" type="surfaceshader">',
         '    <input name="base" type="float" value="1" />',
         '    <input name="base_color" type="color3" nodegraph="NG_leather" output="base_color_out" />',
@@ -287,22 +302,21 @@ def materialx_text(folder: MapsFolder) -> str:
         '    <input name="specular_roughness" type="float" nodegraph="NG_leather" output="roughness_out" />',
         '    <input name="normal" type="vector3" nodegraph="NG_leather" output="normal_out" />',
         '  </standard_surface>',
-    ])
+    ]
     if has_height:
-        lines.extend([
+        lines += [
             '  <displacement name="D_leather" type="displacementshader" doc="Scene units: cm.">',
             '    <input name="displacement" type="float" nodegraph="NG_leather" output="height_out" />',
             '    <input name="scale" type="float" value="1" />',
             '  </displacement>',
-        ])
-    lines.extend([
+        ]
+    lines += [
         '  <surfacematerial name="M_leather" type="material">',
         '    <input name="surfaceshader" type="surfaceshader" nodename="SR_leather" />',
-    ])
+    ]
     if has_height:
         lines.append('    <input name="displacementshader" type="displacementshader" nodename="D_leather" />')
-    lines.extend(['  </surfacematerial>', '</materialx>', ''])
-    return "\n".join(lines)
+    return lines + ['  </surfacematerial>', '</materialx>', '']
 
 
 def _doc_line(folder: MapsFolder) -> str:
@@ -324,38 +338,6 @@ def usda_text(folder: MapsFolder) -> str:
     ``displacement`` in cm.
     """
     w, h = folder.tile_size_cm
-    mat = "/Leather/Materials/Leather"
-    gy = -2 if folder.normal_convention == "directx" else 2
-
-    def texture(name: str, file: str, space: str, outputs: str, extra: str = "") -> str:
-        return f'''
-            def Shader "{name}"
-            {{
-                uniform token info:id = "UsdUVTexture"
-                asset inputs:file = @{file}@
-                token inputs:sourceColorSpace = "{space}"
-                float2 inputs:st.connect = <{mat}/TileScale.outputs:result>
-                token inputs:wrapS = "repeat"
-                token inputs:wrapT = "repeat"{extra}
-                {outputs}
-            }}
-'''
-
-    has_height = folder.height_range is not None
-    displacement = texture_height = ""
-    if has_height:
-        lo, hi = (v * folder.spacing_cm for v in folder.height_range)
-        displacement = f"\n                float inputs:displacement.connect = <{mat}/Height.outputs:r>"
-        texture_height = texture("Height", "height.png", "raw", "float outputs:r",
-                                 f"\n                float4 inputs:scale = ({_num(hi - lo)}, {_num(hi - lo)}, {_num(hi - lo)}, 1)"
-                                 f"\n                float4 inputs:bias = ({_num(lo)}, {_num(lo)}, {_num(lo)}, 0)")
-    surface_outputs = f"token outputs:surface.connect = <{mat}/Surface.outputs:surface>"
-    if has_height:
-        surface_outputs += f"\n            token outputs:displacement.connect = <{mat}/Surface.outputs:displacement>"
-    texture_normal = texture("Normal", "normal.png", "raw", "float3 outputs:rgb",
-                             f"\n                float4 inputs:scale = (2, {gy}, 2, 1)"
-                             f"\n                float4 inputs:bias = (-1, {-gy // 2}, -1, 0)")
-    x0, x1, y0, y1 = _num(-w / 2), _num(w / 2), _num(-h / 2), _num(h / 2)
     return f'''#usda 1.0
 (
     defaultPrim = "Leather"
@@ -368,7 +350,22 @@ def Xform "Leather" (
     kind = "component"
 )
 {{
-    def Mesh "Tile" (
+{_usda_tile(w, h)}
+    def Scope "Materials"
+    {{
+{_usda_material(folder)}\
+    }}
+}}
+'''
+
+
+_USD_MATERIAL = "/Leather/Materials/Leather"
+
+
+def _usda_tile(w: float, h: float) -> str:
+    """The one-tile plane (``st`` in cm over the tile), bound to the material."""
+    x0, x1, y0, y1 = _num(-w / 2), _num(w / 2), _num(-h / 2), _num(h / 2)
+    return f'''    def Mesh "Tile" (
         prepend apiSchemas = ["MaterialBindingAPI"]
     )
     {{
@@ -376,7 +373,7 @@ def Xform "Leather" (
         float3[] extent = [({x0}, {y0}, 0), ({x1}, {y1}, 0)]
         int[] faceVertexCounts = [4]
         int[] faceVertexIndices = [0, 1, 2, 3]
-        rel material:binding = <{mat}>
+        rel material:binding = <{_USD_MATERIAL}>
         normal3f[] normals = [(0, 0, 1), (0, 0, 1), (0, 0, 1), (0, 0, 1)] (
             interpolation = "vertex"
         )
@@ -386,10 +383,44 @@ def Xform "Leather" (
         )
         uniform token subdivisionScheme = "none"
     }}
+'''
 
-    def Scope "Materials"
-    {{
-        def Material "Leather"
+
+def _usda_texture(name: str, file: str, space: str, outputs: str, extra: str = "") -> str:
+    """A ``UsdUVTexture`` reading ``file`` at the tiled ``st``, repeating."""
+    mat = _USD_MATERIAL
+    return f'''
+            def Shader "{name}"
+            {{
+                uniform token info:id = "UsdUVTexture"
+                asset inputs:file = @{file}@
+                token inputs:sourceColorSpace = "{space}"
+                float2 inputs:st.connect = <{mat}/TileScale.outputs:result>
+                token inputs:wrapS = "repeat"
+                token inputs:wrapT = "repeat"{extra}
+                {outputs}
+            }}
+'''
+
+
+def _usda_material(folder: MapsFolder) -> str:
+    """The material: the preview surface, the ``st`` reader and tile scale, the textures."""
+    w, h = folder.tile_size_cm
+    mat = _USD_MATERIAL
+    gy = -2 if folder.normal_convention == "directx" else 2
+    displacement = texture_height = ""
+    surface_outputs = f"token outputs:surface.connect = <{mat}/Surface.outputs:surface>"
+    if folder.height_range is not None:
+        lo, hi = (v * folder.spacing_cm for v in folder.height_range)
+        displacement = f"\n                float inputs:displacement.connect = <{mat}/Height.outputs:r>"
+        texture_height = _usda_texture("Height", "height.png", "raw", "float outputs:r",
+                                       f"\n                float4 inputs:scale = ({_num(hi - lo)}, {_num(hi - lo)}, {_num(hi - lo)}, 1)"
+                                       f"\n                float4 inputs:bias = ({_num(lo)}, {_num(lo)}, {_num(lo)}, 0)")
+        surface_outputs += f"\n            token outputs:displacement.connect = <{mat}/Surface.outputs:displacement>"
+    texture_normal = _usda_texture("Normal", "normal.png", "raw", "float3 outputs:rgb",
+                                   f"\n                float4 inputs:scale = (2, {gy}, 2, 1)"
+                                   f"\n                float4 inputs:bias = (-1, {-gy // 2}, -1, 0)")
+    return f'''        def Material "Leather"
         {{
             {surface_outputs}
 
@@ -422,14 +453,12 @@ def Xform "Leather" (
                 float2 inputs:scale = ({_num(1 / w)}, {_num(1 / h)})
                 float2 outputs:result
             }}
-{texture("BaseColor", "basecolor.png", "sRGB", "float3 outputs:rgb")}\
-{texture("Roughness", "roughness.png", "raw", "float outputs:r")}\
-{texture("AO", "ao.png", "raw", "float outputs:r")}\
+{_usda_texture("BaseColor", "basecolor.png", "sRGB", "float3 outputs:rgb")}\
+{_usda_texture("Roughness", "roughness.png", "raw", "float outputs:r")}\
+{_usda_texture("AO", "ao.png", "raw", "float outputs:r")}\
 {texture_normal}\
 {texture_height}\
         }}
-    }}
-}}
 '''
 
 

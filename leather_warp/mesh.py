@@ -12,7 +12,9 @@ across the periodic border). The row spacing is then ``H / rows``, which differs
 equilateral ``√3/2 · a`` by at most one row in ``rows``: a vertical stretch or squash of at most
 ``0.87 / cells_v`` (1.8 % at 48, 0.6 % at 140), and most sizes do far better (140: 0.2 %).
 The diagonal edges change length by half that, so ``a`` equals the mean initial edge length
-to within about 1 %; the package uses ``a`` as its unit of length. A rectangle's cells have
+of the lattice to within 2 % (measured: 1.6 % at side 16, 0.2 % at 48 and 140); the random
+mesh's Delaunay edges are 1.8 % longer on average (tests/test_mesh.py). The package uses ``a``
+as its unit of length. A rectangle's cells have
 the shape of a square domain's of side ``cells_v``.
 
 Kinds: ``lattice`` is the paper's jittered lattice; its three edge directions survive growth
@@ -173,6 +175,13 @@ def build_mesh(
         if border != "periodic":
             raise ValueError(f"kind = 'random' needs border = 'periodic', not {border!r}")
         return _random_mesh(float(cells_u), float(cells_v), relax, rng)
+    return _jittered_lattice(cells_u, cells_v, jitter, border, rng)
+
+
+def _jittered_lattice(cells_u: int, cells_v: int, jitter: float, border: str, rng: np.random.Generator) -> Mesh:
+    """The paper's mesh: the near-equilateral lattice, every triangle counter-clockwise, each
+    vertex moved by uniform noise of half-width ``jitter`` (a bounded domain's border stays
+    straight, so the domain stays covered)."""
     periodic = border == "periodic"
     rows = lattice_rows(cells_v)
     width = float(cells_u)
@@ -184,7 +193,6 @@ def build_mesh(
         points, triangles = _bounded_lattice(cells_u, rows, dy)
 
     period = (width, height) if periodic else (0.0, 0.0)
-    # Orient every triangle counter-clockwise.
     area = triangle_areas(points, triangles, period)
     flip = area < 0
     triangles[flip] = triangles[flip][:, [0, 2, 1]]
@@ -204,7 +212,7 @@ def build_mesh(
 
     noise = rng.uniform(-jitter, jitter, size=points.shape)
     if not periodic:
-        noise[on_border] = 0.0  # keep the border straight so the domain stays covered
+        noise[on_border] = 0.0
     points = points + noise
     if periodic:
         points = np.mod(points, np.array([width, height]))

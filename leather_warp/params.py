@@ -1,7 +1,7 @@
 """Parameters: one frozen, validated :class:`LeatherParams` made of documented sub-dataclasses.
 
 Units. Lengths are in *lattice spacings* ``a``, the spacing of the initial mesh (equal to the
-mean initial edge length within 0.3 %, see :mod:`leather_warp.mesh`); heights use the same unit,
+mean initial edge length within 2 %, see :mod:`leather_warp.mesh`); heights use the same unit,
 so a height map is a true-to-scale relief of a domain ``cells_u·a`` wide and ``cells_v·a`` tall
 (``mesh.side``: one number for a square, two for a rectangle; :func:`map_shape` gives the maps'
 pixel shape). Time is counted in

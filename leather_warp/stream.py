@@ -130,30 +130,57 @@ def write_maps(
         ``{file name: path}``.
     """
     out = Path(out_dir)
-    h_rows, h_cols = source.shape
-    layout = band_layout(h_rows, h_cols, source.supersample, band=band)
-    workers = int(threads) if threads is not None else cpu_workers()
-    # on a GPU one thread at a time launches (the bands' encoding still runs side by side)
-    gpu = wp.get_device(device).is_cuda or bool(getattr(source, "device", None) and source.device.is_cuda)
-    launch_lock = threading.Lock() if gpu else contextlib.nullcontext()
-    m = params.maps
-    texel = texel_size(extent, source.shape)
-    periodic = source.periodic
-    names = MAP_FILES if m.material else tuple(n for n in MAP_FILES if n not in PBR_FILES)
-    paths = {name: out / name for name in names}
-    ext = (float(extent[0]), float(extent[1])) if isinstance(extent, tuple) else (float(extent), float(extent) * h_rows / h_cols)
-    surface = SurfaceMaps(params, np.zeros((1, 2)) if sites is None else sites, extent=ext,
-                          period=ext if periodic else (0.0, 0.0), shape=(h_rows, h_cols), device=device) \
-        if m.material else None
-    n_bands = len(layout)
+    writer = _MapWriter(source, params, extent=extent, sites=sites, device=device, band=band, threads=threads)
+    paths = {name: out / name for name in writer.names}
+    wp.load_module(fields, device=device)  # once, before the threads (each would compile it)
+    with contextlib.ExitStack() as stack:
+        tmp = {name: stack.enter_context(io.atomic_path(path)) for name, path in paths.items()}
+        fd, scratch_name = tempfile.mkstemp(prefix=".height-scratch.", suffix=".f32", dir=out)
+        scratch = Path(scratch_name)
+        stack.callback(lambda: scratch.unlink(missing_ok=True))
+        with os.fdopen(fd, "wb") as raw:
+            lo, hi = writer.write_pass1(tmp, raw)
+        writer.write_pass2(tmp, scratch, lo, hi)
+    return paths
 
-    def pass1(k: int) -> _Pass1:
-        r0, r1 = layout[k]
-        top, bottom = r0 == 0 and not periodic, r1 == h_rows and not periodic
-        last = k == n_bands - 1
-        common = dict(texel=texel, periodic=periodic, top_border=top, bottom_border=bottom, device=device)
-        with launch_lock:
-            padded = source.rows_wrapped(r0 - 1, r1 + 1)
+
+_PASS2_LAYOUTS = {"height.png": (16, 1, "linear"), "cavity.png": (8, 1, "linear"), "basecolor.png": (8, 3, "srgb"),
+                  "roughness.png": (8, 1, "linear"), "ao.png": (8, 1, "linear"), "orm.png": (8, 3, "linear")}
+"""(bits, channels, colour encoding) of the PNGs of pass 2."""
+
+
+class _MapWriter:
+    """The two passes of :func:`write_maps` over one source: pass 1 writes the heights (EXR and
+    a scratch file), the normals and the preview; pass 2 the maps that need the whole map's
+    height range (height PNG, cavity, the material), from the scratch file."""
+
+    def __init__(self, source: HeightSource, params: LeatherParams, *, extent, sites, device, band, threads):
+        self.source, self.device = source, device
+        self.rows, self.cols = h_rows, h_cols = source.shape
+        self.layout = band_layout(h_rows, h_cols, source.supersample, band=band)
+        self.workers = int(threads) if threads is not None else cpu_workers()
+        # on a GPU one thread at a time launches (the bands' encoding still runs side by side)
+        gpu = wp.get_device(device).is_cuda or bool(getattr(source, "device", None) and source.device.is_cuda)
+        self.launch_lock = threading.Lock() if gpu else contextlib.nullcontext()
+        self.m = m = params.maps
+        self.texel = texel_size(extent, source.shape)
+        self.periodic = periodic = source.periodic
+        self.names = MAP_FILES if m.material else tuple(n for n in MAP_FILES if n not in PBR_FILES)
+        ext = ((float(extent[0]), float(extent[1])) if isinstance(extent, tuple)
+               else (float(extent), float(extent) * h_rows / h_cols))
+        self.surface = SurfaceMaps(params, np.zeros((1, 2)) if sites is None else sites, extent=ext,
+                                   period=ext if periodic else (0.0, 0.0), shape=(h_rows, h_cols),
+                                   device=device) if m.material else None
+
+    # -- pass 1 ------------------------------------------------------------------------------
+    def pass1(self, k: int) -> _Pass1:
+        r0, r1 = self.layout[k]
+        m, periodic = self.m, self.periodic
+        top, bottom = r0 == 0 and not periodic, r1 == self.rows and not periodic
+        last = k == len(self.layout) - 1
+        common = dict(texel=self.texel, periodic=periodic, top_border=top, bottom_border=bottom, device=self.device)
+        with self.launch_lock:
+            padded = self.source.rows_wrapped(r0 - 1, r1 + 1)
             codes, shade = relief_band(padded, strength=m.normal_strength, convention=m.normal_convention,
                                        bits=m.normal_bits, **common)
         normal = io.encode_png_band(codes, last=last)
@@ -161,21 +188,17 @@ def write_maps(
         rows = np.ascontiguousarray(padded[1:-1])
         return _Pass1(r0=r0, rows=rows, lo=float(rows.min()), hi=float(rows.max()), normal=normal, preview=preview)
 
-    wp.load_module(fields, device=device)  # once, before the threads (each would compile it)
-    with contextlib.ExitStack() as stack:
-        tmp = {name: stack.enter_context(io.atomic_path(path)) for name, path in paths.items()}
-        fd, scratch_name = tempfile.mkstemp(prefix=".height-scratch.", suffix=".f32", dir=out)
-        scratch = Path(scratch_name)
-        stack.callback(lambda: scratch.unlink(missing_ok=True))
-        normal_bits = 16 if m.normal_bits > 8 else 8
+    def write_pass1(self, tmp: dict[str, Path], raw) -> tuple[float, float]:
+        """Heights → EXR and ``raw`` (the scratch file), normals, preview; returns the height range."""
+        h_rows, h_cols = self.rows, self.cols
+        normal_bits = 16 if self.m.normal_bits > 8 else 8
         lo, hi = np.inf, -np.inf
-        # pass 1: heights → EXR + scratch, normals, preview
-        with os.fdopen(fd, "wb") as raw, open(tmp["normal.png"], "wb") as fn, open(tmp["preview.png"], "wb") as fp:
+        with open(tmp["normal.png"], "wb") as fn, open(tmp["preview.png"], "wb") as fp:
             exr = io.ExrStream(tmp["height.exr"], width=h_cols, height=h_rows)
             try:
                 normal = io.PngStream(fn, width=h_cols, height=h_rows, bits=normal_bits, channels=3, encoding="linear")
                 preview = io.PngStream(fp, width=h_cols, height=h_rows, bits=8, channels=1, encoding="srgb")
-                for b in ordered_map(pass1, range(n_bands), workers):
+                for b in ordered_map(self.pass1, range(len(self.layout)), self.workers):
                     exr.write(b.rows)
                     raw.write(memoryview(b.rows).cast("B"))
                     normal.write(b.normal)
@@ -187,50 +210,50 @@ def write_maps(
                 raise
             normal.close()
             preview.close()
+        return lo, hi
 
-        # pass 2: the maps that need the whole map's range, from the scratch file
-        row_bytes = 4 * h_cols
-        halo = surface.halo if surface is not None else 0
+    # -- pass 2 ------------------------------------------------------------------------------
+    def read_rows(self, scratch: Path, a: int, b: int) -> np.ndarray:
+        """Rows ``a … b − 1`` of the scratch file, wrapped (periodic) or clamped beyond the map."""
+        h_rows, h_cols = self.rows, self.cols
+        idx = np.arange(a, b)
+        idx = idx % h_rows if self.periodic else np.clip(idx, 0, h_rows - 1)
+        if a >= 0 and b <= h_rows:
+            h = np.fromfile(scratch, dtype=np.float32, count=(b - a) * h_cols, offset=a * 4 * h_cols)
+            return h.reshape(b - a, h_cols)
+        with open(scratch, "rb") as f:
+            whole = np.memmap(f, dtype=np.float32, mode="r", shape=(h_rows, h_cols))
+            return np.array(whole[idx])
 
-        def read_rows(a: int, b: int) -> np.ndarray:
-            """Rows ``a … b − 1`` of the scratch file, wrapped (periodic) or clamped beyond the map."""
-            idx = np.arange(a, b)
-            idx = idx % h_rows if periodic else np.clip(idx, 0, h_rows - 1)
-            if a >= 0 and b <= h_rows:
-                h = np.fromfile(scratch, dtype=np.float32, count=(b - a) * h_cols, offset=a * row_bytes)
-                return h.reshape(b - a, h_cols)
-            with open(scratch, "rb") as f:
-                whole = np.memmap(f, dtype=np.float32, mode="r", shape=(h_rows, h_cols))
-                return np.array(whole[idx])
+    def pass2(self, scratch: Path, lo: float, hi: float, k: int) -> tuple[io.PngBand, ...]:
+        r0, r1 = self.layout[k]
+        halo = self.surface.halo if self.surface is not None else 0
+        padded = self.read_rows(scratch, r0 - halo, r1 + halo)
+        h = padded[halo:padded.shape[0] - halo] if halo else padded
+        last = k == len(self.layout) - 1
+        relief = (io.encode_png_band(io.quantize_height(h, lo, hi), last=last),
+                  io.encode_png_band(encode_cavity(h, h_min=lo, h_max=hi), last=last))
+        if not self.m.material:
+            return relief
+        with self.launch_lock:
+            mat = self.surface.band(padded, r0, lo, hi)
+        return (*relief, io.encode_png_band(mat.basecolor, last=last), io.encode_png_band(mat.roughness, last=last),
+                io.encode_png_band(mat.ao, last=last), io.encode_png_band(mat.orm, last=last))
 
-        def pass2(k: int) -> tuple[io.PngBand, ...]:
-            r0, r1 = layout[k]
-            padded = read_rows(r0 - halo, r1 + halo)
-            h = padded[halo:padded.shape[0] - halo] if halo else padded
-            last = k == n_bands - 1
-            relief = (io.encode_png_band(io.quantize_height(h, lo, hi), last=last),
-                      io.encode_png_band(encode_cavity(h, h_min=lo, h_max=hi), last=last))
-            if not m.material:
-                return relief
-            with launch_lock:
-                mat = surface.band(padded, r0, lo, hi)
-            return (*relief, io.encode_png_band(mat.basecolor, last=last), io.encode_png_band(mat.roughness, last=last),
-                    io.encode_png_band(mat.ao, last=last), io.encode_png_band(mat.orm, last=last))
-
-        names = ("height.png", "cavity.png", *(PBR_FILES if m.material else ()))
-        layouts = {"height.png": (16, 1, "linear"), "cavity.png": (8, 1, "linear"), "basecolor.png": (8, 3, "srgb"),
-                   "roughness.png": (8, 1, "linear"), "ao.png": (8, 1, "linear"), "orm.png": (8, 3, "linear")}
+    def write_pass2(self, tmp: dict[str, Path], scratch: Path, lo: float, hi: float) -> None:
+        """Height PNG, cavity and (with the material) base colour, roughness, AO and ORM."""
+        names = ("height.png", "cavity.png", *(PBR_FILES if self.m.material else ()))
         with contextlib.ExitStack() as files:
             streams = []
             for name in names:
-                bits, channels, encoding = layouts[name]
+                bits, channels, encoding = _PASS2_LAYOUTS[name]
                 f = files.enter_context(open(tmp[name], "wb"))
-                streams.append(io.PngStream(f, width=h_cols, height=h_rows, bits=bits, channels=channels,
+                streams.append(io.PngStream(f, width=self.cols, height=self.rows, bits=bits, channels=channels,
                                             encoding=encoding,
                                             text=io.height_png_text(lo, hi) if name == "height.png" else None))
-            for bands in ordered_map(pass2, range(n_bands), workers):
-                for stream, b in zip(streams, bands):
+            bands = ordered_map(lambda k: self.pass2(scratch, lo, hi, k), range(len(self.layout)), self.workers)
+            for band_files in bands:
+                for stream, b in zip(streams, band_files):
                     stream.write(b)
             for stream in streams:
                 stream.close()
-    return paths

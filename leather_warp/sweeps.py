@@ -464,99 +464,128 @@ def sweep(
         keys.append("seed")
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
+    records, runnable = _plan(todo, keys, out_dir, render)
+    show = progress if progress is not None else sys.stderr.isatty()
+    if not runnable:
+        if show is not False:
+            print(f"sweep: all {len(records)} variants are already in {out_dir}", file=log, flush=True)
+    else:
+        _run_on_dask(runnable, records, out_dir, render=render, spp=spp, workers=workers, scheduler=scheduler,
+                     show=show, log=log)
+    result = list(records.values())
+    _index(result, keys, out_dir / "index.csv")
+    contact_sheet(result, out_dir, keys, out_dir / "contact_sheet.png")
+    return result
 
+
+def _plan(todo: Sequence[SweepVariant], keys: Sequence[str], out_dir: Path, render: str | None
+          ) -> tuple[dict[str, dict[str, Any]], list[SweepVariant]]:
+    """``(records by id in sweep order, variants to run)``: invalid variants are recorded as
+    failed, those whose folder is already their whole set as skipped; two variants that resolve to
+    the same parameters are one record and one run."""
     records: dict[str, dict[str, Any]] = {}
-    order: list[str] = []
+    runnable = []
     for v in todo:
-        rec = {"id": v.id, **{k: v.values.get(k, "") for k in keys}, "seed": v.params.seed if v.params else v.values.get("seed", ""),
-               "status": "pending", "steps": "", "seconds": "", "files": "", "error": v.error}
-        if v.id in records:  # two rows that resolve to the same parameters: one folder, one run
+        if v.id in records:
             continue
-        order.append(v.id)
-        records[v.id] = rec
+        records[v.id] = rec = {"id": v.id, **{k: v.values.get(k, "") for k in keys},
+                               "seed": v.params.seed if v.params else v.values.get("seed", ""),
+                               "status": "pending", "steps": "", "seconds": "", "files": "", "error": v.error}
         if v.params is None:
             rec["status"] = "failed"
-    runnable = []
-    for v in {v.id: v for v in todo if v.params is not None}.values():
-        folder = out_dir / v.id
-        if is_whole_set(folder, v.params, render):  # made by an earlier run: nothing to do
-            record = _read_record(folder)
-            records[v.id].update(status="skipped", steps=record.get("steps", ""), seconds=record.get("seconds", ""),
-                                 files=_files(folder))
+        elif is_whole_set(out_dir / v.id, v.params, render):  # made by an earlier run: nothing to do
+            record = _read_record(out_dir / v.id)
+            rec.update(status="skipped", steps=record.get("steps", ""), seconds=record.get("seconds", ""),
+                       files=_files(out_dir / v.id))
         else:
             runnable.append(v)
-    if not runnable:
-        if progress is not False:
-            print(f"sweep: all {len(order)} variants are already in {out_dir}", file=log, flush=True)
-        result = [records[i] for i in order]
-        _index(result, keys, out_dir / "index.csv")
-        contact_sheet(result, out_dir, keys, out_dir / "contact_sheet.png")
-        return result
+    return records, runnable
 
-    from distributed import Client, LocalCluster, as_completed
 
+def _start_client(workers: int | None, scheduler: str | None):
+    """``(client, cluster or None, package threads per worker)``: a running cluster's, or a new
+    LocalCluster of ``workers`` processes (default: the cores, up to 4)."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler, timeout="20s"), None, 1
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    cluster = None
-    bar = None
-    show = progress if progress is not None else sys.stderr.isatty()
+    n = workers or max(1, min(4, cores))
+    # the workers start with SIGINT ignored (an ignored signal stays ignored in a child): a Ctrl-C,
+    # which the terminal sends to every process of the group, stops this process, which then
+    # closes the cluster, instead of each worker dying with a traceback
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
     try:
-        if scheduler:
-            client = Client(scheduler, timeout="20s")
-            threads = 1
-        else:
-            n = workers or max(1, min(4, cores))
-            import logging
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, silence_logs=logging.ERROR,
+                               dashboard_address=":0")
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+    return Client(cluster), cluster, max(1, cores // n)
 
-            # the workers start with SIGINT ignored (an ignored signal stays ignored in a child): a
-            # Ctrl-C, which the terminal sends to every process of the group, stops this process,
-            # which then closes the cluster, instead of each worker dying with a traceback
-            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
-            try:
-                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                       silence_logs=logging.ERROR, dashboard_address=":0")
-            finally:
-                if previous is not None:
-                    signal.signal(signal.SIGINT, previous)
-            client = Client(cluster)
-            threads = max(1, cores // n)
+
+class _Report:
+    """Progress over variants: a tqdm bar on a terminal, else a line every 5 s (done, failed,
+    running, ETA)."""
+
+    def __init__(self, total: int, show, log):
+        self.total, self.show, self.log = total, show, log
+        self.done = self.failed = 0
+        self.started = self.last = time.monotonic()
+        self.bar = _progress(total, bool(show) and sys.stderr.isatty())
+
+    def update(self, status: str, running: int) -> None:
+        self.done += 1
+        self.failed += status == "failed"
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(failed=self.failed, running=running, refresh=False)
+        elif self.show and (time.monotonic() - self.last >= 5.0 or self.done == self.total):
+            self.last = time.monotonic()
+            eta = (time.monotonic() - self.started) / self.done * (self.total - self.done)
+            print(f"sweep: {self.done}/{self.total} done, {self.failed} failed, {running} running, "
+                  f"ETA {eta:.0f} s", file=self.log, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _run_on_dask(runnable: Sequence[SweepVariant], records: dict[str, dict[str, Any]], out_dir: Path, *,
+                 render: str | None, spp: int, workers: int | None, scheduler: str | None, show, log) -> None:
+    """Run ``runnable`` as Dask tasks, updating ``records`` as each finishes; the cluster is
+    closed on the way out, Ctrl-C included."""
+    from distributed import as_completed
+
+    client = cluster = report = None
+    try:
+        client, cluster, threads = _start_client(workers, scheduler)
         client.register_plugin(_WarmUp(threads), name=_WarmUp.name)
         link = getattr(client, "dashboard_link", None) if (scheduler or _has_bokeh()) else None
         if show is not False:
-            where = f"scheduler {scheduler}" if scheduler else f"a LocalCluster of {len(client.scheduler_info()['workers'])} workers"
-            print(f"sweep: {len(order)} variants ({len(runnable)} to run) on {where}" +
-                  (f"; dashboard {link}" if link else ""), file=log, flush=True)
+            where = (f"scheduler {scheduler}" if scheduler
+                     else f"a LocalCluster of {len(client.scheduler_info()['workers'])} workers")
+            print(f"sweep: {len(records)} variants ({len(runnable)} to run) on {where}"
+                  + (f"; dashboard {link}" if link else ""), file=log, flush=True)
         futures = {client.submit(run_variant, v.params.to_toml(), str((out_dir / v.id).resolve()), render, spp,
                                  key=f"leather-warp-{v.id}", pure=False): v.id for v in runnable}
-        bar = _progress(len(futures), bool(show) and sys.stderr.isatty())
-        started, last, done, failed = time.monotonic(), time.monotonic(), 0, 0
+        report = _Report(len(futures), show, log)
         for fut in as_completed(futures):
-            vid = futures[fut]
             try:
                 result = fut.result()
             except Exception as exc:  # the worker died (memory), or the cluster went away
-                result = {"status": "failed", "error": f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"}
-            records[vid].update(result)
-            done += 1
-            failed += result["status"] == "failed"
-            running = min(len(futures) - done, len(client.scheduler_info()["workers"]))
-            eta = (time.monotonic() - started) / done * (len(futures) - done)
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(failed=failed, running=running, refresh=False)
-            elif show and (time.monotonic() - last >= 5.0 or done == len(futures)):
-                last = time.monotonic()
-                print(f"sweep: {done}/{len(futures)} done, {failed} failed, {running} running, ETA {eta:.0f} s",
-                      file=log, flush=True)
+                first = str(exc).splitlines()[0] if str(exc) else ""
+                result = {"status": "failed", "error": f"{type(exc).__name__}: {first}"}
+            records[futures[fut]].update(result)
+            report.update(result["status"], min(len(futures) - report.done - 1, len(client.scheduler_info()["workers"])))
         client.close()
     finally:
-        if bar is not None:
-            bar.close()
+        if report is not None:
+            report.close()
         if cluster is not None:
             cluster.close()
-    result = [records[i] for i in order]
-    _index(result, keys, out_dir / "index.csv")
-    contact_sheet(result, out_dir, [k for k in keys], out_dir / "contact_sheet.png")
-    return result
 
 
 def _main_thread() -> bool:

@@ -98,3 +98,12 @@ def test_random_mesh_is_seeded_and_needs_a_periodic_border():
         build_mesh(20, kind="random", border="free")
     with pytest.raises(ValueError, match="kind = 'hex'"):
         build_mesh(20, kind="hex")
+
+
+@pytest.mark.parametrize("kind", ["lattice", "random"])
+def test_the_lattice_spacing_is_the_mean_edge_length_within_two_percent(kind):
+    """What leather_warp.mesh and leather_warp.params say of the unit a."""
+    for side in (16, 48, 140):
+        m = build_mesh(side, kind=kind, rng=0)
+        mean = edge_lengths(m.points, m.edges, m.period).mean()
+        assert abs(mean - 1.0) < 0.02, (kind, side, mean)

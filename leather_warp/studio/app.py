@@ -38,21 +38,33 @@ def _flat(params) -> dict[str, Any]:
 
 def create_app(engine: Engine):
     """The ASGI app of the studio, serving ``engine``."""
-    from fastapi import Body, FastAPI, HTTPException
-    from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, PlainTextResponse, Response
+    from fastapi import FastAPI
     from fastapi.staticfiles import StaticFiles
 
     static = Path(str(resources.files("leather_warp.studio") / "static"))
     app = FastAPI(title="leather-warp studio", docs_url=None, redoc_url=None, openapi_url=None)
     app.mount("/static", StaticFiles(directory=static), name="static")
+    _page_routes(app, engine, static)
+    _job_routes(app, engine)
+    _variant_routes(app, engine)
+    return app
 
-    def request_of(body: dict) -> Request:
-        values = body.get("values") or {}
-        if not isinstance(values, dict):
-            raise HTTPException(422, "values must be an object of dotted names")
-        size = body.get("preview_size", 512)
-        return Request(preset=str(body.get("preset", "default")), values=values,
-                       preview_size=size if isinstance(size, int) else -1)
+
+def _request_of(body: dict) -> Request:
+    from fastapi import HTTPException
+
+    values = body.get("values") or {}
+    if not isinstance(values, dict):
+        raise HTTPException(422, "values must be an object of dotted names")
+    size = body.get("preview_size", 512)
+    return Request(preset=str(body.get("preset", "default")), values=values,
+                   preview_size=size if isinstance(size, int) else -1)
+
+
+def _page_routes(app, engine: Engine, static: Path) -> None:
+    """The page and what its form is built from."""
+    from fastapi import HTTPException
+    from fastapi.responses import HTMLResponse
 
     @app.get("/", response_class=HTMLResponse)
     def index():
@@ -74,16 +86,22 @@ def create_app(engine: Engine):
             raise HTTPException(404, f"preset {name!r} is not known")
         return _flat(load_preset(name))
 
+
+def _job_routes(app, engine: Engine) -> None:
+    """Previews, exports, cancelling, pinning, the status."""
+    from fastapi import Body, HTTPException
+    from fastapi.responses import JSONResponse
+
     @app.post("/api/preview")
     def preview(body: dict = Body(...)):
-        job, errors = engine.submit(request_of(body))
+        job, errors = engine.submit(_request_of(body))
         if errors:
             return JSONResponse({"errors": errors}, status_code=422)
         return {"job": job}
 
     @app.post("/api/export")
     def export(body: dict = Body(...)):
-        job, errors = engine.export(request_of(body), body.get("name", ""))
+        job, errors = engine.export(_request_of(body), body.get("name", ""))
         if errors:
             return JSONResponse({"errors": errors}, status_code=422)
         return {"job": job}
@@ -103,6 +121,12 @@ def create_app(engine: Engine):
     def status():
         return engine.status()
 
+
+def _variant_routes(app, engine: Engine) -> None:
+    """A variant's maps, render, statistics and parameters."""
+    from fastapi import HTTPException
+    from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse, Response
+
     @app.get("/api/variant/{variant_id}/{name}")
     def variant_file(variant_id: int, name: str):
         v = engine.variant(variant_id)
@@ -120,5 +144,3 @@ def create_app(engine: Engine):
         if name not in PREVIEW_FILES:
             raise HTTPException(404, f"{name} is not a map of the studio")
         return FileResponse(v.folder / name, media_type="image/png", headers={"Cache-Control": "max-age=3600"})
-
-    return app
