@@ -21,7 +21,9 @@ import tomli_w
 import warp as wp
 
 from leather_warp import __version__, io, preset_names
-from leather_warp import goldens as G
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+import goldens as G  # noqa: E402 - the golden set is defined beside the tests that read it
 from leather_warp.render import MODES, select_variant
 from leather_warp.testing import image_difference
 

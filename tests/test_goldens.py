@@ -10,7 +10,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from leather_warp import goldens as G
+import goldens as G
 from leather_warp import io
 from leather_warp.params import preset_names
 from leather_warp.testing import assert_heights_close, assert_images_close, assert_normals_close

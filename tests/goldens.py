@@ -1,4 +1,4 @@
-"""The project's golden regression set: what is in ``tests/golden/`` and how it is made.
+"""The project's golden regression set (tests/golden/): what is in it and how it is made.
 
 * ``maps/<preset>_height.exr`` and ``maps/<preset>_normal.png``: every preset at 256².
 * ``renders/closeup_<mode>.png``: the ``default`` preset's 256² maps on the dashboard close-up,
@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .generate import Leather, generate, write_outputs
-from .growth import GrowthResult
-from .maps import encode_normals
-from .params import LeatherParams, load_preset
+from leather_warp.generate import Leather, generate, write_outputs
+from leather_warp.growth import GrowthResult
+from leather_warp.maps import encode_normals
+from leather_warp.params import LeatherParams, load_preset
 
 __all__ = [
     "GOLDEN_DIR",
@@ -32,7 +32,7 @@ __all__ = [
     "render_golden",
 ]
 
-GOLDEN_DIR = Path(__file__).resolve().parent.parent / "tests" / "golden"
+GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 MAP_SIZE = 256
 RENDER_SIZE = (64, 64)
 RENDER_SPP = 32
@@ -57,7 +57,7 @@ def encoded_normals(leather: Leather) -> np.ndarray:
 
 def render_golden(maps_dir: str | Path, mode: str, *, seed: int = 0) -> np.ndarray:
     """The golden close-up of a maps folder in ``mode``, tone-mapped to uint8 sRGB."""
-    from .render import render, tonemap
+    from leather_warp.render import render, tonemap
 
     img = render(maps_dir, mode=mode, camera="closeup", spp=RENDER_SPP, size=RENDER_SIZE, seed=seed,
                  variant=RENDER_VARIANT, displace_density=RENDER_DENSITY, max_depth=3)
