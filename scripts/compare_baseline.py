@@ -99,7 +99,7 @@ def main() -> int:
     cells = polygon_cells(ours.initial_mesh, ours.growth.mesh, merge=ours_p.crista.merge,
                           sulcus_width=ours_p.sulcus.width)
     columns = [
-        ("paper: triangles", paper.height, np.full(paper.initial_mesh.triangle_count, 3)),
+        ("paper: triangles", paper.height, None),  # a triangle has three corners: not a measurement
         ("leather_warp: polygons + creases", ours.height, cells.corner_counts),
         ("baseline: Worley F2-F1", worley, w_corners),
     ]
@@ -109,16 +109,20 @@ def main() -> int:
     tiles = []
     for label, h, corners in columns:
         coherence, orient = grain_orientation(h)
-        share = float(np.mean((corners >= 4) & (corners <= 7)))
         ratio = _band_ratio(h, fine, fine / 4)
-        rows.append(f"| {label} | {corners.mean():.2f} | {share:.0%} | {coherence:.3f} | {orient:.0f} | {ratio:.2f} |")
+        if corners is None:
+            mean_text, share_text, caption = "3 (by definition)", "0 % (by definition)", "triangles: 3 corners each"
+        else:
+            share = float(np.mean((corners >= 4) & (corners <= 7)))
+            mean_text, share_text = f"{corners.mean():.2f}", f"{share:.0%}"
+            caption = f"corners {corners.mean():.1f}, 4-7: {share:.0%}"
+        rows.append(f"| {label} | {mean_text} | {share_text} | {coherence:.3f} | {orient:.0f} | {ratio:.2f} |")
         img = Image.fromarray(shaded_relief(h, extent=float(args.side))).convert("RGB")
         draw = ImageDraw.Draw(img)
         draw.rectangle((0, 0, img.width, 16), fill=(255, 255, 255))
         draw.text((4, 2), label, fill=(0, 0, 0))
         draw.rectangle((0, img.height - 16, img.width, img.height), fill=(255, 255, 255))
-        draw.text((4, img.height - 14), f"corners {corners.mean():.1f}, 4-7: {share:.0%}, coherence {coherence:.2f}",
-                  fill=(0, 0, 0))
+        draw.text((4, img.height - 14), f"{caption}, coherence {coherence:.2f}", fill=(0, 0, 0))
         tiles.append(img)
     sheet = Image.new("RGB", (3 * args.size + 16, args.size), (255, 255, 255))
     for i, tile in enumerate(tiles):
