@@ -141,20 +141,16 @@ def check_memory(params: LeatherParams, *, in_memory: bool = False) -> None:
     """Raise :class:`ParamError` if the run would need more memory (:func:`memory_estimate`)
     than the machine or its cgroup has free, or more address space
     (:func:`address_space_estimate`) than ``RLIMIT_AS`` leaves."""
-    need = memory_estimate(params, in_memory=in_memory)
-    have = _available_memory()
-    if have is not None and need > have:
-        raise ParamError(
-            f"{_size_text(params)} needs about {need / 2**30:.1f} GiB but "
-            f"{have / 2**30:.1f} GiB are available: choose a smaller size"
-        )
-    need = address_space_estimate(params, in_memory=in_memory)
-    have = _address_space_headroom()
-    if have is not None and need > have:
-        raise ParamError(
-            f"{_size_text(params)} needs about {need / 2**30:.1f} GiB of address space but "
-            f"the limit (ulimit -v) leaves {have / 2**30:.1f} GiB: choose a smaller size or raise the limit"
-        )
+    checks = (
+        (memory_estimate(params, in_memory=in_memory), _available_memory(), "{need} but {have} are available",
+         "choose a smaller size"),
+        (address_space_estimate(params, in_memory=in_memory), _address_space_headroom(),
+         "{need} of address space but the limit (ulimit -v) leaves {have}", "choose a smaller size or raise the limit"),
+    )
+    for need, have, what, advice in checks:
+        if have is not None and need > have:
+            text = what.format(need=f"about {need / 2**30:.1f} GiB", have=f"{have / 2**30:.1f} GiB")
+            raise ParamError(f"{_size_text(params)} needs {text}: {advice}")
 
 
 def check_disk(params: LeatherParams, out_dir: str | Path) -> None:
