@@ -236,7 +236,7 @@ def _render(args) -> int:
     size = _parse_size(args.size) if args.size else default_size
     if not 0.0 < args.exposure <= 1e6:
         raise ParamError(f"--exposure = {args.exposure!r} is out of range: allowed 0 < exposure <= 1e6")
-    from .forming import check_forming
+    from .render.forming import check_forming
 
     check_forming(args.forming)
     tile_cm = parse_tile_cm(args.tile_cm)

@@ -81,7 +81,8 @@ import json, sys, time
 started = time.time()
 t0 = time.perf_counter()
 from leather_warp import cli, io
-import leather_warp.render as R
+import leather_warp.render as P
+import leather_warp.render.scene as R
 import mitsuba as mi, drjit as dr
 phases = {"imports": time.perf_counter() - t0}
 
@@ -99,12 +100,12 @@ def timed_phase(name, fn):
 
 
 # the command's own path, each phase timed where it happens
-R.select_variant = timed_phase("variant", R.select_variant)
-R.read_maps = timed_phase("read maps", R.read_maps)
+R.select_variant = timed_phase("variant", R.select_variant)  # called inside render()
+P.read_maps = timed_phase("read maps", P.read_maps)  # the command's own calls, through the package
 mi.load_file = timed_phase("scene load", mi.load_file)
 mi.render = timed_phase("render", mi.render)
 io.write_png = timed_phase("write", io.write_png)
-R.tonemap = timed_phase("write", R.tonemap)
+P.tonemap = timed_phase("write", P.tonemap)
 dr.set_flag(dr.JitFlag.KernelHistory, True)
 t = time.perf_counter()
 rc = cli.main(sys.argv[1:])

@@ -1,18 +1,18 @@
-"""Regenerate scenes/dashboard.ply, the instrument-panel sample (see leather_warp.dashboard).
+"""Regenerate scenes/dashboard.ply, the instrument-panel sample (see leather_warp.render.panel).
 
     python3 scripts/make_dashboard.py
 
 120 × 47 cm section with a binnacle, 281 × 211 vertices (3.3 MiB), UVs in centimetres. Prints the UV
 stretch it measured (surface / UV edge length per triangle edge) and the forming numbers of
-:mod:`leather_warp.forming`.
+:mod:`leather_warp.render.forming`.
 """
 
 from pathlib import Path
 
 import numpy as np
 
-from leather_warp.dashboard import panel_grid, write_ply
-from leather_warp.forming import forming_report, stretch_ratios
+from leather_warp.render.panel import panel_grid, write_ply
+from leather_warp.render.forming import forming_report, stretch_ratios
 
 
 def main() -> None:

@@ -6,7 +6,7 @@ import pytest
 mi = pytest.importorskip("mitsuba")
 
 from leather_warp import generate, io, write_outputs  # noqa: E402
-from leather_warp.dashboard import closeup_target, panel_grid, write_ply  # noqa: E402
+from leather_warp.render.panel import closeup_target, panel_grid, write_ply  # noqa: E402
 from leather_warp.maps import cavity_map, encode_normals, normal_map  # noqa: E402
 from leather_warp.params import LeatherParams, ParamError  # noqa: E402
 from leather_warp.render import MODES, read_maps, render, select_variant, tonemap  # noqa: E402
@@ -101,7 +101,7 @@ def _plane_scene_images(tmp_path, slope, axis):
     up = np.tile([0.0, 0.0, 1.0], (4, 1))
     write_ply(tmp_path / "flat.ply", flat + target, up, uv, faces)
     write_ply(tmp_path / "tilted.ply", flat @ rot.T + target, up @ rot.T, uv, faces)
-    import leather_warp.render as R
+    import leather_warp.render.scene as R
 
     # light the plane across the tilt axis, so that the tilt changes the shading
     light = {"light_x": "-0.94", "light_y": "0.1", "light_z": "-0.32"} if axis == "u" else \
@@ -191,8 +191,8 @@ def test_panel_uvs_are_at_physical_scale():
     """Texture space follows the surface: UV edge lengths match surface edge lengths wherever the
     part is a sweep; only the columns of the hood's cheeks, where the profile changes with x,
     shear (down to the bottom edge, since v is the arc length from the top)."""
-    from leather_warp.dashboard import hood_weight
-    from leather_warp.forming import stretch_ratios
+    from leather_warp.render.panel import hood_weight
+    from leather_warp.render.forming import stretch_ratios
 
     panel = panel_grid(columns=161, rows=121)
     ratio = stretch_ratios(panel.positions, panel.uvs, panel.faces).reshape(3, -1)
@@ -223,7 +223,7 @@ def test_panel_uv_frame_is_right_handed(which):
 
 
 def test_closeup_target_is_on_the_flat_top_pad():
-    from leather_warp.dashboard import _formed
+    from leather_warp.render.panel import _formed
 
     p, n, x, s = closeup_target()
     assert n[2] > 0.98 and not _formed(np.array(x), np.array(s))  # facing up, away from the hood
@@ -235,7 +235,7 @@ def test_forming_elongates_cells_on_the_binnacle_and_compensation_undoes_it():
     """Cell elongation σ1/σ2 of the Jacobian from texture space to the surface. Measured on the
     shipped 281 × 211 grid (binnacle): an even grain after forming median 1.53, p95 3.55; a
     compensated one after forming p95 1.004 (and on the flat skin, pre-squeezed, p95 3.55)."""
-    from leather_warp.forming import elongation, forming_uvs, hood_regions
+    from leather_warp.render.forming import elongation, forming_uvs, hood_regions
 
     panel = panel_grid(columns=161, rows=121)
     hood = hood_regions(panel)["binnacle"]
@@ -243,7 +243,7 @@ def test_forming_elongates_cells_on_the_binnacle_and_compensation_undoes_it():
     compensated = elongation(panel.positions, forming_uvs(panel, "compensated"), panel.faces)[hood]
     assert np.median(formed) > 1.4 and np.percentile(formed, 95) > 3
     assert np.percentile(compensated, 95) < 1.02
-    from leather_warp.dashboard import hood_weight
+    from leather_warp.render.panel import hood_weight
 
     plain = (hood_weight(panel.positions[panel.faces][:, :, 0].astype(np.float64)) == 0).all(1)
     # away from the hood forming changes nothing
@@ -251,7 +251,7 @@ def test_forming_elongates_cells_on_the_binnacle_and_compensation_undoes_it():
 
 
 def test_fallback_to_scalar_warns_once_with_what_to_install(monkeypatch, capsys):
-    import leather_warp.render as R
+    import leather_warp.render.scene as R
 
     real = mi.set_variant
 
@@ -305,17 +305,17 @@ def test_rectangular_maps_make_a_tile_of_their_aspect(tmp_path, variant, monkeyp
 def test_displacement_lookup_wraps_a_rectangular_tile_both_ways():
     """The displaced panel samples the map as the scene's bitmaps do: pixel (row, col) at
     u = (col + 0.5)/W · tile_u, v = −(row + 0.5)/H · tile_v, one period per tile along each axis."""
-    from leather_warp.render import _sample_height
+    from leather_warp.render import sample_height
 
     rng = np.random.default_rng(1)
     h = rng.random((12, 20)).astype(np.float32)
     tile = (8.0, 4.8)
     rows, cols = np.meshgrid(np.arange(12), np.arange(20), indexing="ij")
     uv = np.stack([(cols + 0.5) / 20 * tile[0], -(rows + 0.5) / 12 * tile[1]], axis=-1)
-    assert np.allclose(_sample_height(h, uv, tile), h, atol=1e-6)
+    assert np.allclose(sample_height(h, uv, tile), h, atol=1e-6)
     for shift in ([tile[0], 0.0], [0.0, tile[1]], [-3 * tile[0], 2 * tile[1]]):
-        assert np.allclose(_sample_height(h, uv + shift, tile), h, atol=1e-5)
-    assert not np.allclose(_sample_height(h, uv + [0.0, tile[0]], tile), h, atol=1e-3)  # 8 cm is not a v period
+        assert np.allclose(sample_height(h, uv + shift, tile), h, atol=1e-5)
+    assert not np.allclose(sample_height(h, uv + [0.0, tile[0]], tile), h, atol=1e-3)  # 8 cm is not a v period
 
 
 def test_maps_whose_aspect_does_not_fit_their_params_are_refused(tmp_path):
@@ -332,9 +332,9 @@ def test_whole_tile_stretches_the_maps_once_over_the_part(tmp_path, variant, mon
     """--tile-cm whole: one map over the part's UV extent (the UVs of scenes/dashboard.ply, in cm);
     WxH in cm likewise; both refused in one line, with a --side/--size that fits, when the map's
     aspect is off by more than 1 %."""
-    import leather_warp.render as R
+    import leather_warp.render.scene as R
     from leather_warp.cli import main
-    from leather_warp.dashboard import PANEL_WIDTH, read_ply
+    from leather_warp.render.panel import PANEL_WIDTH, read_ply
 
     width, height = R.part_extent()
     uv = read_ply(R.scene_file().parent / "dashboard.ply").uvs

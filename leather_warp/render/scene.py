@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import io
-from .params import ParamError, format_pair, load_config, map_dims
+from .. import io
+from ..params import ParamError, format_pair, load_config, map_dims
 
 __all__ = [
     "MODES",
@@ -43,7 +43,6 @@ __all__ = [
     "scene_file",
     "render",
     "tonemap",
-    "displaced_panel",
     "CLOSEUP_REGION",
     "TILE_ASPECT_TOLERANCE",
     "part_extent",
@@ -70,8 +69,8 @@ _VARIANT: str | None = None
 
 def part_extent() -> tuple[float, float]:
     """``(width, height)`` of the part's UV extent [cm], read from the scene's panel
-    (``dashboard.ply``, whose UVs are in cm; :mod:`leather_warp.dashboard`)."""
-    from .dashboard import read_ply
+    (``dashboard.ply``, whose UVs are in cm; :mod:`leather_warp.render.panel`)."""
+    from .panel import read_ply
 
     uv = read_ply(scene_file().parent / "dashboard.ply").uvs.astype(np.float64)
     size = uv.max(axis=0) - uv.min(axis=0)
@@ -216,10 +215,6 @@ class MapsFolder:
 REQUIRED = ("height.exr", "normal.png", "basecolor.png", "roughness.png", "params.toml")
 
 
-MAX_DISPLACE_VERTICES = 40_000_000
-"""Largest displaced mesh ``render`` builds (Mitsuba holds ~200 bytes a vertex) [1]."""
-
-
 RENDER_BYTES_PER_PIXEL = 80
 """Upper estimate of the memory ``render`` needs per map pixel [bytes]: the height, normal,
 base colour and roughness maps as read, and Mitsuba's float textures and bump of them."""
@@ -227,7 +222,7 @@ base colour and roughness maps as read, and Mitsuba's float textures and bump of
 
 def _check_map_memory(path: Path) -> None:
     """Refuse, before reading them, maps that would not fit in what this process may use."""
-    from .memory import _address_space_headroom, _available_memory
+    from ..memory import _address_space_headroom, _available_memory
 
     try:
         import OpenImageIO as oiio
@@ -285,61 +280,6 @@ def read_maps(path: str | Path) -> MapsFolder:
     return MapsFolder(path=path, height=height, side=params.mesh.side)
 
 
-def _sample_height(height: np.ndarray, uv: np.ndarray, tile_cm: float | tuple[float, float]) -> np.ndarray:
-    """Bilinear, wrapping lookup of the height map the way the scene's bitmap does it.
-
-    ``to_uv = scale(1/tile_u, −1/tile_v)`` (``tile_cm``: one number, or ``(tile_u, tile_v)``),
-    and Mitsuba puts texel centres at ``(i + 0.5)/N`` with image row 0 at texture v = 0.
-    """
-    tile_u, tile_v = tile_cm if isinstance(tile_cm, tuple) else (tile_cm, tile_cm)
-    n_rows, n_cols = height.shape
-    tu = uv[..., 0] / tile_u
-    tv = -uv[..., 1] / tile_v
-    fx = (tu - np.floor(tu)) * n_cols - 0.5
-    fy = (tv - np.floor(tv)) * n_rows - 0.5
-    x0, y0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
-    ax, ay = fx - x0, fy - y0
-    x0, y0 = x0 % n_cols, y0 % n_rows
-    x1, y1 = (x0 + 1) % n_cols, (y0 + 1) % n_rows
-    h = height.astype(np.float64)
-    return (h[y0, x0] * (1 - ax) * (1 - ay) + h[y0, x1] * ax * (1 - ay)
-            + h[y1, x0] * (1 - ax) * ay + h[y1, x1] * ax * ay)
-
-
-def displaced_panel(
-    height: np.ndarray,
-    *,
-    bump_scale: float,
-    tile_cm: float | tuple[float, float],
-    region: tuple[tuple[float, float], tuple[float, float]] | None,
-    density: float,
-    forming: str = "none",
-):
-    """The panel (or a patch of it) tessellated at ``density`` vertices/cm and displaced.
-
-    Each vertex moves along the surface normal by ``bump_scale · h(uv)`` [cm]; normals are then
-    recomputed from the displaced grid. ``tile_cm``: the tile's width, or ``(width, height)`` [cm].
-    ``forming``: which texture coordinates (:func:`leather_warp.forming.forming_uvs`).
-    """
-    from .forming import forming_uvs
-
-    from .dashboard import PANEL_WIDTH, Panel, _grid_normals, panel_grid, profile_length
-
-    (x0, x1), (s0, s1) = region if region is not None else ((-PANEL_WIDTH / 2, PANEL_WIDTH / 2), (0.0, profile_length()))
-    cols = max(2, int(round((x1 - x0) * density)) + 1)
-    rows = max(2, int(round((s1 - s0) * density)) + 1)
-    if rows * cols > MAX_DISPLACE_VERTICES:
-        raise ParamError(f"--density = {density:g} makes {rows * cols:,} vertices on this view: allowed at most "
-                         f"{MAX_DISPLACE_VERTICES:,} (about {MAX_DISPLACE_VERTICES * 200 // 2**30} GiB for Mitsuba)")
-    base = panel_grid(x_range=(x0, x1), s_range=(s0, s1), columns=cols, rows=rows)
-    uvs = forming_uvs(base, forming)
-    h = _sample_height(height, uvs.astype(np.float64), tile_cm)
-    p = base.positions.astype(np.float64) + base.normals.astype(np.float64) * (bump_scale * h)[:, None]
-    n = _grid_normals(p.reshape(rows, cols, 3)).reshape(-1, 3)
-    return Panel(positions=p.astype(np.float32), normals=n.astype(np.float32), uvs=uvs, faces=base.faces,
-                 shape=(rows, cols))
-
-
 def render(
     maps: str | Path | MapsFolder,
     *,
@@ -376,11 +316,35 @@ def render(
             (default: the scene's 19°), keeping its azimuth.
         forming: ``none`` (the grain as designed), ``formed`` (an even grain on the flat skin,
             stretched by forming) or ``compensated`` (a pre-distorted one that comes out even);
-            see :mod:`leather_warp.forming`.
+            see :mod:`leather_warp.render.forming`.
     """
     from .forming import check_forming
 
     check_forming(forming)
+    _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm)
+    folder = maps if isinstance(maps, MapsFolder) else read_maps(maps)
+    tile_u, tile_v = folder.tile_size(tile_cm)
+    scene_path = scene_file()
+    select_variant(variant)
+    import mitsuba as mi
+
+    bump_scale = tile_u / folder.cells_uv[0]  # cm per lattice spacing
+    params = _scene_params(folder, scene_path, mode=mode, camera=camera, spp=spp, size=size, tile=(tile_u, tile_v),
+                           bump_scale=bump_scale, max_depth=max_depth, light_elevation=light_elevation)
+    with tempfile.TemporaryDirectory(prefix="leather-warp-") as tmp:
+        params.update(_panel_files(Path(tmp), folder, mode=mode, camera=camera, forming=forming,
+                                   tile=(tile_u, tile_v), bump_scale=bump_scale, density=displace_density))
+        try:
+            scene = mi.load_file(str(scene_path), **{k: str(v) for k, v in params.items()})
+        except RuntimeError as exc:  # a map whose header read but whose pixels do not decode
+            last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+            raise ParamError(f"--maps = {str(folder.path)!r}: Mitsuba could not load the scene: {last}") from None
+        image = mi.render(scene, seed=seed, spp=spp)
+        return np.array(image, dtype=np.float32)[..., :3]
+
+
+def _check_render_args(*, mode: str, camera: str, spp, size: tuple[int, int], tile_cm) -> None:
+    """One-line errors for a render's settings, before anything is read."""
     if mode not in MODES:
         raise ParamError(f"--mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
     if camera not in CAMERAS:
@@ -392,25 +356,15 @@ def render(
         raise ParamError(f"--size = {width}x{height} is out of range: allowed 16..16384 on each side")
     if isinstance(tile_cm, (int, float)) and not 0.01 <= tile_cm <= 1000:
         raise ParamError(f"--tile-cm = {tile_cm!r} is out of range: allowed 0.01 <= tile_cm <= 1000")
-    folder = maps if isinstance(maps, MapsFolder) else read_maps(maps)
-    tile_u, tile_v = folder.tile_size(tile_cm)
-    scene_path = scene_file()
-    select_variant(variant)
-    import mitsuba as mi
 
-    bump_scale = tile_u / folder.cells_uv[0]  # cm per lattice spacing
-    params = dict(
-        spp=spp,
-        width=width,
-        height=height,
-        mode=mode,
-        camera=camera,
-        maps=str(folder.path.resolve()),
-        uv_scale=1.0 / tile_u,
-        v_scale=1.0 / tile_v,
-        max_depth=max_depth,
-    )
-    # Mitsuba rejects parameters a scene does not use: pass each mode only its own
+
+def _scene_params(folder: "MapsFolder", scene_path: Path, *, mode: str, camera: str, spp: int,
+                  size: tuple[int, int], tile: tuple[float, float], bump_scale: float, max_depth: int,
+                  light_elevation: float | None) -> dict:
+    """The scene's ``<default>`` parameters for these settings (each mode only its own: Mitsuba
+    rejects parameters a scene does not use)."""
+    params = dict(spp=spp, width=size[0], height=size[1], mode=mode, camera=camera, maps=str(folder.path.resolve()),
+                  uv_scale=1.0 / tile[0], v_scale=1.0 / tile[1], max_depth=max_depth)
     if mode == "bump":
         params["bump_scale"] = bump_scale
     if mode != "displace":
@@ -421,31 +375,28 @@ def render(
         az = np.arctan2(0.1, -0.94)  # the scene's default azimuth of the grazing light
         el = np.radians(light_elevation)
         params.update(light_x=np.cos(el) * np.cos(az), light_y=np.cos(el) * np.sin(az), light_z=-np.sin(el))
-    with tempfile.TemporaryDirectory(prefix="leather-warp-") as tmp:
-        if mode == "displace":
-            closeup = camera == "closeup"
-            density = displace_density or (200.0 if closeup else 12.0)
-            from .dashboard import write_ply
+    return params
 
-            mesh = displaced_panel(folder.height, bump_scale=bump_scale, tile_cm=(tile_u, tile_v),
-                                   region=CLOSEUP_REGION if closeup else None, density=density, forming=forming)
-            ply = Path(tmp) / "displaced.ply"
-            write_ply(ply, mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
-            params["displaced"] = str(ply)
-        elif forming == "formed":  # the panel with the cut skin's coordinates
-            from .dashboard import panel_grid, write_ply
 
-            mesh = panel_grid()
-            ply = Path(tmp) / "formed.ply"
-            write_ply(ply, mesh.positions, mesh.normals, mesh.cut_uvs, mesh.faces)
-            params["panel"] = str(ply)
-        try:
-            scene = mi.load_file(str(scene_path), **{k: str(v) for k, v in params.items()})
-        except RuntimeError as exc:  # a map whose header read but whose pixels do not decode
-            last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
-            raise ParamError(f"--maps = {str(folder.path)!r}: Mitsuba could not load the scene: {last}") from None
-        image = mi.render(scene, seed=seed, spp=spp)
-        return np.array(image, dtype=np.float32)[..., :3]
+def _panel_files(tmp: Path, folder: "MapsFolder", *, mode: str, camera: str, forming: str,
+                 tile: tuple[float, float], bump_scale: float, density: float | None) -> dict:
+    """The meshes a render writes for itself into ``tmp``: the displaced panel (``displace``), or
+    the panel with the cut skin's coordinates (``forming = "formed"``); ``{}`` otherwise."""
+    from .displaced import displaced_panel
+    from .panel import panel_grid, write_ply
+
+    if mode == "displace":
+        closeup = camera == "closeup"
+        mesh = displaced_panel(folder.height, bump_scale=bump_scale, tile_cm=tile,
+                               region=CLOSEUP_REGION if closeup else None,
+                               density=density or (200.0 if closeup else 12.0), forming=forming)
+        write_ply(tmp / "displaced.ply", mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
+        return {"displaced": str(tmp / "displaced.ply")}
+    if forming == "formed":
+        mesh = panel_grid()
+        write_ply(tmp / "formed.ply", mesh.positions, mesh.normals, mesh.cut_uvs, mesh.faces)
+        return {"panel": str(tmp / "formed.ply")}
+    return {}
 
 
 def tonemap(linear: np.ndarray, exposure: float = 1.0) -> np.ndarray:

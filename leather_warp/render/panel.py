@@ -20,7 +20,7 @@ Two UV sets, both in centimetres:
   the profile, so a tile of ``tile_cm`` has the same physical grain size wherever the part is a
   sweep (all of it but the hood's cheeks, where the profile changes with x and the map shears;
   see the tests for the measured stretch).
-* ``cut_uvs``: the flat skin as cut, before forming (see :mod:`leather_warp.forming`): the
+* ``cut_uvs``: the flat skin as cut, before forming (see :mod:`leather_warp.render.forming`): the
   pattern of the plain sweep (developable, so exact), stretched over the hood where the part
   leaves the plain sweep.
 
@@ -201,7 +201,7 @@ def _flat_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.stack([x + PANEL_WIDTH / 2, v], axis=-1)
 
 
-def _grid_normals(p: np.ndarray) -> np.ndarray:
+def grid_normals(p: np.ndarray) -> np.ndarray:
     """Vertex normals of a (rows, cols, 3) grid: cross of the central differences along columns
     (x, ∂p/∂u) and rows (s, ∂p/∂v)."""
     du = np.gradient(p, axis=1)
@@ -239,7 +239,7 @@ def panel_grid(
     p = _position(X, S)  # (rows, cols, 3)
     cut = _cut_uv(X, S).reshape(-1, 2).astype(np.float32)
     uv = _flat_uv(X, S).reshape(-1, 2).astype(np.float32)
-    n = _grid_normals(p)
+    n = grid_normals(p)
     return Panel(
         positions=p.reshape(-1, 3).astype(np.float32),
         normals=n.reshape(-1, 3).astype(np.float32),
@@ -288,7 +288,7 @@ def write_ply(path: str | Path, positions, normals, uvs, faces) -> None:
         "property float u\nproperty float v\n"
         f"element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n"
     )
-    from .io import atomic_path
+    from ..io import atomic_path
 
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:

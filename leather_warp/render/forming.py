@@ -2,7 +2,7 @@
 
 A grained skin is cut flat and then formed (vacuum-formed or wrapped) onto the part; where the
 part has more surface than the flat skin it was cut from, forming stretches the skin, and the
-grain with it. :mod:`leather_warp.dashboard` gives every vertex two texture coordinates [cm]:
+grain with it. :mod:`leather_warp.render.panel` gives every vertex two texture coordinates [cm]:
 
 * ``uvs``: the part's own flattening, the grain as designed (the same size everywhere the part is
   a sweep);
@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import ParamError
+from ..params import ParamError
 
 __all__ = ["FORMINGS", "check_forming", "forming_uvs", "stretch_ratios", "jacobian_singular_values",
            "elongation", "hood_regions", "forming_report"]
@@ -85,7 +85,7 @@ def elongation(target: np.ndarray, uvs: np.ndarray, faces: np.ndarray) -> np.nda
 def hood_regions(panel) -> dict[str, np.ndarray]:
     """Triangle masks: ``binnacle`` (where forming stretches the skin over the full hood) and
     ``cheeks`` (where the hood blends into the plain sweep)."""
-    from .dashboard import hood_weight
+    from .panel import hood_weight
 
     formed = panel.formed[panel.faces].all(1)
     full = hood_weight(panel.positions[panel.faces][:, :, 0].astype(np.float64)).min(1) >= 1.0
