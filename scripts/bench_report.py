@@ -1,0 +1,481 @@
+"""Write docs/benchmarks.md from the JSON files that ``scripts/bench.py`` writes.
+
+    python3 scripts/bench_report.py                        # every docs/bench/*.json -> docs/benchmarks.md
+    python3 scripts/bench_report.py run.json --out x.md    # chosen files, another page
+
+The page is generated, never edited by hand: its tables come only from the JSON files (one table
+per file, in the bench's own format), and its prose is the template below (``INTRO``, ``SECTIONS``,
+``FILE_NOTES``). Each file is one run of ``python3 scripts/bench.py [--only SECTION] --json PATH``:
+
+    {"machine": str, "cpus": int, "device": str, "quick": bool,
+     "rows": [{"case", "median_s", "min_s", "max_s", "peak_mib", "note"}, ...]}
+
+Optional keys, written by hand for data copied from elsewhere: ``section`` (else it is read off
+the file name, ``previous-generate.json`` -> ``generate``, or off the rows), ``source`` (where the
+numbers come from), ``command`` (what measured them, when it is not bench.py), ``software``,
+``conditions`` (how busy the machine was) and ``median_label`` (the median column's header). A
+``null`` median, minimum, maximum or peak is shown as "–": nothing is filled in.
+
+The targets of the project's issues (``TARGETS``) are matched to rows by their ``case`` text, as
+bench.py writes it, and each matching row gets its verdict, met or missed by how much, computed
+from the row's numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCH_DIR = ROOT / "docs" / "bench"
+PAGE = ROOT / "docs" / "benchmarks.md"
+
+TWO_GB = 2e9 / 2**20
+"""2 GB (2·10⁹ bytes) in MiB, the unit of ``peak_mib``: 1907 MiB."""
+
+
+# --- the template ----------------------------------------------------------------------------
+
+INTRO = """\
+`scripts/bench.py` times the project's stages side by side in one process and writes each run as
+JSON; this page renders those files. Every timing is repeated (`--repeat`, 3 by default; 1 with
+`--quick`) and given as the median with its spread (min–max); a spread of one value is one run.
+Peak RSS is the process's resident high-water mark during the case (`/proc/self/clear_refs`
+resets it before each case; Linux only), so NumPy and Warp allocations count alike; for the
+`leather-warp` commands it is the command's own peak, measured by a small launcher. `--device
+cuda:0` runs the same table on a GPU. The development VM runs 10–40 % faster or slower from one
+hour to the next: compare rows of one run, not rows of different runs.
+
+To measure anew and regenerate this page:
+
+```bash
+python3 scripts/bench.py --json docs/bench/full.json                    # everything, about 40 minutes on 2 cores
+python3 scripts/bench.py --only render --json docs/bench/render.json    # the render rows: a minute
+python3 scripts/bench.py --only generate --json docs/bench/generate.json  # generate, with and without the material
+python3 scripts/bench.py --only studio --json docs/bench/studio.json    # the studio over HTTP: a minute
+python3 scripts/bench.py --only sweep --json docs/bench/sweep.json      # 8 variants against leather-warp sweep
+python3 scripts/bench_report.py                                         # this page, from docs/bench/*.json
+```
+
+`python3 scripts/bench.py --quick` only checks that the script runs (tiny sizes, one repeat);
+its rows measure nothing the targets speak of.
+"""
+
+BENCH_SECTIONS = ("full", "render", "generate", "studio", "sweep")
+"""The sections ``scripts/bench.py`` writes: the full run and its ``--only`` choices."""
+
+SECTIONS: dict[str, dict[str, str]] = {
+    "full": {
+        "title": "The full run",
+        "before": """\
+Every section in one process, one after the other: one growth step and the synthesis, Warp
+against the NumPy reference, on the paper's 140-side mesh (`--quick`: 24); the growth to steady
+state at sides 64 to 512, both ways of settling at 140; the synthesis of the default preset from
+512² to 8192², and the paper's triangles at 2048²; the PNG deflate and the height EXR at 4096²,
+the settings before the band writer against those it uses now; the Warp kernels' compile (an
+empty kernel cache) and load; `leather-warp generate` end to end (the rows of `--only
+generate`), the 720x300 panel at 8192x3413; and the render rows (those of `--only render`). Most
+of its 40 minutes are the 512-side mesh and the 720x300 panel running to the step limit. The
+growth rows grow the paper's jittered lattice; the `generate` rows are the default preset, which
+grows on the random mesh and writes the material's maps and files.
+""",
+        "after": """\
+**What misses, and why: the growth.** Its step costs what it did before the solver work (about
+2.4 ms damped, 2.6 ms FIRE at side 140 on the development VM), and every faster method tried
+needed as many force evaluations or did not converge at all: the force field is not a gradient,
+has kinks at the cap and the floor, and settles through a long cascade of local events, which
+grows with the mesh (the 512-side mesh and the panel do not settle within 30 000 steps).
+[growth-solver.md](growth-solver.md) has the measurements and what is left to try. On the map
+side, the maps are written band by band (*Big maps, streamed*, below), so the memory no longer
+grows with the map; the time of big maps goes to the material's ambient occlusion, which
+`maps.material = false` leaves out.
+
+The 720×300 target is for the growth, but the bench times the whole `generate --side 720x300
+--size 8192x3413` (random mesh, material included), of which the growth to the step limit is
+most: its verdict is an upper bound on the growth's. The row's note gives the mean step across
+the left/right (u) and top/bottom (v) seams over the mean interior step; near 1, the 8192x3413
+map tiles both ways.
+
+Synthesis runs at roughly 70 ns per pixel per thread for the cristae (the Hermite outline from a
+per-cell table plus one Newton step, `pow`, up to 10 Gaussian pits) on 2 threads. The kernels
+are compiled for a generic CPU target (no `-march=native`), so results do not depend on the
+host; that costs 10–20 % on the development VM.
+""",
+    },
+    "render": {
+        "title": "Rendering",
+        "before": """\
+The default preset's 1024² maps are generated first; then `leather-warp render` is timed end to
+end in fresh processes: the overview 960×540 and the close-up 720×720 at 64 spp, `llvm_ad_rgb`,
+bump mode, the 120 cm panel and the material's base colour and roughness maps, the overview once
+with an empty Dr.Jit cache (`DRJIT_CACHE_DIR`, every kernel compiled). A warm overview run is
+then split by phase, each phase timed where the command does it (`render overview split: …`;
+the percentages are of the split's total). The notes give the command's CPU seconds too: on a
+machine shared with other jobs the wall time grows, the CPU time much less, and on 2 idle cores
+the wall is at least half of it. The same rows end the full run.
+""",
+        "after": """\
+Where the render's time goes, what was changed to cut it and what was tried and dropped:
+[rendering.md](rendering.md#render-speed). Meeting the targets needs fewer samples (the time is
+linear in spp), a cheaper light set-up (both change the picture) or a GPU (`--variant cuda`).
+""",
+    },
+    "generate": {
+        "title": "`leather-warp generate` end to end",
+        "before": """\
+The command in fresh processes: 2048² with a warm kernel cache (median of the repeats), 8192²
+and 16384² one run each with the command's peak RSS and the size of what it wrote; each once with
+the material and once without it (`maps.material = false`: the relief maps only, the set these
+rows measured before the material existed).
+""",
+        "after": """\
+At 8192² and 16384² the material is most of the time: the horizon-based ambient occlusion takes
+64 samples a pixel, about 0.3 µs a pixel on one thread. Sampling it sparsely and interpolating
+was tried and dropped, since the AO of the 2–5-pixel-wide sulci came out beaded. At 2048² what
+the target misses by is the random mesh's growth and the material (the note on the previous run
+below takes it apart).
+""",
+    },
+    "studio": {
+        "title": "`leather-warp studio`",
+        "before": """\
+The studio runs in a child process and is driven over HTTP as its page drives it. A change is
+timed from posting it to the new variant's maps being published (what the page then shows): a
+change the growth cache covers (`crista.alpha`: synthesis and maps only) and two it does not
+(`growth.gain`, `seed`: the growth simulated again, with a draft preview from the mesh after the
+damped phase first). Then the close-up render's two passes (4 spp, then 64 spp), timed from the
+maps. The page adds its 150 ms debounce and up to one 150 ms poll interval to what a person sees.
+The close-up target is checked on the refined pass, when the close-up is complete.
+""",
+        "after": """\
+How the studio reuses the growth and renders in passes: [studio.md](studio.md).
+""",
+    },
+    "sweep": {
+        "title": "`leather-warp sweep` on Dask",
+        "before": """\
+8 variants of the default preset (`crista.alpha` 1.4, 1.8, 2.2, 2.6 × seeds 0–1; 512², side 48)
+one after another in one process, against `leather-warp sweep` on a LocalCluster of 2 workers
+and of 1 worker, each a fresh process timed end to end (imports, the cluster's start-up, the
+index and the contact sheet included). Then the scheduler's own cost: the cluster's start-up
+(2 workers, the kernels loaded) and the round trip of a trivial task. A factor above 1 in the
+notes means the sweep was the faster.
+""",
+        "after": """\
+On a 2-core machine one process already keeps both cores busy (the growth and the bands run on
+2 threads), so a sweep cannot be faster there. What it buys is the same command on more cores or
+on a cluster, resuming after a kill, and failure isolation: [sweep.md](sweep.md).
+""",
+    },
+    "bigmaps": {
+        "title": "Big maps, streamed",
+        "command": "/usr/bin/time -v leather-warp generate --size N --out /tmp/x --no-progress",
+        "before": """\
+`leather-warp generate` with a warm kernel cache, growth of the 48-cell mesh included, before
+(commit `b54cef8`: whole maps in memory, zlib 6, scanline ZIP EXR) and after the band-by-band
+writer. Where the runs' spread was written down instead of a median, the median is "–" and the
+spread is that range; a single value is one run.
+""",
+        "after": """\
+The pixels are the same: `height.exr`, `height.png`, `normal.png` and `cavity.png` are
+identical. The preview's dot product is now taken element by element instead of by BLAS, which
+moves a few pixels by one grey level, and on `free` and `clamped` borders its slopes are
+one-sided at the border like the normal map's, where the whole-map writer wrapped them. The
+files are 2–5 % larger: the EXR is no longer compressed, and the PNGs are deflated by ISA-L
+level 1 instead of zlib 6 (the trade is the next table). At 2048² most of the time is Python
+with its imports and the growth of the mesh (one thread); from 8192² on, the synthesis of the
+heights is most of the CPU time, and the normals, the compression and the copies into the page
+cache share the rest.
+""",
+    },
+    "compression": {
+        "title": "Compression: size against time",
+        "command": "python3 scripts/compression_trade.py --size 4096",
+        "before": """\
+The PNGs of the default preset's maps at 4096², filtered as they are written, deflated with each
+setting, and `height.exr` at 4096² (67.1 MB raw) written each way, on one thread, in CPU seconds.
+""",
+        "after": """\
+The EXR is written uncompressed because ZIP saves only about 3 % on these heights, for more time
+than all the PNGs together. The `OpenEXR` Python binding (3.5) writes whole arrays only
+(`OpenEXR.File`); its deprecated `OutputFile.writePixels` streams scanlines, but given a tiled
+header it wrote a file that OpenEXR then refused to read (`bad tile Y coordinate`).
+OpenImageIO's `ImageOutput` writes scanlines or tiles band by band, hence that dependency. ZSTD
+(the script's ZSTD row) is smaller, but a file with it needs a recent OpenEXR to read, which not
+every renderer has.
+""",
+    },
+}
+
+FILE_NOTES: dict[str, str] = {
+    "previous-full": """\
+The render rows of this run were measured on the panel's 321 × 241 tessellation; it now ships at
+281 × 211 (3.3 MiB), which `python3 scripts/bench.py --only render` measures anew. The verdict
+table written beside this run also listed: a 720×300 domain gives an 8192x3413 map that tiles
+both ways, the mean step across the left/right seam 1.03× and across the top/bottom seam 1.01×
+the mean interior step: met.
+""",
+    "previous-generate": """\
+Measured beside this run (`/usr/bin/time`, 3 and 2 runs): `leather-warp generate --size 2048` of
+the code from before the random mesh and the material (the lattice, no material) took
+2.00–2.08 s; the code of this run took 1.94–1.97 s with `--set maps.material=false --set
+mesh.kind=lattice` and 2.90–3.06 s with `maps.material=false` alone. So the 2048² command's
+extra second is the random mesh (12 Lloyd steps, 0.2 s, and its growth: 3 650 steps against the
+lattice's 2 000 at side 48, the same 0.26 ms a step), and the material adds 0.6 s more.
+""",
+}
+
+
+# --- the targets -------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Target:
+    """One target of an issue: rows whose ``case`` matches ``pattern`` (a full regex match) must
+    have ``field`` at most ``limit`` (``at_least``: at least), in ``unit``. ``ratio_of``: the
+    value is the median of the row matching that pattern (in the same file) over this row's."""
+
+    label: str
+    pattern: str
+    limit: float
+    field: str = "median_s"
+    unit: str = "s"
+    at_least: bool = False
+    ratio_of: str | None = None
+
+
+def _exact(case: str, *, material_variant: bool = False) -> str:
+    """The case text, and with ``material_variant`` also its ``(maps.material=false)`` row."""
+    return re.escape(case) + (r"( \(maps\.material=false\))?" if material_variant else "")
+
+
+TARGETS = [
+    Target("growth of the 140-side mesh to steady state ≤ 1 s",
+           _exact("growth to steady state, side 140, settle = fire"), 1.0),
+    Target('growth of the 140-side mesh ≥ 12× as fast as settle = "dynamics"',
+           _exact("growth to steady state, side 140, settle = fire"), 12.0, unit="×", at_least=True,
+           ratio_of=_exact("growth to steady state, side 140, settle = dynamics")),
+    Target("growth of a 512-side mesh ≤ 20 s", _exact("growth to steady state, side 512, settle = fire"), 20.0),
+    Target("growth of a 720×300 mesh ≤ 30 s (here the whole command)",
+           _exact("leather-warp generate --side 720x300 --size 8192x3413"), 30.0),
+    Target("generate --size 8192 ≤ 12 s", _exact("leather-warp generate --size 8192", material_variant=True), 12.0),
+    Target("generate --size 8192 peak RSS ≤ 2 GB", _exact("leather-warp generate --size 8192", material_variant=True),
+           TWO_GB, field="peak_mib", unit="MiB"),
+    Target("generate --size 16384 ≤ 60 s", _exact("leather-warp generate --size 16384", material_variant=True), 60.0),
+    Target("generate --size 16384 peak RSS ≤ 2 GB",
+           _exact("leather-warp generate --size 16384", material_variant=True), TWO_GB, field="peak_mib", unit="MiB"),
+    Target("generate --size 2048 ≤ 2 s warm", _exact("leather-warp generate --size 2048", material_variant=True), 2.0),
+    Target("render overview ≤ 5 s end to end", _exact("leather-warp render overview 960x540, 64 spp"), 5.0),
+    Target("render close-up ≤ 3.5 s end to end", _exact("leather-warp render closeup 720x720, 64 spp"), 3.5),
+    Target("studio: a change → its new 512² preview ≤ 1.5 s", r"studio: change \S+ → new 512² preview", 1.5),
+    Target("studio: the 360² close-up ≤ 3 s after the maps",
+           _exact("studio: close-up 360² after the maps, refined, 64 spp"), 3.0),
+]
+
+
+def _fmt(value: float | None, spec: str) -> str:
+    return "–" if value is None else format(value, spec)
+
+
+def _quantity(value: float, unit: str) -> str:
+    if unit == "MiB":
+        return f"{value:.0f} MiB"
+    if unit == "×":
+        return f"{value:.3g}×"
+    return f"{value:.3g} s"
+
+
+def _limit(target: Target) -> str:
+    if target.unit == "MiB":
+        return f"2 GB ({target.limit:.0f} MiB)" if target.limit == TWO_GB else f"{target.limit:.0f} MiB"
+    return _quantity(target.limit, target.unit)
+
+
+def verdict(target: Target, row: dict, rows: list[dict]) -> tuple[str, str] | None:
+    """(short, long) verdict of ``target`` on ``row``, or None when the row lacks the number."""
+    if target.ratio_of is not None:
+        other = next((r for r in rows if re.fullmatch(target.ratio_of, r["case"])), None)
+        if other is None or other.get("median_s") is None or not row.get("median_s"):
+            return None
+        value = other["median_s"] / row["median_s"]
+        measured = f"{value:.3g}× ({other['median_s']:.3g} s against {row['median_s']:.3g} s)"
+    else:
+        value = row.get(target.field)
+        if value is None:
+            return None
+        measured = _quantity(value, target.unit)
+    op = "≥" if target.at_least else "≤"
+    if (value >= target.limit) if target.at_least else (value <= target.limit):
+        short = f"{op} {_limit(target)}: **met**"
+    elif target.at_least:
+        short = f"{op} {_limit(target)}: **missed**, {value:.3g}× instead of {target.limit:.3g}×"
+    else:
+        over = value - target.limit
+        short = (f"{op} {_limit(target)}: **missed** by {_quantity(over, target.unit)} "
+                 f"({value / target.limit:.3g}× the limit)")
+    if "not settled" in row.get("note", "") or "step limit reached" in row.get("note", ""):
+        short += ", and not settled"
+    return short, f"{target.label}, `{row['case']}`: {measured}; {short.split(': ', 1)[1]}"
+
+
+# --- the page ----------------------------------------------------------------------------------
+
+def _cell(text: object) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def section_of(name: str, data: dict) -> str:
+    """The bench section a file holds: its ``section`` key, else its name (``previous-`` dropped),
+    else what its rows are."""
+    if data.get("section"):
+        return data["section"]
+    stem = name.removeprefix("previous-")
+    if stem in SECTIONS:
+        return stem
+    cases = [r["case"] for r in data.get("rows", [])]
+    if cases and all(c.startswith("studio:") for c in cases):
+        return "studio"
+    if cases and all(c.startswith("sweep:") for c in cases):
+        return "sweep"
+    if any(c.startswith("growth step") for c in cases):
+        return "full"
+    if cases and all(c.startswith(("leather-warp render", "render overview", "Python start")) for c in cases):
+        return "render"
+    if cases and all(c.startswith("leather-warp generate") for c in cases):
+        return "generate"
+    return stem
+
+
+def render_file(name: str, label: str, data: dict) -> tuple[str, list[str]]:
+    """The markdown of one JSON file, and its target lines for the summary."""
+    section = section_of(name, data)
+    spec = SECTIONS.get(section, {})
+    title = spec.get("title", section)
+    rows = data.get("rows", [])
+    out = [f"## {title}: `{label}`", ""]
+    if data.get("source"):
+        out += [f"*Source: {data['source']}.*", ""]
+    command = data.get("command") or spec.get("command")
+    if section in BENCH_SECTIONS and not data.get("command"):  # what wrote this very file
+        command = ("python3 scripts/bench.py" + ("" if section == "full" else f" --only {section}")
+                   + (" --quick" if data.get("quick") else ""))
+        if not data.get("source"):  # copied data was not written to this file by the bench
+            command += f" --json {label}"
+    if command:
+        out += [f"Measured by `{command}`.", ""]
+    machine = f"{data.get('machine', 'unknown machine')}, {data.get('cpus', '?')} logical CPUs, device {data.get('device', '?')}"
+    if data.get("software"):
+        machine += f"; {data['software']}"
+    if data.get("conditions"):
+        machine += f"; {data['conditions']}"
+    out += [f"Machine: {machine}.", ""]
+    if data.get("quick"):
+        out += ["**A `--quick` run**: tiny sizes and one repeat; it shows that the bench runs, and its "
+                "numbers are not those of the sizes the targets name.", ""]
+    if spec.get("before"):
+        out += [spec["before"].rstrip(), ""]
+
+    verdicts = []  # per row: the short verdicts of the targets it matches
+    lines = []
+    for row in rows:
+        mine = []
+        for target in TARGETS:
+            if re.fullmatch(target.pattern, row["case"]):
+                v = verdict(target, row, rows)
+                if v is not None:
+                    mine.append(v[0])
+                    lines.append(v[1])
+        verdicts.append(mine)
+    median = data.get("median_label", "median [s]")
+    head = f"| case | {median} | spread [s] | peak RSS [MiB] | note |"
+    sep = "|---|---|---|---|---|"
+    if any(verdicts):
+        head += " target |"
+        sep += "---|"
+    out += [head, sep]
+    for row, mine in zip(rows, verdicts):
+        lo, hi = row.get("min_s"), row.get("max_s")
+        spread = "–" if lo is None or hi is None else f"{lo:.3g}–{hi:.3g}"
+        cells = [row["case"], _fmt(row.get("median_s"), ".4g"), spread, _fmt(row.get("peak_mib"), ".0f"),
+                 row.get("note", "")]
+        if any(verdicts):
+            cells.append("; ".join(mine))
+        out.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+    out.append("")
+    if lines:
+        out += ["Against the targets:", ""] + [f"- {line}" for line in lines] + [""]
+    if spec.get("after"):
+        out += [spec["after"].rstrip(), ""]
+    if FILE_NOTES.get(name):
+        out += [FILE_NOTES[name].rstrip(), ""]
+    return "\n".join(out), [f"{line} (`{label}`)" for line in lines]
+
+
+def _order(path: Path) -> tuple:
+    known = ["full", "render", "generate", "studio", "sweep", "bigmaps", "compression"]
+    stem = path.stem.removeprefix("previous-")
+    return (path.stem.startswith("previous-"), known.index(stem) if stem in known else len(known), path.stem)
+
+
+def _label(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(ROOT))
+    except ValueError:
+        return path.name
+
+
+def build_page(paths: list[Path], command: str) -> str:
+    files = [(p, json.loads(p.read_text(encoding="utf-8"))) for p in paths]
+    parts = ["# Benchmarks", "",
+             f"*Generated by `{command}` from {', '.join(f'`{_label(p)}`' for p, _ in files) or 'no files'}. "
+             "Do not edit this page by hand: its tables come from the JSON files, its prose from the "
+             "template in `scripts/bench_report.py`; rerun the benchmark, then the script.*", "",
+             INTRO.rstrip(), "", "## Machines", "",
+             "| file | machine | logical CPUs | device | run | source |", "|---|---|---|---|---|---|"]
+    for p, data in files:
+        run = "`--quick`" if data.get("quick") else "full sizes"
+        parts.append("| " + " | ".join(_cell(c) for c in (
+            f"`{_label(p)}`", data.get("machine", "?"), data.get("cpus", "?"), data.get("device", "?"), run,
+            data.get("source", "`scripts/bench.py`"))) + " |")
+    parts.append("")
+    bodies, summary = [], []
+    for p, data in files:
+        body, lines = render_file(p.stem, _label(p), data)
+        bodies.append(body)
+        summary += lines
+    parts += ["## Against the targets", "",
+              "The targets of the project's issues, each checked on every row it names (matched by the "
+              "row's case text), in every file:", ""]
+    parts += [f"- {line}" for line in summary] or ["- no row of these files has a target."]
+    parts.append("")
+    return "\n".join(parts + bodies).rstrip() + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="docs/benchmarks.md from the JSON files of scripts/bench.py")
+    ap.add_argument("json", nargs="*", type=Path, help="bench JSON files (default: every docs/bench/*.json)")
+    ap.add_argument("--out", type=Path, default=PAGE, help="the page to write (default: docs/benchmarks.md)")
+    args = ap.parse_args(argv)
+    paths = args.json or sorted(BENCH_DIR.glob("*.json"), key=_order)
+    command = "python3 scripts/bench_report.py" + "".join(f" {_label(p)}" for p in args.json)
+    if args.out.resolve() != PAGE.resolve():
+        command += f" --out {args.out.name}"
+    for p in paths:
+        if not p.is_file():
+            print(f"bench_report: error: {p}: no such file", file=sys.stderr)
+            return 2
+    try:
+        page = build_page(paths, command)
+    except (ValueError, KeyError, TypeError) as e:  # a malformed JSON file: one line, as the CLI does
+        print(f"bench_report: error: {e}", file=sys.stderr)
+        return 2
+    args.out.write_text(page, encoding="utf-8")
+    print(f"wrote {args.out} from {len(paths)} file(s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
