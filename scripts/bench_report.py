@@ -90,9 +90,9 @@ needed as many force evaluations or did not converge at all: the force field is 
 has kinks at the cap and the floor, and settles through a long cascade of local events, which
 grows with the mesh (the 512-side mesh and the panel do not settle within 30 000 steps).
 [growth-solver.md](growth-solver.md) has the measurements and what is left to try. On the map
-side, the maps are written band by band (*Big maps, streamed*, below), so the memory no longer
-grows with the map; the time of big maps goes to the material's ambient occlusion, which
-`maps.material = false` leaves out.
+side, the maps are written band by band (*Big maps* in [outputs.md](outputs.md)), so the memory
+no longer grows with the map; the time of big maps goes to the material's ambient occlusion,
+which `maps.material = false` leaves out.
 
 The 720×300 target is for the growth, but the bench times the whole `generate --side 720x300
 --size 8192x3413` (random mesh, material included), of which the growth to the step limit is
@@ -135,9 +135,8 @@ rows measured before the material existed).
         "after": """\
 At 8192² and 16384² the material is most of the time: the horizon-based ambient occlusion takes
 64 samples a pixel, about 0.3 µs a pixel on one thread. Sampling it sparsely and interpolating
-was tried and dropped, since the AO of the 2–5-pixel-wide sulci came out beaded. At 2048² what
-the target misses by is the random mesh's growth and the material (the note on the previous run
-below takes it apart).
+was tried and dropped, since the AO of the 2–5-pixel-wide sulci came out beaded. At 2048² the
+time above the target is the random mesh's growth and the material.
 """,
     },
     "studio": {
@@ -266,7 +265,8 @@ TARGETS = [
            TWO_GB, field="peak_mib", unit="MiB"),
     Target("generate --size 16384 ≤ 60 s", _exact("leather-warp generate --size 16384", material_variant=True), 60.0),
     Target("generate --size 16384 peak RSS ≤ 2 GB",
-           _exact("leather-warp generate --size 16384", material_variant=True), TWO_GB, field="peak_mib", unit="MiB"),
+           _exact("leather-warp generate --size 16384", material_variant=True), TWO_GB, field="peak_mib",
+           unit="MiB"),
     Target("generate --size 2048 ≤ 2 s warm", _exact("leather-warp generate --size 2048", material_variant=True), 2.0),
     Target("render overview ≤ 5 s end to end", _exact("leather-warp render overview 960x540, 64 spp"), 5.0),
     Target("render close-up ≤ 3.5 s end to end", _exact("leather-warp render closeup 720x720, 64 spp"), 3.5),
@@ -366,7 +366,8 @@ def render_file(name: str, label: str, data: dict) -> tuple[str, list[str]]:
             command += f" --json {label}"
     if command:
         out += [f"Measured by `{command}`.", ""]
-    machine = f"{data.get('machine', 'unknown machine')}, {data.get('cpus', '?')} logical CPUs, device {data.get('device', '?')}"
+    machine = (f"{data.get('machine', 'unknown machine')}, {data.get('cpus', '?')} logical CPUs, "
+               f"device {data.get('device', '?')}")
     if data.get("software"):
         machine += f"; {data['software']}"
     if data.get("conditions"):
