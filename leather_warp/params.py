@@ -351,7 +351,7 @@ class GrowthParams(_Validated):
     cap_ramp: float = _spec(0.05, 0.001, 0.5)
     """Width of the ramp below the cap over which growth fades out [1]."""
     area_floor: float = _spec(0.4, 0.0, 1.0, hi_open=True)
-    """Area ratio below which the compression barrier pushes back (method.md) [1]."""
+    """Area ratio below which the compression barrier pushes back (docs/method.md) [1]."""
     barrier_stiffness: float = _spec(0.5, 0.0, 2.0)
     """Stiffness of the area barrier at the floor and the cap [M/(a²·step²)]."""
     time_step: float = _spec(1.0, 0.0, 1.5, lo_open=True)

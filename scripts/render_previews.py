@@ -15,7 +15,7 @@ over the whole part (``--tile-cm whole``), grown on a ``--whole-side`` domain (d
 3 cells/cm over the part's 120 × 101 cm UV extent, half the default preset's 6 cells/cm, which
 would need 720x606 cells), and the tile at the same 3 cells/cm (``--tile-cm 16``), so the two
 differ only in the repeat. That map takes minutes to grow
-(README, *A grain for the whole part*), so it is kept in ``<out>/whole_<side>_<size>/`` and
+(docs/rendering.md, *A grain for the whole part*), so it is kept in ``<out>/whole_<side>_<size>/`` and
 reused while its params.toml matches (``--regrow`` makes it anew).
 """
 

@@ -14,7 +14,7 @@ from leather_warp.params import (
     resolve,
 )
 
-# method.md, "The paper's parameter sets (section 5)"
+# docs/method.md, "The paper's parameter sets (section 5)"
 PAPER = {
     "paper-5.2": dict(cap=1.5, k=0.1, alpha=2.3, beta=0.03, n=5, blobs=10, radius=0.1, w=0.05),
     "paper-5.3a": dict(cap=1.5, k=0.1, alpha=1.3, beta=0.06, n=5, blobs=10, radius=0.1, w=0.1),
