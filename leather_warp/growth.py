@@ -196,58 +196,67 @@ class GrowthSolver:
         self._fire = p.settle == Settle.FIRE
         self._dynamics_steps = min(p.settle_after, p.max_steps) if self._fire else p.max_steps
 
-        nv, nt = mesh.vertex_count, mesh.triangle_count
-        period = wp.vec2(*mesh.period)
-        rest_area = triangle_areas(mesh.points, mesh.triangles, mesh.period).astype(np.float32)
-        inv_mass = np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32)
-        offsets, corner_slots = slot_layout(mesh)
-        spring_rest, spring_share = triangle_springs(mesh, p.spring_stiffness)
+        nv = mesh.vertex_count
         threads = 1 if device.is_cuda else max(1, min(cpu_workers(), nv // 2048))
         self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
-        blocks = -(-nv // fire.block)
-
         with wp.ScopedDevice(device):
-            self.x = x = wp.array(mesh.points, dtype=wp.vec2)
-            self.v = v = wp.zeros_like(x)
-            self.fire = state = ms.fire_state(p.time_step, fire.alpha_start)
-            tris = wp.array(mesh.triangles, dtype=wp.vec3i)
-            l0 = wp.array(spring_rest, dtype=wp.vec3)
-            ks = wp.array(spring_share, dtype=wp.vec3)
-            a0 = wp.array(rest_area, dtype=float)
-            axis = (wp.zeros(nt, dtype=wp.vec2) if growth_axis is None
-                    else wp.array(np.ascontiguousarray(growth_axis, dtype=np.float32), dtype=wp.vec2))
-            w = wp.array(inv_mass, dtype=float)
-            slot_offsets = wp.array(offsets, dtype=int)
-            cslots = wp.array(corner_slots, dtype=wp.vec3i)
-            slot_force = wp.zeros(3 * nt, dtype=wp.vec2)
-            slot_k = wp.zeros(slot_force.shape[0], dtype=float)
+            self.x = wp.array(mesh.points, dtype=wp.vec2)
+            self.v = wp.zeros_like(self.x)
+            self.fire = ms.fire_state(p.time_step, fire.alpha_start)
             self._speed = wp.zeros(1, dtype=float)
-            f = wp.zeros_like(x)
-            w_fire = wp.zeros_like(w)
-            sums = wp.zeros((blocks, 4), dtype=float)
-
-            def split(count, kernel, make_args):
-                """Recorded launches of ``kernel`` over disjoint ranges of ``count`` items (one per
-                thread); the arrays are fixed and updated in place, so the commands are replayed."""
-                return [wp.launch(kernel, b - a, inputs=make_args(a, b), record_cmd=True)
-                        for a, b in _ranges(count, threads)]
-
-            cells = split(nt, ms.triangle_forces_to_slots, lambda a, b: [
-                x, tris[a:b], l0[a:b], ks[a:b], a0[a:b], axis[a:b], p.gain, p.area_cap, p.cap_ramp,
-                p.area_floor, p.area_cap, p.barrier_stiffness, period, cslots[a:b], slot_force, slot_k])
-            damped = split(nv, ms.gather_integrate_damped, lambda a, b: [
-                x[a:b], v[a:b], w[a:b], slot_offsets[a:b + 1], slot_force, slot_k, p.damping, p.time_step, period])
-            gather = split(nv, ms.gather_forces, lambda a, b: [
-                w[a:b], slot_offsets[a:b + 1], slot_force, slot_k, p.time_step, f[a:b], w_fire[a:b]])
-            block_sums = split(blocks, ms.fire_block_sums, lambda a, b: [
-                f[a * fire.block:], v[a * fire.block:], w_fire[a * fire.block:], state, p.damping,
-                p.time_step, fire.block, sums[a:b]])
-            control = [wp.launch(ms.fire_control, 1, record_cmd=True, inputs=[
-                sums, p.time_step, fire.n_min, fire.f_inc, fire.f_dec, fire.alpha_start, fire.f_alpha, state])]
-            move = split(nv, ms.fire_integrate, lambda a, b: [
-                x[a:b], v[a:b], f[a:b], w_fire[a:b], state, fire.max_move, period])
-        self._passes = {"dynamics": [cells, damped], "fire": [cells, gather, block_sums, control, move]}
+            self._passes = self._record(growth_axis, threads)
         self._graphs: dict[str, object] = {}
+
+    def _record(self, growth_axis: np.ndarray | None, threads: int) -> dict[str, list[list[wp.Launch]]]:
+        """Upload the rest state and record every launch of a step, each pass over ``threads``
+        disjoint ranges of its items (on the current device). Returns the passes per phase."""
+        mesh, p, fire, x, v, state = self.mesh, self.params, self.constants, self.x, self.v, self.fire
+        nv, nt, period = mesh.vertex_count, mesh.triangle_count, mesh.period
+        offsets, corner_slots = slot_layout(mesh)
+        spring_rest, spring_share = triangle_springs(mesh, p.spring_stiffness)
+        tris = wp.array(mesh.triangles, dtype=wp.vec3i)
+        l0 = wp.array(spring_rest, dtype=wp.vec3)
+        ks = wp.array(spring_share, dtype=wp.vec3)
+        a0 = wp.array(triangle_areas(mesh.points, mesh.triangles, mesh.period).astype(np.float32), dtype=float)
+        axis = (wp.zeros(nt, dtype=wp.vec2) if growth_axis is None
+                else wp.array(np.ascontiguousarray(growth_axis, dtype=np.float32), dtype=wp.vec2))
+        w = wp.array(np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32), dtype=float)
+        slot_offsets = wp.array(offsets, dtype=int)
+        cslots = wp.array(corner_slots, dtype=wp.vec3i)
+        slot_force = wp.zeros(3 * nt, dtype=wp.vec2)
+        slot_k = wp.zeros(slot_force.shape[0], dtype=float)
+        f = wp.zeros_like(x)
+        w_fire = wp.zeros_like(w)
+        sums = wp.zeros((-(-nv // fire.block), 4), dtype=float)
+        law = ms.growth_constants(gain=p.gain, cap=p.area_cap, ramp=p.cap_ramp, lower=p.area_floor,
+                                  barrier=p.barrier_stiffness)  # the barrier's upper bound is the cap
+        dynamics = ms.damped_step(dt=p.time_step, damping=p.damping)
+        control = ms.fire_control_constants(dt_max=p.time_step, n_min=fire.n_min, f_inc=fire.f_inc, f_dec=fire.f_dec,
+                                            alpha_start=fire.alpha_start, f_alpha=fire.f_alpha)
+
+        def split(count, wrapper, args):
+            """Recorded launches of ``wrapper`` over disjoint ranges of ``count`` items (one per
+            thread), ``args(a, b)`` its arguments for items a … b; the arrays are fixed and updated
+            in place, so the commands are replayed."""
+            return [wrapper(**args(a, b), record_cmd=True) for a, b in _ranges(count, threads)]
+
+        cells = split(nt, ms.eval_slot_forces, lambda a, b: dict(
+            x=x, triangles=ms.spring_triangles(indices=tris[a:b], edge_rest=l0[a:b], edge_stiffness=ks[a:b],
+                                               rest_area=a0[a:b], growth_axis=axis[a:b]),
+            constants=law, period=period, slots=cslots[a:b], slot_force=slot_force, slot_stiffness=slot_k))
+        damped = split(nv, ms.gather_step_damped, lambda a, b: dict(
+            x=x[a:b], v=v[a:b], inv_mass=w[a:b], slot_offsets=slot_offsets[a:b + 1], slot_force=slot_force,
+            slot_stiffness=slot_k, step=dynamics, period=period))
+        gather = split(nv, ms.gather_slot_forces, lambda a, b: dict(
+            inv_mass=w[a:b], slot_offsets=slot_offsets[a:b + 1], slot_force=slot_force, slot_stiffness=slot_k,
+            dt=p.time_step, f_out=f[a:b], inv_mass_out=w_fire[a:b]))
+        block_sums = split(sums.shape[0], ms.eval_fire_sums, lambda a, b: dict(
+            f=f[a * fire.block:], v=v[a * fire.block:], inv_mass=w_fire[a * fire.block:], state=state,
+            dynamics=dynamics, block_size=fire.block, sums=sums[a:b]))
+        update = [ms.update_fire_state(sums=sums, control=control, state=state, record_cmd=True)]
+        move = split(nv, ms.step_fire, lambda a, b: dict(
+            x=x[a:b], v=v[a:b], f=f[a:b], inv_mass=w_fire[a:b], state=state, max_move=fire.max_move, period=period))
+        return {"dynamics": [cells, damped], "fire": [cells, gather, block_sums, update, move]}
 
     # -- state --------------------------------------------------------------------------------
     @property
@@ -282,8 +291,7 @@ class GrowthSolver:
                     list(self._pool.map(lambda c: c.launch(), cmds))
         if phase == "dynamics":
             self._speed.zero_()
-            wp.launch(ms.reduce_max_speed, self.mesh.vertex_count, inputs=[self.v], outputs=[self._speed],
-                      device=self.device)
+            ms.eval_max_speed(v=self.v, out=self._speed, device=self.device)
 
     def _run(self, phase: str, n: int) -> None:
         if not self.device.is_cuda or n != self.interval:

@@ -36,6 +36,13 @@ def _to_device(a: np.ndarray, device) -> wp.array:
     return wp.array(a, dtype=float, device=device, copy=not wp.get_device(device).is_cpu)
 
 
+def _stencil(*, texel, strength, convention, periodic, top_border, bottom_border) -> fields.NormalStencil:
+    flip = -1.0 if NormalConvention(convention) is NormalConvention.DIRECTX else 1.0
+    return fields.normal_stencil(slope_x=float(strength) / (2.0 * texel[0]), slope_y=float(strength) / (2.0 * texel[1]),
+                                 y_sign=flip, periodic_cols=periodic, top_one_sided=top_border,
+                                 bottom_one_sided=bottom_border)
+
+
 def normal_band(
     padded: np.ndarray,
     *,
@@ -65,19 +72,12 @@ def normal_band(
     Returns:
         ``(rows, W, 3)`` float32 unit vectors.
     """
-    convention = NormalConvention(convention)
     rows, cols = padded.shape[0] - 2, padded.shape[1]
-    flip = -1.0 if convention is NormalConvention.DIRECTX else 1.0
+    stencil = _stencil(texel=texel, strength=strength, convention=convention, periodic=periodic, top_border=top_border,
+                       bottom_border=bottom_border)
     with wp.ScopedDevice(device):
-        hw = _to_device(padded, device)
         out = wp.empty((rows, cols), dtype=wp.vec3)
-        wp.launch(
-            fields.normals_from_padded_rows,
-            (rows, cols),
-            inputs=[hw, float(strength) / (2.0 * texel[0]), float(strength) / (2.0 * texel[1]), flip, int(periodic),
-                    int(top_border), int(bottom_border)],
-            outputs=[out],
-        )
+        fields.eval_normals(height=_to_device(padded, device), stencil=stencil, out=out)
         return out.numpy().reshape(rows, cols, 3)
 
 
@@ -163,23 +163,18 @@ def relief_band(
     Returns:
         ``(rows, W, 3)`` uint8 (uint16 for ``bits`` > 8) and ``(rows, W)`` uint8.
     """
-    convention = NormalConvention(convention)
     rows, cols = padded.shape[0] - 2, padded.shape[1]
-    flip = -1.0 if convention is NormalConvention.DIRECTX else 1.0
+    stencil = _stencil(texel=texel, strength=strength, convention=convention, periodic=periodic, top_border=top_border,
+                       bottom_border=bottom_border)
     light, sin_el = _light(azimuth, elevation)
+    shading = fields.relief_light(shade_x=float(exaggeration) / (2.0 * texel[0]),
+                                  shade_y=float(exaggeration) / (2.0 * texel[1]), light=light.tolist(),
+                                  sin_elevation=sin_el)
     with wp.ScopedDevice(device):
-        hw = _to_device(padded, device)
         codes = wp.empty((rows, cols, 3), dtype=wp.uint16)
         shade = wp.empty((rows, cols), dtype=wp.uint8)
-        wp.launch(
-            fields.relief_maps_from_padded_rows,
-            (rows, cols),
-            inputs=[hw, float(strength) / (2.0 * texel[0]), float(strength) / (2.0 * texel[1]), flip, int(periodic),
-                    int(top_border), int(bottom_border), float((1 << bits) - 1),
-                    float(exaggeration) / (2.0 * texel[0]), float(exaggeration) / (2.0 * texel[1]),
-                    wp.vec3(*light.tolist()), sin_el],
-            outputs=[codes, shade],
-        )
+        fields.eval_relief_maps(height=_to_device(padded, device), stencil=stencil, top_code=float((1 << bits) - 1),
+                                shading=shading, normal_out=codes, shade_out=shade)
         codes_np, shade_np = codes.numpy(), shade.numpy()
     return (codes_np if bits > 8 else codes_np.astype(np.uint8)), shade_np
 

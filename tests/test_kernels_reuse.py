@@ -1,4 +1,5 @@
-"""The mass-spring kernels drive systems that have nothing to do with leather."""
+"""The mass-spring kernels drive systems that have nothing to do with leather, through their
+launch wrappers and structs."""
 
 import numpy as np
 import pytest
@@ -21,7 +22,8 @@ def test_damped_chain_relaxes_to_its_rest_lengths(device):
     rest = np.ones(n - 1, np.float32)
     inv_mass = np.ones(n, np.float32)
     inv_mass[0] = 0.0
-    period = wp.vec2(0.0, 0.0)
+    period = (0.0, 0.0)
+    step = ms.damped_step(dt=0.5, damping=0.3)
     with wp.ScopedDevice(device):
         x0 = wp.array(x_np, dtype=wp.vec2)
         v0 = wp.zeros_like(x0)
@@ -32,8 +34,8 @@ def test_damped_chain_relaxes_to_its_rest_lengths(device):
         energies = []
         for _ in range(400):
             f.zero_()
-            wp.launch(ms.eval_springs, n - 1, inputs=[x0, e, r, k, period], outputs=[f])
-            wp.launch(ms.integrate_damped, n, inputs=[x0, v0, f, w, 0.3, 0.5, period], outputs=[x1, v1])
+            ms.eval_spring_forces(x=x0, edges=e, rest_length=r, stiffness=k, period=period, f=f)
+            ms.step_damped(x=x0, v=v0, f=f, inv_mass=w, step=step, period=period, x_out=x1, v_out=v1)
             x0, x1, v0, v1 = x1, x0, v1, v0
             energies.append(_chain_energy(x0.numpy(), v0.numpy(), rest, k))
         x = x0.numpy()
@@ -48,18 +50,13 @@ def test_growth_force_points_from_centroid_and_stops_at_the_cap(device):
     tri = np.array([[0, 1, 2]], np.int32)
     x_np = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]], np.float32)
     centroid = x_np.mean(0)
-    period = wp.vec2(0.0, 0.0)
 
     def force(rest_area):
         with wp.ScopedDevice(device):
             f = wp.zeros(3, dtype=wp.vec2)
-            wp.launch(
-                ms.eval_triangle_growth,
-                1,
-                inputs=[wp.array(x_np, dtype=wp.vec2), wp.array(tri, dtype=wp.vec3i),
-                        wp.array([rest_area], dtype=float), 0.25, 1.5, 0.1, period],
-                outputs=[f],
-            )
+            ms.eval_growth_forces(x=wp.array(x_np, dtype=wp.vec2), triangles=wp.array(tri, dtype=wp.vec3i),
+                                  rest_area=wp.array([rest_area], dtype=float), gain=0.25, cap=1.5, ramp=0.1,
+                                  period=(0.0, 0.0), f=f)
             return f.numpy()
 
     f = force(1.0)  # area 2 = twice the rest area: above the cap, no growth
@@ -96,13 +93,10 @@ def test_area_limit_force_is_minus_the_energy_gradient(device, ratio, bound):
             grad[i, j] = (energy(x_np + dp) - energy(x_np - dp)) / 2e-6
     with wp.ScopedDevice(device):
         f = wp.zeros(3, dtype=wp.vec2)
-        wp.launch(
-            ms.eval_area_limits,
-            1,
-            inputs=[wp.array(x_np.astype(np.float32), dtype=wp.vec2), wp.array([[0, 1, 2]], dtype=wp.vec3i),
-                    wp.array([rest], dtype=float), 0.5, 1.5, kb, wp.vec2(0.0, 0.0)],
-            outputs=[f],
-        )
+        ms.eval_area_limit_forces(x=wp.array(x_np.astype(np.float32), dtype=wp.vec2),
+                                  triangles=wp.array([[0, 1, 2]], dtype=wp.vec3i),
+                                  rest_area=wp.array([rest], dtype=float), lower=0.5, upper=1.5, stiffness=kb,
+                                  period=(0.0, 0.0), f=f)
     assert np.abs(grad).max() > 1e-3  # the bound is active
     assert np.allclose(f.numpy(), -grad, rtol=1e-3, atol=1e-6)
 
@@ -128,7 +122,9 @@ def test_fire_relaxes_a_chain_with_any_force_kernel(device):
     edges = np.stack([np.arange(n - 1), np.arange(1, n)], 1).astype(np.int32)
     inv_mass = np.ones(n, np.float32)
     inv_mass[0] = 0.0
-    period = wp.vec2(0.0, 0.0)
+    period = (0.0, 0.0)
+    undamped = ms.damped_step(dt=0.5, damping=0.0)
+    control = ms.fire_control_constants(dt_max=0.5)  # the paper's constants otherwise
     with wp.ScopedDevice(device):
         x, v, f = wp.array(x_np, dtype=wp.vec2), wp.zeros(n, dtype=wp.vec2), wp.zeros(n, dtype=wp.vec2)
         e, r, w = wp.array(edges, dtype=wp.vec2i), wp.ones(n - 1, dtype=float), wp.array(inv_mass)
@@ -136,13 +132,14 @@ def test_fire_relaxes_a_chain_with_any_force_kernel(device):
         state = ms.fire_state(0.5, 0.1)
         for step in range(2000):
             f.zero_()
-            wp.launch(ms.eval_springs, n - 1, inputs=[x, e, r, k, period], outputs=[f])
-            wp.launch(ms.fire_block_sums, 1, inputs=[f, v, w, state, 0.0, 0.5, 64], outputs=[sums])
-            wp.launch(ms.fire_control, 1, inputs=[sums, 0.5, 5, 1.1, 0.5, 0.1, 0.99], outputs=[state])
+            ms.eval_spring_forces(x=x, edges=e, rest_length=r, stiffness=k, period=period, f=f)
+            ms.eval_fire_sums(f=f, v=v, inv_mass=w, state=state, dynamics=undamped, block_size=64, sums=sums)
+            ms.update_fire_state(sums=sums, control=control, state=state)
             if state.numpy()[0]["residual"] < 1e-6:  # the largest force, times dt/m (no damping here)
                 break
-            wp.launch(ms.fire_integrate, n, inputs=[x, v, f, w, state, 1.0, period])
+            ms.step_fire(x=x, v=v, f=f, inv_mass=w, state=state, max_move=1.0, period=period)
         xs = x.numpy()
     assert step < 1999
     assert np.allclose(np.linalg.norm(np.diff(xs, axis=0), axis=1), 1.0, atol=1e-4)
     assert np.array_equal(xs[0], x_np[0])
+

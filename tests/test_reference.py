@@ -117,7 +117,7 @@ def test_warp_growth_step_matches_the_numpy_reference(device):
     xr, vr = reference_growth_step(x, v, mesh, l0, a0, inv_mass, k=p.spring_stiffness, gain=p.gain,
                                    cap=p.area_cap, ramp=p.cap_ramp, lower=p.area_floor,
                                    barrier=p.barrier_stiffness, damping=p.damping, dt=p.time_step, stable=False)
-    period = wp.vec2(*mesh.period)
+    period = mesh.period
     with wp.ScopedDevice(device):
         xw = wp.array(x.astype(np.float32), dtype=wp.vec2)
         vw = wp.array(v.astype(np.float32), dtype=wp.vec2)
@@ -125,14 +125,13 @@ def test_warp_growth_step_matches_the_numpy_reference(device):
         x1, v1 = wp.empty_like(xw), wp.empty_like(xw)
         e, t = wp.array(mesh.edges, dtype=wp.vec2i), wp.array(mesh.triangles, dtype=wp.vec3i)
         l0w, a0w = wp.array(l0.astype(np.float32)), wp.array(a0.astype(np.float32))
-        wp.launch(ms.eval_springs, mesh.edge_count, inputs=[xw, e, l0w, p.spring_stiffness, period], outputs=[f])
-        wp.launch(ms.eval_triangle_growth, mesh.triangle_count,
-                  inputs=[xw, t, a0w, p.gain, p.area_cap, p.cap_ramp, period], outputs=[f])
-        wp.launch(ms.eval_area_limits, mesh.triangle_count,
-                  inputs=[xw, t, a0w, p.area_floor, p.area_cap, p.barrier_stiffness, period], outputs=[f])
-        wp.launch(ms.integrate_damped, mesh.vertex_count,
-                  inputs=[xw, vw, f, wp.array(inv_mass.astype(np.float32)), p.damping, p.time_step, period],
-                  outputs=[x1, v1])
+        ms.eval_spring_forces(x=xw, edges=e, rest_length=l0w, stiffness=p.spring_stiffness, period=period, f=f)
+        ms.eval_growth_forces(x=xw, triangles=t, rest_area=a0w, gain=p.gain, cap=p.area_cap, ramp=p.cap_ramp,
+                              period=period, f=f)
+        ms.eval_area_limit_forces(x=xw, triangles=t, rest_area=a0w, lower=p.area_floor, upper=p.area_cap,
+                                  stiffness=p.barrier_stiffness, period=period, f=f)
+        ms.step_damped(x=xw, v=vw, f=f, inv_mass=wp.array(inv_mass.astype(np.float32)),
+                       step=ms.damped_step(dt=p.time_step, damping=p.damping), period=period, x_out=x1, v_out=v1)
         xw1, vw1 = x1.numpy(), v1.numpy()
     assert np.abs(vw1 - vr).max() < 1e-6
     dx = np.abs(xw1 - xr)
@@ -141,7 +140,8 @@ def test_warp_growth_step_matches_the_numpy_reference(device):
 
 
 def _slot_forces(device, mesh, x, l0, a0, p):
-    """Forces and stiffness per vertex through triangle_forces_to_slots + gather_forces."""
+    """Forces and stiffness per vertex through triangle_forces_to_slots + gather_forces (their
+    wrappers eval_slot_forces and gather_slot_forces)."""
     from leather_warp.growth import slot_layout, triangle_springs
 
     offsets, corner_slots = slot_layout(mesh)
@@ -150,17 +150,19 @@ def _slot_forces(device, mesh, x, l0, a0, p):
     with wp.ScopedDevice(device):
         xw = wp.array(x.astype(np.float32), dtype=wp.vec2)
         sf, sk = wp.zeros(n, dtype=wp.vec2), wp.zeros(n, dtype=float)
-        wp.launch(ms.triangle_forces_to_slots, mesh.triangle_count,
-                  inputs=[xw, wp.array(mesh.triangles, dtype=wp.vec3i), wp.array(rest, dtype=wp.vec3),
-                          wp.array(share, dtype=wp.vec3), wp.array(a0.astype(np.float32)),
-                          wp.zeros(mesh.triangle_count, dtype=wp.vec2), p.gain, p.area_cap,
-                          p.cap_ramp, p.area_floor, p.area_cap, p.barrier_stiffness, wp.vec2(*mesh.period),
-                          wp.array(corner_slots, dtype=wp.vec3i)],
-                  outputs=[sf, sk])
+        triangles = ms.spring_triangles(indices=wp.array(mesh.triangles, dtype=wp.vec3i),
+                                        edge_rest=wp.array(rest, dtype=wp.vec3),
+                                        edge_stiffness=wp.array(share, dtype=wp.vec3),
+                                        rest_area=wp.array(a0.astype(np.float32)),
+                                        growth_axis=wp.zeros(mesh.triangle_count, dtype=wp.vec2))
+        law = ms.growth_constants(gain=p.gain, cap=p.area_cap, ramp=p.cap_ramp, lower=p.area_floor,
+                                  barrier=p.barrier_stiffness)
+        ms.eval_slot_forces(x=xw, triangles=triangles, constants=law, period=mesh.period,
+                            slots=wp.array(corner_slots, dtype=wp.vec3i), slot_force=sf, slot_stiffness=sk)
         f, w = wp.zeros_like(xw), wp.zeros(mesh.vertex_count, dtype=float)
-        wp.launch(ms.gather_forces, mesh.vertex_count,
-                  inputs=[wp.ones(mesh.vertex_count, dtype=float), wp.array(offsets, dtype=int), sf, sk, 1.0],
-                  outputs=[f, w])
+        ms.gather_slot_forces(inv_mass=wp.ones(mesh.vertex_count, dtype=float),
+                              slot_offsets=wp.array(offsets, dtype=int), slot_force=sf, slot_stiffness=sk, dt=1.0,
+                              f_out=f, inv_mass_out=w)
         return offsets, sf, sk, f.numpy(), w.numpy()
 
 
@@ -189,9 +191,9 @@ def test_gather_step_matches_the_stable_reference_step(device):
     with wp.ScopedDevice(device):
         xw = wp.array(x.astype(np.float32), dtype=wp.vec2)
         vw = wp.array(v.astype(np.float32), dtype=wp.vec2)
-        wp.launch(ms.gather_integrate_damped, mesh.vertex_count,
-                  inputs=[xw, vw, wp.ones(mesh.vertex_count, dtype=float), wp.array(offsets, dtype=int), sf, sk,
-                          p.damping, p.time_step, wp.vec2(*mesh.period)])
+        ms.gather_step_damped(x=xw, v=vw, inv_mass=wp.ones(mesh.vertex_count, dtype=float),
+                              slot_offsets=wp.array(offsets, dtype=int), slot_force=sf, slot_stiffness=sk,
+                              step=ms.damped_step(dt=p.time_step, damping=p.damping), period=mesh.period)
         x1, v1 = xw.numpy(), vw.numpy()
     assert np.abs(v1 - vr).max() < 1e-6
     dx = np.abs(x1 - xr)

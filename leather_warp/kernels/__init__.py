@@ -7,6 +7,11 @@
 * :mod:`.fields` — normals of a height image.
 * :mod:`.texture` — nearest-site labels (a rasterised periodic Voronoi diagram) and horizon-based
   ambient occlusion of a height image.
+
+In :mod:`.mass_spring` and :mod:`.fields` no kernel takes more than 8 arguments: constants of one
+type that come in groups travel as ``wp.struct`` s built by keyword (``growth_constants``,
+``damped_step``, ``normal_stencil``, …), and each kernel has a thin launch wrapper that takes
+every argument by name (``eval_slot_forces`` launches ``triangle_forces_to_slots``, …).
 """
 
 from . import fields, mass_spring, splat, texture

@@ -1,4 +1,6 @@
-"""Module options shared by the kernel modules."""
+"""Module options and helpers shared by the kernel modules."""
+
+import warp as wp
 
 DETERMINISTIC_CPU = {
     # Warp's default CPU flags include -march=native, which lets the compiler use FMA and wider
@@ -8,3 +10,25 @@ DETERMINISTIC_CPU = {
     # 10-20 % of speed (measured on the synthesis kernels). Warp's raised inlining thresholds stay.
     "cpu_compiler_flags": "-mllvm=-inline-threshold=9000 -mllvm=-inline-cold-callsite-threshold=3000",
 }
+
+
+def make_struct(struct, **fields):
+    """An instance of the ``wp.struct`` ``struct`` with every field set by name.
+
+    Warp leaves a field that is not set at zero (or an empty array); here a missing or unknown
+    name raises ``TypeError`` instead, so a kernel never runs with a constant left out.
+    """
+    missing = [n for n in struct.vars if n not in fields]
+    unknown = [n for n in fields if n not in struct.vars]
+    if missing or unknown:
+        raise TypeError(f"{struct.key}: missing {missing or 'none'}, unknown {unknown or 'none'}")
+    s = struct()
+    for name in struct.vars:  # in declaration order
+        setattr(s, name, fields[name])
+    return s
+
+
+def launch(kernel, dim, args, device=None, record_cmd=False):
+    """``wp.launch(kernel, dim, inputs=args)`` on ``device`` (default: Warp's current one); with
+    ``record_cmd`` the recorded :class:`warp.Launch`, to replay with ``.launch()``."""
+    return wp.launch(kernel, dim, inputs=list(args), device=device, record_cmd=record_cmd)

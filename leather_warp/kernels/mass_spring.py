@@ -30,11 +30,33 @@ Two ways to sum forces:
 Steady state can be reached by integrating the damped dynamics (``gather_integrate_damped``) or,
 faster, with FIRE (``fire_*``, Bitzek et al. 2006, *Structural relaxation made simple*, PRL 97
 170201), which keeps inertia while the motion goes downhill and stops it when it does not.
+
+Arguments by name: constants that come in groups of one type travel as structs built by keyword
+(:class:`GrowthConstants` by :func:`growth_constants`, :class:`SpringTriangles`,
+:class:`DampedStep`, :class:`FireControl`; FIRE's running state is :class:`FireState`), no kernel
+takes more than 8 arguments, and each kernel has a launch wrapper that takes every argument by
+name and sizes the launch from the arrays:
+
+=============================  ============================
+kernel                         wrapper
+=============================  ============================
+``eval_springs``               :func:`eval_spring_forces`
+``eval_triangle_growth``       :func:`eval_growth_forces`
+``eval_area_limits``           :func:`eval_area_limit_forces`
+``integrate_damped``           :func:`step_damped`
+``reduce_max_speed``           :func:`eval_max_speed`
+``triangle_forces_to_slots``   :func:`eval_slot_forces`
+``gather_integrate_damped``    :func:`gather_step_damped`
+``gather_forces``              :func:`gather_slot_forces`
+``fire_block_sums``            :func:`eval_fire_sums`
+``fire_control``               :func:`update_fire_state`
+``fire_integrate``             :func:`step_fire`
+=============================  ============================
 """
 
 import warp as wp
 
-from ._options import DETERMINISTIC_CPU
+from ._options import DETERMINISTIC_CPU, launch, make_struct
 
 wp.set_module_options(DETERMINISTIC_CPU)
 
@@ -43,20 +65,42 @@ __all__ = [
     "wrap_into",
     "triangle_signed_area",
     "triangle_edges_and_ratio",
+    "stable_inverse_mass",
+    # structs and their constructors
+    "GrowthConstants",
+    "growth_constants",
+    "SpringTriangles",
+    "spring_triangles",
+    "DampedStep",
+    "damped_step",
+    "FireControl",
+    "fire_control_constants",
+    "FireState",
+    "fire_state",
+    # kernels
     "eval_springs",
     "eval_triangle_growth",
     "eval_area_limits",
     "integrate_damped",
     "reduce_max_speed",
-    "stable_inverse_mass",
     "triangle_forces_to_slots",
     "gather_integrate_damped",
     "gather_forces",
     "fire_block_sums",
     "fire_control",
     "fire_integrate",
-    "FireState",
-    "fire_state",
+    # launch wrappers, one per kernel
+    "eval_spring_forces",
+    "eval_growth_forces",
+    "eval_area_limit_forces",
+    "step_damped",
+    "eval_max_speed",
+    "eval_slot_forces",
+    "gather_step_damped",
+    "gather_slot_forces",
+    "eval_fire_sums",
+    "update_fire_state",
+    "step_fire",
 ]
 
 
@@ -133,6 +177,141 @@ def _spring(d: wp.vec2, rest: float, k: float):
     if length > 1.0e-12:
         fs = k * (length - rest) / length * d
     return fs
+
+
+# -- arguments by name ----------------------------------------------------------------------------
+# Constants that come in groups of the same type (six floats of the growth law, dt and damping)
+# travel as structs, built by keyword from their constructors below: a slip in the order of
+# positional arguments cannot swap them silently.
+
+
+@wp.struct
+class GrowthConstants:
+    """The constants of the growth force ``G`` (eq. 2) and of the area limits, the same for every
+    triangle (see :func:`eval_triangle_growth` and :func:`eval_area_limits` for the formulas).
+    Build it with :func:`growth_constants`."""
+
+    gain: float
+    """Growth gain [M/step²]."""
+    cap: float
+    """Area ratio ``A/A0`` at which growth stops (paper: 1.5) [1]."""
+    ramp: float
+    """Width of the growth's switch-off ramp below ``cap`` [1]."""
+    lower: float
+    """Smallest area ratio the barrier leaves free [1]."""
+    upper: float
+    """Largest area ratio the barrier leaves free [1]."""
+    barrier: float
+    """Barrier stiffness kb [M/(L²·step²)]."""
+
+
+def growth_constants(*, gain: float, cap: float, ramp: float, lower: float, barrier: float,
+                     upper: float | None = None) -> GrowthConstants:
+    """A :class:`GrowthConstants`; ``upper`` defaults to ``cap``, so the barrier resists passive
+    stretching beyond the area at which growth stops (as leather_warp's growth does)."""
+    return make_struct(GrowthConstants, gain=gain, cap=cap, ramp=ramp, lower=lower,
+                       upper=cap if upper is None else upper, barrier=barrier)
+
+
+@wp.struct
+class SpringTriangles:
+    """The per-triangle arrays of a mesh for :func:`triangle_forces_to_slots`, all of the same
+    length (the same slice of each may be passed). Build it with :func:`spring_triangles`."""
+
+    indices: wp.array(dtype=wp.vec3i)
+    """Vertex indices ``(a, b, c)`` per triangle, counter-clockwise."""
+    edge_rest: wp.array(dtype=wp.vec3)
+    """Rest lengths of the edges ``(bc, ca, ab)`` (each opposite its corner) [L]."""
+    edge_stiffness: wp.array(dtype=wp.vec3)
+    """Spring constants of those edges, this triangle's share [M/step²]."""
+    rest_area: wp.array(dtype=float)
+    """Initial area per triangle A0 [L²]."""
+    growth_axis: wp.array(dtype=wp.vec2)
+    """Anisotropy of the growth, ``a (cos 2θ, sin 2θ)`` with ``a < 1``; ``(0, 0)`` isotropic [1]."""
+
+
+def spring_triangles(*, indices: wp.array, edge_rest: wp.array, edge_stiffness: wp.array, rest_area: wp.array,
+                     growth_axis: wp.array) -> SpringTriangles:
+    """A :class:`SpringTriangles` of these arrays (``ValueError`` if their lengths differ)."""
+    arrays = dict(indices=indices, edge_rest=edge_rest, edge_stiffness=edge_stiffness, rest_area=rest_area,
+                  growth_axis=growth_axis)
+    lengths = {k: a.shape[0] for k, a in arrays.items()}
+    if len(set(lengths.values())) != 1:
+        raise ValueError(f"SpringTriangles: arrays of different lengths {lengths}")
+    return make_struct(SpringTriangles, **arrays)
+
+
+@wp.struct
+class DampedStep:
+    """The constants of a damped semi-implicit Euler step (eq. 2's ``m x'' + d x' = f``). Build it
+    with :func:`damped_step`."""
+
+    dt: float
+    """Step size [step]."""
+    damping: float
+    """Velocity damping d [M/step]."""
+
+
+def damped_step(*, dt: float, damping: float) -> DampedStep:
+    """A :class:`DampedStep`."""
+    return make_struct(DampedStep, dt=dt, damping=damping)
+
+
+@wp.struct
+class FireControl:
+    """FIRE's control constants (Bitzek et al. 2006) for :func:`fire_control`. Build it with
+    :func:`fire_control_constants`."""
+
+    dt_max: float
+    """Largest step [step]; a stop never shrinks the step below ``dt_max/50``."""
+    n_min: int
+    """Downhill steps in a row before the step may grow (paper: 5) [1]."""
+    f_inc: float
+    """Growth factor of the step (paper: 1.1) [1]."""
+    f_dec: float
+    """Shrink factor of the step after an uphill step (paper: 0.5) [1]."""
+    alpha_start: float
+    """Mixing factor α after a stop (paper: 0.1) [1]."""
+    f_alpha: float
+    """Decay of α per downhill step past ``n_min`` (paper: 0.99) [1]."""
+
+
+def fire_control_constants(*, dt_max: float, n_min: int = 5, f_inc: float = 1.1, f_dec: float = 0.5,
+                           alpha_start: float = 0.1, f_alpha: float = 0.99) -> FireControl:
+    """A :class:`FireControl`; the defaults are the paper's values."""
+    return make_struct(FireControl, dt_max=dt_max, n_min=n_min, f_inc=f_inc, f_dec=f_dec,
+                       alpha_start=alpha_start, f_alpha=f_alpha)
+
+
+@wp.struct
+class FireState:
+    """FIRE's control state (Bitzek et al. 2006), kept on the device in a one-element array so
+    that the step loop never reads it back (:func:`fire_control` updates it in place)."""
+
+    dt: float
+    """Current step [step]."""
+    alpha: float
+    """Current mixing factor α [1]."""
+    downhill: int
+    """Downhill steps in a row since the last stop [1]."""
+    keep: float
+    """This step's ``1 − α`` (0 after a stop) [1]."""
+    mix: float
+    """This step's ``α |v|/|f|`` (0 after a stop) [step/M]."""
+    reset: int
+    """1 if this step stops the motion (the power was not positive), else 0."""
+    residual: float
+    """Largest residual of the last block sums (see :func:`fire_block_sums`) [L/step]."""
+    power: float
+    """Last total power ``Σ f·v`` [M·L²/step³]."""
+
+
+def fire_state(dt: float, alpha_start: float, device=None) -> wp.array:
+    """A fresh FIRE state (one-element array of :class:`FireState`): step ``dt``, ``α = alpha_start``,
+    residual +inf until the first :func:`fire_control`."""
+    s = make_struct(FireState, dt=dt, alpha=alpha_start, downhill=0, keep=0.0, mix=0.0, reset=0,
+                    residual=float("inf"), power=0.0)
+    return wp.array([s], dtype=FireState, device=device)
 
 
 @wp.kernel
@@ -258,8 +437,7 @@ def integrate_damped(
     v: wp.array(dtype=wp.vec2),
     f: wp.array(dtype=wp.vec2),
     inv_mass: wp.array(dtype=float),
-    damping: float,
-    dt: float,
+    step: DampedStep,
     period: wp.vec2,
     x_out: wp.array(dtype=wp.vec2),
     v_out: wp.array(dtype=wp.vec2),
@@ -273,14 +451,14 @@ def integrate_damped(
         x, v: Positions [L] and velocities [L/step] at the start of the step.
         f: Total force per vertex [M·L/step²].
         inv_mass: 1/m per vertex [1/M]; 0 holds a vertex in place.
-        damping: Velocity damping d [M/step].
-        dt: Step size [step].
+        step: Step size ``dt`` [step] and damping ``d`` [M/step] (:func:`damped_step`).
         period: Domain period per axis [L], 0 where it does not wrap.
         x_out, v_out: Positions and velocities at the end of the step (outputs).
     """
     i = wp.tid()
+    dt = step.dt
     w = inv_mass[i]
-    vn = (v[i] + dt * w * f[i]) / (1.0 + dt * w * damping)
+    vn = (v[i] + dt * w * f[i]) / (1.0 + dt * w * step.damping)
     x_out[i] = wrap_into(x[i] + dt * vn, period)
     v_out[i] = vn
 
@@ -290,44 +468,6 @@ def reduce_max_speed(v: wp.array(dtype=wp.vec2), out: wp.array(dtype=float)):
     """``out[0] = max(out[0], max_i |v_i|)``; zero ``out`` first [L/step]."""
     i = wp.tid()
     wp.atomic_max(out, 0, wp.length(v[i]))
-
-
-@wp.struct
-class FireState:
-    """FIRE's control state (Bitzek et al. 2006), kept on the device in a one-element array so
-    that the step loop never reads it back (:func:`fire_control` updates it in place)."""
-
-    dt: float
-    """Current step [step]."""
-    alpha: float
-    """Current mixing factor α [1]."""
-    downhill: int
-    """Downhill steps in a row since the last stop [1]."""
-    keep: float
-    """This step's ``1 − α`` (0 after a stop) [1]."""
-    mix: float
-    """This step's ``α |v|/|f|`` (0 after a stop) [step/M]."""
-    reset: int
-    """1 if this step stops the motion (the power was not positive), else 0."""
-    residual: float
-    """Largest residual of the last block sums (see :func:`fire_block_sums`) [L/step]."""
-    power: float
-    """Last total power ``Σ f·v`` [M·L²/step³]."""
-
-
-def fire_state(dt: float, alpha_start: float, device=None) -> wp.array:
-    """A fresh FIRE state (one-element array of :class:`FireState`): step ``dt``, ``α = alpha_start``,
-    residual +inf until the first :func:`fire_control`."""
-    s = FireState()
-    s.dt = dt
-    s.alpha = alpha_start
-    s.downhill = 0
-    s.keep = 0.0
-    s.mix = 0.0
-    s.reset = 0
-    s.residual = float("inf")
-    s.power = 0.0
-    return wp.array([s], dtype=FireState, device=device)
 
 
 @wp.func
@@ -364,17 +504,8 @@ def _anisotropic(g: wp.vec2, r: wp.vec2):
 @wp.kernel
 def triangle_forces_to_slots(
     x: wp.array(dtype=wp.vec2),
-    triangles: wp.array(dtype=wp.vec3i),
-    edge_rest: wp.array(dtype=wp.vec3),
-    edge_stiffness: wp.array(dtype=wp.vec3),
-    rest_area: wp.array(dtype=float),
-    growth_axis: wp.array(dtype=wp.vec2),
-    gain: float,
-    cap: float,
-    ramp: float,
-    lower: float,
-    upper: float,
-    barrier: float,
+    triangles: SpringTriangles,
+    constants: GrowthConstants,
     period: wp.vec2,
     slots: wp.array(dtype=wp.vec3i),
     slot_force: wp.array(dtype=wp.vec2),
@@ -385,11 +516,11 @@ def triangle_forces_to_slots(
     The triangle's three edge springs (``k x``, as :func:`eval_springs`), its growth force ``G``
     (:func:`eval_triangle_growth`) and its area limits (:func:`eval_area_limits`); see those
     kernels for the formulas. An edge shared by two triangles is a spring of each with half the
-    stiffness, which the caller sets in ``edge_stiffness``, so one pass over the triangles
-    computes every force. ``growth_axis[t] = a (cos 2θ, sin 2θ)`` makes the growth anisotropic:
-    ``G_v = gain · s · M (x_v − c)`` with ``M = I + a [[cos 2θ, sin 2θ], [sin 2θ, −cos 2θ]]``,
-    i.e. ``1 + a`` along the direction θ and ``1 − a`` across it (``(0, 0)``: the paper's
-    isotropic growth). Corner ``c`` of triangle ``t`` writes its force to
+    stiffness, which the caller sets in ``triangles.edge_stiffness``, so one pass over the
+    triangles computes every force. ``triangles.growth_axis[t] = a (cos 2θ, sin 2θ)`` makes the
+    growth anisotropic: ``G_v = gain · s · M (x_v − c)`` with ``M = I + a [[cos 2θ, sin 2θ],
+    [sin 2θ, −cos 2θ]]``, i.e. ``1 + a`` along the direction θ and ``1 − a`` across it (``(0, 0)``:
+    the paper's isotropic growth). Corner ``c`` of triangle ``t`` writes its force to
     ``slot_force[slots[t][c]]`` and a bound on its diagonal stiffness to
     ``slot_stiffness[slots[t][c]]``: the springs' ``k``, the barrier's ``kb |∂A/∂x|²/A0`` where
     it acts, the ramp's ``gain/ramp · |x - centroid| |∂A/∂x|/A0`` inside it, and ``2/3 gain s``
@@ -397,33 +528,28 @@ def triangle_forces_to_slots(
 
     Args:
         x: Vertex positions [L].
-        triangles: Vertex indices ``(a, b, c)`` per triangle, counter-clockwise (a slice of the
-            triangle arrays may be passed).
-        edge_rest: Rest lengths of the edges ``(bc, ca, ab)`` (each opposite its corner) [L].
-        edge_stiffness: Spring constants of those edges, this triangle's share [M/step²].
-        rest_area: Initial area per triangle A0 [L²].
-        growth_axis: Anisotropy of the growth per triangle, ``a (cos 2θ, sin 2θ)``, ``a < 1`` [1].
-        gain: Growth gain [M/step²].
-        cap: Area ratio at which growth stops [1].
-        ramp: Width of the switch-off ramp below ``cap`` [1].
-        lower, upper: Area-ratio band left free by the barrier [1].
-        barrier: Barrier stiffness kb [M/(L²·step²)].
+        triangles: Indices, edge rest lengths [L] and stiffness shares [M/step²], rest areas
+            [L²] and growth anisotropy per triangle (:func:`spring_triangles`; slices of a range).
+        constants: ``gain`` [M/step²], ``cap``, ``ramp``, the barrier's ``lower``/``upper`` band
+            [1] and stiffness ``barrier`` [M/(L²·step²)] (:func:`growth_constants`).
         period: Domain period per axis [L], 0 where it does not wrap.
-        slots: Per triangle, the slot of each corner.
+        slots: Per triangle (as ``triangles``), the slot of each corner.
         slot_force: Force per slot [M·L/step²] (output).
         slot_stiffness: Diagonal stiffness per slot [M/step²] (output).
     """
     t = wp.tid()
-    ab, ac, ratio = triangle_edges_and_ratio(x, triangles, rest_area, t, period)
+    gain = constants.gain
+    barrier = constants.barrier
+    ab, ac, ratio = triangle_edges_and_ratio(x, triangles.indices, triangles.rest_area, t, period)
     bc = ac - ab
-    a0 = rest_area[t]
+    a0 = triangles.rest_area[t]
     c = (ab + ac) / 3.0
-    r = wp.max(ramp, 1.0e-6)
-    s = wp.clamp((cap - ratio) / r, 0.0, 1.0)
-    excess = wp.max(ratio - upper, 0.0) - wp.max(lower - ratio, 0.0)
+    r = wp.max(constants.ramp, 1.0e-6)
+    s = wp.clamp((constants.cap - ratio) / r, 0.0, 1.0)
+    excess = wp.max(ratio - constants.upper, 0.0) - wp.max(constants.lower - ratio, 0.0)
     kb = -barrier * excess * 0.5
-    l0 = edge_rest[t]
-    ke = edge_stiffness[t]
+    l0 = triangles.edge_rest[t]
+    ke = triangles.edge_stiffness[t]
     f_bc = _spring(bc, l0[0], ke[0])
     f_ca = _spring(ac, l0[1], ke[1])  # pulls a towards c
     f_ab = _spring(ab, l0[2], ke[2])
@@ -431,7 +557,7 @@ def triangle_forces_to_slots(
     rel_a = -c
     rel_b = ab - c
     rel_c = ac - c
-    g = growth_axis[t]
+    g = triangles.growth_axis[t]
     push_a = _anisotropic(g, rel_a)
     push_b = _anisotropic(g, rel_b)
     push_c = _anisotropic(g, rel_c)
@@ -480,8 +606,7 @@ def gather_integrate_damped(
     slot_offsets: wp.array(dtype=int),
     slot_force: wp.array(dtype=wp.vec2),
     slot_stiffness: wp.array(dtype=float),
-    damping: float,
-    dt: float,
+    step: DampedStep,
     period: wp.vec2,
 ):
     """Sum each vertex's slots and take one damped semi-implicit Euler step, in place.
@@ -497,11 +622,12 @@ def gather_integrate_damped(
         inv_mass: 1/m per vertex [1/M]; 0 holds a vertex in place.
         slot_offsets: Start of each vertex's slots, plus the end of the last one.
         slot_force, slot_stiffness: As written by :func:`triangle_forces_to_slots`.
-        damping: Velocity damping d [M/step].
-        dt: Step size [step].
+        step: Step size ``dt`` [step] and damping ``d`` [M/step] (:func:`damped_step`).
         period: Domain period per axis [L], 0 where it does not wrap.
     """
     i = wp.tid()
+    dt = step.dt
+    damping = step.damping
     f, k = _slot_sums(slot_offsets, slot_force, slot_stiffness, i)
     w = stable_inverse_mass(inv_mass[i], k, damping, dt)
     vn = (v[i] + dt * w * f) / (1.0 + dt * w * damping)
@@ -542,14 +668,14 @@ def fire_block_sums(
     v: wp.array(dtype=wp.vec2),
     inv_mass: wp.array(dtype=float),
     state: wp.array(dtype=FireState),
-    damping: float,
-    dt: float,
+    dynamics: DampedStep,
     block_size: int,
     sums: wp.array2d(dtype=float),
 ):
     """Per block of ``block_size`` vertices: power ``Σ f·v``, ``Σ |f|²``, ``Σ |v + dt f/m|²``
-    (the speed after the coming step's force kick, ``dt`` from ``state``) and the residual ``max |f|/d`` (the speed the damped dynamics would settle to under this force;
-    ``|f|·dt/m`` when ``d = 0``). Movable vertices only.
+    (the speed after the coming step's force kick, ``dt`` from ``state``) and the residual
+    ``max |f|/d`` (the speed the damped dynamics would settle to under this force; ``|f|·dt/m``
+    when ``d = 0``). Movable vertices only.
 
     One thread sums one block in index order, so the totals do not depend on how the caller
     splits other launches across threads. Launch ``ceil(n / block_size)`` threads.
@@ -559,12 +685,14 @@ def fire_block_sums(
         v: Velocity per vertex [L/step].
         inv_mass: 1/m per vertex [1/M]; vertices with 0 are skipped.
         state: FIRE state (:class:`FireState`), for its current ``dt``.
-        damping: The damping d of the dynamics the residual refers to [M/step].
-        dt: Step size used when ``d = 0`` [step].
+        dynamics: The damped dynamics the residual refers to (:func:`damped_step`): their
+            damping ``d`` [M/step], and their step ``dt`` [step], used when ``d = 0``.
         block_size: Vertices per block.
         sums: ``[blocks, 4]``: power, force², speed², residual (output).
     """
     b = wp.tid()
+    damping = dynamics.damping
+    dt = dynamics.dt
     dt_now = state[0].dt
     begin = b * block_size
     end = wp.min(begin + block_size, f.shape[0])
@@ -593,33 +721,30 @@ def fire_block_sums(
 @wp.kernel
 def fire_control(
     sums: wp.array2d(dtype=float),
-    dt_max: float,
-    n_min: int,
-    f_inc: float,
-    f_dec: float,
-    alpha_start: float,
-    f_alpha: float,
+    control: FireControl,
     state: wp.array(dtype=FireState),
 ):
     """FIRE's step-size and mixing control (Bitzek et al. 2006), one thread.
 
     From the block sums: if the power ``P = Σ f·v`` is positive the velocities, after the step's
-    force kick, are mixed towards the force, ``v ← (1 - α) v + α |v| f/|f|``, and after ``n_min`` downhill steps in a row ``dt``
-    grows by ``f_inc`` (up to ``dt_max``) and ``α`` shrinks by ``f_alpha``; otherwise the motion
-    is stopped (the vertices step back by ``dt v/2`` and ``v = 0``), ``dt`` shrinks by ``f_dec``
-    (down to ``dt_max/50``) and ``α`` returns to ``alpha_start``.
+    force kick, are mixed towards the force, ``v ← (1 - α) v + α |v| f/|f|``, and after
+    ``n_min`` downhill steps in a row ``dt`` grows by ``f_inc`` (up to ``dt_max``) and ``α``
+    shrinks by ``f_alpha``; otherwise the motion is stopped (the vertices step back by ``dt v/2``
+    and ``v = 0``), ``dt`` shrinks by ``f_dec`` (down to ``dt_max/50``) and ``α`` returns to
+    ``alpha_start``.
     The paper's values: ``n_min = 5, f_inc = 1.1, f_dec = 0.5, alpha_start = 0.1, f_alpha = 0.99``.
 
     Args:
         sums: Block sums from :func:`fire_block_sums`, added up in block order.
-        dt_max: Largest step [step].
-        n_min, f_inc, f_dec, alpha_start, f_alpha: FIRE's constants.
+        control: FIRE's constants ``dt_max`` [step], ``n_min``, ``f_inc``, ``f_dec``,
+            ``alpha_start``, ``f_alpha`` (:func:`fire_control_constants`).
         state: One :class:`FireState`, updated in place (start from :func:`fire_state`).
     """
     power = float(0.0)
     ff = float(0.0)
     vv = float(0.0)
     res = float(0.0)
+    dt_max = control.dt_max
     for b in range(sums.shape[0]):
         power += sums[b, 0]
         ff += sums[b, 1]
@@ -633,16 +758,16 @@ def fire_control(
             s.mix = s.alpha * wp.sqrt(vv / ff)
         s.reset = 0
         s.downhill = s.downhill + 1
-        if s.downhill > n_min:
-            s.dt = wp.min(s.dt * f_inc, dt_max)
-            s.alpha = s.alpha * f_alpha
+        if s.downhill > control.n_min:
+            s.dt = wp.min(s.dt * control.f_inc, dt_max)
+            s.alpha = s.alpha * control.f_alpha
     else:
         s.keep = 0.0
         s.mix = 0.0
         s.reset = 1
         s.downhill = 0
-        s.dt = wp.max(s.dt * f_dec, 0.02 * dt_max)
-        s.alpha = alpha_start
+        s.dt = wp.max(s.dt * control.f_dec, 0.02 * dt_max)
+        s.alpha = control.alpha_start
     s.residual = res
     s.power = power
     state[0] = s
@@ -660,7 +785,8 @@ def fire_integrate(
 ):
     """One FIRE step, in place: ``v += dt f/m``, then the mixing ``v ← keep·v + mix·f`` from
     :func:`fire_control`'s ``state`` (after an uphill step: ``x -= dt v/2``, ``v = dt f/m``), then
-    ``x += dt v`` with the move capped at ``max_move``. Per-vertex arrays may be slices; disjoint slices can run on parallel threads.
+    ``x += dt v`` with the move capped at ``max_move``. Per-vertex arrays may be slices; disjoint
+    slices can run on parallel threads.
 
     Args:
         x, v: Positions [L] and velocities [L/step] (updated in place).
@@ -690,3 +816,88 @@ def fire_integrate(
         dx = dx * (max_move / n)
     x[i] = wrap_into(xi + dx, period)
     v[i] = vi
+
+
+# -- launch wrappers ----------------------------------------------------------------------------
+# One per kernel, in the manner of Newton's ``eval_*`` functions: every argument by name, the
+# launch size taken from the arrays. ``device`` defaults to Warp's current device; with
+# ``record_cmd=True`` a wrapper returns the recorded :class:`warp.Launch` (replayed with
+# ``.launch()``, as :class:`leather_warp.growth.GrowthSolver` does), else None.
+
+
+def _vec2(p) -> wp.vec2:
+    return wp.vec2(float(p[0]), float(p[1]))
+
+
+def eval_spring_forces(*, x, edges, rest_length, stiffness: float, period, f, device=None, record_cmd=False):
+    """Add the edge springs' forces to ``f`` (:func:`eval_springs`, one thread per edge)."""
+    return launch(eval_springs, edges.shape[0], [x, edges, rest_length, stiffness, _vec2(period), f],
+                  device, record_cmd)
+
+
+def eval_growth_forces(*, x, triangles, rest_area, gain: float, cap: float, ramp: float, period, f, device=None,
+                       record_cmd=False):
+    """Add the growth forces ``G`` to ``f`` (:func:`eval_triangle_growth`, one thread per triangle)."""
+    return launch(eval_triangle_growth, triangles.shape[0],
+                  [x, triangles, rest_area, gain, cap, ramp, _vec2(period), f], device, record_cmd)
+
+
+def eval_area_limit_forces(*, x, triangles, rest_area, lower: float, upper: float, stiffness: float, period, f,
+                           device=None, record_cmd=False):
+    """Add the area-limit penalty's forces to ``f`` (:func:`eval_area_limits`, one thread per triangle)."""
+    return launch(eval_area_limits, triangles.shape[0],
+                  [x, triangles, rest_area, lower, upper, stiffness, _vec2(period), f], device, record_cmd)
+
+
+def step_damped(*, x, v, f, inv_mass, step: DampedStep, period, x_out, v_out, device=None, record_cmd=False):
+    """One damped step of every vertex into ``x_out``, ``v_out`` (:func:`integrate_damped`)."""
+    return launch(integrate_damped, x.shape[0], [x, v, f, inv_mass, step, _vec2(period), x_out, v_out],
+                  device, record_cmd)
+
+
+def eval_max_speed(*, v, out, device=None, record_cmd=False):
+    """``out[0] = max(out[0], max |v|)`` (:func:`reduce_max_speed`); zero ``out`` first."""
+    return launch(reduce_max_speed, v.shape[0], [v, out], device, record_cmd)
+
+
+def eval_slot_forces(*, x, triangles: SpringTriangles, constants: GrowthConstants, period, slots, slot_force,
+                     slot_stiffness, device=None, record_cmd=False):
+    """Every triangle's forces and stiffness bounds into its corners' slots
+    (:func:`triangle_forces_to_slots`, one thread per triangle of ``triangles``)."""
+    return launch(triangle_forces_to_slots, triangles.indices.shape[0],
+                  [x, triangles, constants, _vec2(period), slots, slot_force, slot_stiffness], device, record_cmd)
+
+
+def gather_step_damped(*, x, v, inv_mass, slot_offsets, slot_force, slot_stiffness, step: DampedStep, period,
+                       device=None, record_cmd=False):
+    """Sum each vertex's slots and step it in place (:func:`gather_integrate_damped`, one thread per
+    vertex of ``x``; ``slot_offsets`` one longer)."""
+    return launch(gather_integrate_damped, x.shape[0],
+                  [x, v, inv_mass, slot_offsets, slot_force, slot_stiffness, step, _vec2(period)], device, record_cmd)
+
+
+def gather_slot_forces(*, inv_mass, slot_offsets, slot_force, slot_stiffness, dt: float, f_out, inv_mass_out,
+                       device=None, record_cmd=False):
+    """Sum each vertex's slots into ``f_out`` and a stable ``inv_mass_out`` (:func:`gather_forces`,
+    one thread per vertex of ``inv_mass``)."""
+    return launch(gather_forces, inv_mass.shape[0],
+                  [inv_mass, slot_offsets, slot_force, slot_stiffness, dt, f_out, inv_mass_out], device, record_cmd)
+
+
+def eval_fire_sums(*, f, v, inv_mass, state, dynamics: DampedStep, block_size: int, sums, device=None,
+                   record_cmd=False):
+    """FIRE's block sums into ``sums`` (:func:`fire_block_sums`, one thread per row of ``sums``,
+    the first block starting at vertex 0 of ``f``)."""
+    return launch(fire_block_sums, sums.shape[0], [f, v, inv_mass, state, dynamics, block_size, sums],
+                  device, record_cmd)
+
+
+def update_fire_state(*, sums, control: FireControl, state, device=None, record_cmd=False):
+    """FIRE's step-size and mixing control, updating ``state`` in place (:func:`fire_control`, one thread)."""
+    return launch(fire_control, 1, [sums, control, state], device, record_cmd)
+
+
+def step_fire(*, x, v, f, inv_mass, state, max_move: float, period, device=None, record_cmd=False):
+    """One FIRE step of every vertex of ``x``, in place (:func:`fire_integrate`)."""
+    return launch(fire_integrate, x.shape[0], [x, v, f, inv_mass, state, max_move, _vec2(period)], device,
+                  record_cmd)
