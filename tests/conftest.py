@@ -10,15 +10,38 @@ from leather_warp.mesh import build_mesh  # noqa: E402
 from leather_warp.params import LeatherParams, load_preset  # noqa: E402
 
 
+def available_devices() -> list[str]:
+    """The Warp devices a test marked ``all_devices`` runs on, one case per device, as in Warp's and
+    Newton's own suites: ``"cpu"`` always, ``"cuda:0"`` where CUDA is available."""
+    return ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
+
+
 def pytest_addoption(parser):
-    parser.addoption("--device", default="cpu", help="Warp device for the tests, e.g. cuda:0")
+    parser.addoption("--device", default=None,
+                     help="Warp device for the tests, e.g. cuda:0 (default: cpu; tests marked all_devices run on "
+                          "every available device unless one is given)")
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "all_devices: run once per available Warp device (the device fixture): "
+                                       "cpu, and cuda:0 where CUDA is available")
+
+
+def pytest_generate_tests(metafunc):
+    """Tests marked ``all_devices`` that take ``device`` get one case per device of
+    :func:`available_devices` (``[cpu]``, ``[cuda:0]``); ``--device`` narrows them to that one."""
+    if "device" in metafunc.fixturenames and metafunc.definition.get_closest_marker("all_devices"):
+        chosen = metafunc.config.getoption("--device")
+        metafunc.parametrize("device", [chosen] if chosen else available_devices(), indirect=True)
 
 
 @pytest.fixture(scope="session")
 def device(request):
-    name = request.config.getoption("--device")
+    """The Warp device of a test: its case of :func:`available_devices` (tests marked ``all_devices``),
+    else ``--device`` (default cpu). A CUDA device skips where CUDA is not available."""
+    name = getattr(request, "param", None) or request.config.getoption("--device") or "cpu"
     if name.startswith("cuda") and not wp.is_cuda_available():
-        pytest.skip(f"--device {name}: no CUDA device on this machine")
+        pytest.skip(f"device {name}: no CUDA device on this machine")
     return name
 
 

@@ -1,11 +1,14 @@
 """The mass-spring kernels drive systems that have nothing to do with leather, through their
-launch wrappers and structs."""
+launch wrappers and structs, on every Warp device (the ``device`` fixture, ``all_devices``)."""
 
 import numpy as np
 import pytest
 import warp as wp
 
+from leather_warp.kernels import fields
 from leather_warp.kernels import mass_spring as ms
+
+pytestmark = pytest.mark.all_devices
 
 
 def _chain_energy(x, v, rest, k):
@@ -143,3 +146,176 @@ def test_fire_relaxes_a_chain_with_any_force_kernel(device):
     assert np.allclose(np.linalg.norm(np.diff(xs, axis=0), axis=1), 1.0, atol=1e-4)
     assert np.array_equal(xs[0], x_np[0])
 
+
+# -- the launch wrappers and their structs on a tiny mesh -----------------------------------------
+LAW = dict(k=0.3, gain=0.05, cap=1.3, ramp=0.2, lower=0.6, barrier=2.0)  # every term acts on _tiny_state
+
+
+def _tiny_state(border):
+    """A 4 × 4 lattice mesh (32 triangles) moved off its rest state so that the springs, the
+    growth ramp and both area limits all act; float64 positions, and its rest lengths and areas."""
+    from leather_warp.mesh import build_mesh, edge_lengths, triangle_areas
+
+    mesh = build_mesh(4, jitter=0.1, border=border, rng=5)
+    x = mesh.points + np.random.default_rng(5).normal(0.0, 0.2, mesh.points.shape)
+    if border == "periodic":
+        x = np.mod(x, mesh.period)
+    x = x.astype(np.float32).astype(np.float64)  # what the kernels see
+    l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
+    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    ratio = triangle_areas(x, mesh.triangles, mesh.period) / a0
+    assert ratio.min() < LAW["lower"] and ratio.max() > LAW["cap"]
+    assert ((ratio > LAW["cap"] - LAW["ramp"]) & (ratio < LAW["cap"])).any()
+    return mesh, x, l0, a0
+
+
+def _slot_pass(mesh, x, a0, device):
+    """Forces and stable inverse masses through eval_slot_forces + gather_slot_forces, and the slots."""
+    from leather_warp.growth import slot_layout, triangle_springs
+
+    offsets, corner_slots = slot_layout(mesh)
+    rest, share = triangle_springs(mesh, LAW["k"])
+    n, nt = mesh.vertex_count, mesh.triangle_count
+    with wp.ScopedDevice(device):
+        xw = wp.array(x.astype(np.float32), dtype=wp.vec2)
+        tris = ms.spring_triangles(indices=wp.array(mesh.triangles, dtype=wp.vec3i),
+                                   edge_rest=wp.array(rest, dtype=wp.vec3),
+                                   edge_stiffness=wp.array(share, dtype=wp.vec3),
+                                   rest_area=wp.array(a0.astype(np.float32)), growth_axis=wp.zeros(nt, dtype=wp.vec2))
+        law = ms.growth_constants(gain=LAW["gain"], cap=LAW["cap"], ramp=LAW["ramp"], lower=LAW["lower"],
+                                  barrier=LAW["barrier"])
+        sf, sk = wp.zeros(3 * nt, dtype=wp.vec2), wp.zeros(3 * nt, dtype=float)
+        ms.eval_slot_forces(x=xw, triangles=tris, constants=law, period=mesh.period,
+                            slots=wp.array(corner_slots, dtype=wp.vec3i), slot_force=sf, slot_stiffness=sk)
+        f, w = wp.zeros(n, dtype=wp.vec2), wp.zeros(n, dtype=float)
+        ms.gather_slot_forces(inv_mass=wp.ones(n, dtype=float), slot_offsets=wp.array(offsets, dtype=int),
+                              slot_force=sf, slot_stiffness=sk, dt=1.0, f_out=f, inv_mass_out=w)
+        return f.numpy(), w.numpy(), (wp.array(offsets, dtype=int), sf, sk)
+
+
+def _scatter_pass(mesh, x, l0, a0, device):
+    """The same force as the sum of eval_spring_forces, eval_growth_forces and eval_area_limit_forces."""
+    with wp.ScopedDevice(device):
+        xw = wp.array(x.astype(np.float32), dtype=wp.vec2)
+        tris, a0w = wp.array(mesh.triangles, dtype=wp.vec3i), wp.array(a0.astype(np.float32))
+        f = wp.zeros(mesh.vertex_count, dtype=wp.vec2)
+        ms.eval_spring_forces(x=xw, edges=wp.array(mesh.edges, dtype=wp.vec2i),
+                              rest_length=wp.array(l0.astype(np.float32)), stiffness=LAW["k"], period=mesh.period, f=f)
+        ms.eval_growth_forces(x=xw, triangles=tris, rest_area=a0w, gain=LAW["gain"], cap=LAW["cap"], ramp=LAW["ramp"],
+                              period=mesh.period, f=f)
+        ms.eval_area_limit_forces(x=xw, triangles=tris, rest_area=a0w, lower=LAW["lower"], upper=LAW["cap"],
+                                  stiffness=LAW["barrier"], period=mesh.period, f=f)
+        return f.numpy()
+
+
+@pytest.mark.parametrize("border", ["periodic", "free"])
+def test_force_wrappers_give_the_numpy_reference_forces_on_a_tiny_mesh(device, border):
+    """eval_slot_forces + gather_slot_forces and the three scatter wrappers both give the force of
+    eq. (2) that leather_warp.reference computes in float64, and the stiffness bound's masses."""
+    from leather_warp.reference import reference_forces
+
+    mesh, x, l0, a0 = _tiny_state(border)
+    f_ref, k_ref = reference_forces(x, mesh, l0, a0, **LAW)
+    f_slots, w, _ = _slot_pass(mesh, x, a0, device)
+    f_scatter = _scatter_pass(mesh, x, l0, a0, device)
+    scale = np.abs(f_ref).max()
+    assert scale > 0.1
+    assert np.abs(f_slots - f_ref).max() < 1e-5 * scale
+    assert np.abs(f_scatter - f_ref).max() < 1e-5 * scale
+    need = 2.0 * k_ref / 3.2  # gather_slot_forces's bound for an undamped step of dt = 1
+    assert np.allclose(w, np.where(need > 1.0, 1.0 / need, 1.0), rtol=1e-5)
+
+
+@pytest.mark.parametrize("border", ["periodic", "free"])
+def test_step_wrappers_take_the_numpy_reference_step_on_a_tiny_mesh(device, border):
+    """step_damped (plain masses) and gather_step_damped (heavier where unstable) against
+    reference_growth_step, with DampedStep's dt and damping taken by name."""
+    from leather_warp.reference import reference_growth_step
+
+    mesh, x, l0, a0 = _tiny_state(border)
+    v = np.random.default_rng(6).normal(0.0, 1e-2, x.shape).astype(np.float32).astype(np.float64)
+    step = ms.damped_step(dt=0.8, damping=0.5)
+    ones = np.ones(mesh.vertex_count)
+    f = _scatter_pass(mesh, x, l0, a0, device)
+    _, _, (offsets, sf, sk) = _slot_pass(mesh, x, a0, device)
+    with wp.ScopedDevice(device):
+        xw, vw = wp.array(x.astype(np.float32), dtype=wp.vec2), wp.array(v.astype(np.float32), dtype=wp.vec2)
+        x1, v1 = wp.empty_like(xw), wp.empty_like(vw)
+        ms.step_damped(x=xw, v=vw, f=wp.array(f, dtype=wp.vec2), inv_mass=wp.ones(mesh.vertex_count, dtype=float),
+                       step=step, period=mesh.period, x_out=x1, v_out=v1)
+        ms.gather_step_damped(x=xw, v=vw, inv_mass=wp.ones(mesh.vertex_count, dtype=float), slot_offsets=offsets,
+                              slot_force=sf, slot_stiffness=sk, step=step, period=mesh.period)  # in place
+        plain, stable = (x1.numpy(), v1.numpy()), (xw.numpy(), vw.numpy())
+    period = np.array(mesh.period)
+    for (xk, vk), heavier in ((plain, False), (stable, True)):
+        xr, vr = reference_growth_step(x, v, mesh, l0, a0, ones, **LAW, damping=0.5, dt=0.8, stable=heavier)
+        assert np.abs(vk - vr).max() < 1e-5
+        dx = np.abs(xk - xr)
+        dx = np.where(period > 0, np.minimum(dx, period - dx), dx)  # a vertex may wrap on one side only
+        assert dx.max() < 1e-5
+
+
+def test_recorded_wrapper_launches_replay(device):
+    """With record_cmd a wrapper returns the warp.Launch, which adds the springs again each replay."""
+    with wp.ScopedDevice(device):
+        x = wp.array([[0.0, 0.0], [2.0, 0.0]], dtype=wp.vec2)
+        f = wp.zeros(2, dtype=wp.vec2)
+        cmd = ms.eval_spring_forces(x=x, edges=wp.array([[0, 1]], dtype=wp.vec2i), rest_length=wp.ones(1, dtype=float),
+                                    stiffness=0.5, period=(0.0, 0.0), f=f, record_cmd=True)
+        assert isinstance(cmd, wp.Launch) and not f.numpy().any()  # recorded, not run
+        cmd.launch()
+        cmd.launch()
+        assert np.allclose(f.numpy(), [[1.0, 0.0], [-1.0, 0.0]])  # 2 × 0.5 (2 − 1)
+
+
+def test_structs_are_built_by_name_and_complete():
+    law = ms.growth_constants(gain=0.1, cap=1.5, ramp=0.1, lower=0.3, barrier=4.0)
+    assert (law.gain, law.cap, law.ramp, law.lower, law.barrier) == pytest.approx((0.1, 1.5, 0.1, 0.3, 4.0))
+    assert law.upper == law.cap  # the barrier's upper bound defaults to the cap
+    assert ms.growth_constants(gain=0.1, cap=1.5, ramp=0.1, lower=0.3, barrier=4.0, upper=2.0).upper == 2.0
+    control = ms.fire_control_constants(dt_max=0.5)
+    assert (control.n_min, control.f_inc, control.f_dec, control.alpha_start, control.f_alpha) == pytest.approx(
+        (5, 1.1, 0.5, 0.1, 0.99))  # Bitzek et al. 2006
+    step = ms.damped_step(dt=0.5, damping=0.3)
+    assert (step.dt, step.damping) == pytest.approx((0.5, 0.3))
+    from leather_warp.kernels._options import make_struct
+
+    with pytest.raises(TypeError, match="missing \\['damping'\\]"):
+        make_struct(ms.DampedStep, dt=0.5)
+    with pytest.raises(TypeError, match="unknown \\['dampng'\\]"):
+        make_struct(ms.DampedStep, dt=0.5, damping=0.3, dampng=0.3)
+
+    def arrays(areas=2, rest=wp.vec3):
+        return {name: wp.zeros(n, dtype=dtype, device="cpu") for name, n, dtype in [
+            ("indices", 2, wp.vec3i), ("edge_rest", 2, rest), ("edge_stiffness", 2, wp.vec3),
+            ("rest_area", areas, float), ("growth_axis", 2, wp.vec2)]}
+
+    assert ms.spring_triangles(**arrays()).rest_area.shape == (2,)
+    with pytest.raises(ValueError, match="different lengths"):
+        ms.spring_triangles(**arrays(areas=3))
+    with pytest.raises(TypeError, match="edge_rest"):  # an array of another dtype is refused
+        ms.spring_triangles(**arrays(rest=float))
+
+
+def test_field_wrappers_encode_what_they_compute(device):
+    """eval_relief_maps' normal codes are eval_normals' normals encoded (16 bits), both from one
+    NormalStencil; a flat band under a light from straight above is 0.68 grey."""
+    from leather_warp.maps import encode_normals
+
+    h = np.random.default_rng(1).normal(size=(11, 13)).astype(np.float32)
+    stencil = fields.normal_stencil(slope_x=0.7, slope_y=0.9, y_sign=-1.0, periodic_cols=False, top_one_sided=True,
+                                    bottom_one_sided=False)
+    with wp.ScopedDevice(device):
+        hw = wp.array(h, dtype=float)
+        n = wp.empty((9, 13), dtype=wp.vec3)
+        fields.eval_normals(height=hw, stencil=stencil, out=n)
+        codes, shade = wp.empty((9, 13, 3), dtype=wp.uint16), wp.empty((9, 13), dtype=wp.uint8)
+        above = fields.relief_light(shade_x=1.0, shade_y=1.0, light=(0.0, 0.0, 1.0), sin_elevation=1.0)
+        fields.eval_relief_maps(height=hw, stencil=stencil, top_code=65535.0, shading=above, normal_out=codes,
+                                shade_out=shade)
+        normals = n.numpy()
+        assert np.array_equal(codes.numpy(), encode_normals(normals, 16))
+        assert np.allclose(np.linalg.norm(normals, axis=2), 1.0, atol=1e-6)
+        fields.eval_relief_maps(height=wp.zeros((11, 13), dtype=float), stencil=stencil, top_code=255.0, shading=above,
+                                normal_out=codes, shade_out=shade)
+        assert (shade.numpy() == 173).all()  # rint(0.68 · 255)

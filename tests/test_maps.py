@@ -3,6 +3,8 @@ import pytest
 
 from leather_warp.maps import encode_normals, normal_map, shaded_relief
 
+pytestmark = pytest.mark.all_devices  # the fields kernels on every Warp device
+
 
 def _ramp(n=64, extent=8.0, sx=0.0, sy=0.0):
     """h = sx·x + sy·y with row 0 at the top (y up), sampled at pixel centres."""

@@ -109,6 +109,7 @@ def _partly_grown(device, side, seed, steps):
     return p, mesh, x, v, l0, a0
 
 
+@pytest.mark.all_devices
 def test_warp_growth_step_matches_the_numpy_reference(device):
     p, mesh, x, v, l0, a0 = _partly_grown(device, 16, 0, 400)
     ratio = triangle_areas(x, mesh.triangles, mesh.period) / a0
@@ -166,6 +167,7 @@ def _slot_forces(device, mesh, x, l0, a0, p):
         return offsets, sf, sk, f.numpy(), w.numpy()
 
 
+@pytest.mark.all_devices
 def test_slot_forces_equal_the_reference_forces(device):
     """triangle_forces_to_slots (each triangle: its share of three springs, growth, area limits)
     summed by gather_forces gives eq. (2)'s force of the scatter formulation, and the stiffness
@@ -180,6 +182,7 @@ def test_slot_forces_equal_the_reference_forces(device):
     assert (w < 1.0).any()  # the state exercises the bound
 
 
+@pytest.mark.all_devices
 def test_gather_step_matches_the_stable_reference_step(device):
     """gather_integrate_damped (used by grow) takes the reference's step, heavier vertices and all."""
     p, mesh, x, v, l0, a0 = _partly_grown(device, 12, 4, 300)
