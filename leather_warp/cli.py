@@ -137,7 +137,7 @@ def _check_out_dir(path: Path, *, create: bool = False) -> None:
             raise ParamError(f"--out = {str(path)!r} is not a writable folder: {exc.strerror or exc}") from None
 
 
-def _init_warp(verbose: bool = False) -> None:
+def init_warp(verbose: bool = False) -> None:
     """Initialise Warp; unless ``verbose``, without its start-up lines: its C library prints a
     warning on every machine without an NVIDIA driver, straight to the stderr descriptor, so the
     descriptor is pointed at a temporary file meanwhile and anything else is passed on."""
@@ -201,7 +201,7 @@ def _generate(args) -> int:
     _check_out_dir(out)
     check_disk(params, out)
 
-    _init_warp(args.verbose)
+    init_warp(args.verbose)
     device = _pick_device(args.device)
     g, paths = generate_outputs(params, out, device=device, progress=not args.no_progress)
     state = "steady state" if g.converged else "step limit reached"
@@ -228,7 +228,7 @@ def _render(args) -> int:
     if args.variant is not None and args.variant.startswith("cuda"):
         import warp as wp
 
-        _init_warp()
+        init_warp()
         if not wp.is_cuda_available():
             raise ParamError(f"--variant = {args.variant!r} needs an NVIDIA GPU, and this machine has none: "
                              "allowed llvm_ad_rgb or scalar_rgb")
@@ -255,7 +255,7 @@ def _render(args) -> int:
     from .outdir import folder_lock
 
     if args.mode == "displace":  # the displaced mesh is built by Warp kernels
-        _init_warp()
+        init_warp()
     image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=tile_cm,
                    seed=args.seed, variant=args.variant, displace_density=args.density, forming=args.forming)
     # under the folder's lock (a generate into that folder swaps it whole), each file atomic
@@ -303,7 +303,7 @@ def _studio(args) -> int:
     root = Path(args.root)
     if root.exists() and not root.is_dir():
         raise ParamError(f"--root = {args.root!r} is a file, not a folder")
-    _init_warp(args.verbose)
+    init_warp(args.verbose)
     device = str(_pick_device(args.device)) if args.device else None
     import socket
 

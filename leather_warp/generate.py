@@ -13,7 +13,7 @@ from . import io
 from .grain import growth_axis
 from .growth import GrowthResult, grow
 from .maps import normal_map
-from .memory import _address_space_headroom, _available_memory, _cgroup_headroom  # noqa: F401 - patched in tests
+from .memory import address_space_headroom, available_memory, cgroup_headroom  # noqa: F401 - patched in tests
 from .mesh import Mesh, build_mesh
 from .outdir import output_set
 from .pbr import cell_sites
@@ -142,9 +142,9 @@ def check_memory(params: LeatherParams, *, in_memory: bool = False) -> None:
     than the machine or its cgroup has free, or more address space
     (:func:`address_space_estimate`) than ``RLIMIT_AS`` leaves."""
     checks = (
-        (memory_estimate(params, in_memory=in_memory), _available_memory(), "{need} but {have} are available",
+        (memory_estimate(params, in_memory=in_memory), available_memory(), "{need} but {have} are available",
          "choose a smaller size"),
-        (address_space_estimate(params, in_memory=in_memory), _address_space_headroom(),
+        (address_space_estimate(params, in_memory=in_memory), address_space_headroom(),
          "{need} of address space but the limit (ulimit -v) leaves {have}", "choose a smaller size or raise the limit"),
     )
     for need, have, what, advice in checks:

@@ -8,8 +8,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+__all__ = ["cgroup_headroom", "available_memory", "address_space_headroom"]
 
-def _cgroup_headroom(root: str | Path = "/sys/fs/cgroup") -> int | None:
+
+def cgroup_headroom(root: str | Path = "/sys/fs/cgroup") -> int | None:
     """Bytes this process's cgroup may still allocate (its limit minus its use), if it has a limit."""
     root = Path(root)
     pairs = (("memory.max", "memory.current"),  # cgroup v2
@@ -25,10 +27,10 @@ def _cgroup_headroom(root: str | Path = "/sys/fs/cgroup") -> int | None:
     return None
 
 
-def _available_memory() -> int | None:
+def available_memory() -> int | None:
     """Memory this process may still use [bytes]: the machine's available memory, or less where
     its cgroup (a container, a CI job) sets a lower limit. ``RLIMIT_AS`` is checked apart
-    (:func:`_address_space_headroom`), since it counts address space, not memory."""
+    (:func:`address_space_headroom`), since it counts address space, not memory."""
     have = None
     try:
         with open("/proc/meminfo", encoding="ascii") as f:
@@ -43,13 +45,13 @@ def _available_memory() -> int | None:
             have = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
         except (ValueError, OSError, AttributeError):
             have = None
-    room = _cgroup_headroom()
+    room = cgroup_headroom()
     if room is not None:
         have = room if have is None else min(have, room)
     return have
 
 
-def _address_space_headroom() -> int | None:
+def address_space_headroom() -> int | None:
     """Bytes of address space left under ``RLIMIT_AS`` (``ulimit -v``), if it is set."""
     import resource
 

@@ -741,7 +741,7 @@ def preset_names() -> list[str]:
     return sorted(p.name[:-5] for p in _preset_dir().iterdir() if p.name.endswith(".toml"))
 
 
-def _read_toml_text(text: str, where: str) -> dict[str, Any]:
+def read_toml_text(text: str, where: str) -> dict[str, Any]:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -752,7 +752,7 @@ def preset_descriptions() -> dict[str, str]:
     """Preset name → its one-line description."""
     out = {}
     for name in preset_names():
-        data = _read_toml_text((_preset_dir() / f"{name}.toml").read_text(encoding="utf-8"), name)
+        data = read_toml_text((_preset_dir() / f"{name}.toml").read_text(encoding="utf-8"), name)
         out[name] = str(data.get("description", ""))
     return out
 
@@ -763,7 +763,7 @@ def load_preset(name: str) -> LeatherParams:
     if name not in names:
         raise ParamError(f"preset = {name!r} is not known: allowed {', '.join(names)}")
     text = (_preset_dir() / f"{name}.toml").read_text(encoding="utf-8")
-    return LeatherParams.from_dict(_read_toml_text(text, f"preset {name}"))
+    return LeatherParams.from_dict(read_toml_text(text, f"preset {name}"))
 
 
 CONFIG_MAX_BYTES = 1 << 20
@@ -786,7 +786,7 @@ def load_config(path: str | Path, *, base: LeatherParams | None = None) -> Leath
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ParamError(f"config = {str(path)!r} is not UTF-8 text (byte {exc.start}): allowed a TOML file") from None
-    return LeatherParams.from_dict(_read_toml_text(text, f"config {path}"), base=base)
+    return LeatherParams.from_dict(read_toml_text(text, f"config {path}"), base=base)
 
 
 def _pair_fields() -> set[str]:

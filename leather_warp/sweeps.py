@@ -247,12 +247,12 @@ def run_variant(params_toml: str, folder: str, render: str | None = None, spp: i
     it is already a whole set. Returns ``{status, steps, seconds, files, error}``; never raises
     for a failure of the variant itself (its one line is in ``error``)."""
     from .generate import check_memory, generate_outputs, output_files
-    from .params import _read_toml_text
+    from .params import read_toml_text
 
     t0 = time.perf_counter()
     out = Path(folder)
     try:
-        params = LeatherParams.from_dict(_read_toml_text(params_toml, "variant"))
+        params = LeatherParams.from_dict(read_toml_text(params_toml, "variant"))
         if is_whole_set(out, params, render):
             record = _read_record(out)
             return {"status": "skipped", "steps": record.get("steps", ""), "seconds": record.get("seconds", ""),
@@ -315,9 +315,9 @@ class _WarmUp(_worker_plugin_base()):
         from .bands import THREADS_ENV
 
         os.environ[THREADS_ENV] = str(self.threads)
-        from .cli import _init_warp
+        from .cli import init_warp
 
-        _init_warp()
+        init_warp()
         import warp as wp
 
         from .kernels import fields, mass_spring, splat, texture

@@ -296,8 +296,8 @@ def studio_rows(row, tmp: str, *, quick: bool, repeat: int, device: str) -> None
 
 SEQUENTIAL = r"""
 import sys
-from leather_warp.cli import _init_warp
-_init_warp()
+from leather_warp.cli import init_warp
+init_warp()
 from leather_warp import generate_outputs, load_preset
 base = load_preset("default").replace({"maps.size": int(sys.argv[2]), "mesh.side": int(sys.argv[3])})
 n = 0

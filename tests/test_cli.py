@@ -98,7 +98,7 @@ def test_a_size_beyond_the_free_memory_or_disk_is_refused(limit, shape, named, t
 
     G = sys.modules["leather_warp.generate"]
     if limit == "memory":
-        monkeypatch.setattr(G, "_available_memory", lambda: 64 * 2**20)
+        monkeypatch.setattr(G, "available_memory", lambda: 64 * 2**20)
     else:
         monkeypatch.setattr(G.shutil, "disk_usage", lambda path: types.SimpleNamespace(free=2**20))
     out = tmp_path / "out"

@@ -194,7 +194,7 @@ def test_memory_and_disk_estimates_count_width_times_height():
 
 def test_check_memory_and_disk_name_the_size_and_the_pixels(monkeypatch, tmp_path):
     G = importlib.import_module("leather_warp.generate")  # the package's `generate` is the function
-    monkeypatch.setattr(G, "_available_memory", lambda: 2**30)
+    monkeypatch.setattr(G, "available_memory", lambda: 2**30)
     p = LeatherParams().replace({"mesh.side": "720x300", "maps.size": 8192})
     G.check_memory(p)  # streamed: a few bands, well under 1 GiB
     with pytest.raises(ParamError, match=r"^maps.size = 8192 \(8192x3413 pixels\) needs about 2\.\d GiB but 1\.0 GiB"):
@@ -274,12 +274,12 @@ def test_crease_network_keeps_the_domains_aspect():
 
 
 def test_the_memory_check_respects_a_cgroup_limit(tmp_path):
-    from leather_warp.generate import _cgroup_headroom
+    from leather_warp.generate import cgroup_headroom
 
-    assert _cgroup_headroom(tmp_path) is None  # no cgroup files: no limit
+    assert cgroup_headroom(tmp_path) is None  # no cgroup files: no limit
     (tmp_path / "memory.max").write_text("max\n")
     (tmp_path / "memory.current").write_text("123\n")
-    assert _cgroup_headroom(tmp_path) is None  # cgroup v2 without a limit
+    assert cgroup_headroom(tmp_path) is None  # cgroup v2 without a limit
     (tmp_path / "memory.max").write_text(f"{3 * 2**30}\n")
     (tmp_path / "memory.current").write_text(f"{2**30}\n")
-    assert _cgroup_headroom(tmp_path) == 2 * 2**30
+    assert cgroup_headroom(tmp_path) == 2 * 2**30

@@ -317,7 +317,7 @@ def test_maps_too_big_for_memory_are_refused_before_render_reads_them(two_sets, 
     import leather_warp.memory as memory
 
     root, _ = two_sets
-    monkeypatch.setattr(memory, "_available_memory", lambda: 128 * 128 * 64 - 1)  # 128² maps, one byte short
+    monkeypatch.setattr(memory, "available_memory", lambda: 128 * 128 * 64 - 1)  # 128² maps, one byte short
     assert main(["render", "--maps", str(root / "s1"), "--out", str(root / "never.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "128x128 pixels need about" in err[0]
@@ -365,7 +365,7 @@ G = importlib.import_module("leather_warp.generate")
 from leather_warp.cli import main
 from leather_warp.params import resolve
 margin = int(sys.argv[1]) * 2**20
-headroom = G._address_space_headroom
+headroom = G.address_space_headroom
 
 
 def limit_at_the_check():
@@ -376,7 +376,7 @@ def limit_at_the_check():
     return headroom()
 
 
-G._address_space_headroom = limit_at_the_check
+G.address_space_headroom = limit_at_the_check
 sys.exit(main(["generate", "--quick", "--size", "2048", "--out", sys.argv[2], "--no-progress"]))
 """
 

@@ -222,7 +222,7 @@ base colour and roughness maps as read, and Mitsuba's float textures and bump of
 
 def _check_map_memory(path: Path) -> None:
     """Refuse, before reading them, maps that would not fit in what this process may use."""
-    from ..memory import _address_space_headroom, _available_memory
+    from ..memory import address_space_headroom, available_memory
 
     try:
         import OpenImageIO as oiio
@@ -236,7 +236,7 @@ def _check_map_memory(path: Path) -> None:
     except Exception:  # noqa: BLE001 - any reader trouble is read_maps' to report
         return
     need = width * rows * RENDER_BYTES_PER_PIXEL
-    rooms = [r for r in (_available_memory(), _address_space_headroom()) if r is not None]
+    rooms = [r for r in (available_memory(), address_space_headroom()) if r is not None]
     have = min(rooms) if rooms else None
     if have is not None and need > have:
         raise ParamError(f"--maps = {str(path)!r}: maps of {width}x{rows} pixels need about {need / 2**30:.1f} GiB "
