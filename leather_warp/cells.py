@@ -26,7 +26,7 @@ import numpy as np
 
 from .mesh import Mesh, edge_lengths, min_image
 
-__all__ = ["PolygonCells", "polygon_cells", "MAX_CORNER_TRIANGLES", "MIN_CORNERS"]
+__all__ = ["PolygonCells", "polygon_cells", "triangle_centroids", "MAX_CORNER_TRIANGLES", "MIN_CORNERS"]
 
 MAX_CORNER_TRIANGLES = 3
 """Most triangles whose centroids merge into one corner."""
@@ -90,8 +90,215 @@ def _edge_triangles(mesh: Mesh) -> np.ndarray:
     return result
 
 
+def triangle_centroids(mesh: Mesh, *, wrap: bool = True) -> np.ndarray:
+    """Centroid of each triangle on the (periodic) domain, ``(T, 2)`` float64 [a]: its corners
+    unwrapped around the first one; moved into the domain on a periodic axis if ``wrap``."""
+    period = mesh.period
+    pts = mesh.points.astype(np.float64)
+    tri = mesh.triangles
+    a = pts[tri[:, 0]]
+    centroid = a + (min_image(pts[tri[:, 1]] - a, period) + min_image(pts[tri[:, 2]] - a, period)) / 3.0
+    return _wrap(centroid, period) if wrap else centroid
+
+
+@dataclass(frozen=True)
+class _Duals:
+    """The dual edges of the grown mesh: the inner mesh edges ``e_in`` between triangles ``t1``,
+    ``t2`` (``t1[k], t2[k]`` across edge ``e_in[k]``) and the lengths between their centroids."""
+
+    inner: np.ndarray
+    e_in: np.ndarray
+    t1: np.ndarray
+    t2: np.ndarray
+    length: np.ndarray
+
+
+def _dual_edges(grown: Mesh, centroid: np.ndarray) -> _Duals:
+    edge_tris = _edge_triangles(grown)
+    inner = (edge_tris >= 0).all(axis=1)
+    e_in = np.flatnonzero(inner)
+    t1, t2 = edge_tris[e_in, 0], edge_tris[e_in, 1]
+    length = np.linalg.norm(min_image(centroid[t2] - centroid[t1], grown.period), axis=1)
+    return _Duals(inner=inner, e_in=e_in, t1=t1, t2=t2, length=length)
+
+
+@dataclass(frozen=True)
+class _Rings:
+    """Each vertex's triangles, counter-clockwise around it: ``tri[offsets[v] … offsets[v+1]]``;
+    ``open_vertex``: on an open border (no cell)."""
+
+    tri: np.ndarray
+    offsets: np.ndarray
+    open_vertex: np.ndarray
+
+
+def _vertex_rings(grown: Mesh, centroid: np.ndarray, inner: np.ndarray) -> _Rings:
+    v_count = grown.vertex_count
+    corner_vertex = grown.triangles.ravel()
+    corner_tri = np.repeat(np.arange(grown.triangle_count), 3)
+    rel = min_image(centroid[corner_tri] - grown.points.astype(np.float64)[corner_vertex], grown.period)
+    order = np.lexsort((np.arctan2(rel[:, 1], rel[:, 0]), corner_vertex))
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(corner_vertex, minlength=v_count))])
+    open_vertex = np.zeros(v_count, dtype=bool)
+    open_vertex[grown.edges[~inner].ravel()] = True
+    return _Rings(tri=corner_tri[order], offsets=offsets, open_vertex=open_vertex)
+
+
+class _CornerMerge:
+    """Union-find of the triangles whose centroids merge into one corner."""
+
+    def __init__(self, triangles: np.ndarray, rings: _Rings) -> None:
+        self.triangles = triangles
+        self.rings = rings
+        self.parent = np.arange(len(triangles))
+        self.members: dict[int, list[int]] = {}
+
+    def find(self, i: int) -> int:
+        parent = self.parent
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    def corners_of(self, vertex: int, remap: dict[int, int]) -> int:
+        """Corners of ``vertex``'s cell if the groups were renamed by ``remap``."""
+        rings = self.rings
+        ids = [self.find(t) for t in rings.tri[rings.offsets[vertex]:rings.offsets[vertex + 1]]]
+        ids = [remap.get(i, i) for i in ids]
+        runs = sum(1 for k in range(len(ids)) if ids[k] != ids[k - 1])
+        return max(runs, 1)
+
+    def merge(self, ta: int, tb: int) -> None:
+        """Join the groups of triangles ``ta`` and ``tb``, unless that makes a corner of more than
+        :data:`MAX_CORNER_TRIANGLES` triangles or leaves a cell below :data:`MIN_CORNERS` corners."""
+        r1, r2 = self.find(ta), self.find(tb)
+        if r1 == r2:
+            return
+        g1, g2 = self.members.get(r1, [r1]), self.members.get(r2, [r2])
+        if len(g1) + len(g2) > MAX_CORNER_TRIANGLES:
+            return
+        cells = {int(u) for t in g1 + g2 for u in self.triangles[t]}
+        if any(not self.rings.open_vertex[u] and self.corners_of(u, {r2: r1}) < MIN_CORNERS for u in cells):
+            return
+        self.parent[r2] = r1
+        self.members[r1] = g1 + g2
+        self.members.pop(r2, None)
+
+    def roots(self) -> np.ndarray:
+        return np.array([self.find(i) for i in range(len(self.triangles))])
+
+
+def _merged_roots(grown: Mesh, duals: _Duals, rings: _Rings, merge: float) -> np.ndarray:
+    """The corner (a root triangle) of each triangle after collapsing the dual edges shorter than
+    ``merge ×`` their median, shortest first."""
+    corners = _CornerMerge(grown.triangles, rings)
+    if merge > 0 and len(duals.length):
+        short = duals.length < merge * float(np.median(duals.length))
+        for k in np.flatnonzero(short)[np.argsort(duals.length[short], kind="stable")]:
+            corners.merge(int(duals.t1[k]), int(duals.t2[k]))
+    return corners.roots()
+
+
+def _corner_positions(centroid: np.ndarray, roots: np.ndarray, period) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(corners, group of each triangle, corner positions)``: each corner at the mean of its
+    merged centroids, unwrapped around the group's first one, then wrapped into the domain."""
+    uniq, group = np.unique(roots, return_inverse=True)
+    anchor = centroid[uniq][group]
+    offset = min_image(centroid - anchor, period)
+    counts = np.bincount(group)
+    corner_pos = anchor[np.unique(group, return_index=True)[1]] + (
+        np.stack([np.bincount(group, offset[:, 0]), np.bincount(group, offset[:, 1])], axis=1) / counts[:, None])
+    return len(uniq), group, _wrap(corner_pos, period)
+
+
+@dataclass(frozen=True)
+class _CellRings:
+    """The corners of every cell, one sector each (see :func:`_cell_rings`)."""
+
+    vertex: np.ndarray  # the vertex whose cell a sector belongs to
+    sizes: np.ndarray  # corners per cell
+    offsets: np.ndarray  # CSR offsets of the cells' sectors
+    cell: np.ndarray  # the cell of each sector
+    prev: np.ndarray  # index of the sector before (counter-clockwise)
+    next: np.ndarray  # index of the sector after
+    corner: np.ndarray  # corner positions, unwrapped near the cell's vertex [a]
+
+
+def _cell_rings(grown: Mesh, rings: _Rings, group: np.ndarray, corner_pos: np.ndarray, valid: np.ndarray | None
+                ) -> tuple[_CellRings, np.ndarray]:
+    """Each cell's corners: its ring's groups, consecutive repeats dropped (all vectorised), for
+    the vertices ``valid`` (None: those with 3 corners or more off an open border). Returns the
+    cells and the ``valid`` mask used."""
+    v_count = grown.vertex_count
+    pts = grown.points.astype(np.float64)
+    n_ring = np.diff(rings.offsets)
+    owner = np.repeat(np.arange(v_count), n_ring)
+    ring_group = group[rings.tri]
+    pos = np.arange(len(rings.tri)) - rings.offsets[:-1][owner]
+    keep = ring_group != ring_group[rings.offsets[:-1][owner] + (pos - 1) % n_ring[owner]]
+    count = np.bincount(owner[keep], minlength=v_count)
+    if valid is None:
+        valid = (count >= 3) & ~rings.open_vertex
+    sel = keep & valid[owner]
+    vtx, grp = owner[sel], ring_group[sel]
+    sizes = count[valid]
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    cell = np.repeat(np.arange(len(sizes)), sizes)
+    k = np.arange(len(vtx)) - offsets[:-1][cell]
+    prev = offsets[:-1][cell] + (k - 1) % sizes[cell]
+    nxt = offsets[:-1][cell] + (k + 1) % sizes[cell]
+    poly = pts[vtx] + min_image(corner_pos[grp] - pts[vtx], grown.period)
+    return _CellRings(vertex=vtx, sizes=sizes, offsets=offsets, cell=cell, prev=prev, next=nxt, corner=poly), valid
+
+
+def _star(rc: _CellRings, center: np.ndarray) -> np.ndarray:
+    """Per sector: whether its corner and the next one turn counter-clockwise about ``center``."""
+    d0, d1 = rc.corner - center, rc.corner[rc.next] - center
+    return d0[:, 0] * d1[:, 1] - d0[:, 1] * d1[:, 0] > 1e-9
+
+
+def _star_shaped_cells(grown: Mesh, rings: _Rings, group: np.ndarray, corner_pos: np.ndarray
+                       ) -> tuple[_CellRings, np.ndarray]:
+    """The cells and their centres (per sector): the corners' mean where the cell is star-shaped
+    about it, else the vertex itself, else no cell."""
+    pts = grown.points.astype(np.float64)
+    rc, valid = _cell_rings(grown, rings, group, corner_pos, None)
+    cell, sizes = rc.cell, rc.sizes
+    mean = np.stack([np.bincount(cell, rc.corner[:, 0]), np.bincount(cell, rc.corner[:, 1])], axis=1) / sizes[:, None]
+    ok_mean = np.bincount(cell, ~_star(rc, mean[cell]), minlength=len(sizes)) == 0
+    ok_vertex = np.bincount(cell, ~_star(rc, pts[rc.vertex]), minlength=len(sizes)) == 0
+    cell_vertex = rc.vertex[rc.offsets[:-1]]
+    valid[cell_vertex[~(ok_mean | ok_vertex)]] = False
+    centre_of_vertex = np.zeros((grown.vertex_count, 2))
+    centre_of_vertex[cell_vertex] = np.where(ok_mean[:, None], mean, pts[cell_vertex])
+    rc, _ = _cell_rings(grown, rings, group, corner_pos, valid)
+    return rc, centre_of_vertex[rc.vertex]
+
+
+def _cell_grooves(initial: Mesh, grown: Mesh, duals: _Duals, group: np.ndarray, n_corners: int,
+                  sulcus_width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sulci along the dual edges between different corners, ``(pairs of corners (G, 2), half-widths (G,))``:
+    each the widest of ``w · l_after / l_before`` of the mesh edges it crosses."""
+    g1, g2 = group[duals.t1], group[duals.t2]
+    apart = g1 != g2
+    before = edge_lengths(initial.points, initial.edges[duals.e_in], initial.period)
+    after = edge_lengths(grown.points, grown.edges[duals.e_in], grown.period)
+    half = sulcus_width * after / np.maximum(before, 1e-12)
+    pair = np.stack([np.minimum(g1, g2), np.maximum(g1, g2)], axis=1)[apart]
+    half = half[apart]
+    key = pair[:, 0].astype(np.int64) * n_corners + pair[:, 1]
+    ukey, inv = np.unique(key, return_inverse=True)
+    widest = np.zeros(len(ukey))
+    np.maximum.at(widest, inv.ravel(), half)
+    return np.stack([ukey // n_corners, ukey % n_corners], axis=1), widest
+
+
 def polygon_cells(initial: Mesh, grown: Mesh, *, merge: float, sulcus_width: float) -> PolygonCells:
     """The polygonal cells of the grown mesh (see the module text).
+
+    The stages: triangle centroids and the dual edges between them, each vertex's ring of
+    triangles, the merge of short dual edges into corners, the cells' corners and centres, the
+    grooves between different corners.
 
     Args:
         initial: The mesh before growth (for the sulcus widths).
@@ -100,127 +307,19 @@ def polygon_cells(initial: Mesh, grown: Mesh, *, merge: float, sulcus_width: flo
             cell a hexagon (for a lattice vertex).
         sulcus_width: The sulcus half-width w before growth [a].
     """
-    period = grown.period
-    pts = grown.points.astype(np.float64)
-    tri = grown.triangles
-    a = pts[tri[:, 0]]
-    centroid = _wrap(a + (min_image(pts[tri[:, 1]] - a, period) + min_image(pts[tri[:, 2]] - a, period)) / 3.0,
-                     period)
-
-    edge_tris = _edge_triangles(grown)
-    inner = (edge_tris >= 0).all(axis=1)
-    e_in = np.flatnonzero(inner)
-    t1, t2 = edge_tris[e_in, 0], edge_tris[e_in, 1]
-    dual_len = np.linalg.norm(min_image(centroid[t2] - centroid[t1], period), axis=1)
-
-    # each vertex's triangles, counter-clockwise around it; vertices on an open border get no cell
-    v_count = grown.vertex_count
-    corner_vertex = tri.ravel()
-    corner_tri = np.repeat(np.arange(grown.triangle_count), 3)
-    rel = min_image(centroid[corner_tri] - pts[corner_vertex], period)
-    order = np.lexsort((np.arctan2(rel[:, 1], rel[:, 0]), corner_vertex))
-    ring_tri = corner_tri[order]
-    ring_offsets = np.concatenate([[0], np.cumsum(np.bincount(corner_vertex, minlength=v_count))])
-    open_vertex = np.zeros(v_count, dtype=bool)
-    open_vertex[grown.edges[~inner].ravel()] = True
-
-    parent = np.arange(grown.triangle_count)
-    members = {}
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    def corners_of(vertex: int, remap: dict[int, int]) -> int:
-        ids = [find(t) for t in ring_tri[ring_offsets[vertex]:ring_offsets[vertex + 1]]]
-        ids = [remap.get(i, i) for i in ids]
-        runs = sum(1 for k in range(len(ids)) if ids[k] != ids[k - 1])
-        return max(runs, 1)
-
-    if merge > 0 and len(dual_len):
-        limit = merge * float(np.median(dual_len))
-        for k in np.flatnonzero(dual_len < limit)[np.argsort(dual_len[dual_len < limit], kind="stable")]:
-            r1, r2 = find(int(t1[k])), find(int(t2[k]))
-            if r1 == r2:
-                continue
-            g1, g2 = members.get(r1, [r1]), members.get(r2, [r2])
-            if len(g1) + len(g2) > MAX_CORNER_TRIANGLES:
-                continue
-            cells = {int(u) for t in g1 + g2 for u in tri[t]}
-            if any(not open_vertex[u] and corners_of(u, {r2: r1}) < MIN_CORNERS for u in cells):
-                continue
-            parent[r2] = r1
-            members[r1] = g1 + g2
-            members.pop(r2, None)
-
-    roots = np.array([find(i) for i in range(grown.triangle_count)])
-    # corner positions: mean of the merged centroids, unwrapped around the group's first one
-    uniq, group = np.unique(roots, return_inverse=True)
-    anchor = centroid[uniq][group]
-    offset = min_image(centroid - anchor, period)
-    counts = np.bincount(group)
-    corner_pos = anchor[np.unique(group, return_index=True)[1]] + (
-        np.stack([np.bincount(group, offset[:, 0]), np.bincount(group, offset[:, 1])], axis=1) / counts[:, None])
-    corner_pos = _wrap(corner_pos, period)
-
-    # each cell's corners: its ring's groups, consecutive repeats dropped (all vectorised)
-    n_ring = np.diff(ring_offsets)
-    owner = np.repeat(np.arange(v_count), n_ring)
-    ring_group = group[ring_tri]
-    pos = np.arange(len(ring_tri)) - ring_offsets[:-1][owner]
-    keep = ring_group != ring_group[ring_offsets[:-1][owner] + (pos - 1) % n_ring[owner]]
-    count = np.bincount(owner[keep], minlength=v_count)
-    valid = (count >= 3) & ~open_vertex
-
-    def cells_of(valid):
-        sel = keep & valid[owner]
-        vtx, grp = owner[sel], ring_group[sel]
-        sizes = count[valid]
-        offsets = np.concatenate([[0], np.cumsum(sizes)])
-        cell = np.repeat(np.arange(len(sizes)), sizes)
-        k = np.arange(len(vtx)) - offsets[:-1][cell]
-        prev = offsets[:-1][cell] + (k - 1) % sizes[cell]
-        nxt = offsets[:-1][cell] + (k + 1) % sizes[cell]
-        poly = pts[vtx] + min_image(corner_pos[grp] - pts[vtx], period)
-        return vtx, sizes, offsets, cell, prev, nxt, poly
-
-    def star(poly, nxt, center):
-        d0, d1 = poly - center, poly[nxt] - center
-        return d0[:, 0] * d1[:, 1] - d0[:, 1] * d1[:, 0] > 1e-9
-
-    vtx, sizes, offsets, cell, prev, nxt, poly = cells_of(valid)
-    mean = np.stack([np.bincount(cell, poly[:, 0]), np.bincount(cell, poly[:, 1])], axis=1) / sizes[:, None]
-    ok_mean = np.bincount(cell, ~star(poly, nxt, mean[cell]), minlength=len(sizes)) == 0
-    ok_vertex = np.bincount(cell, ~star(poly, nxt, pts[vtx]), minlength=len(sizes)) == 0
-    # the corners' mean where the cell is star-shaped about it, else the vertex itself, else no cell
-    cell_vertex = vtx[offsets[:-1]]
-    valid[cell_vertex[~(ok_mean | ok_vertex)]] = False
-    centre_of_vertex = np.zeros((v_count, 2))
-    centre_of_vertex[cell_vertex] = np.where(ok_mean[:, None], mean, pts[cell_vertex])
-    vtx, sizes, offsets, cell, prev, nxt, poly = cells_of(valid)
-    corner = poly
-    center = centre_of_vertex[vtx]
-    prev_pt, next_pt = poly[prev], poly[nxt]
-
-    # sulci along dual edges between different corners, widths from the mesh edge they cross
-    g1, g2 = group[t1], group[t2]
-    apart = g1 != g2
-    before = edge_lengths(initial.points, initial.edges[e_in], initial.period)
-    after = edge_lengths(grown.points, grown.edges[e_in], grown.period)
-    half = sulcus_width * after / np.maximum(before, 1e-12)
-    pair = np.stack([np.minimum(g1, g2), np.maximum(g1, g2)], axis=1)[apart]
-    half = half[apart]
-    key = pair[:, 0].astype(np.int64) * len(uniq) + pair[:, 1]
-    ukey, inv = np.unique(key, return_inverse=True)
-    widest = np.zeros(len(ukey))
-    np.maximum.at(widest, inv.ravel(), half)
-    pairs = np.stack([ukey // len(uniq), ukey % len(uniq)], axis=1)
+    centroid = triangle_centroids(grown)
+    duals = _dual_edges(grown, centroid)
+    rings = _vertex_rings(grown, centroid, duals.inner)
+    roots = _merged_roots(grown, duals, rings, merge)
+    n_corners, group, corner_pos = _corner_positions(centroid, roots, grown.period)
+    rc, center = _star_shaped_cells(grown, rings, group, corner_pos)
+    pairs, widest = _cell_grooves(initial, grown, duals, group, n_corners, sulcus_width)
+    corner = rc.corner
+    prev_pt, next_pt = corner[rc.prev], corner[rc.next]
 
     f32 = lambda arr: np.ascontiguousarray(arr, dtype=np.float32)  # noqa: E731
     return PolygonCells(
         corner=f32(corner), m0=f32(0.5 * (prev_pt + corner)), m1=f32(0.5 * (corner + next_pt)),
-        center=f32(center), sector_cell=cell.astype(np.int32), cell_offsets=offsets.astype(np.int32),
+        center=f32(center), sector_cell=rc.cell.astype(np.int32), cell_offsets=rc.offsets.astype(np.int32),
         groove_points=f32(corner_pos), groove_edges=pairs.astype(np.int32), groove_half_width=f32(widest),
     )

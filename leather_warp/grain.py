@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .mesh import Mesh, min_image
+from .cells import triangle_centroids
+from .mesh import Mesh
 from .params import GrainParams, ParamError
 
 __all__ = ["growth_axis", "read_direction_field", "grain_orientation"]
@@ -62,8 +63,7 @@ def growth_axis(mesh: Mesh, grain: GrainParams) -> np.ndarray | None:
     t = mesh.triangles
     if grain.field:
         angle, strength = read_direction_field(grain.field)
-        a = mesh.points[t[:, 0]].astype(np.float64)
-        c = a + (min_image(mesh.points[t[:, 1]] - a, mesh.period) + min_image(mesh.points[t[:, 2]] - a, mesh.period)) / 3
+        c = triangle_centroids(mesh, wrap=False)
         rows, cols = angle.shape
         u = np.mod(c[:, 0] / mesh.extent[0], 1.0)
         v = np.mod(c[:, 1] / mesh.extent[1], 1.0)

@@ -28,11 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .cells import PolygonCells, polygon_cells
+from .cells import PolygonCells, polygon_cells, triangle_centroids
 from .kernels import texture
 from .kernels._options import DETERMINISTIC_CPU
 from .kernels.texture import horizon_offsets
-from .mesh import Mesh, min_image, periodic_delaunay
+from .mesh import Mesh, periodic_delaunay
 from .params import LEATHER_COLORS, Cells, LeatherParams
 
 wp.set_module_options(DETERMINISTIC_CPU)
@@ -73,10 +73,7 @@ def cell_sites(initial: Mesh, grown: Mesh, params: LeatherParams, *, cells: Poly
             cells = polygon_cells(initial, grown, merge=params.crista.merge, sulcus_width=params.sulcus.width)
         sites = cells.center[cells.cell_offsets[:-1]].astype(np.float64)
     else:
-        p = grown.points.astype(np.float64)
-        a = p[grown.triangles[:, 0]]
-        sites = a + (min_image(p[grown.triangles[:, 1]] - a, period)
-                     + min_image(p[grown.triangles[:, 2]] - a, period)) / 3.0
+        sites = triangle_centroids(grown, wrap=False)
     for axis, per in enumerate(period):
         if per > 0.0:
             sites[:, axis] = np.mod(sites[:, axis], per)

@@ -94,3 +94,39 @@ def test_polygon_map_tiles_and_repeats_bit_for_bit(small_growth, small_params, d
     tri = synthesize_height(mesh, g.mesh, small_params.replace({"crista.cells": "triangles"}), size=256, device=device)
     assert not np.allclose(h, tri)  # the mode changes the map
     assert h.max() <= p.crista.height + 1e-6 and h.min() >= -p.sulcus.depth - 1e-6
+
+
+def test_triangle_centroids_lie_in_the_domain_at_the_unwrapped_mean(small_growth):
+    """The periodic centroid helper (shared by the cells, the material's sites and the grain)."""
+    from leather_warp.cells import triangle_centroids
+    from leather_warp.mesh import min_image
+
+    _, g = small_growth
+    m = g.mesh
+    c = triangle_centroids(m)
+    w, h = m.period
+    assert c.shape == (m.triangle_count, 2) and c.dtype == np.float64
+    assert np.all((c >= 0) & (c < np.array([w, h])))
+    corners = m.points[m.triangles].astype(np.float64)  # (T, 3, 2)
+    rel = min_image(corners - c[:, None, :], m.period)
+    assert np.abs(rel.mean(axis=1)).max() < 1e-9  # c is the mean of the corners seen from it
+    raw = triangle_centroids(m, wrap=False)
+    assert np.allclose(min_image(raw - c, m.period), 0.0, atol=1e-9)  # the same point, maybe not wrapped
+
+
+def test_the_merge_stage_keeps_its_limits(small_growth, small_params):
+    """Merging short dual edges: no corner gathers more than MAX_CORNER_TRIANGLES triangles, merge 0
+    merges nothing, and a larger merge never gives more corners."""
+    from leather_warp.cells import MAX_CORNER_TRIANGLES, _dual_edges, _merged_roots, _vertex_rings, triangle_centroids
+
+    mesh, g = small_growth
+    centroid = triangle_centroids(g.mesh)
+    duals = _dual_edges(g.mesh, centroid)
+    rings = _vertex_rings(g.mesh, centroid, duals.inner)
+    assert np.array_equal(_merged_roots(g.mesh, duals, rings, 0.0), np.arange(g.mesh.triangle_count))
+    corners = []
+    for merge in (0.4, small_params.crista.merge, 1.2):
+        roots = _merged_roots(g.mesh, duals, rings, merge)
+        assert np.bincount(roots).max() <= MAX_CORNER_TRIANGLES
+        corners.append(len(np.unique(roots)))
+    assert corners[0] >= corners[1] >= corners[2] and corners[2] < g.mesh.triangle_count
