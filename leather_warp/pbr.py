@@ -31,6 +31,7 @@ import warp as wp
 from .cells import PolygonCells, polygon_cells, triangle_centroids
 from .kernels import texture
 from .kernels._options import DETERMINISTIC_CPU
+from .kernels.splat import Raster, struct_of
 from .kernels.texture import horizon_offsets
 from .mesh import Mesh, periodic_delaunay
 from .params import LEATHER_COLORS, Cells, LeatherParams
@@ -133,29 +134,71 @@ def _unorm8(x: float):
     return wp.uint8(int(wp.floor(wp.clamp(x, 0.0, 1.0) * 255.0 + 0.5)))
 
 
+@wp.struct
+class ShadeBand:
+    """The band being shaded: its heights, cells and occlusion, and where it lies in the map."""
+
+    height: wp.array2d(dtype=float)
+    """``(rows + 2·halo, cols + 2·halo)`` heights [a], padded by ``halo`` on every side."""
+    halo: int
+    """Padding of ``height`` [pixels]."""
+    labels: wp.array2d(dtype=int)
+    """``(rows, cols)`` the cell of each pixel (:func:`leather_warp.kernels.texture.label_nearest_site`)."""
+    ao: wp.array2d(dtype=float)
+    """``(rows, cols)`` ambient occlusion in [0, 1]."""
+    row_begin: int
+    """The map row of the band's first row."""
+    rows: int
+    """Rows of the whole map."""
+
+
+@wp.struct
+class CellColour:
+    """The base colour and its variation per cell and by the mottle (in linear light)."""
+
+    base: wp.vec3
+    """Linear RGB of ``color.name``."""
+    value: wp.array(dtype=float)
+    """Per cell: value factor ``1 ± color.value_jitter``."""
+    warmth: wp.array(dtype=float)
+    """Per cell: warmth shift ``± color.warmth_jitter`` (red up, blue down)."""
+    noise0: wp.array2d(dtype=float)
+    """Lattice of the mottle's coarse octave (tileable value noise)."""
+    noise1: wp.array2d(dtype=float)
+    """Lattice of its fine octave, half the size."""
+    mottle: float
+    """``color.mottle``, the noise's amplitude on the value [1]."""
+
+
+@wp.struct
+class CavityShading:
+    """What the cavity (the depth into the sulci) and the height do to colour and roughness."""
+
+    top: float
+    """Height where the cavity starts, a quarter of the highest crest [a]."""
+    bottom: float
+    """Height where it is full, half the deepest groove [a]."""
+    lo: float
+    """Lowest height of the map [a]."""
+    hi: float
+    """Highest height of the map [a]."""
+    darken: float
+    """``color.sulcus_darken`` at full cavity [1]."""
+    desaturate: float
+    """``color.sulcus_desaturate`` at full cavity [1]."""
+    rough_crista: float
+    """``surface.roughness_crista`` [1]."""
+    rough_sulcus: float
+    """``surface.roughness_sulcus`` at full cavity [1]."""
+    wear: float
+    """``surface.wear``: roughness taken off the highest tops [1]."""
+
+
 @wp.kernel
 def _shade_material(
-    height: wp.array2d(dtype=float),
-    halo: int,
-    labels: wp.array2d(dtype=int),
-    ao: wp.array2d(dtype=float),
-    cell_value: wp.array(dtype=float),
-    cell_warmth: wp.array(dtype=float),
-    noise0: wp.array2d(dtype=float),
-    noise1: wp.array2d(dtype=float),
-    base: wp.vec3,
-    cavity_top: float,
-    cavity_bottom: float,
-    lo: float,
-    hi: float,
-    mottle: float,
-    darken: float,
-    desaturate: float,
-    rough_crista: float,
-    rough_sulcus: float,
-    wear: float,
-    row_begin: int,
-    rows: int,
+    band: ShadeBand,
+    colour: CellColour,
+    shading: CavityShading,
     basecolor: wp.array3d(dtype=wp.uint8),
     roughness: wp.array2d(dtype=wp.uint8),
     ao8: wp.array2d(dtype=wp.uint8),
@@ -163,38 +206,51 @@ def _shade_material(
 ):
     """Base colour, roughness, AO and ORM of one pixel (see the module text)."""
     r, c = wp.tid()
-    cols = labels.shape[1]
-    h = height[r + halo, c + halo]
+    cols = band.labels.shape[1]
+    h = band.height[r + band.halo, c + band.halo]
     # the cavity of leather_warp.maps.cavity_map: smoothstep from a quarter of the highest crest
     # down to half the deepest groove
     cavity = float(0.0)
-    if cavity_top - cavity_bottom > 0.0:
-        t = wp.clamp((cavity_top - h) / (cavity_top - cavity_bottom), 0.0, 1.0)
+    if shading.top - shading.bottom > 0.0:
+        t = wp.clamp((shading.top - h) / (shading.top - shading.bottom), 0.0, 1.0)
         cavity = t * t * (3.0 - 2.0 * t)
-    cell = labels[r, c]
+    cell = band.labels[r, c]
     u = (float(c) + 0.5) / float(cols)
-    v = (float(row_begin + r) + 0.5) / float(rows)
+    v = (float(band.row_begin + r) + 0.5) / float(band.rows)
+    noise0 = colour.noise0
+    noise1 = colour.noise1
     n = (2.0 / 3.0) * _noise_at(noise0, u * float(noise0.shape[1]), v * float(noise0.shape[0])) + (
         1.0 / 3.0) * _noise_at(noise1, u * float(noise1.shape[1]), v * float(noise1.shape[0]))
-    value = cell_value[cell] * (1.0 + mottle * n)
-    warmth = cell_warmth[cell]
+    value = colour.value[cell] * (1.0 + colour.mottle * n)
+    warmth = colour.warmth[cell]
+    base = colour.base
     rgb = wp.vec3(base[0] * value * (1.0 + warmth), base[1] * value, base[2] * value * (1.0 - warmth))
     luma = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
-    k = desaturate * cavity
+    k = shading.desaturate * cavity
     rgb = rgb + (wp.vec3(luma, luma, luma) - rgb) * k
-    rgb = rgb * (1.0 - darken * cavity)
+    rgb = rgb * (1.0 - shading.darken * cavity)
     basecolor[r, c, 0] = _srgb8(rgb[0])
     basecolor[r, c, 1] = _srgb8(rgb[1])
     basecolor[r, c, 2] = _srgb8(rgb[2])
+    lo = shading.lo
+    hi = shading.hi
     top = wp.clamp((h - lo) / wp.max(hi - lo, 1.0e-12), 0.0, 1.0)
-    rough = rough_crista + (rough_sulcus - rough_crista) * cavity - wear * top * top * (1.0 - cavity)
+    rough = shading.rough_crista + (shading.rough_sulcus - shading.rough_crista) * cavity - (
+        shading.wear * top * top * (1.0 - cavity))
     r8 = _unorm8(rough)
-    a8 = _unorm8(ao[r, c])
+    a8 = _unorm8(band.ao[r, c])
     roughness[r, c] = r8
     ao8[r, c] = a8
     orm[r, c, 0] = a8
     orm[r, c, 1] = r8
     orm[r, c, 2] = wp.uint8(0)
+
+
+def _launch_shade_material(*, band: ShadeBand, colour: CellColour, shading: CavityShading, basecolor: wp.array,
+                           roughness: wp.array, ao8: wp.array, orm: wp.array, device=None) -> None:
+    """:func:`_shade_material`, one thread per pixel of the band."""
+    wp.launch(_shade_material, band.labels.shape, inputs=[band, colour, shading],
+              outputs=[basecolor, roughness, ao8, orm], device=device)
 
 
 class SurfaceMaps:
@@ -228,7 +284,6 @@ class SurfaceMaps:
         sites = np.asarray(sites, dtype=np.float64).reshape(-1, 2)
         n = len(sites)
         bucket = 2.0 * math.sqrt(self.extent[0] * self.extent[1] / max(n, 1))  # beyond any cell's radius
-        start, order, buckets, size = texture.site_grid(sites, self.extent, bucket)
         nb_start, nb = _site_neighbours(sites, (float(period[0]), float(period[1])))
         rng = np.random.default_rng([params.seed, 2])
         jitter = rng.uniform(-1.0, 1.0, size=(max(n, 1), 2)).astype(np.float32)
@@ -237,21 +292,23 @@ class SurfaceMaps:
         nv = max(1, round(self.extent[1] / c.mottle_scale))
         noise = [_value_noise((nu, nv), rng), _value_noise((2 * nu, 2 * nv), rng)]
         base = srgb_to_linear(np.array(LEATHER_COLORS[c.name], dtype=np.float64) / 255.0)
-        self._base = wp.vec3(*base.astype(np.float32))
         with wp.ScopedDevice(self.device):
-            self._sites = wp.array(sites.astype(np.float32), dtype=wp.vec2)
-            self._start = wp.array(start, dtype=int)
-            self._order = wp.array(order, dtype=int)
+            self._grid = texture.site_grid_arrays(sites, self.extent, bucket)
             self._nb_start = wp.array(nb_start, dtype=int)
             self._nb = wp.array(nb, dtype=int)
             self._offsets = wp.array(offsets, dtype=wp.vec2i)
             self._inv_distance = wp.array(inv_distance, dtype=float)
-            self._cell_value = wp.array(1.0 + c.value_jitter * jitter[:, 0], dtype=float)
-            self._cell_warmth = wp.array(c.warmth_jitter * jitter[:, 1], dtype=float)
-            self._noise = [wp.array(a, dtype=float) for a in noise]
-        self._buckets, self._bucket_size = wp.vec2i(*buckets), wp.vec2(*size)
+            self._colour = struct_of(
+                CellColour, base=wp.vec3(*base.astype(np.float32)),
+                value=wp.array(1.0 + c.value_jitter * jitter[:, 0], dtype=float),
+                warmth=wp.array(c.warmth_jitter * jitter[:, 1], dtype=float),
+                noise0=wp.array(noise[0], dtype=float), noise1=wp.array(noise[1], dtype=float), mottle=c.mottle)
         wp.load_module(texture, device=self.device)
         wp.load_module(__name__, device=self.device)
+
+    def _raster(self, r0: int) -> Raster:
+        """The map's pixels from row ``r0`` on, for the labelling kernels."""
+        return struct_of(Raster, scale=self._scale, period=self._period, rows=self.shape[0], row_begin=r0)
 
     def band(self, heights: np.ndarray, r0: int, lo: float, hi: float) -> SurfaceBand:
         """The maps of rows ``r0 … r0 + len(heights) − 2·halo − 1``.
@@ -271,20 +328,21 @@ class SurfaceMaps:
         with wp.ScopedDevice(self.device):
             height = wp.array(np.ascontiguousarray(padded), dtype=float)
             labels = wp.empty((rows, cols), dtype=int)
-            wp.launch(texture.label_nearest_site_by_walk, rows,
-                      inputs=[self._sites, self._nb_start, self._nb, self._start, self._order, self._buckets,
-                              self._bucket_size, self._period, self._scale, self.shape[0], r0], outputs=[labels])
+            texture.launch_label_nearest_site_by_walk(grid=self._grid, neighbour_start=self._nb_start,
+                                                      neighbours=self._nb, raster=self._raster(r0), labels=labels)
             ao = wp.ones((rows, cols), dtype=float)
             if s.ao_radius > 0.0:
-                wp.launch(texture.horizon_occlusion, (rows, cols),
-                          inputs=[height, halo, self._offsets, self._inv_distance], outputs=[ao])
+                texture.launch_horizon_occlusion(height=height, halo=halo, offsets=self._offsets,
+                                                 inv_distance=self._inv_distance, ao=ao)
             out = [wp.empty((rows, cols, 3), dtype=wp.uint8), wp.empty((rows, cols), dtype=wp.uint8),
                    wp.empty((rows, cols), dtype=wp.uint8), wp.empty((rows, cols, 3), dtype=wp.uint8)]
-            wp.launch(_shade_material, (rows, cols),
-                      inputs=[height, halo, labels, ao, self._cell_value, self._cell_warmth, *self._noise, self._base,
-                              0.25 * max(hi, 0.0), 0.5 * min(lo, 0.0), lo, hi, c.mottle, c.sulcus_darken,
-                              c.sulcus_desaturate, s.roughness_crista, s.roughness_sulcus, s.wear, r0, self.shape[0]],
-                      outputs=out)
+            band = struct_of(ShadeBand, height=height, halo=halo, labels=labels, ao=ao, row_begin=r0,
+                             rows=self.shape[0])
+            shading = struct_of(CavityShading, top=0.25 * max(hi, 0.0), bottom=0.5 * min(lo, 0.0), lo=lo, hi=hi,
+                                darken=c.sulcus_darken, desaturate=c.sulcus_desaturate,
+                                rough_crista=s.roughness_crista, rough_sulcus=s.roughness_sulcus, wear=s.wear)
+            _launch_shade_material(band=band, colour=self._colour, shading=shading, basecolor=out[0],
+                                   roughness=out[1], ao8=out[2], orm=out[3])
             basecolor, roughness, ao8, orm = (a.numpy() for a in out)
         return SurfaceBand(basecolor=basecolor, roughness=roughness, ao=ao8, orm=orm)
 

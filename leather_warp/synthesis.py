@@ -21,6 +21,12 @@ tiles); row 0 at the top (v = 1, see :mod:`leather_warp.kernels.splat`); heights
 spacings [a]. It is computed in bands of rows (:class:`HeightSynthesizer`,
 :func:`iter_height_bands`), so a map of any size can be produced and written in bounded memory;
 :func:`synthesize_height` puts it together in memory.
+
+The stages, each usable on its own: the cells (the grown triangles, or
+:func:`leather_warp.cells.polygon_cells`), their outline tables and dent blobs
+(:class:`TriangleCristae`, :class:`PolygonCristae`), then per band the crista pass
+(:meth:`HeightSynthesizer.crista_pass`) and the groove pass (:meth:`HeightSynthesizer.groove_pass`:
+:func:`sulcus_grooves` and :func:`crease_grooves`), box-averaged together by :meth:`HeightSynthesizer.rows`.
 """
 
 from __future__ import annotations
@@ -33,12 +39,13 @@ import warp as wp
 
 from .bands import band_layout, cpu_workers, ordered_map
 from .kernels import splat
-from .cells import polygon_cells
+from .cells import PolygonCells, polygon_cells
 from .mesh import Mesh, edge_lengths
 from .params import Cells, LeatherParams, map_dims, map_shape
 
 __all__ = ["synthesize_height", "iter_height_bands", "HeightSynthesizer", "sulcus_half_widths", "fading_cosine_norm",
-           "blob_centres", "BLOB_SHRINK", "sector_blob_count", "sector_blob_centres"]
+           "blob_centres", "BLOB_SHRINK", "sector_blob_count", "sector_blob_centres", "sector_arrays",
+           "TriangleCristae", "PolygonCristae", "Grooves", "sulcus_grooves", "crease_grooves"]
 
 BLOB_SHRINK = 0.8
 """Blob centres are drawn in the triangle, then pulled this far towards the centroid [1]."""
@@ -56,17 +63,21 @@ def fading_cosine_norm(frequency: int) -> float:
 
 
 def sulcus_half_widths(initial: Mesh, grown: Mesh, width: float) -> np.ndarray:
-    """Half-width of each edge's sulcus, ``w · l_after / l_before`` [a] (paper 4.4, method.md)."""
+    """Half-width of each edge's sulcus, ``w · l_after / l_before`` [a] (paper 4.4, docs/method.md)."""
     before = edge_lengths(initial.points, initial.edges, initial.period)
     after = edge_lengths(grown.points, grown.edges, grown.period)
     return (width * after / np.maximum(before, 1e-12)).astype(np.float32)
 
 
+def _blob_placement(count: int, seed: int) -> splat.BlobPlacement:
+    """Blob centres drawn ``count`` per triangle or sector from the low 31 bits of ``seed``."""
+    return splat.struct_of(splat.BlobPlacement, count=count, shrink=BLOB_SHRINK, seed=int(seed) & 0x7FFFFFFF)
+
+
 def _place_blobs(x: wp.array, tris: wp.array, count: int, seed: int, period: wp.vec2) -> wp.array:
     blobs = wp.zeros(max(1, tris.shape[0] * count), dtype=wp.vec2)
     if count:
-        wp.launch(splat.place_blobs, tris.shape[0], inputs=[x, tris, count, BLOB_SHRINK, seed & 0x7FFFFFFF, period],
-                  outputs=[blobs])
+        splat.launch_place_blobs(x=x, triangles=tris, draw=_blob_placement(count, seed), period=period, blobs=blobs)
     return blobs
 
 
@@ -88,11 +99,19 @@ def sector_blob_count(count: int) -> int:
 CREASE_MERGE = 0.6
 """The crease network is the polygon network of the coarse mesh, with this ``merge`` [1]."""
 
-def _place_sector_blobs(sectors: list, count: int, seed: int) -> wp.array:
-    n = sectors[0].shape[0]
+
+def sector_arrays(cells: PolygonCells) -> splat.Sectors:
+    """The sectors of polygonal cells on the current Warp device, for the sector kernels."""
+    vec = {name: wp.array(getattr(cells, name), dtype=wp.vec2) for name in ("corner", "m0", "m1", "center")}
+    return splat.struct_of(splat.Sectors, **vec, cell=wp.array(cells.sector_cell, dtype=int),
+                           cell_offsets=wp.array(cells.cell_offsets, dtype=int))
+
+
+def _place_sector_blobs(sectors: splat.Sectors, count: int, seed: int) -> wp.array:
+    n = sectors.corner.shape[0]
     blobs = wp.zeros(max(1, n * count), dtype=wp.vec2)
     if count:
-        wp.launch(splat.place_sector_blobs, n, inputs=[*sectors, count, BLOB_SHRINK, seed & 0x7FFFFFFF], outputs=[blobs])
+        splat.launch_place_sector_blobs(sectors=sectors, draw=_blob_placement(count, seed), blobs=blobs)
     return blobs
 
 
@@ -101,8 +120,8 @@ def sector_blob_centres(cells, params: LeatherParams, *, device: wp.context.Devi
     [a], ``count = sector_blob_count(dent.count)``."""
     count = sector_blob_count(params.dent.count)
     with wp.ScopedDevice(device):
-        sectors = [wp.array(a, dtype=wp.vec2) for a in (cells.corner, cells.m0, cells.m1, cells.center)]
-        n = sectors[0].shape[0]
+        sectors = sector_arrays(cells)
+        n = sectors.corner.shape[0]
         return _place_sector_blobs(sectors, count, params.seed).numpy()[: n * count].reshape(n, count, 2)
 
 
@@ -113,6 +132,111 @@ def _threads(device) -> int:
     return cpu_workers()
 
 
+# -- the stages: cells → outlines (and blobs) → crista pass → groove pass -------------------------
+def _crista_profile(params: LeatherParams) -> splat.CristaProfile:
+    c = params.crista
+    return splat.struct_of(splat.CristaProfile, alpha=c.alpha, height=c.height, exponent=c.exponent)
+
+
+def _pits(params: LeatherParams, centres: wp.array, count: int) -> splat.Pits:
+    d = params.dent
+    return splat.struct_of(splat.Pits, centres=centres, count=count, radius=d.radius, depth=d.depth)
+
+
+def _dent_count(params: LeatherParams) -> int:
+    """Blobs per triangle: ``dent.count``, 0 where the dents have no depth or no radius."""
+    d = params.dent
+    return d.count if d.depth > 0.0 and d.radius > 0.0 else 0
+
+
+class TriangleCristae:
+    """The crista pass of the paper's mode: one rounded crista per grown triangle (eq. 3), its
+    outline table (:func:`leather_warp.kernels.splat.tabulate_outlines`) and dent blobs prepared
+    on the current Warp device."""
+
+    def __init__(self, grown: Mesh, params: LeatherParams) -> None:
+        self.x = wp.array(grown.points, dtype=wp.vec2)
+        self.triangles = wp.array(grown.triangles, dtype=wp.vec3i)
+        period = wp.vec2(*grown.period)
+        self.outline = wp.empty((grown.triangle_count, 3 * splat.OUTLINE_SAMPLES), dtype=float)
+        splat.launch_tabulate_outlines(x=self.x, triangles=self.triangles, alpha=params.crista.alpha, period=period,
+                                       table=self.outline)
+        count = _dent_count(params)
+        self.crista = _crista_profile(params)
+        self.pits = _pits(params, _place_blobs(self.x, self.triangles, count, params.seed, period), count)
+
+    def splat(self, raster: splat.Raster, out: wp.array) -> None:
+        """Write the cristae into the band ``out`` of ``raster``."""
+        splat.launch_splat_rounded_triangles(x=self.x, triangles=self.triangles, outline=self.outline,
+                                             crista=self.crista, pits=self.pits, raster=raster, out=out)
+
+
+class PolygonCristae:
+    """The crista pass of ``crista.cells = "polygons"``: one rounded crista per polygonal cell
+    (:func:`leather_warp.cells.polygon_cells`), drawn as its sectors, with their outline table
+    (:func:`leather_warp.kernels.splat.tabulate_sector_outlines`) and dent blobs
+    (:func:`sector_blob_count` per sector), on the current Warp device."""
+
+    def __init__(self, cells: PolygonCells, params: LeatherParams) -> None:
+        self.sectors = sector_arrays(cells)
+        self.outline = wp.empty((len(cells.sector_cell), splat.OUTLINE_SAMPLES), dtype=float)
+        splat.launch_tabulate_sector_outlines(sectors=self.sectors, alpha=params.crista.alpha, table=self.outline)
+        count = sector_blob_count(_dent_count(params))
+        self.crista = _crista_profile(params)
+        self.pits = _pits(params, _place_sector_blobs(self.sectors, count, params.seed), count)
+
+    def splat(self, raster: splat.Raster, out: wp.array) -> None:
+        """Write the cristae into the band ``out`` of ``raster``."""
+        splat.launch_splat_rounded_sectors(sectors=self.sectors, outline=self.outline, crista=self.crista,
+                                           pits=self.pits, raster=raster, out=out)
+
+
+class Grooves:
+    """One groove pass: bounded fading-cosine sulci (eq. 4) of ``depth`` and ``frequency`` along
+    ``edges`` between ``points`` [a], of half-widths ``half_width`` [a], on the current Warp device."""
+
+    def __init__(self, points: np.ndarray, edges: np.ndarray, half_width: np.ndarray, *, depth: float,
+                 frequency: int) -> None:
+        self.x = wp.array(points, dtype=wp.vec2)
+        self.edges = wp.array(edges, dtype=wp.vec2i)
+        self.half_width = wp.array(half_width, dtype=float)
+        self.groove = splat.struct_of(splat.GrooveProfile, depth=depth, frequency=frequency,
+                                      norm=fading_cosine_norm(frequency))
+
+    def splat(self, raster: splat.Raster, out: wp.array) -> None:
+        """Merge the grooves into the band ``out`` of ``raster`` (by min: the deeper wins)."""
+        splat.launch_splat_grooves(x=self.x, edges=self.edges, half_width=self.half_width, groove=self.groove,
+                                   raster=raster, out=out)
+
+
+def sulcus_grooves(initial: Mesh, grown: Mesh, params: LeatherParams, cells: PolygonCells | None = None) -> Grooves:
+    """The fine sulci: along the mesh edges (triangle mode), or along the sides of the polygonal
+    ``cells`` where given, half-width ``sulcus.width · l_after / l_before``."""
+    s = params.sulcus
+    if cells is not None:
+        return Grooves(cells.groove_points, cells.groove_edges, cells.groove_half_width, depth=s.depth,
+                       frequency=s.frequency)
+    return Grooves(grown.points, grown.edges, sulcus_half_widths(initial, grown, s.width), depth=s.depth,
+                   frequency=s.frequency)
+
+
+def crease_grooves(creases: tuple[Mesh, Mesh], grown: Mesh, params: LeatherParams) -> Grooves:
+    """The crease network's sulci (``crease`` section): along the sides of the polygonal cells of
+    the coarse mesh ``creases = (initial, grown)`` (merge :data:`CREASE_MERGE`), its domain scaled
+    onto that of ``grown`` per axis, the widths by the mean stretch."""
+    crease = params.crease
+    c_initial, c_grown = creases
+    # the aspects agree to a coarse cell, see crease_network
+    stretch_u = np.float32(grown.extent[0] / c_grown.extent[0])
+    stretch_v = np.float32(grown.extent[1] / c_grown.extent[1])
+    stretch = np.array([stretch_u, stretch_v], dtype=np.float32)
+    w_stretch = stretch_u if stretch_u == stretch_v else np.float32(np.sqrt(stretch_u * stretch_v))
+    # the coarse cells' polygons (leather_warp.cells), not its triangles: an organic network
+    net = polygon_cells(c_initial, c_grown, merge=CREASE_MERGE, sulcus_width=crease.width)
+    return Grooves(net.groove_points * stretch, net.groove_edges, net.groove_half_width * w_stretch,
+                   depth=crease.depth, frequency=crease.frequency)
+
+
 class HeightSynthesizer:
     """The splat inputs of one grown mesh, prepared once: any band of rows of its height map.
 
@@ -120,6 +244,11 @@ class HeightSynthesizer:
     ``supersample`` × the resolution, box-averaged); every pixel comes out the same whichever
     band computes it, so maps put together from any band layout are identical to the bit.
     Calls from several threads run in parallel (Warp executes one CPU launch on one thread).
+
+    The stages: the cells (:func:`leather_warp.cells.polygon_cells` in the polygon mode), their
+    outlines and dents (:class:`TriangleCristae` / :class:`PolygonCristae`), then per band the
+    crista pass (:meth:`crista_pass`) and the groove passes (:meth:`groove_pass`: the sulci of
+    :func:`sulcus_grooves` and the creases of :func:`crease_grooves`).
 
     Args:
         initial: The mesh before growth (for the edge length ratios).
@@ -163,93 +292,53 @@ class HeightSynthesizer:
         self._fine_rows, self._fine_cols = rows * factor, cols * factor
         # pixels per lattice spacing, per axis: the image covers the domain exactly, so it tiles
         self._scale = wp.vec2(self._fine_cols / grown.extent[0], self._fine_rows / grown.extent[1])
-        self._params = params
-        c, d, s = params.crista, params.dent, params.sulcus
         self._period = wp.vec2(*grown.period)
-        blob_count = d.count if d.depth > 0.0 and d.radius > 0.0 else 0
-        self._norm = fading_cosine_norm(s.frequency)
-        self._polygons = c.cells == Cells.POLYGONS
         self.cells = None
         """The polygonal cells (:func:`leather_warp.cells.polygon_cells`), or None in the triangle mode."""
+        if params.crista.cells == Cells.POLYGONS:
+            self.cells = polygon_cells(initial, grown, merge=params.crista.merge, sulcus_width=params.sulcus.width)
         with wp.ScopedDevice(device):
-            if self._polygons:
-                self.cells = cells = polygon_cells(initial, grown, merge=c.merge, sulcus_width=s.width)
-                self._x = wp.array(cells.groove_points, dtype=wp.vec2)
-                self._edges = wp.array(cells.groove_edges, dtype=wp.vec2i)
-                self._widths = wp.array(cells.groove_half_width, dtype=float)
-                self._sectors = [wp.array(a, dtype=wp.vec2) for a in (cells.corner, cells.m0, cells.m1, cells.center)]
-                self._sector_cell = wp.array(cells.sector_cell, dtype=int)
-                self._cell_offsets = wp.array(cells.cell_offsets, dtype=int)
-                self._n_sectors = n_sectors = len(cells.sector_cell)
-                self._outline = wp.empty((n_sectors, splat.OUTLINE_SAMPLES), dtype=float)
-                wp.launch(splat.tabulate_sector_outlines, n_sectors, inputs=[*self._sectors, c.alpha],
-                          outputs=[self._outline])
-                self._blob_count = sector_blob_count(blob_count)
-                self._blobs = _place_sector_blobs(self._sectors, self._blob_count, params.seed)
-            else:
-                self._x = wp.array(grown.points, dtype=wp.vec2)
-                self._tris = wp.array(grown.triangles, dtype=wp.vec3i)
-                self._n_triangles = grown.triangle_count
-                self._edges = wp.array(grown.edges, dtype=wp.vec2i)
-                self._widths = wp.array(sulcus_half_widths(initial, grown, s.width), dtype=float)
-                self._outline = wp.empty((grown.triangle_count, 3 * splat.OUTLINE_SAMPLES), dtype=float)
-                wp.launch(splat.tabulate_outlines, (grown.triangle_count, 3), inputs=[self._x, self._tris, c.alpha,
-                                                                                      self._period],
-                          outputs=[self._outline])
-                self._blob_count = blob_count
-                self._blobs = _place_blobs(self._x, self._tris, blob_count, params.seed, self._period)
+            self._cristae = PolygonCristae(self.cells, params) if self.cells is not None \
+                else TriangleCristae(grown, params)
+            self._grooves = [sulcus_grooves(initial, grown, params, self.cells)] if params.sulcus.depth > 0.0 else []
+            if creases is not None and params.crease.depth > 0.0:  # merged with the fine sulci by the same min
+                self._grooves.append(crease_grooves(creases, grown, params))
 
-        crease = params.crease
-        self._creases = False
-        if creases is not None and crease.depth > 0.0:
-            c_initial, c_grown = creases
-            # the coarse domain onto this one, per axis; widths by the mean stretch (the aspects agree
-            # to a coarse cell, see crease_network)
-            stretch_u = np.float32(grown.extent[0] / c_grown.extent[0])
-            stretch_v = np.float32(grown.extent[1] / c_grown.extent[1])
-            stretch = np.array([stretch_u, stretch_v], dtype=np.float32)
-            w_stretch = stretch_u if stretch_u == stretch_v else np.float32(np.sqrt(stretch_u * stretch_v))
-            # the coarse cells' polygons (leather_warp.cells), not its triangles: an organic network
-            net = polygon_cells(c_initial, c_grown, merge=CREASE_MERGE, sulcus_width=crease.width)
-            with wp.ScopedDevice(device):
-                self._cx = wp.array(net.groove_points * stretch, dtype=wp.vec2)
-                self._c_edges = wp.array(net.groove_edges, dtype=wp.vec2i)
-                self._c_widths = wp.array(net.groove_half_width * w_stretch, dtype=float)
-            self._c_norm = fading_cosine_norm(crease.frequency)
-            self._creases = True
+    def _raster(self, r0: int) -> splat.Raster:
+        """The fine raster of the band that starts at map row ``r0``."""
+        return splat.struct_of(splat.Raster, scale=self._scale, period=self._period, rows=self._fine_rows,
+                               row_begin=r0 * self.supersample)
+
+    def _check_rows(self, r0: int, r1: int) -> None:
+        if not 0 <= r0 < r1 <= self.shape[0]:
+            raise ValueError(f"rows {r0}…{r1}: allowed 0 <= r0 < r1 <= {self.shape[0]}")
+
+    def crista_pass(self, r0: int, r1: int) -> wp.array:
+        """The crista layer (cristae minus dents, ≥ 0) of rows ``r0 … r1 − 1`` at the fine
+        (supersampled) resolution: a ``((r1 − r0)·supersample, cols·supersample)`` Warp array [a]."""
+        self._check_rows(r0, r1)
+        with wp.ScopedDevice(self.device):
+            out = wp.zeros(((r1 - r0) * self.supersample, self._fine_cols), dtype=float)
+            self._cristae.splat(self._raster(r0), out)
+        return out
+
+    def groove_pass(self, r0: int, r1: int) -> wp.array:
+        """The groove layer (the deepest of the sulci and creases, ≤ 0) of rows ``r0 … r1 − 1``,
+        as :meth:`crista_pass` [a]."""
+        self._check_rows(r0, r1)
+        with wp.ScopedDevice(self.device):
+            out = wp.zeros(((r1 - r0) * self.supersample, self._fine_cols), dtype=float)
+            raster = self._raster(r0)
+            for grooves in self._grooves:
+                grooves.splat(raster, out)
+        return out
 
     def rows(self, r0: int, r1: int) -> np.ndarray:
         """Image rows ``r0 … r1 − 1`` (``0 <= r0 < r1 <= rows``): ``(r1 − r0, cols)`` float32 [a]."""
-        cols = self.shape[1]
-        if not 0 <= r0 < r1 <= self.shape[0]:
-            raise ValueError(f"rows {r0}…{r1}: allowed 0 <= r0 < r1 <= {self.shape[0]}")
-        p, factor, scale, period = self._params, self.supersample, self._scale, self._period
-        fine_rows, fine_cols = self._fine_rows, self._fine_cols
-        c, d, s, crease = p.crista, p.dent, p.sulcus, p.crease
-        first = r0 * factor
+        crista, groove = self.crista_pass(r0, r1), self.groove_pass(r0, r1)
         with wp.ScopedDevice(self.device):
-            crista = wp.zeros(((r1 - r0) * factor, fine_cols), dtype=float)
-            groove = wp.zeros(((r1 - r0) * factor, fine_cols), dtype=float)
-            if self._polygons:
-                wp.launch(splat.splat_rounded_sectors, self._n_sectors,
-                          inputs=[*self._sectors, self._sector_cell, self._cell_offsets, self._outline, self._blobs,
-                                  c.alpha, c.height, c.exponent, self._blob_count, d.radius, d.depth, scale, period,
-                                  fine_rows, first], outputs=[crista])
-            else:
-                wp.launch(splat.splat_rounded_triangles, self._n_triangles,
-                          inputs=[self._x, self._tris, self._outline, self._blobs, c.alpha, c.height, c.exponent,
-                                  self._blob_count, d.radius, d.depth, scale, period, fine_rows, first],
-                          outputs=[crista])
-            if s.depth > 0.0:
-                wp.launch(splat.splat_grooves, self._edges.shape[0],
-                          inputs=[self._x, self._edges, self._widths, s.depth, s.frequency, self._norm, scale, period,
-                                  fine_rows, first], outputs=[groove])
-            if self._creases:  # merged with the fine sulci by the same min: the deeper wins
-                wp.launch(splat.splat_grooves, self._c_edges.shape[0],
-                          inputs=[self._cx, self._c_edges, self._c_widths, crease.depth, crease.frequency,
-                                  self._c_norm, scale, period, fine_rows, first], outputs=[groove])
-            out = wp.empty((r1 - r0, cols), dtype=float)
-            wp.launch(splat.combine_layers, out.shape, inputs=[crista, groove, factor], outputs=[out])
+            out = wp.empty((r1 - r0, self.shape[1]), dtype=float)
+            splat.launch_combine_layers(a=crista, b=groove, factor=self.supersample, out=out)
             return out.numpy()
 
     def rows_wrapped(self, r0: int, r1: int) -> np.ndarray:

@@ -63,14 +63,18 @@ def test_sector_kernel_rasterises_a_square_cell(device):
     size, beta = 128, 0.5
     with wp.ScopedDevice(device):
         corner, m0, m1, center = (wp.array(a, dtype=wp.vec2) for a in arrays)
+        sectors = splat.struct_of(splat.Sectors, corner=corner, m0=m0, m1=m1, center=center,
+                                  cell=wp.zeros(4, dtype=int), cell_offsets=wp.array([0, 4], dtype=int))
         table = wp.empty((4, splat.OUTLINE_SAMPLES), dtype=float)
-        wp.launch(splat.tabulate_sector_outlines, 4, inputs=[corner, m0, m1, center, 2.0], outputs=[table])
+        splat.launch_tabulate_sector_outlines(sectors=sectors, alpha=2.0, table=table)
         out = wp.zeros((size, size), dtype=float)
-        wp.launch(splat.splat_rounded_sectors, 4,
-                  inputs=[corner, m0, m1, center, wp.zeros(4, dtype=int), wp.array([0, 4], dtype=int), table,
-                          wp.zeros(1, dtype=wp.vec2), 2.0, beta, 5.0, 0, 0.1, 0.0, wp.vec2(size / 4.0, size / 4.0),
-                          wp.vec2(4.0, 4.0), size, 0],
-                  outputs=[out])
+        splat.launch_splat_rounded_sectors(
+            sectors=sectors, outline=table,
+            crista=splat.struct_of(splat.CristaProfile, alpha=2.0, height=beta, exponent=5.0),
+            pits=splat.struct_of(splat.Pits, centres=wp.zeros(1, dtype=wp.vec2), count=0, radius=0.1, depth=0.0),
+            raster=splat.struct_of(splat.Raster, scale=wp.vec2(size / 4.0, size / 4.0), period=wp.vec2(4.0, 4.0),
+                                   rows=size, row_begin=0),
+            out=out)
         h = out.numpy()
     assert h.max() == pytest.approx(beta, rel=1e-3)
     inside = np.zeros_like(h, dtype=bool)

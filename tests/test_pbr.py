@@ -8,7 +8,7 @@ from PIL import Image
 
 from leather_warp import io
 from leather_warp.generate import generate, write_outputs
-from leather_warp.kernels import texture
+from leather_warp.kernels import splat, texture
 from leather_warp.params import LEATHER_COLORS, LeatherColor, LeatherParams, ParamError
 from leather_warp.pbr import PBR_FILES
 
@@ -120,7 +120,6 @@ def test_nearest_site_labels_are_the_voronoi_diagram(periodic, device):
     w, h, rows, cols = 12.0, 8.0, 80, 120
     sites = rng.uniform((0, 0), (w, h), size=(60, 2))
     period = (w, h) if periodic else (0.0, 0.0)
-    start, order, buckets, size = texture.site_grid(sites, (w, h), 2.5)
     nb_start, nb = _site_neighbours(sites, period)
     scale = wp.vec2(cols / w, rows / h)
     yy, xx = np.mgrid[0:rows, 0:cols]
@@ -128,17 +127,13 @@ def test_nearest_site_labels_are_the_voronoi_diagram(periodic, device):
     tree = cKDTree(sites, boxsize=[w, h]) if periodic else cKDTree(sites)
     want = tree.query(q)[1].reshape(rows, cols)
     with wp.ScopedDevice(device):
-        args = dict(sites=wp.array(sites, dtype=wp.vec2), start=wp.array(start, dtype=int),
-                    order=wp.array(order, dtype=int))
+        grid = texture.site_grid_arrays(sites, (w, h), 2.5)
+        raster = splat.struct_of(splat.Raster, scale=scale, period=wp.vec2(*period), rows=rows, row_begin=0)
         per_pixel = wp.empty((rows, cols), dtype=int)
-        wp.launch(texture.label_nearest_site, (rows, cols),
-                  inputs=[args["sites"], args["start"], args["order"], wp.vec2i(*buckets), wp.vec2(*size),
-                          wp.vec2(*period), scale, rows, 0], outputs=[per_pixel])
+        texture.launch_label_nearest_site(grid=grid, raster=raster, labels=per_pixel)
         walked = wp.empty((rows, cols), dtype=int)
-        wp.launch(texture.label_nearest_site_by_walk, rows,
-                  inputs=[args["sites"], wp.array(nb_start, dtype=int), wp.array(nb, dtype=int), args["start"],
-                          args["order"], wp.vec2i(*buckets), wp.vec2(*size), wp.vec2(*period), scale, rows, 0],
-                  outputs=[walked])
+        texture.launch_label_nearest_site_by_walk(grid=grid, neighbour_start=wp.array(nb_start, dtype=int),
+                                                  neighbours=wp.array(nb, dtype=int), raster=raster, labels=walked)
     assert (per_pixel.numpy() == want).mean() > 0.999
     assert np.array_equal(walked.numpy(), per_pixel.numpy())
 
@@ -153,9 +148,9 @@ def test_horizon_occlusion_of_flat_ground_a_pit_and_a_wall(device):
     def ao_of(height):
         with wp.ScopedDevice(device):
             out = wp.empty((n, n), dtype=float)
-            wp.launch(texture.horizon_occlusion, (n, n),
-                      inputs=[wp.array(height.astype(np.float32), dtype=float), halo, wp.array(offsets, dtype=wp.vec2i),
-                              wp.array(inv_distance, dtype=float)], outputs=[out])
+            texture.launch_horizon_occlusion(height=wp.array(height.astype(np.float32), dtype=float), halo=halo,
+                                             offsets=wp.array(offsets, dtype=wp.vec2i),
+                                             inv_distance=wp.array(inv_distance, dtype=float), ao=out)
             return out.numpy()
 
     assert np.allclose(ao_of(np.zeros_like(r)), 1.0)  # open sky

@@ -59,18 +59,21 @@ def test_alpha_two_is_the_quadratic_bezier_with_the_corner_as_control_point(devi
 def _splat_one_triangle(device, tri_pts, *, alpha=2.0, height=1.0, exponent=5.0, blobs=None, depth=0.0,
                         radius=0.1, size=256, extent=4.0):
     x = np.asarray(tri_pts, np.float32)
+    no_wrap = wp.vec2(0.0, 0.0)
     with wp.ScopedDevice(device):
         blob_arr = wp.array(np.asarray(blobs if blobs is not None else [[0.0, 0.0]], np.float32), dtype=wp.vec2)
         xw, tw = wp.array(x, dtype=wp.vec2), wp.array([[0, 1, 2]], dtype=wp.vec3i)
         table = wp.zeros((1, 3 * splat.OUTLINE_SAMPLES), dtype=float)
-        wp.launch(splat.tabulate_outlines, (1, 3), inputs=[xw, tw, alpha, wp.vec2(0.0, 0.0)], outputs=[table])
+        splat.launch_tabulate_outlines(x=xw, triangles=tw, alpha=alpha, period=no_wrap, table=table)
         out = wp.zeros((size, size), dtype=float)
-        wp.launch(
-            splat.splat_rounded_triangles, 1,
-            inputs=[xw, tw, table, blob_arr, alpha, height, exponent, 0 if blobs is None else len(blobs), radius,
-                    depth, wp.vec2(size / extent, size / extent), wp.vec2(0.0, 0.0), size, 0],
-            outputs=[out],
-        )
+        splat.launch_splat_rounded_triangles(
+            x=xw, triangles=tw, outline=table,
+            crista=splat.struct_of(splat.CristaProfile, alpha=alpha, height=height, exponent=exponent),
+            pits=splat.struct_of(splat.Pits, centres=blob_arr, count=0 if blobs is None else len(blobs),
+                                 radius=radius, depth=depth),
+            raster=splat.struct_of(splat.Raster, scale=wp.vec2(size / extent, size / extent), period=no_wrap,
+                                   rows=size, row_begin=0),
+            out=out)
         return out.numpy()
 
 
@@ -164,3 +167,47 @@ def test_sulcus_meets_the_surface_smoothly_at_the_band_edge(device):
     assert h[3] == 0.0 and abs(h[2]) < 1e-4
     # zero slope at the edge: the profile vanishes quadratically, halving the distance quarters it
     assert h[0] / h[1] == pytest.approx(4.0, rel=0.1)
+
+
+def test_kernels_take_at_most_eight_arguments_and_structs_every_field():
+    """Kernel arguments come grouped in structs (issue 16): no kernel of the splat, texture and
+    material modules takes more than 8, and ``struct_of`` refuses a missing or unknown field
+    (a field left out would silently be 0)."""
+    from leather_warp import pbr
+    from leather_warp.kernels import texture
+
+    kernels = [k for mod in (splat, texture, pbr) for k in vars(mod).values() if isinstance(k, wp.Kernel)]
+    assert len(kernels) >= 11
+    too_many = {k.key: len(k.adj.args) for k in kernels if len(k.adj.args) > 8}
+    assert not too_many
+    profile = splat.struct_of(splat.CristaProfile, alpha=2.0, height=0.5, exponent=5.0)
+    assert (profile.alpha, profile.height, profile.exponent) == (2.0, 0.5, 5.0)
+    with pytest.raises(TypeError, match="missing fields \\['exponent'\\]"):
+        splat.struct_of(splat.CristaProfile, alpha=2.0, height=0.5)
+    with pytest.raises(TypeError, match="unknown fields \\['beta'\\]"):
+        splat.struct_of(splat.CristaProfile, alpha=2.0, height=0.5, exponent=5.0, beta=1.0)
+
+
+def test_a_band_of_rows_is_the_same_pixels_as_the_whole_image(device):
+    """The raster's band (row_begin, out.shape[0]) selects rows of the whole image, wrapping on a
+    periodic domain: grooves splatted band by band equal the whole image's rows."""
+    x = np.array([[0.5, 3.8], [3.6, 0.3], [2.0, 2.0]], np.float32)  # the first edge crosses the wrap
+    edges = np.array([[0, 1], [1, 2]], np.int32)
+    size, extent = 64, 4.0
+
+    def grooves(row_begin, rows):
+        with wp.ScopedDevice(device):
+            out = wp.zeros((rows, size), dtype=float)
+            splat.launch_splat_grooves(
+                x=wp.array(x, dtype=wp.vec2), edges=wp.array(edges, dtype=wp.vec2i),
+                half_width=wp.array([0.4, 0.3], dtype=float),
+                groove=splat.struct_of(splat.GrooveProfile, depth=0.2, frequency=3, norm=1.0),
+                raster=splat.struct_of(splat.Raster, scale=wp.vec2(size / extent, size / extent),
+                                       period=wp.vec2(extent, extent), rows=size, row_begin=row_begin),
+                out=out)
+            return out.numpy()
+
+    whole = grooves(0, size)
+    assert whole.min() == pytest.approx(-0.2, abs=0.02) and whole.max() == 0.0
+    assert np.array_equal(np.concatenate([grooves(r, 8) for r in range(0, size, 8)]), whole)
+    assert (whole[0] < 0).any() and (whole[-1] < 0).any()  # the wrapped edge reaches both borders

@@ -119,3 +119,66 @@ def test_band_iterator_yields_the_layout_in_order_and_wraps_its_halo_rows(small_
     synth = S.HeightSynthesizer(mesh, g.mesh, small_params, size=96, device=device)
     assert np.array_equal(synth.rows_wrapped(-2, 3), whole[[94, 95, 0, 1, 2]])
     assert np.array_equal(synth.rows_wrapped(93, 98), whole[[93, 94, 95, 0, 1]])
+
+
+# -- the stages on their own: cells → outlines → crista pass → groove pass -------------------------
+@pytest.mark.parametrize("cells", ["triangles", "polygons"])
+def test_outline_tables_rise_from_zero_to_one_along_each_arc(small_growth, small_params, cells, device):
+    """The outline stage: each corner's table is the Hermite parameter s at uniform λ, from 0 at one
+    edge midpoint to 1 at the other, never falling."""
+    import warp as wp
+
+    from leather_warp.kernels import splat
+    from leather_warp.synthesis import PolygonCristae, TriangleCristae
+
+    mesh, g = small_growth
+    p = small_params.replace({"crista.cells": cells})
+    with wp.ScopedDevice(device):
+        if cells == "polygons":
+            from leather_warp.cells import polygon_cells
+
+            stage = PolygonCristae(polygon_cells(mesh, g.mesh, merge=p.crista.merge, sulcus_width=p.sulcus.width), p)
+        else:
+            stage = TriangleCristae(g.mesh, p)
+        table = stage.outline.numpy().reshape(-1, splat.OUTLINE_SAMPLES)
+    assert np.all(table[:, 0] == 0.0) and np.allclose(table[:, -1], 1.0)
+    assert np.all(np.diff(table, axis=1) >= -1e-6)
+
+
+@pytest.mark.parametrize("cells", ["triangles", "polygons"])
+def test_crista_and_groove_passes_add_up_to_the_map(small_growth, small_params, cells, device):
+    """The two passes of a band on their own: cristae in [0, β] (dents only carve), grooves in
+    [−γ, 0], and the map is their sum (box-averaged when supersampled)."""
+    from leather_warp.synthesis import HeightSynthesizer
+
+    mesh, g = small_growth
+    p = small_params.replace({"crista.cells": cells})
+    for factor in (1, 2):
+        synth = HeightSynthesizer(mesh, g.mesh, p, size=96, supersample=factor, device=device)
+        crista, groove = synth.crista_pass(20, 50).numpy(), synth.groove_pass(20, 50).numpy()
+        assert crista.shape == groove.shape == (30 * factor, 96 * factor)
+        assert crista.min() == 0.0 and 0.5 * p.crista.height < crista.max() <= p.crista.height + 1e-6
+        assert groove.max() == 0.0 and -p.sulcus.depth - 1e-6 <= groove.min() < -0.5 * p.sulcus.depth
+        both = (crista + groove).reshape(30, factor, 96, factor).mean(axis=(1, 3))
+        assert np.allclose(synth.rows(20, 50), both, atol=1e-6)
+    with pytest.raises(ValueError, match="allowed 0 <= r0 < r1"):
+        synth.crista_pass(50, 20)
+
+
+def test_crease_pass_is_the_coarse_polygon_sides_deeper_and_wider(small_growth, small_params, device):
+    """The crease stage: the coarse mesh's grooves scaled onto the fine domain, the crease depth."""
+    import warp as wp
+
+    from leather_warp.generate import initial_mesh
+    from leather_warp.synthesis import crease_grooves
+
+    mesh, g = small_growth
+    coarse = initial_mesh(small_params.replace({"mesh.side": 8}))
+    p = small_params.replace({"crease.depth": 0.2, "crease.width": 0.5})
+    with wp.ScopedDevice(device):
+        stage = crease_grooves((coarse, coarse), g.mesh, p)
+        x, w = stage.x.numpy(), stage.half_width.numpy()
+    stretch = g.mesh.extent[0] / coarse.extent[0]
+    assert x.max() <= g.mesh.extent[0] + 1e-4 and x.max() > 0.8 * g.mesh.extent[0]
+    assert np.allclose(w, 0.5 * stretch, rtol=1e-5)  # no growth: l_after / l_before = 1
+    assert stage.groove.depth == pytest.approx(0.2) and stage.groove.frequency == p.crease.frequency

@@ -22,6 +22,10 @@ square by under one pixel over the image). The splatting kernels write a band of
 otherwise samples outside the image are dropped.
 
 Heights and lengths share the unit of the points [L].
+
+Arguments come in plain structs (:class:`Raster`, :class:`CristaProfile`, :class:`Pits`,
+:class:`BlobPlacement`, :class:`GrooveProfile`, :class:`Sectors`; :func:`struct_of` fills one
+by field name), and every kernel has a launch wrapper with named arguments, ``launch_<kernel>``.
 """
 
 import warp as wp
@@ -32,27 +36,147 @@ from .mass_spring import cross2, periodic_delta
 wp.set_module_options(DETERMINISTIC_CPU)
 
 __all__ = [
+    "Raster",
+    "CristaProfile",
+    "Pits",
+    "BlobPlacement",
+    "GrooveProfile",
+    "Sectors",
+    "struct_of",
     "hermite_point",
     "hermite_tangent",
-    "rounded_corner_radius",
     "crista_profile",
     "blobby_pit_depth",
     "fading_cosine",
     "place_blobs",
+    "launch_place_blobs",
     "pixel_box",
+    "unwrapped_triangle",
     "carved_crista",
     "OUTLINE_SAMPLES",
     "sector_lambda",
     "tabulate_outlines",
+    "launch_tabulate_outlines",
     "splat_rounded_triangles",
+    "launch_splat_rounded_triangles",
     "tabulate_arc",
     "arc_radius",
     "tabulate_sector_outlines",
+    "launch_tabulate_sector_outlines",
     "place_sector_blobs",
+    "launch_place_sector_blobs",
     "splat_rounded_sectors",
+    "launch_splat_rounded_sectors",
     "splat_grooves",
+    "launch_splat_grooves",
     "combine_layers",
+    "launch_combine_layers",
+    "periodic_axes",
+    "band_row",
+    "pixel_x",
+    "pixel_y",
+    "span_columns",
 ]
+
+
+def struct_of(cls, **fields):
+    """An instance of the ``wp.struct`` ``cls`` with its fields set by name.
+
+    Every field must be given, and no other name: a field left out would silently be 0.
+    """
+    names = set(cls.vars)
+    missing, unknown = sorted(names - fields.keys()), sorted(fields.keys() - names)
+    if missing or unknown:
+        raise TypeError(f"{cls.key}: missing fields {missing}, unknown fields {unknown}")
+    inst = cls()
+    for name, value in fields.items():
+        setattr(inst, name, value)
+    return inst
+
+
+@wp.struct
+class Raster:
+    """Which pixels a kernel samples: a band of whole rows of an image over the domain (see the
+    module text for the pixel ↔ domain mapping). The band's width is that of the output array."""
+
+    scale: wp.vec2
+    """Pixels per unit length along x and y [1/L]; the image covers ``(cols / scale.x, rows / scale.y)``."""
+    period: wp.vec2
+    """Domain period per axis [L], 0 where it does not wrap (shapes and pixels wrap on such an axis)."""
+    rows: int
+    """Rows of the whole image [pixels]."""
+    row_begin: int
+    """The image row of the output band's first row."""
+
+
+@wp.struct
+class CristaProfile:
+    """A raised, rounded cell: its outline and the profile of eq. (3), ``β (1 − r^n)``."""
+
+    alpha: float
+    """Hermite tangent scale α of the rounded outline (paper fig. 4.3.1a; 2: quadratic Bézier) [1]."""
+    height: float
+    """β, the height at the cell's centre [L]."""
+    exponent: float
+    """n, the profile exponent [1]."""
+
+
+@wp.struct
+class Pits:
+    """Blobby pits carved into the cristae (:func:`blobby_pit_depth`)."""
+
+    centres: wp.array(dtype=wp.vec2)
+    """Blob centres [L], ``count`` per triangle or sector, in its order."""
+    count: int
+    """Blobs per triangle (per sector for polygon cells); 0 for no pits."""
+    radius: float
+    """ρ, the radius of an isolated pit [L]."""
+    depth: float
+    """Depth of an isolated pit [L]; 0 for no pits."""
+
+
+@wp.struct
+class BlobPlacement:
+    """How blob centres are drawn (:func:`place_blobs`, :func:`place_sector_blobs`)."""
+
+    count: int
+    """Blobs per triangle or sector."""
+    shrink: float
+    """Pull of each point towards the centre, 0 < shrink ≤ 1 [1]."""
+    seed: wp.uint32
+    """Random seed, all 32 bits of it (``wp.rand_init`` takes them as a signed int)."""
+
+
+@wp.struct
+class GrooveProfile:
+    """The bounded fading-cosine groove of eq. (4) (:func:`fading_cosine`)."""
+
+    depth: float
+    """γ, the depth of the deepest point [L]."""
+    frequency: int
+    """n, fine grooves across one band."""
+    norm: float
+    """N = max E·R of the profile (1 for odd n), see :func:`fading_cosine`."""
+
+
+@wp.struct
+class Sectors:
+    """Star-shaped polygonal cells as one sector per corner (see the module text):
+    per sector its corner ``P``, the midpoints ``m0``, ``m1`` of the edges before and after it
+    (counter-clockwise) and the centre of its polygon, unwrapped near each other [L]."""
+
+    corner: wp.array(dtype=wp.vec2)
+    """Per sector: the corner P [L]."""
+    m0: wp.array(dtype=wp.vec2)
+    """Per sector: midpoint of the edge before the corner [L]."""
+    m1: wp.array(dtype=wp.vec2)
+    """Per sector: midpoint of the edge after the corner [L]."""
+    center: wp.array(dtype=wp.vec2)
+    """Per sector: the centre of its polygon [L]."""
+    cell: wp.array(dtype=int)
+    """Per sector: its cell."""
+    cell_offsets: wp.array(dtype=int)
+    """CSR offsets: the sectors of cell g are ``cell_offsets[g] … cell_offsets[g + 1] − 1``."""
 
 
 @wp.func
@@ -78,48 +202,6 @@ def hermite_tangent(p0: wp.vec2, p1: wp.vec2, t0: wp.vec2, t1: wp.vec2, s: float
         + (-6.0 * s2 + 6.0 * s) * p1
         + (3.0 * s2 - 2.0 * s) * t1
     )
-
-
-@wp.func
-def rounded_corner_radius(corner: wp.vec2, m0: wp.vec2, m1: wp.vec2, c: wp.vec2, u: wp.vec2, alpha: float):
-    """Distance from ``c`` to the rounded outline along the ray ``c + t·u`` (t > 0) [L].
-
-    The outline near ``corner`` is the Hermite arc from ``m0`` (midpoint of one edge at the
-    corner) to ``m1`` (midpoint of the other) with tangents ``α(corner − m0)`` and
-    ``α(m1 − corner)`` (paper fig. 4.3.1a; α = 2 is the quadratic Bézier with control point at the
-    corner). The caller makes sure the ray lies in the sector between ``m0 − c`` and ``m1 − c``.
-    The crossing ``cross(H(s) − c, u) = 0`` is found by a secant start and Newton steps kept
-    inside a shrinking bracket (bisection when a step leaves it), to a relative tolerance of 1e-6.
-    """
-    t0 = alpha * (corner - m0)
-    t1 = alpha * (m1 - corner)
-    g0 = cross2(m0 - c, u)
-    g1 = cross2(m1 - c, u)
-    lo = float(0.0)
-    hi = float(1.0)
-    s = float(0.5)
-    if g0 != g1:
-        s = wp.clamp(g0 / (g0 - g1), 0.0, 1.0)
-    tol = 1.0e-6 * wp.length(u) * wp.length(m1 - m0)
-    for _it in range(16):
-        h = hermite_point(m0, m1, t0, t1, s)
-        g = cross2(h - c, u)
-        if wp.abs(g) <= tol:
-            break
-        # g falls from g0 >= 0 to g1 <= 0 along the arc: keep a bracket around the root
-        if g > 0.0:
-            lo = s
-        else:
-            hi = s
-        dg = cross2(hermite_tangent(m0, m1, t0, t1, s), u)
-        sn = 0.5 * (lo + hi)
-        if dg < 0.0:
-            sn = s - g / dg
-            if sn <= lo or sn >= hi:
-                sn = 0.5 * (lo + hi)  # Newton left the bracket: bisect
-        s = sn
-    h = hermite_point(m0, m1, t0, t1, s)
-    return wp.length(h - c)
 
 
 @wp.func
@@ -171,12 +253,6 @@ def fading_cosine(d: float, depth: float, frequency: int, norm: float):
 
 
 @wp.func
-def sample_point(row: int, col: int, rows: int, scale: wp.vec2):
-    """Domain point sampled by pixel (row, col) of an image ``rows`` tall, see the module docstring."""
-    return wp.vec2((float(col) + 0.5) / scale[0], (float(rows - row) - 0.5) / scale[1])
-
-
-@wp.func
 def wrap_index(i: int, size: int, periodic: int):
     """Wrap a pixel index into [0, size) on a periodic domain; -1 if outside otherwise."""
     if periodic != 0:
@@ -189,25 +265,36 @@ def wrap_index(i: int, size: int, periodic: int):
     return i
 
 
+@wp.func
+def periodic_axes(period: wp.vec2):
+    """``(1 if x wraps else 0, 1 if y wraps else 0)`` for a domain ``period`` (0: no wrap)."""
+    periodic_u = int(0)
+    if period[0] > 0.0:
+        periodic_u = 1
+    periodic_v = int(0)
+    if period[1] > 0.0:
+        periodic_v = 1
+    return periodic_u, periodic_v
+
+
 @wp.kernel
 def place_blobs(
     x: wp.array(dtype=wp.vec2),
     triangles: wp.array(dtype=wp.vec3i),
-    count: int,
-    shrink: float,
-    seed: int,
+    draw: BlobPlacement,
     period: wp.vec2,
     blobs: wp.array(dtype=wp.vec2),
 ):
-    """Uniformly random blob centres inside each triangle, ``count`` per triangle.
+    """Uniformly random blob centres inside each triangle, ``draw.count`` per triangle.
 
-    Points are drawn uniformly in the triangle, then pulled towards its centroid by ``shrink``
-    (0 < shrink ≤ 1) so they fall inside the rounded outline. The random stream of triangle ``t``
-    depends only on ``(seed, t)``: the same on every device.
+    Points are drawn uniformly in the triangle, then pulled towards its centroid by
+    ``draw.shrink`` (0 < shrink ≤ 1) so they fall inside the rounded outline. The random stream
+    of triangle ``t`` is ``wp.rand_init(seed, t)``: it depends only on ``(seed, t)``, all 32 bits
+    of the seed, the same on every device.
 
     Args:
         x: Vertex positions [L]. triangles: vertex indices, CCW.
-        count: Blobs per triangle. shrink: scale towards the centroid [1]. seed: random seed.
+        draw: Blobs per triangle, shrink [1] and seed.
         period: Domain period per axis [L], 0 where it does not wrap.
         blobs: Output, ``count`` centres per triangle, triangle-major [L] (not wrapped).
     """
@@ -216,12 +303,18 @@ def place_blobs(
     ab = periodic_delta(x[triangles[t][1]] - pa, period)
     ac = periodic_delta(x[triangles[t][2]] - pa, period)
     c = pa + (ab + ac) / 3.0
-    state = wp.rand_init(seed, t)
-    for j in range(count):
+    state = wp.rand_init(wp.int32(draw.seed), t)
+    for j in range(draw.count):
         r1 = wp.sqrt(wp.randf(state))
         r2 = wp.randf(state)
         p = pa + r1 * (1.0 - r2) * ab + r1 * r2 * ac
-        blobs[t * count + j] = c + shrink * (p - c)
+        blobs[t * draw.count + j] = c + draw.shrink * (p - c)
+
+
+def launch_place_blobs(*, x: wp.array, triangles: wp.array, draw: BlobPlacement, period: wp.vec2, blobs: wp.array,
+                       device=None) -> None:
+    """:func:`place_blobs`, one thread per triangle."""
+    wp.launch(place_blobs, triangles.shape[0], inputs=[x, triangles, draw, period], outputs=[blobs], device=device)
 
 
 OUTLINE_SAMPLES = 33
@@ -278,6 +371,16 @@ def tabulate_arc(
     return 0
 
 
+@wp.func
+def unwrapped_triangle(x: wp.array(dtype=wp.vec2), triangles: wp.array(dtype=wp.vec3i), t: int, period: wp.vec2):
+    """Corners ``(a, b, c)`` of triangle ``t``, ``b`` and ``c`` unwrapped to the images nearest
+    ``a`` on a periodic domain, and its centroid ``(a + b + c) / 3`` [L] (not wrapped)."""
+    a = x[triangles[t][0]]
+    b = a + periodic_delta(x[triangles[t][1]] - a, period)
+    c3 = a + periodic_delta(x[triangles[t][2]] - a, period)
+    return a, b, c3, (a + b + c3) / 3.0
+
+
 @wp.kernel
 def tabulate_outlines(
     x: wp.array(dtype=wp.vec2),
@@ -296,10 +399,7 @@ def tabulate_outlines(
     """
     t, k = wp.tid()
     n = table.shape[1] / 3
-    a = x[triangles[t][0]]
-    b = a + periodic_delta(x[triangles[t][1]] - a, period)
-    c3 = a + periodic_delta(x[triangles[t][2]] - a, period)
-    c = (a + b + c3) / 3.0
+    a, b, c3, c = unwrapped_triangle(x, triangles, t, period)
     corner = a
     m0 = 0.5 * (c3 + a)
     m1 = 0.5 * (a + b)
@@ -314,14 +414,21 @@ def tabulate_outlines(
     tabulate_arc(table, t, k * n, n, corner, m0, m1, c, alpha)
 
 
+def launch_tabulate_outlines(*, x: wp.array, triangles: wp.array, alpha: float, period: wp.vec2, table: wp.array,
+                             device=None) -> None:
+    """:func:`tabulate_outlines`, one thread per (triangle, corner); ``table`` is ``(T, 3 n)``."""
+    wp.launch(tabulate_outlines, (triangles.shape[0], 3), inputs=[x, triangles, alpha, period], outputs=[table],
+              device=device)
+
+
 @wp.func
 def arc_radius(
     table: wp.array2d(dtype=float), row: int, base: int, n: int, corner: wp.vec2, m0: wp.vec2, m1: wp.vec2,
     c: wp.vec2, u: wp.vec2, alpha: float,
 ):
     """Distance from ``c`` to a corner's outline arc along ``u``: the tabulated ``s``
-    (:func:`tabulate_arc`) as a start, then one Newton step on ``cross(H(s) − c, u) = 0`` (see
-    :func:`rounded_corner_radius`)."""
+    (:func:`tabulate_arc`) as a start, then one Newton step on ``cross(H(s) − c, u) = 0``, the
+    crossing of the ray with the Hermite arc (kept in ``0 ≤ s ≤ 1``)."""
     f = sector_lambda(m0, m1, c, u) * float(n - 1)
     i = wp.min(int(f), n - 2)
     w = f - float(i)
@@ -380,24 +487,52 @@ def band_row_hull(row0: int, row1: int, row_begin: int, row_end: int, rows: int,
 
 
 @wp.func
-def carved_crista(
-    q: wp.vec2, r: float, height: float, exponent: float, blobs: wp.array(dtype=wp.vec2), first: int, last: int,
-    blob_radius: float, blob_depth: float,
-):
+def band_row(row: int, raster: Raster, band_rows: int, periodic: int):
+    """The row of the band (``band_rows`` tall, from image row ``raster.row_begin``) that image
+    row ``row`` (unwrapped; ``periodic``: the rows wrap) lands in, −1 if none."""
+    rr = wrap_index(row, raster.rows, periodic)
+    if rr < raster.row_begin or rr >= raster.row_begin + band_rows:
+        return -1
+    return rr - raster.row_begin
+
+
+@wp.func
+def pixel_x(col: int, raster: Raster):
+    """x of the centres of pixel column ``col`` [L] (see the module text)."""
+    return (float(col) + 0.5) / raster.scale[0]
+
+
+@wp.func
+def pixel_y(row: int, raster: Raster):
+    """y of the centres of image row ``row`` [L], rows counting down from v = 1."""
+    return (float(raster.rows - row) - 0.5) / raster.scale[1]
+
+
+@wp.func
+def span_columns(span: wp.vec2, col0: int, col1: int, raster: Raster):
+    """The columns ``(first, last)`` of ``col0 … col1`` whose pixel centres can fall in the
+    x-range ``span`` [L] of a row."""
+    ca = wp.max(col0, int(wp.floor(span[0] * raster.scale[0] - 0.5)))
+    cb = wp.min(col1, int(wp.ceil(span[1] * raster.scale[0] - 0.5)))
+    return ca, cb
+
+
+@wp.func
+def carved_crista(q: wp.vec2, r: float, crista: CristaProfile, pits: Pits, first: int, last: int):
     """Crista height at sample ``q`` with relative radius ``r`` (:func:`crista_profile`) minus the
-    pit of the blobs ``blobs[first … last − 1]`` (:func:`blobby_pit_depth`; blobs further than
-    3ρ are skipped, their Gaussian is below 1.3e-4), never below 0 [L]."""
-    h = crista_profile(r, height, exponent)
-    if last > first and blob_depth > 0.0:
-        inv_r2 = 1.0 / wp.max(blob_radius * blob_radius, 1.0e-12)
-        cut2 = 9.0 * blob_radius * blob_radius
+    pit of the blobs ``pits.centres[first … last − 1]`` (:func:`blobby_pit_depth`; blobs further
+    than 3ρ are skipped, their Gaussian is below 1.3e-4), never below 0 [L]."""
+    h = crista_profile(r, crista.height, crista.exponent)
+    if last > first and pits.depth > 0.0:
+        inv_r2 = 1.0 / wp.max(pits.radius * pits.radius, 1.0e-12)
+        cut2 = 9.0 * pits.radius * pits.radius
         field = float(0.0)
         for j in range(first, last):
-            dq = q - blobs[j]
+            dq = q - pits.centres[j]
             d2 = wp.dot(dq, dq)
             if d2 < cut2:
                 field += wp.exp(-d2 * inv_r2)
-        h = wp.max(h - blobby_pit_depth(field, blob_depth), 0.0)
+        h = wp.max(h - blobby_pit_depth(field, pits.depth), 0.0)
     return h
 
 
@@ -427,22 +562,32 @@ def triangle_row_span(a: wp.vec2, b: wp.vec2, c: wp.vec2, y: float):
     return wp.vec2(lo, hi)
 
 
+@wp.func
+def triangle_outline_radius(
+    outline: wp.array2d(dtype=float), t: int, a: wp.vec2, b: wp.vec2, c3: wp.vec2, c: wp.vec2, u: wp.vec2,
+    alpha: float,
+):
+    """Distance from the centroid ``c`` of triangle ``t`` (corners ``a, b, c3``, CCW, unwrapped)
+    to its rounded outline along ``u`` [L]: :func:`outline_radius` of the corner whose sector
+    the ray lies in (midpoints in CCW order ``mab, mbc, mca``)."""
+    mab = 0.5 * (a + b)
+    mbc = 0.5 * (b + c3)
+    mca = 0.5 * (c3 + a)
+    if cross2(mca - c, u) >= 0.0 and cross2(u, mab - c) >= 0.0:
+        return outline_radius(outline, t, 0, a, mca, mab, c, u, alpha)
+    if cross2(mab - c, u) >= 0.0 and cross2(u, mbc - c) >= 0.0:
+        return outline_radius(outline, t, 1, b, mab, mbc, c, u, alpha)
+    return outline_radius(outline, t, 2, c3, mbc, mca, c, u, alpha)
+
+
 @wp.kernel
 def splat_rounded_triangles(
     x: wp.array(dtype=wp.vec2),
     triangles: wp.array(dtype=wp.vec3i),
     outline: wp.array2d(dtype=float),
-    blobs: wp.array(dtype=wp.vec2),
-    alpha: float,
-    height: float,
-    exponent: float,
-    blob_count: int,
-    blob_radius: float,
-    blob_depth: float,
-    scale: wp.vec2,
-    period: wp.vec2,
-    rows: int,
-    row_begin: int,
+    crista: CristaProfile,
+    pits: Pits,
+    raster: Raster,
     out: wp.array2d(dtype=float),
 ):
     """Raised, rounded triangles with blobby pits carved into them (eq. 3 and fig. 4.3.1).
@@ -451,146 +596,118 @@ def splat_rounded_triangles(
     triangle's rounded outline (``outline``, from :func:`tabulate_outlines`),
     ``r = |q − c| / |h − c|`` (``c`` the centroid, ``h`` the outline point on the ray from ``c``
     through ``q``) and the height is ``β(1 − r^n)`` minus the pit depth of the triangle's own
-    blobs (:func:`blobby_pit_depth`; blobs further than 3ρ are skipped, their Gaussian is below
-    1.3e-4), never below 0. Outlines of different triangles do not overlap, so each pixel is
-    written by at most one triangle; pixels outside every outline keep the value in ``out``.
-    ``out`` holds the band of image rows ``row_begin … row_begin + out.shape[0] − 1`` of an image
-    ``rows`` tall and ``out.shape[1]`` wide (the whole image when ``row_begin = 0`` and
-    ``out.shape[0] = rows``), so threads and memory-bounded tiles can split the work by rows.
+    blobs (:func:`carved_crista`), never below 0. Outlines of different triangles do not overlap,
+    so each pixel is written by at most one triangle; pixels outside every outline keep the value
+    in ``out``. ``out`` holds the band of image rows ``raster.row_begin …`` ``+ out.shape[0] − 1``
+    of an image ``raster.rows`` tall and ``out.shape[1]`` wide (the whole image when
+    ``row_begin = 0`` and ``out.shape[0] = rows``), so threads and memory-bounded tiles can
+    split the work by rows.
 
     Args:
         x, triangles: The mesh [L], CCW triangles.
         outline: Outline table, see :func:`tabulate_outlines`.
-        blobs: ``blob_count`` blob centres per triangle [L] (see :func:`place_blobs`).
-        alpha: Hermite tangent scale α, as given to :func:`tabulate_outlines` [1].
-        height: β [L]. exponent: n [1].
-        blob_count: Blobs per triangle. blob_radius: ρ [L]. blob_depth: depth of one pit [L].
-        scale: Pixels per unit length along x and y [1/L]; the image covers
-            ``(out.shape[1] / scale.x, rows / scale.y)``.
-        period: Domain period per axis [L], 0 where it does not wrap.
-        rows: Height of the whole image [pixels]; its width is ``out.shape[1]``.
-        row_begin: First image row held by ``out``.
+        crista: α (as given to :func:`tabulate_outlines`) [1], β [L] and n [1].
+        pits: ``pits.count`` blob centres per triangle [L] (see :func:`place_blobs`), ρ and depth [L].
+        raster: The band of pixels, and the domain's period [L] (shapes wrap where it is > 0).
         out: Band of the height image [L] (output).
     """
     t = wp.tid()
-    row_end = row_begin + out.shape[0]
-    cols = out.shape[1]
-    periodic_u = int(0)
-    if period[0] > 0.0:
-        periodic_u = 1
-    periodic_v = int(0)
-    if period[1] > 0.0:
-        periodic_v = 1
-    a = x[triangles[t][0]]
-    b = a + periodic_delta(x[triangles[t][1]] - a, period)
-    c3 = a + periodic_delta(x[triangles[t][2]] - a, period)
-    c = (a + b + c3) / 3.0
-    mab = 0.5 * (a + b)
-    mbc = 0.5 * (b + c3)
-    mca = 0.5 * (c3 + a)
-
-    lo = wp.min(wp.min(a, b), c3)
-    hi = wp.max(wp.max(a, b), c3)
-    col0, col1, row0, row1 = pixel_box(lo, hi, scale, rows)
-
-    first_row, last_row = band_row_hull(row0, row1, row_begin, row_end, rows, periodic_v)
+    periodic_u, periodic_v = periodic_axes(raster.period)
+    a, b, c3, c = unwrapped_triangle(x, triangles, t, raster.period)
+    col0, col1, row0, row1 = pixel_box(wp.min(wp.min(a, b), c3), wp.max(wp.max(a, b), c3), raster.scale, raster.rows)
+    first_row, last_row = band_row_hull(row0, row1, raster.row_begin, raster.row_begin + out.shape[0], raster.rows,
+                                        periodic_v)
     for row in range(first_row, last_row + 1):
-        rr = wrap_index(row, rows, periodic_v)
-        if rr < row_begin or rr >= row_end:
+        rr = band_row(row, raster, out.shape[0], periodic_v)
+        if rr < 0:
             continue
         # columns where this row crosses the triangle (the outline lies inside it)
-        y = (float(rows - row) - 0.5) / scale[1]
+        y = pixel_y(row, raster)
         span = triangle_row_span(a, b, c3, y)
         if span[0] > span[1]:
             continue
-        ca = wp.max(col0, int(wp.floor(span[0] * scale[0] - 0.5)))
-        cb = wp.min(col1, int(wp.ceil(span[1] * scale[0] - 0.5)))
+        ca, cb = span_columns(span, col0, col1, raster)
         for col in range(ca, cb + 1):
-            cc = wrap_index(col, cols, periodic_u)
+            cc = wrap_index(col, out.shape[1], periodic_u)
             if cc < 0:
                 continue
-            q = wp.vec2((float(col) + 0.5) / scale[0], y)
+            q = wp.vec2(pixel_x(col, raster), y)
             u = q - c
             dist = wp.length(u)
             if dist <= 0.0:
-                out[rr - row_begin, cc] = height
+                out[rr, cc] = crista.height
                 continue
-            # sector of the corner whose arc the ray crosses (midpoints in CCW order mab, mbc, mca)
-            radius = float(0.0)
-            if cross2(mca - c, u) >= 0.0 and cross2(u, mab - c) >= 0.0:
-                radius = outline_radius(outline, t, 0, a, mca, mab, c, u, alpha)
-            elif cross2(mab - c, u) >= 0.0 and cross2(u, mbc - c) >= 0.0:
-                radius = outline_radius(outline, t, 1, b, mab, mbc, c, u, alpha)
-            else:
-                radius = outline_radius(outline, t, 2, c3, mbc, mca, c, u, alpha)
+            radius = triangle_outline_radius(outline, t, a, b, c3, c, u, crista.alpha)
             r = dist / wp.max(radius, 1.0e-12)
             if r >= 1.0:
                 continue
-            out[rr - row_begin, cc] = carved_crista(q, r, height, exponent, blobs, t * blob_count,
-                                                    (t + 1) * blob_count, blob_radius, blob_depth)
+            out[rr, cc] = carved_crista(q, r, crista, pits, t * pits.count, (t + 1) * pits.count)
+
+
+def launch_splat_rounded_triangles(*, x: wp.array, triangles: wp.array, outline: wp.array, crista: CristaProfile,
+                                   pits: Pits, raster: Raster, out: wp.array, device=None) -> None:
+    """:func:`splat_rounded_triangles`, one thread per triangle, into the band ``out``."""
+    wp.launch(splat_rounded_triangles, triangles.shape[0], inputs=[x, triangles, outline, crista, pits, raster],
+              outputs=[out], device=device)
 
 
 @wp.kernel
-def tabulate_sector_outlines(
-    corner: wp.array(dtype=wp.vec2),
-    m0: wp.array(dtype=wp.vec2),
-    m1: wp.array(dtype=wp.vec2),
-    center: wp.array(dtype=wp.vec2),
-    alpha: float,
-    table: wp.array2d(dtype=float),
-):
+def tabulate_sector_outlines(sectors: Sectors, alpha: float, table: wp.array2d(dtype=float)):
     """The outline table of polygon sectors: ``table[s, i]`` for the arc of sector ``s`` (its
     corner rounded from ``m0[s]`` to ``m1[s]``, seen from ``center[s]``), see
     :func:`tabulate_arc`. One thread per sector; ``n = table.shape[1]``.
 
     Args:
-        corner, m0, m1, center: Per sector: the corner, the midpoints of the edges before and
-            after it (counter-clockwise) and the centre of its polygon, unwrapped near each other [L].
+        sectors: The cells' sectors (only their corners, midpoints and centres are read) [L].
         alpha: Hermite tangent scale α [1].
         table: ``[sectors, n]`` (output).
     """
     k = wp.tid()
-    tabulate_arc(table, k, 0, table.shape[1], corner[k], m0[k], m1[k], center[k], alpha)
+    tabulate_arc(table, k, 0, table.shape[1], sectors.corner[k], sectors.m0[k], sectors.m1[k], sectors.center[k],
+                 alpha)
+
+
+def launch_tabulate_sector_outlines(*, sectors: Sectors, alpha: float, table: wp.array, device=None) -> None:
+    """:func:`tabulate_sector_outlines`, one thread per sector (``table.shape[0]`` of them)."""
+    wp.launch(tabulate_sector_outlines, table.shape[0], inputs=[sectors, alpha], outputs=[table], device=device)
 
 
 @wp.kernel
-def place_sector_blobs(
-    corner: wp.array(dtype=wp.vec2),
-    m0: wp.array(dtype=wp.vec2),
-    m1: wp.array(dtype=wp.vec2),
-    center: wp.array(dtype=wp.vec2),
-    count: int,
-    shrink: float,
-    seed: int,
-    blobs: wp.array(dtype=wp.vec2),
-):
-    """``count`` blob centres per sector, uniform over its quadrilateral ``c, m0, P, m1`` (one of
-    its two triangles picked by area), then pulled towards ``c`` by ``shrink``. Random numbers
-    from ``wp.rand_init(seed, sector)``, so the same inputs give the same centres on any device.
+def place_sector_blobs(sectors: Sectors, draw: BlobPlacement, blobs: wp.array(dtype=wp.vec2)):
+    """``draw.count`` blob centres per sector, uniform over its quadrilateral ``c, m0, P, m1``
+    (one of its two triangles picked by area), then pulled towards ``c`` by ``draw.shrink``.
+    Random numbers from ``wp.rand_init(seed, sector)`` (all 32 bits of the seed), so the same
+    inputs give the same centres on any device.
 
     Args:
-        corner, m0, m1, center: Per sector, as in :func:`tabulate_sector_outlines` [L].
-        count: Blobs per sector. shrink: Pull towards the centre [1].
-        seed: Random seed.
+        sectors: The cells' sectors (only their corners, midpoints and centres are read) [L].
+        draw: Blobs per sector, shrink [1] and seed.
         blobs: ``sectors × count`` centres [L] (output).
     """
     k = wp.tid()
-    c = center[k]
-    p = corner[k]
-    a0 = wp.abs(cross2(m0[k] - c, p - c))
-    a1 = wp.abs(cross2(p - c, m1[k] - c))
-    state = wp.rand_init(seed, k)
-    for j in range(count):
+    c = sectors.center[k]
+    p = sectors.corner[k]
+    m0 = sectors.m0[k]
+    m1 = sectors.m1[k]
+    a0 = wp.abs(cross2(m0 - c, p - c))
+    a1 = wp.abs(cross2(p - c, m1 - c))
+    state = wp.rand_init(wp.int32(draw.seed), k)
+    for j in range(draw.count):
         pick = wp.randf(state) * (a0 + a1)
-        e0 = m0[k] - c
+        e0 = m0 - c
         e1 = p - c
         if pick >= a0:
             e0 = p - c
-            e1 = m1[k] - c
+            e1 = m1 - c
         r1 = wp.sqrt(wp.randf(state))
         r2 = wp.randf(state)
         q = r1 * (1.0 - r2) * e0 + r1 * r2 * e1
-        blobs[k * count + j] = c + shrink * q
+        blobs[k * draw.count + j] = c + draw.shrink * q
+
+
+def launch_place_sector_blobs(*, sectors: Sectors, draw: BlobPlacement, blobs: wp.array, device=None) -> None:
+    """:func:`place_sector_blobs`, one thread per sector."""
+    wp.launch(place_sector_blobs, sectors.corner.shape[0], inputs=[sectors, draw], outputs=[blobs], device=device)
 
 
 @wp.func
@@ -598,26 +715,25 @@ def _span_union(span: wp.vec2, lo: float, hi: float):
     return wp.vec2(wp.min(span[0], lo), wp.max(span[1], hi))
 
 
+@wp.func
+def sector_row_span(c: wp.vec2, a: wp.vec2, p: wp.vec2, b: wp.vec2, y: float):
+    """x-range of the row at ``y`` over the hull of a sector (centre ``c``, midpoints ``a``, ``b``,
+    corner ``p``): its arc lies in triangle (a, p, b), and with ``c`` the three triangles cover
+    the hull; x_min > x_max if the row misses it."""
+    span = triangle_row_span(c, a, p, y)
+    s2 = triangle_row_span(c, p, b, y)
+    span = _span_union(span, s2[0], s2[1])
+    s3 = triangle_row_span(a, p, b, y)
+    return _span_union(span, s3[0], s3[1])
+
+
 @wp.kernel
 def splat_rounded_sectors(
-    corner: wp.array(dtype=wp.vec2),
-    m0: wp.array(dtype=wp.vec2),
-    m1: wp.array(dtype=wp.vec2),
-    center: wp.array(dtype=wp.vec2),
-    sector_cell: wp.array(dtype=int),
-    cell_offsets: wp.array(dtype=int),
+    sectors: Sectors,
     outline: wp.array2d(dtype=float),
-    blobs: wp.array(dtype=wp.vec2),
-    alpha: float,
-    height: float,
-    exponent: float,
-    blob_count: int,
-    blob_radius: float,
-    blob_depth: float,
-    scale: wp.vec2,
-    period: wp.vec2,
-    rows: int,
-    row_begin: int,
+    crista: CristaProfile,
+    pits: Pits,
+    raster: Raster,
     out: wp.array2d(dtype=float),
 ):
     """Raised, rounded polygons with blobby pits (eq. 3 for cells of any number of corners).
@@ -626,72 +742,80 @@ def splat_rounded_sectors(
     ``m0`` included to the ray through ``m1`` excluded, so each pixel of a cell belongs to one
     sector) that lie inside the corner's rounded arc: ``r = |q − c| / |h − c|`` with ``h`` the
     arc point on the ray (:func:`arc_radius`), height ``β(1 − r^n)`` minus the pit depth of all
-    blobs of the sector's cell (``blob_count`` per sector, sectors of cell ``g`` are
+    blobs of the sector's cell (``pits.count`` per sector, sectors of cell ``g`` are
     ``cell_offsets[g] … cell_offsets[g+1]``). Bands of rows and the other arguments as in
     :func:`splat_rounded_triangles`; cells must not overlap.
 
     Args:
-        corner, m0, m1, center: Per sector, as in :func:`tabulate_sector_outlines` [L].
-        sector_cell: The cell of each sector. cell_offsets: CSR offsets of each cell's sectors.
+        sectors: The cells' sectors [L] and their cells.
         outline: From :func:`tabulate_sector_outlines`.
-        blobs: From :func:`place_sector_blobs` [L].
-        alpha, height, exponent, blob_count, blob_radius, blob_depth, scale, period, rows,
-        row_begin, out: As in :func:`splat_rounded_triangles` (``blob_count`` per sector).
+        crista, pits, raster, out: As in :func:`splat_rounded_triangles` (``pits.count`` per
+            sector, from :func:`place_sector_blobs`).
     """
     k = wp.tid()
-    row_end = row_begin + out.shape[0]
-    cols = out.shape[1]
-    periodic_u = int(0)
-    if period[0] > 0.0:
-        periodic_u = 1
-    periodic_v = int(0)
-    if period[1] > 0.0:
-        periodic_v = 1
-    c = center[k]
-    p = corner[k]
-    a = m0[k]
-    b = m1[k]
+    periodic_u, periodic_v = periodic_axes(raster.period)
+    c = sectors.center[k]
+    p = sectors.corner[k]
+    a = sectors.m0[k]
+    b = sectors.m1[k]
     lo = wp.min(wp.min(a, b), wp.min(c, p))
     hi = wp.max(wp.max(a, b), wp.max(c, p))
-    col0, col1, row0, row1 = pixel_box(lo, hi, scale, rows)
-    g = sector_cell[k]
-    first = cell_offsets[g] * blob_count
-    last = cell_offsets[g + 1] * blob_count
-    first_row, last_row = band_row_hull(row0, row1, row_begin, row_end, rows, periodic_v)
+    col0, col1, row0, row1 = pixel_box(lo, hi, raster.scale, raster.rows)
+    g = sectors.cell[k]
+    first = sectors.cell_offsets[g] * pits.count
+    last = sectors.cell_offsets[g + 1] * pits.count
+    first_row, last_row = band_row_hull(row0, row1, raster.row_begin, raster.row_begin + out.shape[0], raster.rows,
+                                        periodic_v)
     for row in range(first_row, last_row + 1):
-        rr = wrap_index(row, rows, periodic_v)
-        if rr < row_begin or rr >= row_end:
+        rr = band_row(row, raster, out.shape[0], periodic_v)
+        if rr < 0:
             continue
-        y = (float(rows - row) - 0.5) / scale[1]
-        # the arc lies in triangle (m0, P, m1); with c the three triangles cover the hull
-        span = triangle_row_span(c, a, p, y)
-        s2 = triangle_row_span(c, p, b, y)
-        span = _span_union(span, s2[0], s2[1])
-        s3 = triangle_row_span(a, p, b, y)
-        span = _span_union(span, s3[0], s3[1])
+        y = pixel_y(row, raster)
+        span = sector_row_span(c, a, p, b, y)
         if span[0] > span[1]:
             continue
-        ca = wp.max(col0, int(wp.floor(span[0] * scale[0] - 0.5)))
-        cb = wp.min(col1, int(wp.ceil(span[1] * scale[0] - 0.5)))
+        ca, cb = span_columns(span, col0, col1, raster)
         for col in range(ca, cb + 1):
-            cc = wrap_index(col, cols, periodic_u)
+            cc = wrap_index(col, out.shape[1], periodic_u)
             if cc < 0:
                 continue
-            q = wp.vec2((float(col) + 0.5) / scale[0], y)
+            q = wp.vec2(pixel_x(col, raster), y)
             u = q - c
             dist = wp.length(u)
             if dist <= 0.0:
-                if k == cell_offsets[g]:  # the centre itself: written once, by the cell's first sector
-                    out[rr - row_begin, cc] = height
+                if k == sectors.cell_offsets[g]:  # the centre itself: written once, by the cell's first sector
+                    out[rr, cc] = crista.height
                 continue
             if cross2(a - c, u) < 0.0 or cross2(u, b - c) <= 0.0:
                 continue
-            radius = arc_radius(outline, k, 0, outline.shape[1], p, a, b, c, u, alpha)
+            radius = arc_radius(outline, k, 0, outline.shape[1], p, a, b, c, u, crista.alpha)
             r = dist / wp.max(radius, 1.0e-12)
             if r >= 1.0:
                 continue
-            out[rr - row_begin, cc] = carved_crista(q, r, height, exponent, blobs, first, last, blob_radius,
-                                                    blob_depth)
+            out[rr, cc] = carved_crista(q, r, crista, pits, first, last)
+
+
+def launch_splat_rounded_sectors(*, sectors: Sectors, outline: wp.array, crista: CristaProfile, pits: Pits,
+                                 raster: Raster, out: wp.array, device=None) -> None:
+    """:func:`splat_rounded_sectors`, one thread per sector, into the band ``out``."""
+    wp.launch(splat_rounded_sectors, sectors.corner.shape[0], inputs=[sectors, outline, crista, pits, raster],
+              outputs=[out], device=device)
+
+
+@wp.func
+def capsule_row_span(p: wp.vec2, d: wp.vec2, w: float, lo: wp.vec2, hi: wp.vec2, y: float):
+    """x-range where the row at ``y`` can meet the capsule of radius ``w`` around the segment
+    ``p → p + d`` (bounding box ``lo … hi``): the segment points within ``w`` of ``y``, widened by ``w``."""
+    x0 = lo[0]
+    x1 = hi[0]
+    if wp.abs(d[1]) > 1.0e-9:
+        s0 = wp.clamp((y - w - p[1]) / d[1], 0.0, 1.0)
+        s1 = wp.clamp((y + w - p[1]) / d[1], 0.0, 1.0)
+        xa = p[0] + s0 * d[0]
+        xb = p[0] + s1 * d[0]
+        x0 = wp.min(xa, xb) - w
+        x1 = wp.max(xa, xb) + w
+    return wp.vec2(x0, x1)
 
 
 @wp.kernel
@@ -699,13 +823,8 @@ def splat_grooves(
     x: wp.array(dtype=wp.vec2),
     edges: wp.array(dtype=wp.vec2i),
     half_width: wp.array(dtype=float),
-    depth: float,
-    frequency: int,
-    norm: float,
-    scale: wp.vec2,
-    period: wp.vec2,
-    rows: int,
-    row_begin: int,
+    groove: GrooveProfile,
+    raster: Raster,
     out: wp.array2d(dtype=float),
 ):
     """Fading-cosine grooves along segments (eq. 4), combined by taking the deepest value.
@@ -720,60 +839,49 @@ def splat_grooves(
     Args:
         x, edges: Vertex positions [L] and the segments' vertex pairs.
         half_width: Half-width w per segment [L].
-        depth: γ [L]. frequency: n, grooves across one band. norm: see :func:`fading_cosine`.
-        scale: Pixels per unit length along x and y [1/L].
-        period: Domain period per axis [L], 0 where it does not wrap.
-        rows: Height of the whole image [pixels]; its width is ``out.shape[1]``.
-        row_begin: First image row held by ``out``.
+        groove: γ [L], n (grooves across one band) and the norm N (see :func:`fading_cosine`).
+        raster: The band of pixels, and the domain's period [L] (segments wrap where it is > 0).
         out: Band of the groove image [L] (output, merged with min).
     """
     e = wp.tid()
-    row_end = row_begin + out.shape[0]
-    cols = out.shape[1]
-    periodic_u = int(0)
-    if period[0] > 0.0:
-        periodic_u = 1
-    periodic_v = int(0)
-    if period[1] > 0.0:
-        periodic_v = 1
+    periodic_u, periodic_v = periodic_axes(raster.period)
     p = x[edges[e][0]]
-    d = periodic_delta(x[edges[e][1]] - p, period)
+    d = periodic_delta(x[edges[e][1]] - p, raster.period)
     w = half_width[e]
     if w <= 0.0:
         return
     q_end = p + d
     lo = wp.min(p, q_end) - wp.vec2(w, w)
     hi = wp.max(p, q_end) + wp.vec2(w, w)
-    col0, col1, row0, row1 = pixel_box(lo, hi, scale, rows)
+    _col0, _col1, row0, row1 = pixel_box(lo, hi, raster.scale, raster.rows)  # columns: per row, below
     dd = wp.max(wp.dot(d, d), 1.0e-12)
-    first_row, last_row = band_row_hull(row0, row1, row_begin, row_end, rows, periodic_v)
+    first_row, last_row = band_row_hull(row0, row1, raster.row_begin, raster.row_begin + out.shape[0], raster.rows,
+                                        periodic_v)
     for row in range(first_row, last_row + 1):
-        rr = wrap_index(row, rows, periodic_v)
-        if rr < row_begin or rr >= row_end:
+        rr = band_row(row, raster, out.shape[0], periodic_v)
+        if rr < 0:
             continue
-        y = (float(rows - row) - 0.5) / scale[1]
-        # x-range of the capsule on this row: the segment points within w of y, widened by w
-        x0 = lo[0]
-        x1 = hi[0]
-        if wp.abs(d[1]) > 1.0e-9:
-            s0 = wp.clamp((y - w - p[1]) / d[1], 0.0, 1.0)
-            s1 = wp.clamp((y + w - p[1]) / d[1], 0.0, 1.0)
-            xa = p[0] + s0 * d[0]
-            xb = p[0] + s1 * d[0]
-            x0 = wp.min(xa, xb) - w
-            x1 = wp.max(xa, xb) + w
-        col0 = int(wp.floor(x0 * scale[0] - 0.5))
-        col1 = int(wp.ceil(x1 * scale[0] - 0.5))
-        for col in range(col0, col1 + 1):
-            cc = wrap_index(col, cols, periodic_u)
+        y = pixel_y(row, raster)
+        span = capsule_row_span(p, d, w, lo, hi, y)
+        ca = int(wp.floor(span[0] * raster.scale[0] - 0.5))
+        cb = int(wp.ceil(span[1] * raster.scale[0] - 0.5))
+        for col in range(ca, cb + 1):
+            cc = wrap_index(col, out.shape[1], periodic_u)
             if cc < 0:
                 continue
-            q = wp.vec2((float(col) + 0.5) / scale[0], y)
+            q = wp.vec2(pixel_x(col, raster), y)
             s = wp.clamp(wp.dot(q - p, d) / dd, 0.0, 1.0)
             dist = wp.length(q - (p + s * d))
             if dist < w:
-                v = fading_cosine(dist / w, depth, frequency, norm)
-                wp.atomic_min(out, rr - row_begin, cc, v)
+                v = fading_cosine(dist / w, groove.depth, groove.frequency, groove.norm)
+                wp.atomic_min(out, rr, cc, v)
+
+
+def launch_splat_grooves(*, x: wp.array, edges: wp.array, half_width: wp.array, groove: GrooveProfile,
+                         raster: Raster, out: wp.array, device=None) -> None:
+    """:func:`splat_grooves`, one thread per segment, merged into the band ``out`` by min."""
+    wp.launch(splat_grooves, edges.shape[0], inputs=[x, edges, half_width, groove, raster], outputs=[out],
+              device=device)
 
 
 @wp.kernel
@@ -790,3 +898,8 @@ def combine_layers(
         for m in range(factor):
             acc += a[i * factor + k, j * factor + m] + b[i * factor + k, j * factor + m]
     out[i, j] = acc / float(factor * factor)
+
+
+def launch_combine_layers(*, a: wp.array, b: wp.array, factor: int, out: wp.array, device=None) -> None:
+    """:func:`combine_layers`, one thread per output pixel."""
+    wp.launch(combine_layers, out.shape, inputs=[a, b, factor], outputs=[out], device=device)

@@ -14,7 +14,10 @@ Plain arrays in, plain arrays out; nothing here knows about leather.
 
 Pixel ``(row, col)`` of a map of ``rows`` rows with ``scale`` pixels per unit length has its
 centre at ``((col + 0.5) / scale.x, (rows − row − 0.5) / scale.y)``: row 0 at the top, as in
-:mod:`leather_warp.kernels.splat`.
+:mod:`leather_warp.kernels.splat`, whose :class:`~leather_warp.kernels.splat.Raster` (scale,
+period, rows, first row of the band) the labelling kernels take; the sites and their buckets
+come as one :class:`SiteGrid` (:func:`site_grid_arrays` makes it from :func:`site_grid`). Every
+kernel has a launch wrapper with named arguments, ``launch_<kernel>``.
 """
 
 from __future__ import annotations
@@ -23,10 +26,30 @@ import numpy as np
 import warp as wp
 
 from ._options import DETERMINISTIC_CPU
+from .splat import Raster, pixel_x, pixel_y, struct_of
 
 wp.set_module_options(DETERMINISTIC_CPU)
 
-__all__ = ["label_nearest_site", "label_nearest_site_by_walk", "nearest_in_buckets", "horizon_occlusion", "horizon_offsets", "site_grid"]
+__all__ = ["SiteGrid", "site_grid_arrays", "label_nearest_site", "launch_label_nearest_site",
+           "label_nearest_site_by_walk", "launch_label_nearest_site_by_walk", "nearest_in_buckets",
+           "horizon_occlusion", "launch_horizon_occlusion", "horizon_offsets", "site_grid"]
+
+
+@wp.struct
+class SiteGrid:
+    """Sites in a uniform grid of buckets, for the nearest-site search of :func:`nearest_in_buckets`."""
+
+    sites: wp.array(dtype=wp.vec2)
+    """``(S,)`` site positions [L], inside ``[0, period)`` on a periodic axis."""
+    bucket_start: wp.array(dtype=int)
+    """CSR offsets of the sites of each bucket, bucket ``(i, j)`` at ``j · buckets.x + i`` (B + 1,)."""
+    bucket_sites: wp.array(dtype=int)
+    """The site indices, bucket by bucket (S,)."""
+    buckets: wp.vec2i
+    """Buckets along x and y."""
+    bucket_size: wp.vec2
+    """Their size [L]; at least the largest distance from any point of the domain to its nearest
+    site, so that the 3 × 3 buckets around a pixel hold that site."""
 
 
 @wp.func
@@ -44,18 +67,13 @@ def _distance2(p: wp.vec2, q: wp.vec2, period: wp.vec2):
 
 
 @wp.func
-def nearest_in_buckets(
-    q: wp.vec2,
-    sites: wp.array(dtype=wp.vec2),
-    bucket_start: wp.array(dtype=int),
-    bucket_sites: wp.array(dtype=int),
-    buckets: wp.vec2i,
-    bucket_size: wp.vec2,
-    period: wp.vec2,
-):
-    """The nearest site to ``q`` among those of the 3 × 3 buckets around it (−1 if none)."""
-    bi = int(wp.floor(q[0] / bucket_size[0]))
-    bj = int(wp.floor(q[1] / bucket_size[1]))
+def nearest_in_buckets(q: wp.vec2, grid: SiteGrid, period: wp.vec2):
+    """The nearest site to ``q`` among those of the 3 × 3 buckets around it (−1 if none);
+    distances on the domain of ``period`` [L] (0 where an axis does not wrap)."""
+    bi = int(wp.floor(q[0] / grid.bucket_size[0]))
+    bj = int(wp.floor(q[1] / grid.bucket_size[1]))
+    nx = grid.buckets[0]
+    ny = grid.buckets[1]
     best = int(-1)
     best_d = float(1.0e30)
     for dj in range(-1, 2):
@@ -63,14 +81,14 @@ def nearest_in_buckets(
             i = bi + di
             j = bj + dj
             if period[0] > 0.0:
-                i = (i % buckets[0] + buckets[0]) % buckets[0]
+                i = (i % nx + nx) % nx
             if period[1] > 0.0:
-                j = (j % buckets[1] + buckets[1]) % buckets[1]
-            if i >= 0 and j >= 0 and i < buckets[0] and j < buckets[1]:
-                b = j * buckets[0] + i
-                for k in range(bucket_start[b], bucket_start[b + 1]):
-                    s = bucket_sites[k]
-                    d = _distance2(sites[s], q, period)
+                j = (j % ny + ny) % ny
+            if i >= 0 and j >= 0 and i < nx and j < ny:
+                b = j * nx + i
+                for k in range(grid.bucket_start[b], grid.bucket_start[b + 1]):
+                    s = grid.bucket_sites[k]
+                    d = _distance2(grid.sites[s], q, period)
                     if d < best_d or (d == best_d and s < best):
                         best_d = d
                         best = s
@@ -78,50 +96,31 @@ def nearest_in_buckets(
 
 
 @wp.kernel
-def label_nearest_site(
-    sites: wp.array(dtype=wp.vec2),
-    bucket_start: wp.array(dtype=int),
-    bucket_sites: wp.array(dtype=int),
-    buckets: wp.vec2i,
-    bucket_size: wp.vec2,
-    period: wp.vec2,
-    scale: wp.vec2,
-    rows: int,
-    row_begin: int,
-    labels: wp.array2d(dtype=int),
-):
-    """The index of the nearest site to each pixel of rows ``row_begin …`` (one thread a pixel).
+def label_nearest_site(grid: SiteGrid, raster: Raster, labels: wp.array2d(dtype=int)):
+    """The index of the nearest site to each pixel of the band (one thread a pixel).
 
     Args:
-        sites: ``(S,)`` site positions [L], inside ``[0, period)`` on a periodic axis.
-        bucket_start, bucket_sites: CSR of the sites in each bucket, bucket ``(i, j)`` at
-            ``j · buckets.x + i`` (:func:`site_grid`).
-        buckets: Buckets along x and y. bucket_size: Their size [L]; it must be at least the
-            largest distance from any point of the domain to its nearest site, so that the 3 × 3
-            buckets around a pixel hold that site.
-        period: Domain period per axis [L], 0 where the axis does not wrap.
-        scale: Pixels per unit length along x and y [1/L].
-        rows: Rows of the whole map. row_begin: The map row of ``labels``' first row.
+        grid: The sites [L] and their buckets (:func:`site_grid_arrays`).
+        raster: Pixels per unit length [1/L], the domain's period per axis [L] (0 where the axis
+            does not wrap), the rows of the whole map and the map row of ``labels``' first row.
         labels: ``(band rows, cols)`` output, the nearest site's index (−1 if none was found).
     """
     r, c = wp.tid()
-    q = wp.vec2((float(c) + 0.5) / scale[0], (float(rows - row_begin - r) - 0.5) / scale[1])
-    labels[r, c] = nearest_in_buckets(q, sites, bucket_start, bucket_sites, buckets, bucket_size, period)
+    q = wp.vec2(pixel_x(c, raster), pixel_y(raster.row_begin + r, raster))
+    labels[r, c] = nearest_in_buckets(q, grid, raster.period)
+
+
+def launch_label_nearest_site(*, grid: SiteGrid, raster: Raster, labels: wp.array, device=None) -> None:
+    """:func:`label_nearest_site`, one thread per pixel of ``labels``."""
+    wp.launch(label_nearest_site, labels.shape, inputs=[grid, raster], outputs=[labels], device=device)
 
 
 @wp.kernel
 def label_nearest_site_by_walk(
-    sites: wp.array(dtype=wp.vec2),
+    grid: SiteGrid,
     neighbour_start: wp.array(dtype=int),
     neighbours: wp.array(dtype=int),
-    bucket_start: wp.array(dtype=int),
-    bucket_sites: wp.array(dtype=int),
-    buckets: wp.vec2i,
-    bucket_size: wp.vec2,
-    period: wp.vec2,
-    scale: wp.vec2,
-    rows: int,
-    row_begin: int,
+    raster: Raster,
     labels: wp.array2d(dtype=int),
 ):
     """:func:`label_nearest_site`, one thread a row, walking the sites' Delaunay graph.
@@ -138,21 +137,22 @@ def label_nearest_site_by_walk(
     """
     r = wp.tid()
     cols = labels.shape[1]
-    y = (float(rows - row_begin - r) - 0.5) / scale[1]
+    period = raster.period
+    y = pixel_y(raster.row_begin + r, raster)
     cur = int(-1)
     for c in range(cols):
-        q = wp.vec2((float(c) + 0.5) / scale[0], y)
+        q = wp.vec2(pixel_x(c, raster), y)
         if cur < 0:
-            cur = nearest_in_buckets(q, sites, bucket_start, bucket_sites, buckets, bucket_size, period)
+            cur = nearest_in_buckets(q, grid, period)
         else:
-            d = _distance2(sites[cur], q, period)
+            d = _distance2(grid.sites[cur], q, period)
             moving = int(1)
             while moving == 1:
                 moving = 0
                 step = cur
                 for k in range(neighbour_start[cur], neighbour_start[cur + 1]):
                     n = neighbours[k]
-                    dn = _distance2(sites[n], q, period)
+                    dn = _distance2(grid.sites[n], q, period)
                     if dn < d:
                         d = dn
                         step = n
@@ -160,6 +160,13 @@ def label_nearest_site_by_walk(
                     cur = step
                     moving = 1
         labels[r, c] = cur
+
+
+def launch_label_nearest_site_by_walk(*, grid: SiteGrid, neighbour_start: wp.array, neighbours: wp.array,
+                                      raster: Raster, labels: wp.array, device=None) -> None:
+    """:func:`label_nearest_site_by_walk`, one thread per row of ``labels``."""
+    wp.launch(label_nearest_site_by_walk, labels.shape[0], inputs=[grid, neighbour_start, neighbours, raster],
+              outputs=[labels], device=device)
 
 
 @wp.kernel
@@ -200,6 +207,12 @@ def horizon_occlusion(
             best = wp.max(best, (height[y + o[1], x + o[0]] - h0) * inv_distance[k])
         total += best / wp.sqrt(1.0 + best * best)
     ao[r, c] = 1.0 - total / float(n_dir)
+
+
+def launch_horizon_occlusion(*, height: wp.array, halo: int, offsets: wp.array, inv_distance: wp.array, ao: wp.array,
+                             device=None) -> None:
+    """:func:`horizon_occlusion`, one thread per pixel of ``ao``."""
+    wp.launch(horizon_occlusion, ao.shape, inputs=[height, halo, offsets, inv_distance], outputs=[ao], device=device)
 
 
 def horizon_offsets(radius: float, texel: tuple[float, float], *, directions: int = 8,
@@ -243,3 +256,11 @@ def site_grid(sites: np.ndarray, extent: tuple[float, float], bucket: float) -> 
     order = np.argsort(key, kind="stable")
     start = np.concatenate([[0], np.cumsum(np.bincount(key, minlength=nx * ny))])
     return start.astype(np.int32), order.astype(np.int32), (nx, ny), (sx, sy)
+
+
+def site_grid_arrays(sites: np.ndarray, extent: tuple[float, float], bucket: float) -> SiteGrid:
+    """:func:`site_grid` of ``sites`` as a :class:`SiteGrid` on the current Warp device."""
+    start, order, buckets, size = site_grid(sites, extent, bucket)
+    return struct_of(SiteGrid, sites=wp.array(np.asarray(sites, dtype=np.float32), dtype=wp.vec2),
+                     bucket_start=wp.array(start, dtype=int), bucket_sites=wp.array(order, dtype=int),
+                     buckets=wp.vec2i(*buckets), bucket_size=wp.vec2(*size))
