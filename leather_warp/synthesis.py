@@ -70,8 +70,8 @@ def sulcus_half_widths(initial: Mesh, grown: Mesh, width: float) -> np.ndarray:
 
 
 def _blob_placement(count: int, seed: int) -> splat.BlobPlacement:
-    """Blob centres drawn ``count`` per triangle or sector from the low 31 bits of ``seed``."""
-    return splat.struct_of(splat.BlobPlacement, count=count, shrink=BLOB_SHRINK, seed=int(seed) & 0x7FFFFFFF)
+    """Blob centres drawn ``count`` per triangle or sector from all 32 bits of ``seed``."""
+    return splat.struct_of(splat.BlobPlacement, count=count, shrink=BLOB_SHRINK, seed=int(seed))
 
 
 def _place_blobs(x: wp.array, tris: wp.array, count: int, seed: int, period: wp.vec2) -> wp.array:

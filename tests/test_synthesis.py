@@ -122,6 +122,21 @@ def test_band_iterator_yields_the_layout_in_order_and_wraps_its_halo_rows(small_
 
 
 # -- the stages on their own: cells → outlines → crista pass → groove pass -------------------------
+@pytest.mark.parametrize("seed", [0, 12345, 2**31 - 1])
+def test_seeds_a_half_range_apart_give_other_dents(small_growth, small_params, seed, device):
+    """Every bit of the 32-bit seed moves the dents: seed s and s + 2³¹ used to share them."""
+    from leather_warp.cells import polygon_cells
+    from leather_warp.synthesis import blob_centres, sector_blob_centres
+
+    mesh, g = small_growth
+    lo, hi = small_params.replace({"seed": seed}), small_params.replace({"seed": seed + 2**31})
+    a, b = blob_centres(g.mesh, lo, device=device), blob_centres(g.mesh, hi, device=device)
+    assert a.shape == b.shape and np.abs(a - b).max() > 0.1
+    cells = polygon_cells(mesh, g.mesh, merge=small_params.crista.merge, sulcus_width=small_params.sulcus.width)
+    a, b = sector_blob_centres(cells, lo, device=device), sector_blob_centres(cells, hi, device=device)
+    assert a.shape == b.shape and np.abs(a - b).max() > 0.1
+
+
 @pytest.mark.parametrize("cells", ["triangles", "polygons"])
 def test_outline_tables_rise_from_zero_to_one_along_each_arc(small_growth, small_params, cells, device):
     """The outline stage: each corner's table is the Hermite parameter s at uniform λ, from 0 at one
