@@ -63,14 +63,18 @@ def test_sector_kernel_rasterises_a_square_cell(device):
     size, beta = 128, 0.5
     with wp.ScopedDevice(device):
         corner, m0, m1, center = (wp.array(a, dtype=wp.vec2) for a in arrays)
+        sectors = splat.struct_of(splat.Sectors, corner=corner, m0=m0, m1=m1, center=center,
+                                  cell=wp.zeros(4, dtype=int), cell_offsets=wp.array([0, 4], dtype=int))
         table = wp.empty((4, splat.OUTLINE_SAMPLES), dtype=float)
-        wp.launch(splat.tabulate_sector_outlines, 4, inputs=[corner, m0, m1, center, 2.0], outputs=[table])
+        splat.launch_tabulate_sector_outlines(sectors=sectors, alpha=2.0, table=table)
         out = wp.zeros((size, size), dtype=float)
-        wp.launch(splat.splat_rounded_sectors, 4,
-                  inputs=[corner, m0, m1, center, wp.zeros(4, dtype=int), wp.array([0, 4], dtype=int), table,
-                          wp.zeros(1, dtype=wp.vec2), 2.0, beta, 5.0, 0, 0.1, 0.0, wp.vec2(size / 4.0, size / 4.0),
-                          wp.vec2(4.0, 4.0), size, 0],
-                  outputs=[out])
+        splat.launch_splat_rounded_sectors(
+            sectors=sectors, outline=table,
+            crista=splat.struct_of(splat.CristaProfile, alpha=2.0, height=beta, exponent=5.0),
+            pits=splat.struct_of(splat.Pits, centres=wp.zeros(1, dtype=wp.vec2), count=0, radius=0.1, depth=0.0),
+            raster=splat.struct_of(splat.Raster, scale=wp.vec2(size / 4.0, size / 4.0), period=wp.vec2(4.0, 4.0),
+                                   rows=size, row_begin=0),
+            out=out)
         h = out.numpy()
     assert h.max() == pytest.approx(beta, rel=1e-3)
     inside = np.zeros_like(h, dtype=bool)
@@ -94,3 +98,39 @@ def test_polygon_map_tiles_and_repeats_bit_for_bit(small_growth, small_params, d
     tri = synthesize_height(mesh, g.mesh, small_params.replace({"crista.cells": "triangles"}), size=256, device=device)
     assert not np.allclose(h, tri)  # the mode changes the map
     assert h.max() <= p.crista.height + 1e-6 and h.min() >= -p.sulcus.depth - 1e-6
+
+
+def test_triangle_centroids_lie_in_the_domain_at_the_unwrapped_mean(small_growth):
+    """The periodic centroid helper (shared by the cells, the material's sites and the grain)."""
+    from leather_warp.cells import triangle_centroids
+    from leather_warp.mesh import min_image
+
+    _, g = small_growth
+    m = g.mesh
+    c = triangle_centroids(m)
+    w, h = m.period
+    assert c.shape == (m.triangle_count, 2) and c.dtype == np.float64
+    assert np.all((c >= 0) & (c < np.array([w, h])))
+    corners = m.points[m.triangles].astype(np.float64)  # (T, 3, 2)
+    rel = min_image(corners - c[:, None, :], m.period)
+    assert np.abs(rel.mean(axis=1)).max() < 1e-9  # c is the mean of the corners seen from it
+    raw = triangle_centroids(m, wrap=False)
+    assert np.allclose(min_image(raw - c, m.period), 0.0, atol=1e-9)  # the same point, maybe not wrapped
+
+
+def test_the_merge_stage_keeps_its_limits(small_growth, small_params):
+    """Merging short dual edges: no corner gathers more than MAX_CORNER_TRIANGLES triangles, merge 0
+    merges nothing, and a larger merge never gives more corners."""
+    from leather_warp.cells import MAX_CORNER_TRIANGLES, _dual_edges, _merged_roots, _vertex_rings, triangle_centroids
+
+    mesh, g = small_growth
+    centroid = triangle_centroids(g.mesh)
+    duals = _dual_edges(g.mesh, centroid)
+    rings = _vertex_rings(g.mesh, centroid, duals.inner)
+    assert np.array_equal(_merged_roots(g.mesh, duals, rings, 0.0), np.arange(g.mesh.triangle_count))
+    corners = []
+    for merge in (0.4, small_params.crista.merge, 1.2):
+        roots = _merged_roots(g.mesh, duals, rings, merge)
+        assert np.bincount(roots).max() <= MAX_CORNER_TRIANGLES
+        corners.append(len(np.unique(roots)))
+    assert corners[0] >= corners[1] >= corners[2] and corners[2] < g.mesh.triangle_count
