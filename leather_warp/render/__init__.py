@@ -12,25 +12,9 @@
 ``import leather_warp.render`` does not import Warp: ``leather-warp render`` starts without it.
 """
 
-from .displaced import MAX_DISPLACE_VERTICES, displaced_panel, sample_height
-from .scene import (CAMERAS, CLOSEUP_REGION, DEFAULT_TILE_CM, MODES, TILE_ASPECT_TOLERANCE, MapsFolder,
-                    parse_tile_cm, part_extent, read_maps, render, scene_file, select_variant, tonemap)
+from . import displaced as _displaced, scene as _scene
+from .displaced import *  # noqa: F401,F403 - the package's names are its modules' own
+from .scene import *  # noqa: F401,F403
+from .scene import DEFAULT_TILE_CM  # noqa: F401
 
-__all__ = [
-    "MODES",
-    "CAMERAS",
-    "MapsFolder",
-    "read_maps",
-    "select_variant",
-    "scene_file",
-    "render",
-    "tonemap",
-    "displaced_panel",
-    "sample_height",
-    "CLOSEUP_REGION",
-    "DEFAULT_TILE_CM",
-    "TILE_ASPECT_TOLERANCE",
-    "MAX_DISPLACE_VERTICES",
-    "part_extent",
-    "parse_tile_cm",
-]
+__all__ = [*_scene.__all__, *_displaced.__all__, "DEFAULT_TILE_CM"]

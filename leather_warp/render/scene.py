@@ -47,6 +47,7 @@ __all__ = [
     "TILE_ASPECT_TOLERANCE",
     "part_extent",
     "parse_tile_cm",
+    "REQUIRED",
 ]
 
 MODES = ("plain", "normal", "bump", "displace")
