@@ -20,7 +20,8 @@ from .pbr import cell_sites
 from .params import Border, LeatherParams, NormalConvention, ParamError, format_pair, map_shape
 from .bands import band_rows, cpu_workers
 from .stream import ArrayHeights, band_memory, write_maps
-from .synthesis import HeightSynthesizer, synthesize_height
+from .cells import PolygonCells
+from .synthesis import HeightSynthesizer, whole_height
 
 __all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "coarse_side", "write_outputs",
            "generate_outputs", "output_files", "memory_estimate", "address_space_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
@@ -88,6 +89,8 @@ class Leather:
     """The jittered lattice before growth."""
     growth: GrowthResult
     """The grown mesh (``growth.mesh``), steps and residual."""
+    cells: PolygonCells | None = None
+    """The polygonal cells of the cristae (``crista.cells = "polygons"``), as the synthesis built them."""
 
     @property
     def mesh(self) -> Mesh:
@@ -223,6 +226,7 @@ def generate(
     progress: bool | None = None,
     growth: GrowthResult | None = None,
     creases: tuple[Mesh, Mesh] | None = None,
+    initial: Mesh | None = None,
 ) -> Leather:
     """Grow the mesh and synthesise the maps, without touching the disk.
 
@@ -234,6 +238,8 @@ def generate(
             (e.g. to synthesise one grown mesh at several sizes); skips the simulation.
         creases: The crease network :func:`crease_network` gives for the same parameters (a
             cache of it); computed when ``None`` and ``crease.depth > 0``.
+        initial: With ``growth``: the initial mesh :func:`initial_mesh` gives for these
+            parameters (a cache of it; building a random mesh takes ~0.2 s at side 48).
 
     Returns:
         A :class:`Leather` with height, normal and the meshes.
@@ -247,7 +253,7 @@ def generate(
     """
     params = params if params is not None else LeatherParams()
     if growth is not None:
-        initial = initial_mesh(params)
+        initial = initial if initial is not None else initial_mesh(params)
         if growth.mesh.triangles.shape != initial.triangles.shape:
             raise ValueError("growth was computed for another mesh: its topology does not match params.mesh")
         grown = growth
@@ -257,8 +263,9 @@ def generate(
         creases = None
     elif creases is None:
         creases = crease_network(params, device=device)
-    height = synthesize_height(initial, grown.mesh, params, supersample=params.maps.supersample, creases=creases,
-                               device=device)
+    synth = HeightSynthesizer(initial, grown.mesh, params, supersample=params.maps.supersample, creases=creases,
+                              device=device)
+    height = whole_height(synth)
     normal = normal_map(
         height,
         extent=initial.extent,
@@ -267,7 +274,7 @@ def generate(
         periodic=params.mesh.border is Border.PERIODIC,
         device=device,
     )
-    return Leather(params=params, height=height, normal=normal, initial_mesh=initial, growth=grown)
+    return Leather(params=params, height=height, normal=normal, initial_mesh=initial, growth=grown, cells=synth.cells)
 
 
 def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.Devicelike = None,
@@ -288,7 +295,7 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     p = leather.params
     with output_set(out) as stage:
         source = ArrayHeights(leather.height, periodic=p.mesh.border is Border.PERIODIC)
-        sites = cell_sites(leather.initial_mesh, leather.mesh, p) if p.maps.material else None
+        sites = cell_sites(leather.initial_mesh, leather.mesh, p, cells=leather.cells) if p.maps.material else None
         write_maps(source, stage, p, extent=leather.initial_mesh.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", p.to_toml())
         if p.maps.material:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 import re
 import tomllib
@@ -705,6 +706,11 @@ def describe_fields() -> list[FieldInfo]:
     """Every parameter of :class:`LeatherParams`, in declaration order, with its range, choices,
     unit and help text, all read off the declarations in this module (the one source that
     ``leather-warp studio`` builds its controls from)."""
+    return list(_describe_fields())
+
+
+@functools.lru_cache(maxsize=1)
+def _describe_fields() -> tuple[FieldInfo, ...]:
     seed_help = "Seed of the initial mesh, the dent positions and the colour variation [1]."
     rows = [FieldInfo(name="seed", section="", kind="int", default=0, lo=0, hi=2**32 - 1, lo_open=False,
                       hi_open=False, choices=(), unit="1", help=seed_help,
@@ -728,7 +734,7 @@ def describe_fields() -> list[FieldInfo]:
                 hi=m.get("hi"), lo_open=bool(m.get("lo_open")), hi_open=bool(m.get("hi_open")),
                 choices=tuple(c.value for c in m.get("choices") or ()), unit=unit.group(1) if unit else "",
                 help=text, allowed=_allowed(f)))
-    return rows
+    return tuple(rows)
 
 
 # -- presets and files ------------------------------------------------------------------------

@@ -43,7 +43,7 @@ from .cells import PolygonCells, polygon_cells
 from .mesh import Mesh, edge_lengths
 from .params import Cells, LeatherParams, map_dims, map_shape
 
-__all__ = ["synthesize_height", "iter_height_bands", "HeightSynthesizer", "sulcus_half_widths", "fading_cosine_norm",
+__all__ = ["synthesize_height", "whole_height", "iter_height_bands", "HeightSynthesizer", "sulcus_half_widths", "fading_cosine_norm",
            "blob_centres", "BLOB_SHRINK", "sector_blob_count", "sector_blob_centres", "sector_arrays",
            "TriangleCristae", "PolygonCristae", "Grooves", "sulcus_grooves", "crease_grooves"]
 
@@ -412,6 +412,11 @@ def synthesize_height(
     """
     synth = HeightSynthesizer(initial, grown, params, size=size, supersample=supersample, creases=creases,
                               device=device)
+    return whole_height(synth, band=band, threads=threads)
+
+
+def whole_height(synth: HeightSynthesizer, *, band: int | None = None, threads: int | None = None) -> np.ndarray:
+    """The whole ``(H, W)`` float32 height map of a prepared :class:`HeightSynthesizer` [a]."""
     result = np.empty(synth.shape, dtype=np.float32)
     for r0, r1, rows in _bands_of(synth, band=band, threads=threads):
         result[r0:r1] = rows

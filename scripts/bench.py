@@ -282,8 +282,8 @@ def studio_rows(row, tmp: str, *, quick: bool, repeat: int, device: str) -> None
             row(f"studio: change {key} → new {size}² preview", statistics.median(times), min(times), max(times),
                 note=f"{why}; server side, the page adds ≤ 0.3 s")
             if drafts:
-                row(f"studio: change {key} → its draft {size}² preview", statistics.median(drafts), min(drafts),
-                    max(drafts), note="the mesh after the damped phase, before FIRE settles it")
+                row(f"studio: change {key} → its draft preview ({max(256, size // 2)}²)", statistics.median(drafts),
+                    min(drafts), max(drafts), note="the mesh after the damped phase, before FIRE settles it, at half size")
                 drafts.clear()
         for i, what in ((0, "first pass, 4 spp"), (1, "refined, 64 spp")):
             t = [r[i] for r in renders]

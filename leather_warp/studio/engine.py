@@ -15,7 +15,8 @@ What a preview job does, and what it reuses:
    ``crease.scale``);
 2. the maps at the preview size (:func:`leather_warp.generate.generate` and
    :func:`~leather_warp.generate.write_outputs` into a folder of the variant's own), and the cell
-   statistics; when the growth is simulated, first a *draft* (variant ``-job``) from the mesh as
+   statistics; when the growth is simulated, first a *draft* (variant ``-job``, at half the
+   preview's size) from the mesh as
    the damped phase leaves it (``growth.settle_after`` steps: the cells' sizes are set, the last
    local rearrangements are not), then the settled one (variant ``job``), which replaces it;
 3. a Mitsuba close-up of the material on the instrument panel, first at few samples, then
@@ -96,6 +97,11 @@ def validate(request: Request) -> tuple[LeatherParams | None, dict[str, str]]:
                                       f"{', '.join(map(str, PREVIEW_SIZES))}"}
     base = load_preset(request.preset)
     known = {f.name for f in describe_fields()}
+    if set(request.values) <= known:
+        try:  # the common case, all valid: one construction instead of one per field
+            return base.replace(request.values), {}
+        except ParamError:
+            pass
     for key, value in request.values.items():
         if key not in known:
             errors[key] = f"{key} is not a parameter"
@@ -170,6 +176,11 @@ class JobState:
     result: dict[str, Any] = field(default_factory=dict)
 
 
+def _half(size):
+    """Half a map size (``N`` or ``(W, H)``)."""
+    return tuple(max(1, n // 2) for n in size) if isinstance(size, tuple) else max(1, size // 2)
+
+
 def _growth_key(p: LeatherParams) -> tuple:
     d = p.to_dict()
     return (p.seed, repr(d["mesh"]), repr(d["growth"]), repr(d["grain"]))
@@ -183,9 +194,10 @@ def _png(image: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def cell_statistics(initial, grown, params: LeatherParams) -> dict[str, Any]:
+def cell_statistics(initial, grown, params: LeatherParams, *, cells=None) -> dict[str, Any]:
     """The cell statistics the studio plots: corners per crista, the distribution of grown areas
-    ``A/A0`` (per triangle) and Moran's I of those areas over neighbouring triangles."""
+    ``A/A0`` (per triangle) and Moran's I of those areas over neighbouring triangles (``cells``:
+    the polygonal cells where they are already built)."""
     from ..cells import polygon_cells
     from ..mesh import triangle_areas
     from ..metrics import morans_i, triangle_adjacency
@@ -193,8 +205,9 @@ def cell_statistics(initial, grown, params: LeatherParams) -> dict[str, Any]:
     ratio = (triangle_areas(grown.points, grown.triangles, grown.period)
              / triangle_areas(initial.points, initial.triangles, initial.period))
     if params.crista.cells.value == "polygons":
-        corners = polygon_cells(initial, grown, merge=params.crista.merge,
-                                sulcus_width=params.sulcus.width).corner_counts
+        if cells is None:
+            cells = polygon_cells(initial, grown, merge=params.crista.merge, sulcus_width=params.sulcus.width)
+        corners = cells.corner_counts
     else:
         corners = np.full(grown.triangle_count, 3)
     counts = np.bincount(np.asarray(corners, np.int64), minlength=9)
@@ -424,8 +437,9 @@ class Engine:
         t0 = time.perf_counter()
         preview = params.replace({"maps.size": size})
 
-        def draft(initial, grown):  # the maps of the mesh as the damped phase leaves it
-            self._maps(-job_id, params, preview, initial, grown, t0, draft=True)
+        def draft(initial, grown):  # the maps of the mesh as the damped phase leaves it, at half size
+            half = preview.replace({"maps.size": max(min(PREVIEW_SIZES), _half(preview.maps.size))})
+            self._maps(-job_id, params, half, initial, grown, t0, draft=True)
 
         initial, grown = self._grow(preview, on_draft=draft)
         variant = self._maps(job_id, params, preview, initial, grown, t0)
@@ -450,11 +464,11 @@ class Engine:
         creases = self._creases(preview)
         self.check()
         self._set(stage="maps of the draft" if draft else "maps")
-        leather = generate(preview, growth=grown, creases=creases, device=self.device)
+        leather = generate(preview, growth=grown, creases=creases, initial=initial, device=self.device)
         self.check()
         folder = self._work / f"v{variant_id}"
         write_outputs(leather, folder, device=self.device)
-        stats = cell_statistics(initial, grown.mesh, preview)
+        stats = cell_statistics(initial, grown.mesh, preview, cells=leather.cells)
         stats.update(steps=int(grown.steps), residual=float(grown.residual), converged=bool(grown.converged),
                      domain=format_pair(preview.mesh.side), map_shape=list(preview.map_shape), draft=draft)
         t2 = time.perf_counter()
