@@ -98,7 +98,8 @@ def _add_sweep(sub) -> None:
     swp.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                      help="override one base parameter (repeatable)")
     swp.add_argument("--size", default=None, metavar="N|WxH", help="map size of every variant (maps.size)")
-    swp.add_argument("--out", default="sweep", help="sweep folder: OUT/<id>/, OUT/index.csv, OUT/contact_sheet.png")
+    swp.add_argument("--out", default="sweep",
+                     help="sweep folder: OUT/<id>/, OUT/index.csv, OUT/contact_sheet.png (default: ./sweep)")
     swp.add_argument("--workers", type=int, default=None,
                      help="worker processes of the embedded LocalCluster (default: the cores, up to 4)")
     swp.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",

@@ -544,7 +544,8 @@ class LeatherParams:
 
     def __post_init__(self):
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
-            raise ParamError(f"seed = {_short(self.seed)} is out of range: allowed an integer 0 <= seed < 4294967296")
+            what = "is out of range" if isinstance(self.seed, int) and not isinstance(self.seed, bool) else "is not an integer"
+            raise ParamError(f"seed = {_short(self.seed)} {what}: allowed an integer 0 <= seed < 4294967296")
         for name, cls in _SECTIONS.items():
             if not isinstance(getattr(self, name), cls):
                 raise ParamError(f"{name} = {getattr(self, name)!r} is not a {cls.__name__}")

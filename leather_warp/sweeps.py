@@ -28,6 +28,7 @@ import hashlib
 import io as _io
 import itertools
 import json
+import math
 import os
 import re
 import signal
@@ -61,7 +62,7 @@ def _keys() -> set[str]:
 def _check_key(key: str, where: str) -> str:
     if key not in _keys():
         raise ParamError(f"{where} {key!r} is not a parameter: allowed section.name, e.g. crista.alpha "
-                         "(see leather-warp generate --help)")
+                         "(every parameter: docs/development.md)")
     return key
 
 
@@ -129,13 +130,19 @@ def read_variants(path: str | Path) -> list[dict[str, Any]]:
         raise ParamError(f"--variants = {str(path)!r} cannot be read: {getattr(exc, 'strerror', None) or exc}") from None
     rows: list[dict[str, Any]] = []
     if path.suffix.lower() == ".csv":
-        reader = csv.DictReader(_io.StringIO(text))
-        for key in reader.fieldnames or []:
-            _check_key(key.strip(), f"--variants {path.name}: column")
-        for n, row in enumerate(reader, start=2):
-            if None in row:
-                raise ParamError(f"--variants {path.name}: line {n} has more values than the header has columns")
-            rows.append({k.strip(): _value(k.strip(), v.strip()) for k, v in row.items() if v is not None and v.strip()})
+        table = list(csv.reader(_io.StringIO(text.lstrip("\ufeff"))))  # Excel's "CSV UTF-8" starts with a BOM
+        header = [k.strip() for k in (table[0] if table else [])]
+        for key in header:
+            _check_key(key, f"--variants {path.name}: column")
+        if len(set(header)) != len(header):
+            raise ParamError(f"--variants {path.name}: a column is named twice in the header {','.join(header)}")
+        for n, cells in enumerate(table[1:], start=2):
+            if not any(c.strip() for c in cells):
+                continue  # a blank line
+            if len(cells) != len(header) or not all(c.strip() for c in cells):
+                raise ParamError(f"--variants {path.name}: line {n} has {sum(bool(c.strip()) for c in cells)} values "
+                                 f"for {len(header)} columns: allowed one value in every column")
+            rows.append({k: _value(k, c.strip()) for k, c in zip(header, cells)})
     else:
         try:
             data = tomllib.loads(text)
@@ -228,9 +235,9 @@ def expand(base: LeatherParams, grid: Sequence[tuple[str, Sequence[Any]]] = (),
     return out
 
 
-def is_whole_set(folder: Path, params: LeatherParams, render: str | None = None) -> bool:
-    """``folder`` holds every file ``generate`` makes for ``params`` (and the render), made by
-    exactly these parameters."""
+def is_whole_set(folder: Path, params: LeatherParams, render: str | None = None, spp: int | None = None) -> bool:
+    """``folder`` holds every file ``generate`` makes for ``params`` (and the ``render``, made at
+    ``spp`` samples when given, as its record says), made by exactly these parameters."""
     from .generate import output_files
 
     try:
@@ -239,6 +246,8 @@ def is_whole_set(folder: Path, params: LeatherParams, render: str | None = None)
     except (OSError, UnicodeDecodeError):
         return False
     names = list(output_files(params)) + ([f"render_{render}.png"] if render else [])
+    if render and spp is not None and _read_record(folder).get("renders", {}).get(render) != spp:
+        return False
     return all((folder / n).is_file() for n in names)
 
 
@@ -253,21 +262,24 @@ def run_variant(params_toml: str, folder: str, render: str | None = None, spp: i
     out = Path(folder)
     try:
         params = LeatherParams.from_dict(read_toml_text(params_toml, "variant"))
-        if is_whole_set(out, params, render):
+        if is_whole_set(out, params, render, spp):
             record = _read_record(out)
             return {"status": "skipped", "steps": record.get("steps", ""), "seconds": record.get("seconds", ""),
                     "files": _files(out), "error": ""}
-        steps = _read_record(out).get("steps", "")
+        record = _read_record(out)
+        steps, renders = record.get("steps", ""), record.get("renders", {})
         if not is_whole_set(out, params):
+            renders = {}
             check_memory(params)
             growth, _ = generate_outputs(params, out, progress=False)
             steps = int(growth.steps)
         if render:
             _render(out, render, spp)
+            renders[render] = spp
         seconds = round(time.perf_counter() - t0, 3)
         from . import io
 
-        io.write_text(out / RECORD, json.dumps({"steps": steps, "seconds": seconds}))
+        io.write_text(out / RECORD, json.dumps({"steps": steps, "seconds": seconds, "renders": renders}))
         return {"status": "done", "steps": steps, "seconds": seconds, "files": _files(out), "error": ""}
     except (ParamError, OSError, MemoryError, RuntimeError, ValueError) as exc:
         line = (str(exc).strip().splitlines() or [type(exc).__name__])[-1 if isinstance(exc, RuntimeError) else 0]
@@ -338,24 +350,35 @@ def _progress(total: int, bar: bool):
 
 
 def contact_sheet(records: Sequence[Mapping[str, Any]], out_dir: Path, keys: Sequence[str], path: Path,
-                  *, thumb: int = 192) -> Path:
-    """A labelled grid of the variants' renders (or previews): rows follow the first swept key,
-    columns the combinations of the others (the second key slowest), a failed variant is a grey
-    cell with its error's start."""
+                  *, thumb: int = 192, flat: bool = False) -> Path:
+    """A labelled grid of the variants' renders (or previews), each fitted into its cell with its
+    aspect kept: rows follow the first swept key, columns the combinations of the others (the
+    second key slowest); with ``flat`` (variants from a file: no grid to follow), the variants in
+    order, ⌈√n⌉ to a row, each labelled with its values. A failed variant is a red cell with its
+    error."""
     from PIL import Image, ImageDraw, ImageFont
-
-    row_key = keys[0] if keys else None
-    col_keys = list(keys[1:])
 
     def label(rec, ks):
         return ", ".join(f"{k}={rec[k]}" for k in ks) or "variant"
 
-    rows = list(dict.fromkeys(str(r.get(row_key, "")) for r in records)) if row_key else [""]
-    cols = list(dict.fromkeys(label(r, col_keys) for r in records))
+    if flat:
+        per_row = max(1, math.ceil(math.sqrt(len(records))))
+        place = {r["id"]: (n // per_row, n % per_row) for n, r in enumerate(records)}
+        row_key, rows, cols = None, list(range(-(-len(records) // per_row))), [""] * min(per_row, len(records))
+    else:
+        row_key = keys[0] if keys else None
+        col_keys = list(keys[1:])
+        rows = list(dict.fromkeys(str(r.get(row_key, "")) for r in records)) if row_key else [""]
+        cols = list(dict.fromkeys(label(r, col_keys) for r in records))
+        place = {r["id"]: (rows.index(str(r.get(row_key, ""))) if row_key else 0, cols.index(label(r, col_keys)))
+                 for r in records}
     font = ImageFont.load_default(size=13)
     left, top, pad = 150 if row_key else 8, 40, 6
     w = left + len(cols) * (thumb + pad) + pad
-    h = top + len(rows) * (thumb + pad + 18) + pad
+    row_h = thumb + pad + (52 if flat else 18)  # a flat sheet labels every cell above it
+    if flat:
+        top = 40
+    h = top + len(rows) * row_h + pad
     sheet = Image.new("RGB", (w, h), (32, 30, 29))
     draw = ImageDraw.Draw(sheet)
     for j, c in enumerate(cols):
@@ -367,17 +390,21 @@ def contact_sheet(records: Sequence[Mapping[str, Any]], out_dir: Path, keys: Seq
             draw.text((8, top + i * (thumb + pad + 18) + thumb // 2), f"{row_key}={r}"[:22],
                       fill=(230, 225, 220), font=font)
     for rec in records:
-        i = rows.index(str(rec.get(row_key, ""))) if row_key else 0
-        j = cols.index(label(rec, col_keys))
-        x, y = left + j * (thumb + pad), top + i * (thumb + pad + 18)
+        i, j = place[rec["id"]]
+        x, y = left + j * (thumb + pad), top + i * row_h
         folder = out_dir / rec["id"]
         image = next((folder / n for n in sorted(folder.glob("render_*.png"))), folder / "preview.png")
+        if flat:
+            import textwrap
+
+            for n, line in enumerate(textwrap.wrap(label(rec, keys), 28)[:2]):
+                draw.text((x, y - 32 + 15 * n), line, fill=(230, 225, 220), font=font)
         if rec["status"] != "failed" and image.is_file():
             with Image.open(image) as im:
                 im = im.convert("RGB")
-                s = min(im.size)
-                im = im.crop(((im.width - s) // 2, (im.height - s) // 2, (im.width + s) // 2, (im.height + s) // 2))
-                sheet.paste(im.resize((thumb, thumb), Image.LANCZOS), (x, y))
+                f = thumb / max(im.size)  # the whole picture, its aspect kept
+                im = im.resize((max(1, round(im.width * f)), max(1, round(im.height * f))), Image.LANCZOS)
+                sheet.paste(im, (x + (thumb - im.width) // 2, y + (thumb - im.height) // 2))
             draw.text((x, y + thumb + 2), rec["id"], fill=(165, 157, 149), font=font)
         else:
             draw.rectangle((x, y, x + thumb - 1, y + thumb - 1), fill=(70, 40, 38))
@@ -455,30 +482,32 @@ def sweep(
     parsed = parse_grid(grid) if grid and isinstance(next(iter(grid)), str) else [(k, list(v)) for k, v in grid]
     seed_list = parse_seeds(seeds) if isinstance(seeds, str) or seeds is None else list(seeds)
     rows = read_variants(variants) if variants is not None else None
+    base = resolve(preset=preset, config=config, overrides=overrides)  # a bad base is named before an empty sweep
     if not parsed and rows is None and not seed_list:
         raise ParamError("the sweep is empty: give --grid key=v1,v2, a --variants file or --seeds")
-    base = resolve(preset=preset, config=config, overrides=overrides)
+    if seed_list and ("seed" in (k for k, _ in parsed) or any("seed" in r for r in rows or [])):
+        raise ParamError("seed is given twice, by --seeds and by --grid/--variants: allowed one of them")
     todo = expand(base, parsed, rows, seed_list, max_variants=max_variants)
     keys = list(dict.fromkeys([*(k for r in rows or [] for k in r), *(k for k, _ in parsed)]))
     if seed_list:
         keys.append("seed")
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    records, runnable = _plan(todo, keys, out_dir, render)
+    records, runnable = _plan(todo, keys, out_dir, render, spp)
     show = progress if progress is not None else sys.stderr.isatty()
     if not runnable:
         if show is not False:
-            print(f"sweep: all {len(records)} variants are already in {out_dir}", file=log, flush=True)
+            print(f"sweep: all {_count(len(records))} are already in {out_dir}", file=log, flush=True)
     else:
         _run_on_dask(runnable, records, out_dir, render=render, spp=spp, workers=workers, scheduler=scheduler,
                      show=show, log=log)
     result = list(records.values())
     _index(result, keys, out_dir / "index.csv")
-    contact_sheet(result, out_dir, keys, out_dir / "contact_sheet.png")
+    contact_sheet(result, out_dir, keys, out_dir / "contact_sheet.png", flat=rows is not None and not parsed)
     return result
 
 
-def _plan(todo: Sequence[SweepVariant], keys: Sequence[str], out_dir: Path, render: str | None
+def _plan(todo: Sequence[SweepVariant], keys: Sequence[str], out_dir: Path, render: str | None, spp: int
           ) -> tuple[dict[str, dict[str, Any]], list[SweepVariant]]:
     """``(records by id in sweep order, variants to run)``: invalid variants are recorded as
     failed, those whose folder is already their whole set as skipped; two variants that resolve to
@@ -493,7 +522,7 @@ def _plan(todo: Sequence[SweepVariant], keys: Sequence[str], out_dir: Path, rend
                                "status": "pending", "steps": "", "seconds": "", "files": "", "error": v.error}
         if v.params is None:
             rec["status"] = "failed"
-        elif is_whole_set(out_dir / v.id, v.params, render):  # made by an earlier run: nothing to do
+        elif is_whole_set(out_dir / v.id, v.params, render, spp):  # made by an earlier run: nothing to do
             record = _read_record(out_dir / v.id)
             rec.update(status="skipped", steps=record.get("steps", ""), seconds=record.get("seconds", ""),
                        files=_files(out_dir / v.id))
@@ -510,7 +539,13 @@ def _start_client(workers: int | None, scheduler: str | None):
     from distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler, timeout="20s"), None, 1
+        if not re.fullmatch(r"(tcp|tls)://[^\s:/]+:\d{1,5}", scheduler):
+            raise ParamError(f"--scheduler = {scheduler!r} is not a scheduler address: allowed tcp://HOST:PORT, "
+                             "e.g. tcp://scheduler:8786")
+        try:
+            return Client(scheduler, timeout="20s"), None, 1
+        except (OSError, TimeoutError) as exc:
+            raise ParamError(f"--scheduler = {scheduler!r} cannot be reached: {str(exc).splitlines()[0]}") from None
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     n = workers or max(1, min(4, cores))
     # the workers start with SIGINT ignored (an ignored signal stays ignored in a child): a Ctrl-C,
@@ -567,7 +602,7 @@ def _run_on_dask(runnable: Sequence[SweepVariant], records: dict[str, dict[str, 
         if show is not False:
             where = (f"scheduler {scheduler}" if scheduler
                      else f"a LocalCluster of {len(client.scheduler_info()['workers'])} workers")
-            print(f"sweep: {len(records)} variants ({len(runnable)} to run) on {where}"
+            print(f"sweep: {_count(len(records))} ({len(runnable)} to run) on {where}"
                   + (f"; dashboard {link}" if link else ""), file=log, flush=True)
         futures = {client.submit(run_variant, v.params.to_toml(), str((out_dir / v.id).resolve()), render, spp,
                                  key=f"leather-warp-{v.id}", pure=False): v.id for v in runnable}
@@ -586,6 +621,10 @@ def _run_on_dask(runnable: Sequence[SweepVariant], records: dict[str, dict[str, 
             report.close()
         if cluster is not None:
             cluster.close()
+
+
+def _count(n: int) -> str:
+    return f"{n} variant" if n == 1 else f"{n} variants"
 
 
 def _main_thread() -> bool:

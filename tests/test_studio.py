@@ -149,6 +149,14 @@ def test_the_command_line_refuses_a_bad_port_and_warns_of_a_public_host(tmp_path
         proc.wait(timeout=20)
 
 
+def test_a_domain_too_large_to_preview_is_refused_at_once(engine):
+    job, errors = engine.submit(Request(values={"mesh.side": 1024}))
+    assert job == 0 and errors == {"mesh.side": "mesh.side = 1024 is too large to preview (1048576 cells): the "
+                                                "studio previews up to 65536 cells (256x256); export makes any size"}
+    job, errors = engine.submit(Request(values={"mesh.side": "720x300"}))
+    assert job == 0 and "720x300" in errors["mesh.side"]
+
+
 def test_a_simulated_growth_shows_a_draft_first_then_the_settled_variant(engine):
     job, _ = engine.submit(Request(values={**SMALL, "seed": 5}, preview_size=256))
     seen = set()
@@ -158,6 +166,7 @@ def test_a_simulated_growth_shows_a_draft_first_then_the_settled_variant(engine)
             seen.add((v["id"], v["draft"]))
         time.sleep(0.002)
     assert (-job, True) in seen and engine.status()["variant"]["id"] == job
+    assert not engine.pin(-job)  # a draft cannot be pinned
     final = engine.variant(job)
     assert not final.draft and final.stats["converged"] and engine.variant(-job) is None  # the draft is gone
     # the draft was the mesh after the damped phase: settle_after steps
@@ -295,7 +304,7 @@ def test_the_studio_in_a_real_browser(studio, tmp_path):
         folder = Path(result.get_attribute("data-folder"))
         assert folder == (root / "browser-test").resolve()
         command = driver.find_element(By.ID, "export-command").text
-        assert command.startswith("leather-warp generate --config params.toml --out ")
+        assert command == f"leather-warp generate --config {folder / 'params.toml'} --out {folder}"
         toml = driver.find_element(By.ID, "export-toml").text
         assert "alpha = 2.3" in toml
         artifacts = os.environ.get("LEATHER_WARP_ARTIFACTS")

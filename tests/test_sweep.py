@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -52,6 +53,7 @@ def test_the_grid_expands_as_stated():
     (["crista.alpha=1,2"], "0-999", "more than --max-variants = 1000"),
     ([], "2-1", "is not a rising range"),
     ([], "a-b", "is not of the form A-B"),
+    (["seed=5,6"], "0-1", "seed is given twice"),
 ])
 def test_bad_grids_are_one_line_errors_before_anything_runs(grid, seeds, message, tmp_path):
     with pytest.raises(ParamError, match=message.replace("(", r"\(").replace(".", r"\.")) as err:
@@ -75,6 +77,36 @@ def test_variants_from_toml_and_csv_files(tmp_path):
     (tmp_path / "bad.csv").write_text("crista.nope\n1\n")
     with pytest.raises(ParamError, match="column 'crista.nope' is not a parameter"):
         read_variants(tmp_path / "bad.csv")
+    (tmp_path / "bom.csv").write_text("\ufeffcrista.alpha\n1.3\n", encoding="utf-8")  # Excel's "CSV UTF-8"
+    assert read_variants(tmp_path / "bom.csv") == [{"crista.alpha": 1.3}]
+    for text, message in [("crista.alpha,crista.alpha\n1.3,1.4\n", "named twice"),
+                          ("crista.alpha,sulcus.width\n1.3\n", "line 2 has 1 values for 2 columns"),
+                          ("crista.alpha,sulcus.width\n1.3,\n", "line 2 has 1 values for 2 columns")]:
+        (tmp_path / "x.csv").write_text(text)
+        with pytest.raises(ParamError, match=message):
+            read_variants(tmp_path / "x.csv")
+
+
+@pytest.mark.parametrize("address, message", [("nonsense", "is not a scheduler address"),
+                                              ("http://127.0.0.1:8786", "is not a scheduler address"),
+                                              ("tcp://127.0.0.1:abc", "is not a scheduler address")])
+def test_a_bad_scheduler_address_is_one_line(address, message, tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "leather_warp", "sweep", "--grid", "crista.alpha=1,2", "--set",
+                           "mesh.side=16", "--size", "64", "--scheduler", address, "--out", str(tmp_path / "s")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_a_rerun_with_other_render_samples_renders_again(tmp_path):
+    out = tmp_path / "s"
+    first = sweep(grid=["crista.alpha=1.3"], overrides=QUICK, out=out, workers=1, render="closeup", spp=2,
+                  progress=False)
+    again = sweep(grid=["crista.alpha=1.3"], overrides=QUICK, out=out, workers=1, render="closeup", spp=2,
+                  progress=False)
+    more = sweep(grid=["crista.alpha=1.3"], overrides=QUICK, out=out, workers=1, render="closeup", spp=4,
+                 progress=False)
+    assert [first[0]["status"], again[0]["status"], more[0]["status"]] == ["done", "skipped", "done"]
+    assert json.loads((out / first[0]["id"] / "sweep-record.json").read_text())["renders"] == {"closeup": 4}
 
 
 def test_a_sweep_on_two_workers_makes_whole_sets_an_index_and_a_contact_sheet(tmp_path):
@@ -162,3 +194,19 @@ def test_ctrl_c_stops_the_sweep_and_its_cluster(tmp_path):
             break
         time.sleep(0.2)
     assert left == []  # no worker process left behind
+
+
+def test_variants_from_a_file_lie_flat_on_the_contact_sheet(tmp_path):
+    table = tmp_path / "v.csv"
+    table.write_text("crista.alpha,color.name\n1.3,tan\n2.0,black\n2.7,cognac\n")
+    records = sweep(variants=table, overrides={"mesh.side": "16x8", "maps.size": "96x48"}, out=tmp_path / "s",
+                    workers=1, progress=False)
+    assert [r["status"] for r in records] == ["done"] * 3
+    from PIL import Image
+
+    with Image.open(tmp_path / "s" / "contact_sheet.png") as sheet:
+        # ⌈√3⌉ = 2 to a row: 2 columns, 2 rows (not a 3 × 3 grid with an empty diagonal)
+        assert sheet.size == (8 + 2 * 198 + 6, 40 + 2 * (192 + 6 + 52) + 6)
+        cell = np.asarray(sheet.convert("RGB"))[40:40 + 192, 8:8 + 192]
+        rows_with_picture = np.flatnonzero(np.ptp(cell, axis=(1, 2)) > 40)
+        assert 80 < len(rows_with_picture) < 110  # a 2:1 map keeps its aspect: about 96 of 192 rows

@@ -114,7 +114,7 @@ def _job_routes(app, engine: Engine) -> None:
     @app.post("/api/pin/{variant_id}")
     def pin(variant_id: int):
         if not engine.pin(variant_id):
-            raise HTTPException(404, f"variant {variant_id} is gone")
+            raise HTTPException(409, f"variant {variant_id} is a draft or gone: pin it once it has settled")
         return {"pinned": variant_id}
 
     @app.get("/api/status")

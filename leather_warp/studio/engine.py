@@ -86,6 +86,20 @@ def _field_of(message: str, keys) -> str:
     return ""
 
 
+PREVIEW_MAX_CELLS = 256 * 256
+"""Largest domain the studio previews [cells]: its initial mesh and growth take a few seconds
+(a 1024² domain takes minutes, and building its mesh cannot be interrupted); exports take any size."""
+
+
+def check_preview_domain(params: LeatherParams) -> None:
+    """A one-line :class:`ParamError` for a domain too large to preview interactively."""
+    cu, cv = params.mesh.cells_uv
+    if cu * cv > PREVIEW_MAX_CELLS:
+        side = params.mesh.side if isinstance(params.mesh.side, int) else f"{cu}x{cv}"
+        raise ParamError(f"mesh.side = {side} is too large to preview ({cu * cv} cells): the studio previews up to "
+                         f"{PREVIEW_MAX_CELLS} cells (256x256); export makes any size")
+
+
 def validate(request: Request) -> tuple[LeatherParams | None, dict[str, str]]:
     """``(params, errors)``: the parameters the request makes, or ``None`` and one message per
     field (``""`` for one that belongs to no single field), each the command line's own line."""
@@ -126,7 +140,8 @@ def check_export_name(root: Path, name: str) -> Path:
     """The folder ``name`` under ``root``, or a one-line :class:`ParamError`: a relative path of
     plain names (letters, digits, ``._-``), no ``..``, no absolute path, and no symbolic link on
     the way (a link could lead out of ``root``)."""
-    allowed = "allowed a relative folder name under --root (letters, digits, . _ -; no .., no /)"
+    allowed = ("allowed a relative path under --root of up to 4 names, each of letters, digits and . _ - "
+               "(starting with a letter or digit, at most 64 characters), e.g. tan/dash-a")
     if not isinstance(name, str) or not name or "\\" in name or "\0" in name:
         raise ParamError(f"export folder = {name!r} is not allowed: {allowed}")
     parts = name.split("/")  # as written: "./x" and "a//b" are refused, not normalised
@@ -270,6 +285,10 @@ class Engine:
         params, errors = validate(request)
         if errors:
             return 0, errors
+        try:
+            check_preview_domain(params)
+        except ParamError as exc:
+            return 0, {"mesh.side": str(exc)}
         return self._queue("preview", (params, request.preview_size)), {}
 
     def export(self, request: Request, name: str) -> tuple[int, dict[str, str]]:
@@ -295,8 +314,8 @@ class Engine:
     def pin(self, variant_id: int) -> bool:
         """Keep ``variant_id`` available until unpinned (for A/B). False if it is gone."""
         with self._lock:
-            if variant_id not in self._variants:
-                return False
+            if variant_id not in self._variants or self._variants[variant_id].draft:
+                return False  # a draft is replaced in a moment: pin the settled variant
             self._pinned = {variant_id}
             return True
 
@@ -530,6 +549,6 @@ class Engine:
             raise Cancelled()
         if rc != 0:
             raise ParamError(next((ln for ln in reversed(lines) if ln.strip()), f"generate exited with {rc}"))
-        shown = f"leather-warp generate --config params.toml --out {dest}"
+        shown = f"leather-warp generate --config {dest / 'params.toml'} --out {dest}"
         self._set(result={"folder": str(dest), "name": name, "command": shown, "params_toml": params.to_toml(),
                           "files": [f for f in output_files(params) if (dest / f).is_file()]})

@@ -165,6 +165,7 @@ async function showVariant(v) {
   $("variant-info").textContent = (v.id < 0 ? `draft of variant ${-v.id} (the growth is still settling)` : `variant ${v.id}`)
     + (state.pinned ? ` — A is variant ${state.pinned}` : "");
   tile.dataset.draft = v.id < 0 ? "1" : "0";
+  $("pin").disabled = v.id < 0;  // a draft is replaced in a moment
   updateAB();
 }
 
