@@ -105,6 +105,11 @@ def test_a_newer_change_cancels_the_running_preview_and_the_growth_is_reused(eng
     assert a.stats["morans_i"] == b.stats["morans_i"]
     assert (b.folder / "preview.png").read_bytes() != (a.folder / "preview.png").read_bytes()
     assert b.params.crista.alpha == 1.3 and b.params.maps.size == 1024  # the export size stays
+    # a change of the export size alone regenerates nothing: the same job answers
+    same, errors = engine.submit(Request(values={**SMALL, "crista.alpha": 1.3, "maps.size": 2048}, preview_size=256))
+    assert same == third and not errors
+    _, errors = engine.submit(Request(values={**SMALL, "crista.alpha": 1.3, "maps.size": 5}, preview_size=256))
+    assert "maps.size" in errors  # and is still checked
 
 
 def test_the_cancel_button_stops_a_long_preview_and_an_export(engine, tmp_path):

@@ -78,7 +78,7 @@ def _page_routes(app, engine: Engine, static: Path) -> None:
                                                "hi_open", "choices", "unit", "help", "allowed")}
             rows.append(row)
         return {"fields": rows, "presets": preset_descriptions(), "preview_sizes": list(PREVIEW_SIZES),
-                "root": str(engine.root)}
+                "root": str(engine.root), "render": engine.do_render}
 
     @app.get("/api/preset/{name}")
     def preset(name: str):

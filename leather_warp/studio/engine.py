@@ -272,6 +272,8 @@ class Engine:
         self._mesh_cache: OrderedDict[tuple, Any] = OrderedDict()
         self._export_proc: subprocess.Popen | None = None
         self._last_export: dict[str, Any] | None = None
+        self._shown: tuple | None = None  # what the newest preview request shows
+        self._last_preview = 0
         self._stop = False
         self.simulations = 0
         """Growths simulated so far (the others came from the cache)."""
@@ -289,7 +291,15 @@ class Engine:
             check_preview_domain(params)
         except ParamError as exc:
             return 0, {"mesh.side": str(exc)}
-        return self._queue("preview", (params, request.preview_size)), {}
+        # maps.size is the export's size: a change of it alone changes nothing the preview shows
+        shown = (params.replace({"maps.size": request.preview_size}).to_toml(), request.preview_size)
+        with self._lock:
+            if shown == self._shown and self._last_preview:
+                return self._last_preview, {}
+        job = self._queue("preview", (params, request.preview_size))
+        with self._lock:
+            self._shown, self._last_preview = shown, job
+        return job, {}
 
     def export(self, request: Request, name: str) -> tuple[int, dict[str, str]]:
         """Queue an export of ``request`` into ``--root/name`` (see :func:`check_export_name`)."""
@@ -307,6 +317,7 @@ class Engine:
         with self._lock:
             self._pending = []
             self._cancel.set()
+            self._shown = None  # the next change regenerates, whatever it is
             proc = self._export_proc
         if proc is not None and proc.poll() is None:
             proc.send_signal(signal.SIGINT)

@@ -232,6 +232,10 @@ async function poll() {
 async function init() {
   const meta = await (await fetch("/api/fields")).json();
   state.presets = meta.presets;
+  if (!meta.render) {  // --no-render: no close-up to show or compare
+    $("render").closest("figure").hidden = true;
+    $("compare-map").querySelector('option[value="render.png"]').remove();
+  }
   $("root").textContent = meta.root;
   for (const [name, text] of Object.entries(meta.presets)) $("preset").add(new Option(name, name, false, name === "default"));
   for (const size of meta.preview_sizes) $("preview-size").add(new Option(`${size}²`, size, false, size === 512));
