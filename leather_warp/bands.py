@@ -12,7 +12,7 @@ from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Iterable, Iterator, TypeVar
 
-__all__ = ["BAND_PIXELS", "MIN_BANDS", "THREADS_ENV", "band_rows", "band_layout", "ordered_map", "cpu_workers"]
+__all__ = ["BAND_PIXELS", "MIN_BANDS", "THREADS_ENV", "available_cores", "band_rows", "band_layout", "ordered_map", "cpu_workers"]
 
 BAND_PIXELS = 2**21
 """Largest band of the splat layers [samples]: ``rows · supersample × cols · supersample``
@@ -60,11 +60,15 @@ def cpu_workers() -> int:
             return max(1, int(env))
         except ValueError:
             pass
+    return max(1, min(4, available_cores()))
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity; all of the machine's where unknown)."""
     try:
-        cores = len(os.sched_getaffinity(0))
+        return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    return max(1, min(4, cores))
+        return os.cpu_count() or 1
 
 
 def ordered_map(fn: Callable[[T], R], items: Iterable[T], workers: int, *, ahead: int | None = None) -> Iterator[R]:

@@ -33,6 +33,7 @@ import os
 import re
 import signal
 import sys
+import textwrap
 import threading
 import time
 import tomllib
@@ -40,6 +41,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
+import numpy as np
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from .bands import available_cores
 from .params import LeatherParams, ParamError, describe_fields, parse_assignment, resolve
 
 __all__ = ["SweepVariant", "parse_grid", "parse_seeds", "read_variants", "expand", "variant_id", "sweep",
@@ -262,11 +267,10 @@ def run_variant(params_toml: str, folder: str, render: str | None = None, spp: i
     out = Path(folder)
     try:
         params = LeatherParams.from_dict(read_toml_text(params_toml, "variant"))
+        record = _read_record(out)
         if is_whole_set(out, params, render, spp):
-            record = _read_record(out)
             return {"status": "skipped", "steps": record.get("steps", ""), "seconds": record.get("seconds", ""),
                     "files": _files(out), "error": ""}
-        record = _read_record(out)
         steps, renders = record.get("steps", ""), record.get("renders", {})
         if not is_whole_set(out, params):
             renders = {}
@@ -308,13 +312,7 @@ def _render(folder: Path, camera: str, spp: int) -> None:
         io.write_png(folder / f"render_{camera}.png", tonemap(image))
 
 
-def _worker_plugin_base():
-    from distributed.diagnostics.plugin import WorkerPlugin
-
-    return WorkerPlugin
-
-
-class _WarmUp(_worker_plugin_base()):
+class _WarmUp(WorkerPlugin):
     """Dask worker plugin: Warp quietly initialised and the kernels loaded once per worker, the
     package's CPU threads set to this worker's share of the cores."""
 
@@ -336,9 +334,6 @@ class _WarmUp(_worker_plugin_base()):
 
         for module in (mass_spring, splat, fields, texture):
             wp.load_module(module, device="cpu")
-
-    def teardown(self, worker=None):
-        pass
 
 
 def _progress(total: int, bar: bool):
@@ -376,8 +371,6 @@ def contact_sheet(records: Sequence[Mapping[str, Any]], out_dir: Path, keys: Seq
     left, top, pad = 150 if row_key else 8, 40, 6
     w = left + len(cols) * (thumb + pad) + pad
     row_h = thumb + pad + (52 if flat else 18)  # a flat sheet labels every cell above it
-    if flat:
-        top = 40
     h = top + len(rows) * row_h + pad
     sheet = Image.new("RGB", (w, h), (32, 30, 29))
     draw = ImageDraw.Draw(sheet)
@@ -387,7 +380,7 @@ def contact_sheet(records: Sequence[Mapping[str, Any]], out_dir: Path, keys: Seq
             draw.text((left + j * (thumb + pad), 22), c[28:56], fill=(230, 225, 220), font=font)
     for i, r in enumerate(rows):
         if row_key:
-            draw.text((8, top + i * (thumb + pad + 18) + thumb // 2), f"{row_key}={r}"[:22],
+            draw.text((8, top + i * row_h + thumb // 2), f"{row_key}={r}"[:22],
                       fill=(230, 225, 220), font=font)
     for rec in records:
         i, j = place[rec["id"]]
@@ -395,8 +388,6 @@ def contact_sheet(records: Sequence[Mapping[str, Any]], out_dir: Path, keys: Seq
         folder = out_dir / rec["id"]
         image = next((folder / n for n in sorted(folder.glob("render_*.png"))), folder / "preview.png")
         if flat:
-            import textwrap
-
             for n, line in enumerate(textwrap.wrap(label(rec, keys), 28)[:2]):
                 draw.text((x, y - 32 + 15 * n), line, fill=(230, 225, 220), font=font)
         if rec["status"] != "failed" and image.is_file():
@@ -408,13 +399,9 @@ def contact_sheet(records: Sequence[Mapping[str, Any]], out_dir: Path, keys: Seq
             draw.text((x, y + thumb + 2), rec["id"], fill=(165, 157, 149), font=font)
         else:
             draw.rectangle((x, y, x + thumb - 1, y + thumb - 1), fill=(70, 40, 38))
-            import textwrap
-
             for n, line in enumerate(textwrap.wrap(rec.get("error") or rec["status"], 24)[:10]):
                 draw.text((x + 6, y + 6 + n * 16), line, fill=(255, 150, 140), font=font)
             draw.text((x, y + thumb + 2), "failed", fill=(255, 123, 107), font=font)
-    import numpy as np
-
     from . import io
 
     io.write_png(path, np.asarray(sheet), encoding="srgb")
@@ -546,7 +533,7 @@ def _start_client(workers: int | None, scheduler: str | None):
             return Client(scheduler, timeout="20s"), None, 1
         except (OSError, TimeoutError) as exc:
             raise ParamError(f"--scheduler = {scheduler!r} cannot be reached: {str(exc).splitlines()[0]}") from None
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    cores = available_cores()
     n = workers or max(1, min(4, cores))
     # the workers start with SIGINT ignored (an ignored signal stays ignored in a child): a Ctrl-C,
     # which the terminal sends to every process of the group, stops this process, which then

@@ -167,7 +167,6 @@ class Variant:
     id: int
     params: LeatherParams
     """The parameters at the export size (what ``params.toml`` of an export holds)."""
-    preview_size: int
     folder: Path
     stats: dict[str, Any]
     seconds: dict[str, float]
@@ -189,6 +188,27 @@ class JobState:
     message: str = ""
     started: float = 0.0
     result: dict[str, Any] = field(default_factory=dict)
+
+
+class _Recent(OrderedDict):
+    """The last few results by key (least recently used dropped first)."""
+
+    def __init__(self, size: int = 4):
+        super().__init__()
+        self.size = size
+
+    def get(self, key, default=None):
+        if key not in self:
+            return default
+        self.move_to_end(key)
+        return self[key]
+
+    def put(self, key, value):
+        self[key] = value
+        self.move_to_end(key)
+        while len(self) > self.size:
+            self.popitem(last=False)
+        return value
 
 
 def _half(size):
@@ -267,9 +287,9 @@ class Engine:
         self._next_id = 0
         self._variants: OrderedDict[int, Variant] = OrderedDict()
         self._pinned: set[int] = set()
-        self._growth_cache: OrderedDict[tuple, tuple] = OrderedDict()
-        self._crease_cache: OrderedDict[tuple, tuple] = OrderedDict()
-        self._mesh_cache: OrderedDict[tuple, Any] = OrderedDict()
+        self._growth_cache = _Recent()  # (initial mesh, growth) by the fields that decide them
+        self._crease_cache = _Recent()
+        self._mesh_cache = _Recent()  # initial meshes by seed and mesh section
         self._export_proc: subprocess.Popen | None = None
         self._last_export: dict[str, Any] | None = None
         self._shown: tuple | None = None  # what the newest preview request shows
@@ -417,16 +437,13 @@ class Engine:
         from ..growth import GrowthSolver
 
         key = _growth_key(params)
-        if key in self._growth_cache:
-            self._growth_cache.move_to_end(key)
-            return self._growth_cache[key]
+        cached = self._growth_cache.get(key)
+        if cached is not None:
+            return cached
         self._set(stage="initial mesh", progress=0.0)
         self.simulations += 1
         mesh_key = key[:2]  # a growth change keeps the initial mesh (the Lloyd relaxation is ~0.2 s)
-        initial = self._mesh_cache.pop(mesh_key, None) or initial_mesh(params)
-        self._mesh_cache[mesh_key] = initial
-        while len(self._mesh_cache) > 4:
-            self._mesh_cache.popitem(last=False)
+        initial = self._mesh_cache.get(mesh_key) or self._mesh_cache.put(mesh_key, initial_mesh(params))
         self.check()
         limit = params.growth.max_steps
         with GrowthSolver(initial, params.growth, growth_axis=growth_axis(initial, params.grain),
@@ -445,10 +462,7 @@ class Engine:
                 self._set(stage=f"growth: {solver.steps} steps, residual {solver.residual:.1e}",
                           progress=max(frac, solver.steps / limit))
             grown = solver.result()
-        self._growth_cache[key] = (initial, grown)
-        while len(self._growth_cache) > 4:
-            self._growth_cache.popitem(last=False)
-        return initial, grown
+        return self._growth_cache.put(key, (initial, grown))
 
     def _creases(self, params: LeatherParams):
         from ..generate import crease_network
@@ -456,12 +470,11 @@ class Engine:
         if params.crease.depth <= 0.0:
             return None
         key = _growth_key(params) + (params.crease.scale,)
-        if key not in self._crease_cache:
+        cached = self._crease_cache.get(key)
+        if cached is None:
             self._set(stage="crease network")
-            self._crease_cache[key] = crease_network(params, device=self.device)
-            while len(self._crease_cache) > 4:
-                self._crease_cache.popitem(last=False)
-        return self._crease_cache[key]
+            cached = self._crease_cache.put(key, crease_network(params, device=self.device))
+        return cached
 
     def _preview(self, job_id: int, params: LeatherParams, size: int) -> None:
         t0 = time.perf_counter()
@@ -502,7 +515,7 @@ class Engine:
         stats.update(steps=int(grown.steps), residual=float(grown.residual), converged=bool(grown.converged),
                      domain=format_pair(preview.mesh.side), map_shape=list(preview.map_shape), draft=draft)
         t2 = time.perf_counter()
-        variant = Variant(id=variant_id, params=params, preview_size=preview.maps.size, folder=folder, stats=stats,
+        variant = Variant(id=variant_id, params=params, folder=folder, stats=stats,
                           seconds={"growth": t1 - t0, "maps": t2 - t1, "total": t2 - t0}, draft=draft)
         self._publish(variant)
         return variant
@@ -517,13 +530,10 @@ class Engine:
 
     def _publish(self, variant: Variant) -> None:
         with self._lock:
-            if not variant.draft:  # the settled variant replaces its draft
+            if not variant.draft:  # the settled variant replaces its draft (a draft is never pinned)
                 gone = self._variants.pop(-variant.id, None)
-                if gone is not None and gone.id not in self._pinned:
+                if gone is not None:
                     shutil.rmtree(gone.folder, ignore_errors=True)
-                elif gone is not None:
-                    self._variants[gone.id] = gone
-                    self._variants.move_to_end(gone.id, last=False)
             self._variants[variant.id] = variant
             old = [v for v in self._variants if v not in self._pinned][:-self.keep]
             for vid in old:
