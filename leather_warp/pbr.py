@@ -105,28 +105,57 @@ def _noise_at(lattice: wp.array2d(dtype=float), u: float, v: float):
     """Tileable value noise at ``(u, v)`` lattice cells, smoothstep-interpolated."""
     nv = lattice.shape[0]
     nu = lattice.shape[1]
-    fi = wp.floor(u)
-    fj = wp.floor(v)
-    fu = u - fi
-    fv = v - fj
+    # floor by truncation where that is the same (u, v ≥ 0: every pixel of a map), and the lattice
+    # cell wrapped by an integer modulo only off the lattice: floorf calls and four modulos a
+    # lookup were most of the shading kernel's time
+    i0 = int(u)
+    if u < 0.0 or u > 1.0e9:
+        i0 = int(wp.floor(u))
+    j0 = int(v)
+    if v < 0.0 or v > 1.0e9:
+        j0 = int(wp.floor(v))
+    fu = u - float(i0)
+    fv = v - float(j0)
     su = fu * fu * (3.0 - 2.0 * fu)
     sv = fv * fv * (3.0 - 2.0 * fv)
-    i0 = (int(fi) % nu + nu) % nu
-    j0 = (int(fj) % nv + nv) % nv
-    i1 = (i0 + 1) % nu
-    j1 = (j0 + 1) % nv
+    if i0 < 0 or i0 >= nu:
+        i0 = (i0 % nu + nu) % nu
+    if j0 < 0 or j0 >= nv:
+        j0 = (j0 % nv + nv) % nv
+    i1 = i0 + 1
+    if i1 == nu:
+        i1 = 0
+    j1 = j0 + 1
+    if j1 == nv:
+        j1 = 0
     top = lattice[j0, i0] * (1.0 - su) + lattice[j0, i1] * su
     bottom = lattice[j1, i0] * (1.0 - su) + lattice[j1, i1] * su
     return top * (1.0 - sv) + bottom * sv
 
 
+SRGB8_EDGES = np.append(srgb_to_linear((np.arange(1, 256) - 0.5) / 255.0), np.inf).astype(np.float32)
+"""``(256,)`` the linear value at which each 8-bit sRGB code ``1 … 255`` begins (the code's lower
+rounding edge decoded, IEC 61966-2-1), then +inf: the code of a linear value is the number of edges
+at or below it."""
+
+SRGB8_BINS = np.searchsorted(SRGB8_EDGES, np.arange(4096, dtype=np.float32) / np.float32(4096.0),
+                             side="right").astype(np.int32)
+"""``(4096,)`` the code at the start of each of 4096 equal bins of linear [0, 1]: the closest two
+edges are 3.0e-4 apart, more than a bin (2.4e-4), so a bin holds one edge at most and one compare
+with :data:`SRGB8_EDGES` finishes the lookup."""
+
+
 @wp.func
-def _srgb8(c: float):
-    c = wp.clamp(c, 0.0, 1.0)
-    s = 12.92 * c
-    if c > 0.0031308:
-        s = 1.055 * wp.pow(c, 1.0 / 2.4) - 0.055
-    return wp.uint8(int(wp.floor(s * 255.0 + 0.5)))
+def _srgb8(c: float, bins: wp.array(dtype=int), edges: wp.array(dtype=float)):
+    """8-bit sRGB code of linear ``c`` (IEC 61966-2-1, rounded to nearest) by table
+    (:data:`SRGB8_BINS`, :data:`SRGB8_EDGES`): the shading kernel's three power evaluations a
+    pixel cost more than its lookups. It agrees with :func:`linear_to_srgb8` except for values
+    within float32 rounding of an edge (a few in a million, by one code)."""
+    x = wp.clamp(c, 0.0, 1.0)
+    code = bins[wp.min(int(x * 4096.0), 4095)]
+    if x >= edges[code]:
+        code = code + 1
+    return wp.uint8(code)
 
 
 @wp.func
@@ -168,6 +197,10 @@ class CellColour:
     """Lattice of its fine octave, half the size."""
     mottle: float
     """``color.mottle``, the noise's amplitude on the value [1]."""
+    srgb_bins: wp.array(dtype=int)
+    """:data:`SRGB8_BINS`, for the encoding of the result."""
+    srgb_edges: wp.array(dtype=float)
+    """:data:`SRGB8_EDGES`, for the encoding of the result."""
 
 
 @wp.struct
@@ -229,9 +262,9 @@ def _shade_material(
     k = shading.desaturate * cavity
     rgb = rgb + (wp.vec3(luma, luma, luma) - rgb) * k
     rgb = rgb * (1.0 - shading.darken * cavity)
-    basecolor[r, c, 0] = _srgb8(rgb[0])
-    basecolor[r, c, 1] = _srgb8(rgb[1])
-    basecolor[r, c, 2] = _srgb8(rgb[2])
+    basecolor[r, c, 0] = _srgb8(rgb[0], colour.srgb_bins, colour.srgb_edges)
+    basecolor[r, c, 1] = _srgb8(rgb[1], colour.srgb_bins, colour.srgb_edges)
+    basecolor[r, c, 2] = _srgb8(rgb[2], colour.srgb_bins, colour.srgb_edges)
     lo = shading.lo
     hi = shading.hi
     top = wp.clamp((h - lo) / wp.max(hi - lo, 1.0e-12), 0.0, 1.0)
@@ -302,7 +335,8 @@ class SurfaceMaps:
                 CellColour, base=wp.vec3(*base.astype(np.float32)),
                 value=wp.array(1.0 + c.value_jitter * jitter[:, 0], dtype=float),
                 warmth=wp.array(c.warmth_jitter * jitter[:, 1], dtype=float),
-                noise0=wp.array(noise[0], dtype=float), noise1=wp.array(noise[1], dtype=float), mottle=c.mottle)
+                noise0=wp.array(noise[0], dtype=float), noise1=wp.array(noise[1], dtype=float), mottle=c.mottle,
+                srgb_bins=wp.array(SRGB8_BINS, dtype=int), srgb_edges=wp.array(SRGB8_EDGES, dtype=float))
         wp.load_module(texture, device=self.device)
         wp.load_module(__name__, device=self.device)
 

@@ -10,6 +10,7 @@ from leather_warp import io
 from leather_warp.generate import generate, write_outputs
 from leather_warp.kernels import splat, texture
 from leather_warp.params import LEATHER_COLORS, LeatherColor, LeatherParams, ParamError
+from leather_warp import pbr
 from leather_warp.pbr import PBR_FILES
 
 P = LeatherParams().replace({"mesh.side": 16, "maps.size": 192})
@@ -136,6 +137,70 @@ def test_nearest_site_labels_are_the_voronoi_diagram(periodic, device):
                                                   neighbours=wp.array(nb, dtype=int), raster=raster, labels=walked)
     assert (per_pixel.numpy() == want).mean() > 0.999
     assert np.array_equal(walked.numpy(), per_pixel.numpy())
+
+
+def test_horizon_occlusion_matches_its_formula_on_a_non_square_band(device):
+    # the kernel reads the padded band flat with precomputed offsets: compare with the formula
+    # evaluated by NumPy on a band whose rows and columns differ, so a stride slip shows
+    offsets, inv_distance, halo = texture.horizon_offsets(0.6, (0.04, 0.05), directions=8, steps=8)
+    rows, cols = 24, 53
+    height = np.random.default_rng(3).normal(size=(rows + 2 * halo, cols + 2 * halo)).astype(np.float32)
+    with wp.ScopedDevice(device):
+        out = wp.empty((rows, cols), dtype=float)
+        texture.launch_horizon_occlusion(height=wp.array(height, dtype=float), halo=halo,
+                                         offsets=wp.array(offsets, dtype=wp.vec2i),
+                                         inv_distance=wp.array(inv_distance, dtype=float), ao=out)
+        got = out.numpy()
+    h0 = height[halo:halo + rows, halo:halo + cols].astype(np.float64)
+    total = np.zeros_like(h0)
+    for d in range(offsets.shape[0]):
+        best = np.zeros_like(h0)
+        for k, (dx, dy) in enumerate(offsets[d]):
+            h = height[halo + dy:halo + dy + rows, halo + dx:halo + dx + cols]
+            best = np.maximum(best, (h - h0) * inv_distance[k])
+        total += best / np.sqrt(1.0 + best * best)
+    assert np.allclose(got, 1.0 - total / offsets.shape[0], atol=1e-6)
+
+
+@wp.kernel
+def _encode_srgb8(c: wp.array(dtype=float), bins: wp.array(dtype=int), edges: wp.array(dtype=float),
+                  out: wp.array(dtype=wp.uint8)):
+    i = wp.tid()
+    out[i] = pbr._srgb8(c[i], bins, edges)
+
+
+@wp.kernel
+def _noise(lattice: wp.array2d(dtype=float), uv: wp.array(dtype=wp.vec2), out: wp.array(dtype=float)):
+    i = wp.tid()
+    out[i] = pbr._noise_at(lattice, uv[i][0], uv[i][1])
+
+
+def test_the_srgb8_table_encodes_as_the_transfer_function(device):
+    # every code, each side of each edge, and a dense sweep (negative and above 1 clamp)
+    c = np.concatenate([np.linspace(-0.1, 1.1, 200_001), pbr.SRGB8_EDGES[:-1] * (1 + 1e-5),
+                        pbr.SRGB8_EDGES[:-1] * (1 - 1e-5), pbr.srgb_to_linear(np.arange(256) / 255.0)])
+    c = c.astype(np.float32)
+    with wp.ScopedDevice(device):
+        out = wp.empty(len(c), dtype=wp.uint8)
+        wp.launch(_encode_srgb8, len(c), inputs=[wp.array(c, dtype=float), wp.array(pbr.SRGB8_BINS, dtype=int),
+                                                 wp.array(pbr.SRGB8_EDGES, dtype=float)], outputs=[out])
+        got = out.numpy().astype(int)
+    want = pbr.linear_to_srgb8(c).astype(int)
+    assert np.abs(got - want).max() <= 1 and (got != want).mean() < 1e-4  # rounding exactly at an edge
+    exact = pbr.srgb_to_linear(np.arange(256) / 255.0).astype(np.float32)  # each code's own value
+    assert np.array_equal(got[-256:], np.arange(256)) and np.array_equal(pbr.linear_to_srgb8(exact), np.arange(256))
+
+
+def test_the_mottle_noise_tiles_off_the_lattice_too(device):
+    lattice = np.random.default_rng(5).uniform(-1, 1, size=(3, 5)).astype(np.float32)  # nv = 3, nu = 5
+    uv = np.random.default_rng(6).uniform(0, 1, size=(500, 2)) * (5, 3)
+    shifted = np.concatenate([uv, uv + (5, 0), uv - (5, 3), uv + (-10, 6)])
+    with wp.ScopedDevice(device):
+        out = wp.empty(len(shifted), dtype=float)
+        wp.launch(_noise, len(shifted), inputs=[wp.array(lattice, dtype=float),
+                                                wp.array(shifted.astype(np.float32), dtype=wp.vec2)], outputs=[out])
+        n = out.numpy().reshape(4, -1)
+    assert np.allclose(n[1:], n[0], atol=2e-5) and np.abs(n).max() <= 1.0
 
 
 def test_horizon_occlusion_of_flat_ground_a_pit_and_a_wall(device):

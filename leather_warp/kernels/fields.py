@@ -72,8 +72,10 @@ def _padded_stencil(i: int, j: int, rows: int, cols: int, stencil: NormalStencil
     kx = float(1.0)
     ky = float(1.0)
     if stencil.periodic_cols != 0:
-        left = (left + cols) % cols
-        right = right % cols
+        if left < 0:  # j lies in [0, cols): one wrap at most, without an integer modulo
+            left = left + cols
+        if right >= cols:
+            right = right - cols
     else:
         if left < 0:
             left = 0

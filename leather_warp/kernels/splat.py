@@ -256,9 +256,11 @@ def fading_cosine(d: float, depth: float, frequency: int, norm: float):
 def wrap_index(i: int, size: int, periodic: int):
     """Wrap a pixel index into [0, size) on a periodic domain; -1 if outside otherwise."""
     if periodic != 0:
-        r = i % size
-        if r < 0:
-            r = r + size
+        r = i
+        if r < 0 or r >= size:  # the integer modulo (slow) only where the index leaves the map
+            r = i % size
+            if r < 0:
+                r = r + size
         return r
     if i < 0 or i >= size:
         return -1
