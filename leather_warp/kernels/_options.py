@@ -9,6 +9,12 @@ DETERMINISTIC_CPU = {
     # AArch64 target keeps "same parameters and seed, same bytes" across machines, for about
     # 10-20 % of speed (measured on the synthesis kernels). Warp's raised inlining thresholds stay.
     "cpu_compiler_flags": "-mllvm=-inline-threshold=9000 -mllvm=-inline-cold-callsite-threshold=3000",
+    # Nothing in the package differentiates its kernels, and compiling their adjoints as well made
+    # a fresh kernel cache take 21.1 s instead of 8.8 s on the 2-core CPU (all five modules, the
+    # first run on a new machine). A caller who wants
+    # gradients through a kernel turns it back on before the module's first launch:
+    # ``wp.set_module_options({"enable_backward": True}, module=leather_warp.kernels.mass_spring)``.
+    "enable_backward": False,
 }
 
 
