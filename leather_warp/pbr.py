@@ -47,9 +47,9 @@ AO_DIRECTIONS = 8
 """Azimuths the ambient occlusion searches."""
 AO_STEPS = 8
 """Samples along each azimuth."""
-BYTES_PER_PIXEL = 4 * 4 + 2 * 8
+BYTES_PER_PIXEL = 4 * 4 + 2 * 8 + 3 * 4
 """Memory per pixel of a band's material [bytes]: the padded heights, labels and AO on the
-device, their maps and encodings."""
+device, their maps and encodings, and on the CPU the occlusion's three NumPy work arrays."""
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     """sRGB-encoded values in [0, 1] → linear light (IEC 61966-2-1)."""
@@ -330,6 +330,7 @@ class SurfaceMaps:
             self._nb_start = wp.array(nb_start, dtype=int)
             self._nb = wp.array(nb, dtype=int)
             self._offsets = wp.array(offsets, dtype=wp.vec2i)
+            self._offsets_np, self._inv_distance_np = offsets, inv_distance
             self._inv_distance = wp.array(inv_distance, dtype=float)
             self._colour = struct_of(
                 CellColour, base=wp.vec3(*base.astype(np.float32)),
@@ -364,8 +365,13 @@ class SurfaceMaps:
             labels = wp.empty((rows, cols), dtype=int)
             texture.launch_label_nearest_site_by_walk(grid=self._grid, neighbour_start=self._nb_start,
                                                       neighbours=self._nb, raster=self._raster(r0), labels=labels)
-            ao = wp.ones((rows, cols), dtype=float)
-            if s.ao_radius > 0.0:
+            if s.ao_radius <= 0.0:
+                ao = wp.ones((rows, cols), dtype=float)
+            elif self.device.is_cpu:  # NumPy's vector loops, the same bits (horizon_occlusion_numpy)
+                ao = wp.array(texture.horizon_occlusion_numpy(padded, halo, self._offsets_np, self._inv_distance_np),
+                              dtype=float)
+            else:
+                ao = wp.empty((rows, cols), dtype=float)
                 texture.launch_horizon_occlusion(height=height, halo=halo, offsets=self._offsets,
                                                  inv_distance=self._inv_distance, ao=ao)
             out = [wp.empty((rows, cols, 3), dtype=wp.uint8), wp.empty((rows, cols), dtype=wp.uint8),

@@ -160,6 +160,9 @@ def test_horizon_occlusion_matches_its_formula_on_a_non_square_band(device):
             best = np.maximum(best, (h - h0) * inv_distance[k])
         total += best / np.sqrt(1.0 + best * best)
     assert np.allclose(got, 1.0 - total / offsets.shape[0], atol=1e-6)
+    # the NumPy twin the CPU uses: the same float32 operations, so the same bits as the kernel
+    twin = texture.horizon_occlusion_numpy(height, halo, offsets, inv_distance)
+    assert np.array_equal(twin, got) if wp.get_device(device).is_cpu else np.allclose(twin, got, atol=1e-6)
 
 
 @wp.kernel

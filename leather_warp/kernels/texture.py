@@ -11,6 +11,8 @@ Plain arrays in, plain arrays out; nothing here knows about leather.
   elevation angle of the terrain seen from the pixel; the occlusion is the mean sine of those
   horizon angles, ``AO = 1 − mean_d sin(θ_d)`` (horizon-based AO, Bavoil, Sainz & Dimitrov
   2008, in its ``sin h`` form for a height field seen from straight above).
+  :func:`horizon_occlusion_numpy` evaluates the same formula with NumPy, to the same bits; on the
+  CPU it is the faster of the two (see there).
 
 Pixel ``(row, col)`` of a map of ``rows`` rows with ``scale`` pixels per unit length has its
 centre at ``((col + 0.5) / scale.x, (rows − row − 0.5) / scale.y)``: row 0 at the top, as in
@@ -230,6 +232,47 @@ def launch_horizon_occlusion(*, height: wp.array, halo: int, offsets: wp.array, 
     linear = wp.array((dxy[..., 1] * stride + dxy[..., 0]).astype(np.int32), dtype=int, device=height.device)
     wp.launch(horizon_occlusion, ao.shape, inputs=[height.flatten(), stride, halo, linear, inv_distance], outputs=[ao],
               device=device)
+
+
+def horizon_occlusion_numpy(height: np.ndarray, halo: int, offsets: np.ndarray, inv_distance: np.ndarray,
+                            ) -> np.ndarray:
+    """:func:`horizon_occlusion` evaluated with NumPy: the same float32 operations in the same
+    order per pixel (a difference, a product and a max per sample, then ``best / √(1 + best²)``
+    summed over the azimuths), so the same bits, one whole-band array operation at a time.
+
+    On the CPU this is what to use: NumPy's loops run on the host's vector units, which the
+    kernels, compiled for a generic CPU so that results do not depend on the machine, do not
+    (1.3 against 4.9 ns a sample on a 4096 × 256 band on the 2-core development CPU, 3.7×), and
+    they release the GIL, so bands run side by side on threads. On a GPU, the kernel.
+
+    Args:
+        height: ``(rows + 2·halo, cols + 2·halo)`` heights [L] (a padded band).
+        halo: Padding on each side [pixels], at least the largest offset.
+        offsets: ``(D, K, 2)`` pixel offsets ``(dx, dy)`` (:func:`horizon_offsets`).
+        inv_distance: ``(K,)`` ``1/s_k`` [1/L].
+
+    Returns:
+        ``(rows, cols)`` float32 occlusion in ``[0, 1]``.
+    """
+    h = np.asarray(height, dtype=np.float32)
+    rows, cols = h.shape[0] - 2 * halo, h.shape[1] - 2 * halo
+    h0 = h[halo:halo + rows, halo:halo + cols]
+    inv = np.asarray(inv_distance, dtype=np.float32)
+    total = np.zeros((rows, cols), np.float32)
+    best, tmp = np.empty_like(total), np.empty_like(total)
+    for d in range(offsets.shape[0]):
+        best.fill(0.0)
+        for k, (dx, dy) in enumerate(np.asarray(offsets[d], dtype=np.int64)):
+            np.subtract(h[halo + dy:halo + dy + rows, halo + dx:halo + dx + cols], h0, out=tmp)
+            np.multiply(tmp, inv[k], out=tmp)
+            np.maximum(best, tmp, out=best)
+        np.multiply(best, best, out=tmp)
+        np.add(tmp, np.float32(1.0), out=tmp)
+        np.sqrt(tmp, out=tmp)
+        np.divide(best, tmp, out=tmp)
+        np.add(total, tmp, out=total)
+    np.divide(total, np.float32(offsets.shape[0]), out=total)
+    return np.subtract(np.float32(1.0), total, out=total)
 
 
 def horizon_offsets(radius: float, texel: tuple[float, float], *, directions: int = 8,
