@@ -63,7 +63,8 @@ DEFAULT_TILE_CM = 8.0
 TILE_ASPECT_TOLERANCE = 0.01
 """Largest relative difference between a tile's aspect (width / height) and its map's
 (``cells_u / cells_v``) that ``tile_cm = (w, h)`` or ``"whole"`` accepts [1]: at 1 % the cells
-stretch by at most 1 % one way, below the UV flattening's own 3.4 % (99th percentile)."""
+stretch by at most 1 % one way, which the sweep's exact UVs would show; the hood's cheeks,
+whose UVs take up the hood's longer profile, stretch far more (``scripts/make_dashboard.py``)."""
 
 _VARIANT: str | None = None
 
