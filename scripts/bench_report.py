@@ -133,10 +133,19 @@ the material and once without it (`maps.material = false`: the relief maps only,
 rows measured before the material existed).
 """,
         "after": """\
-At 8192² and 16384² the material is most of the time: the horizon-based ambient occlusion takes
-64 samples a pixel, about 0.3 µs a pixel on one thread. Sampling it sparsely and interpolating
-was tried and dropped, since the AO of the 2–5-pixel-wide sulci came out beaded. At 2048² the
-time above the target is the random mesh's growth and the material.
+`generate-f12f9df.json` is the same section run on the code before this stop's material work
+(commit `f12f9df`, from a worktree), on the same machine right after `generate.json`: with the
+material, 8192² went from 48.5 to 30.6 s and 16384² from 183 to 109 s; without it nothing
+changed beyond the noise (17.3 against 18.2 s, 55.3 against 53.0 s), as nothing of that path was
+touched but the integer wraps. What made the material cheaper, each with the same bytes (the
+base colour: a few pixels in a million one code apart): the ambient occlusion by NumPy on the
+CPU (`texture.horizon_occlusion_numpy`, 1.3 against 4.9 ns a sample: NumPy's loops use the
+host's vector units, the kernels are compiled for a generic CPU), the shading kernel without
+integer modulos, `floorf` calls and sRGB powers (134 → 72 ns a pixel). This VM (AMD EPYC) is
+slower than the Intel Xeon VM of the earlier files by about 1.5× on these rows (8192² without the
+material: 17.3 s here, 11.6 s there), so compare rows of one file. At 2048² the time above the
+target is the start-up (Warp, SciPy), the random mesh (12 Lloyd steps) and its growth (3 650
+steps, 0.36–0.41 ms each on this VM).
 """,
     },
     "studio": {
@@ -211,20 +220,15 @@ every renderer has.
 }
 
 FILE_NOTES: dict[str, str] = {
+    "generate-f12f9df": """\
+The baseline of `generate.json`: the same rows on the code before this stop's material work.
+""",
     "previous-full": """\
 The render rows of this run were measured on the panel's 321 × 241 tessellation; it now ships at
 281 × 211 (3.3 MiB), which `python3 scripts/bench.py --only render` measures anew. The verdict
 table written beside this run also listed: a 720×300 domain gives an 8192x3413 map that tiles
 both ways, the mean step across the left/right seam 1.03× and across the top/bottom seam 1.01×
 the mean interior step: met.
-""",
-    "previous-generate": """\
-Measured beside this run (`/usr/bin/time`, 3 and 2 runs): `leather-warp generate --size 2048` of
-the code from before the random mesh and the material (the lattice, no material) took
-2.00–2.08 s; the code of this run took 1.94–1.97 s with `--set maps.material=false --set
-mesh.kind=lattice` and 2.90–3.06 s with `maps.material=false` alone. So the 2048² command's
-extra second is the random mesh (12 Lloyd steps, 0.2 s, and its growth: 3 650 steps against the
-lattice's 2 000 at side 48, the same 0.26 ms a step), and the material adds 0.6 s more.
 """,
 }
 
