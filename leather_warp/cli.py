@@ -206,7 +206,8 @@ def _generate(args) -> int:
     device = _pick_device(args.device)
     g, paths = generate_outputs(params, out, device=device, progress=not args.no_progress)
     state = "steady state" if g.converged else "step limit reached"
-    print(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state})")
+    source = " (from the growth cache: LEATHER_WARP_CACHE=off to simulate)" if g.cached else ""
+    print(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state}){source}")
     print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/")
     return 0
 

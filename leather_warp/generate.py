@@ -12,6 +12,7 @@ import warp as wp
 from . import io
 from .grain import growth_axis
 from .growth import GrowthResult, grow
+from .growth_cache import cached_growth
 from .maps import normal_map
 from .memory import address_space_headroom, available_memory, cgroup_headroom  # noqa: F401 - patched in tests
 from .mesh import Mesh, build_mesh
@@ -186,11 +187,15 @@ def initial_mesh(params: LeatherParams) -> Mesh:
 
 def grow_mesh(params: LeatherParams, *, device: wp.context.Devicelike = None,
               progress: bool | None = False) -> tuple[Mesh, GrowthResult]:
-    """``(initial mesh, growth)`` exactly as :func:`generate` grows them (grain included)."""
-    initial = initial_mesh(params)
-    grown = grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
-                 progress=progress)
-    return initial, grown
+    """``(initial mesh, growth)`` exactly as :func:`generate` grows them (grain included), from
+    the growth cache when it holds them (:mod:`leather_warp.growth_cache`; then
+    ``growth.cached`` is True)."""
+    def compute():
+        initial = initial_mesh(params)
+        return initial, grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
+                             progress=progress)
+
+    return cached_growth(params, mesh="fine", device=wp.get_device(device), compute=compute)
 
 
 def coarse_side(cells_uv: tuple[int, int], scale: float) -> int | tuple[int, int]:
@@ -212,10 +217,13 @@ def crease_network(params: LeatherParams, *, device: wp.context.Devicelike = Non
     so the coarse domain has the fine one's aspect to within one coarse cell (synthesis scales
     it onto the fine domain per axis)."""
     side = coarse_side(params.mesh.cells_uv, params.crease.scale)
-    rng = np.random.default_rng([params.seed, 1])
-    initial = _build(side, params, rng)
-    grown = grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
-                 progress=False)
+
+    def compute():
+        initial = _build(side, params, np.random.default_rng([params.seed, 1]))
+        return initial, grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
+                             progress=False)
+
+    initial, grown = cached_growth(params, mesh=f"crease {side}", device=wp.get_device(device), compute=compute)
     return initial, grown.mesh
 
 

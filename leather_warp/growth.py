@@ -90,6 +90,9 @@ class GrowthResult:
     """Of ``steps``, those taken by FIRE [1]."""
     seconds: float = 0.0
     """Wall time of the solve, set-up excluded [s]."""
+    cached: bool = False
+    """True if this result was read from the growth cache (:mod:`leather_warp.growth_cache`), not
+    simulated in this process; ``seconds`` is then that of the run that simulated it."""
 
 
 def slot_layout(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:

@@ -394,6 +394,9 @@ def main() -> int:
     repeat = 1 if quick else args.repeat
     device = args.device
     rows: list[dict] = []
+    # every row simulates its growth (one row reads it from the cache, saying so): the disk cache of
+    # grown meshes is off for this process and the commands it runs
+    os.environ["LEATHER_WARP_CACHE"] = "off"
 
     def row(case, median, lo, hi, peak=None, note=""):
         rows.append({"case": case, "median_s": median, "min_s": lo, "max_s": hi, "peak_mib": peak, "note": note})
@@ -447,6 +450,13 @@ def main() -> int:
             times = [sub(cmd) for _ in range(repeat)]
             row("leather-warp generate " + ("--quick" if quick else "--size 2048") + what, statistics.median(times),
                 min(times), max(times), note="end to end, warm kernel cache")
+            if material:  # the same with the grown mesh read from the growth cache (filled by the first run)
+                cached = {"LEATHER_WARP_CACHE": "on", "LEATHER_WARP_CACHE_DIR": os.path.join(tmp, "growth-cache")}
+                sub(cmd, env=cached)
+                times = [sub(cmd, env=cached) for _ in range(repeat)]
+                row("leather-warp generate " + ("--quick" if quick else "--size 2048") + ", growth cached",
+                    statistics.median(times), min(times), max(times),
+                    note="end to end, warm kernel cache, the grown mesh read from the growth cache")
             # big maps, streamed band by band: wall time and the command's own peak RSS, one run each
             for size in ([512] if quick else [8192, 16384]):
                 big = os.path.join(tmp, f"out{size}")

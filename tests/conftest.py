@@ -1,6 +1,12 @@
+import os
+
 import numpy as np
 import pytest
 import warp as wp
+
+# every test simulates its growth: the disk cache of grown meshes (leather_warp.growth_cache) is
+# off for the session, its own tests turn it on in a temporary folder; CLI subprocesses inherit it
+os.environ["LEATHER_WARP_CACHE"] = "off"
 
 wp.config.log_level = wp.LOG_ERROR
 

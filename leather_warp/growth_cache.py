@@ -1,0 +1,140 @@
+"""A disk cache of grown meshes, so a mesh is simulated once for all the maps made from it.
+
+The growth depends only on the seed and the ``mesh``, ``growth`` and ``grain`` parameters (and on
+the code and the device), while an artist mostly changes the rest: the crista profile, the
+sulci, the dents, the colour, the map size. :func:`leather_warp.generate.grow_mesh` and
+:func:`leather_warp.generate.crease_network` therefore keep each result, the initial and the
+grown mesh and how the growth ended, in a file named by a hash of everything that decides it:
+
+* the resolved ``seed``, ``mesh``, ``growth`` and ``grain`` sections, and which mesh it is (the
+  fine one or the crease network's coarse one, with its side);
+* the device kind (``cpu``, or the CUDA device's name: GPU and CPU results differ in the last
+  bits, which the growth, an instability, amplifies);
+* a fingerprint of the code that builds and grows the mesh (the source of those modules and
+  kernels) and of the versions of Warp, NumPy and SciPy (whose Delaunay builds the random mesh).
+
+A cached result is the result: the maps made from it are byte for byte those of a run that
+simulates (tested). ``leather-warp generate`` says which it was (``growth: from the cache``).
+
+Where: ``$LEATHER_WARP_CACHE_DIR``, else ``$XDG_CACHE_HOME/leather_warp/growth``, else
+``~/.cache/leather_warp/growth``. ``LEATHER_WARP_CACHE=off`` (or ``0``, ``false``, ``no``)
+turns it off. A file is about 66 bytes a vertex (the initial and the grown positions, the
+triangles and edges: 175 KB at the default side 48, about 17 MB for a 720×300 panel); nothing is
+evicted, and deleting the folder is always safe. A file that cannot
+be read or does not fit (damaged, from a crash) counts as absent and is replaced; a folder that
+cannot be written is skipped: the cache never stops a run.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .mesh import Mesh
+from .params import LeatherParams
+
+__all__ = ["cache_dir", "code_fingerprint", "growth_key", "load", "store", "cached_growth"]
+
+_OFF = {"off", "0", "false", "no"}
+
+_CODE = ("mesh.py", "growth.py", "grain.py", "generate.py", "kernels/mass_spring.py", "kernels/_options.py")
+"""The package's sources that decide a grown mesh (relative to the package)."""
+
+
+def cache_dir() -> Path | None:
+    """The cache folder (see the module text), or None when ``LEATHER_WARP_CACHE`` turns it off."""
+    if os.environ.get("LEATHER_WARP_CACHE", "").strip().lower() in _OFF:
+        return None
+    if os.environ.get("LEATHER_WARP_CACHE_DIR"):
+        return Path(os.environ["LEATHER_WARP_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "leather_warp" / "growth"
+
+
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """SHA-256 of the sources in :data:`_CODE` and the versions of Warp, NumPy and SciPy."""
+    import scipy
+    import warp
+
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parent
+    for name in _CODE:
+        h.update(name.encode() + b"\0" + (root / name).read_bytes() + b"\0")
+    h.update(f"warp {warp.__version__} numpy {np.__version__} scipy {scipy.__version__}".encode())
+    return h.hexdigest()
+
+
+def growth_key(params: LeatherParams, *, mesh: str, device) -> str:
+    """The file name (hex) of the growth of ``params`` for ``mesh`` (``"fine"`` or, for the
+    crease network, ``"crease <side>"``) on ``device`` (a Warp device)."""
+    d = params.to_dict()
+    what = {"seed": d["seed"], "mesh": d["mesh"], "growth": d["growth"], "grain": d["grain"], "which": mesh,
+            "device": "cpu" if device.is_cpu else f"cuda {device.name}", "code": code_fingerprint()}
+    return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:32]
+
+
+def load(key: str):
+    """``(initial, GrowthResult)`` of ``key``, or None if the cache is off, the file is absent,
+    or it cannot be read as one."""
+    from .growth import GrowthResult
+
+    folder = cache_dir()
+    if folder is None:
+        return None
+    try:
+        with np.load(folder / f"{key}.npz", allow_pickle=False) as z:
+            f = {k: z[k] for k in z.files}
+        period, extent = tuple(map(float, f["period"])), tuple(map(float, f["extent"]))
+        initial = Mesh(points=f["initial"], triangles=f["triangles"], edges=f["edges"], period=period,
+                       extent=extent, fixed=f["fixed"])
+        if f["grown"].shape != f["initial"].shape or f["initial"].ndim != 2 or f["triangles"].shape[1:] != (3,):
+            return None
+        steps, fire_steps, converged = (int(v) for v in f["counts"])
+        residual, seconds = (float(v) for v in f["times"])
+    except Exception:  # noqa: BLE001 - whatever a damaged file raises (BadZipFile, EOFError, …) means: absent
+        return None
+    return initial, GrowthResult(mesh=initial.with_points(f["grown"]), steps=steps, residual=residual,
+                                 converged=bool(converged), fire_steps=fire_steps, seconds=seconds, cached=True)
+
+
+def store(key: str, initial: Mesh, result) -> None:
+    """Write ``(initial, result)`` under ``key``, atomically (a temporary file, then a rename);
+    does nothing when the cache is off or the folder cannot be written."""
+    folder = cache_dir()
+    if folder is None:
+        return
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{key}.", suffix=".npz", dir=folder)
+        try:
+            with os.fdopen(fd, "wb") as out:
+                np.savez(out, initial=initial.points, grown=result.mesh.points, triangles=initial.triangles,
+                         edges=initial.edges, fixed=initial.fixed, period=np.asarray(initial.period, np.float64),
+                         extent=np.asarray(initial.extent, np.float64),
+                         counts=np.array([result.steps, result.fire_steps, int(result.converged)], np.int64),
+                         times=np.array([result.residual, result.seconds], np.float64))
+            os.replace(tmp, folder / f"{key}.npz")
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError:
+        pass
+
+
+def cached_growth(params: LeatherParams, *, mesh: str, device, compute: Callable[[], tuple]) -> tuple:
+    """``(initial, GrowthResult)`` from the cache, or from ``compute()`` (then stored)."""
+    key = growth_key(params, mesh=mesh, device=device)
+    hit = load(key)
+    if hit is not None:
+        return hit
+    initial, result = compute()
+    store(key, initial, result)
+    return initial, result

@@ -1,0 +1,82 @@
+"""The disk cache of grown meshes (leather_warp.growth_cache): a cached growth makes the same
+bytes as a simulated one, the key follows exactly what decides the growth, and a damaged file or
+an unwritable folder never stops a run."""
+
+import numpy as np
+import pytest
+
+from leather_warp import cli, growth_cache
+from leather_warp.generate import generate_outputs, output_files
+from leather_warp.params import LeatherParams
+
+P = LeatherParams().replace({"mesh.side": 16, "maps.size": 64, "crease.depth": 0.05, "crease.scale": 2.0})
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("LEATHER_WARP_CACHE", "on")
+    monkeypatch.setenv("LEATHER_WARP_CACHE_DIR", str(folder))
+    return folder
+
+
+def _files(folder, params):
+    return {name: (folder / name).read_bytes() for name in output_files(params)}
+
+
+def test_a_cached_growth_writes_the_bytes_of_a_simulated_one(cache, tmp_path, monkeypatch):
+    first, _ = generate_outputs(P, tmp_path / "a", progress=False)
+    assert not first.cached and len(list(cache.glob("*.npz"))) == 2  # the fine mesh and the crease network's
+    second, _ = generate_outputs(P, tmp_path / "b", progress=False)
+    assert second.cached and second.steps == first.steps and second.residual == first.residual
+    assert np.array_equal(second.mesh.points, first.mesh.points)
+    monkeypatch.setenv("LEATHER_WARP_CACHE", "off")
+    fresh, _ = generate_outputs(P, tmp_path / "c", progress=False)
+    assert not fresh.cached
+    a, b, c = (_files(tmp_path / n, P) for n in "abc")
+    assert a == b == c
+
+
+def test_the_key_follows_what_decides_the_growth(cache, monkeypatch):
+    from leather_warp.growth_cache import growth_key
+    import warp as wp
+
+    cpu = wp.get_device("cpu")
+    key = growth_key(P, mesh="fine", device=cpu)
+    same = [{"crista.alpha": 1.5}, {"maps.size": 128}, {"sulcus.depth": 0.2}, {"color.name": "black"},
+            {"dent.count": 3}]
+    other = [{"seed": 1}, {"mesh.side": 18}, {"mesh.kind": "lattice"}, {"growth.gain": 0.05},
+             {"growth.tolerance": 2e-4}, {"grain.amount": 0.3}]
+    assert all(growth_key(P.replace(o), mesh="fine", device=cpu) == key for o in same)
+    assert len({growth_key(P.replace(o), mesh="fine", device=cpu) for o in other} | {key}) == len(other) + 1
+    assert growth_key(P, mesh="crease 8", device=cpu) != key
+    monkeypatch.setattr(growth_cache, "code_fingerprint", lambda: "another version of the code")
+    assert growth_key(P, mesh="fine", device=cpu) != key
+
+
+def test_a_damaged_file_is_simulated_again_and_replaced(cache, tmp_path):
+    first, _ = generate_outputs(P, tmp_path / "a", progress=False)
+    for f in cache.glob("*.npz"):
+        f.write_bytes(f.read_bytes()[:100])  # cut short, as by a full disk
+    again, _ = generate_outputs(P, tmp_path / "b", progress=False)
+    assert not again.cached and np.array_equal(again.mesh.points, first.mesh.points)
+    third, _ = generate_outputs(P, tmp_path / "c", progress=False)
+    assert third.cached and _files(tmp_path / "a", P) == _files(tmp_path / "c", P)
+
+
+def test_an_unwritable_cache_folder_does_not_stop_a_run(tmp_path, monkeypatch):
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the cache folder would be")
+    monkeypatch.setenv("LEATHER_WARP_CACHE", "on")
+    monkeypatch.setenv("LEATHER_WARP_CACHE_DIR", str(blocker / "growth"))
+    grown, paths = generate_outputs(P, tmp_path / "out", progress=False)
+    assert not grown.cached and all(p.is_file() for p in paths.values())
+
+
+def test_the_cli_says_when_the_growth_came_from_the_cache(cache, tmp_path, capsys):
+    args = ["generate", "--side", "16", "--size", "64", "--no-progress"]
+    assert cli.main(args + ["--out", str(tmp_path / "a")]) == 0
+    assert "from the growth cache" not in capsys.readouterr().out
+    assert cli.main(args + ["--out", str(tmp_path / "b")]) == 0
+    out = capsys.readouterr().out
+    assert "from the growth cache: LEATHER_WARP_CACHE=off to simulate" in out and out.count("\n") == 2
