@@ -326,3 +326,20 @@ def test_the_studio_in_a_real_browser(studio, tmp_path):
     for file in output_files(params):
         assert (again / file).read_bytes() == (folder / file).read_bytes(), file
     assert proc.poll() is None  # the server survived the bad value and the bad path
+
+
+def test_a_new_session_reads_the_growth_that_an_earlier_one_simulated(tmp_path, monkeypatch):
+    # the studio fills and reads the disk cache of grown meshes that generate uses
+    monkeypatch.setenv("LEATHER_WARP_CACHE", "on")
+    monkeypatch.setenv("LEATHER_WARP_CACHE_DIR", str(tmp_path / "cache"))
+    stats = []
+    for session in ("first", "second"):
+        e = Engine(tmp_path / session, render=False)
+        try:
+            job, errors = e.submit(Request(values=SMALL, preview_size=256))
+            assert not errors and _wait(e, job)["state"] == "done"
+            stats.append((e.simulations, e.variant(job).stats["steps"], e.variant(job).stats["morans_i"]))
+        finally:
+            e.close()
+    assert stats[0][0] == 1 and stats[1][0] == 0  # the second session simulated nothing
+    assert stats[0][1:] == stats[1][1:] and len(list((tmp_path / "cache").glob("*.npz"))) >= 1

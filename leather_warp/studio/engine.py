@@ -432,6 +432,9 @@ class Engine:
                                          "result": self._job.result}
 
     def _grow(self, params: LeatherParams, on_draft=None):
+        import warp as wp
+
+        from .. import growth_cache
         from ..generate import initial_mesh
         from ..grain import growth_axis
         from ..growth import GrowthSolver
@@ -440,6 +443,10 @@ class Engine:
         cached = self._growth_cache.get(key)
         if cached is not None:
             return cached
+        disk_key = growth_cache.growth_key(params, mesh="fine", device=wp.get_device(self.device))
+        stored = growth_cache.load(disk_key)  # grown by an earlier session or a generate
+        if stored is not None:
+            return self._growth_cache.put(key, stored)
         self._set(stage="initial mesh", progress=0.0)
         self.simulations += 1
         mesh_key = key[:2]  # a growth change keeps the initial mesh (the Lloyd relaxation is ~0.2 s)
@@ -462,6 +469,7 @@ class Engine:
                 self._set(stage=f"growth: {solver.steps} steps, residual {solver.residual:.1e}",
                           progress=max(frac, solver.steps / limit))
             grown = solver.result()
+        growth_cache.store(disk_key, initial, grown)
         return self._growth_cache.put(key, (initial, grown))
 
     def _creases(self, params: LeatherParams):
