@@ -190,8 +190,7 @@ def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_pat
 def test_panel_uvs_are_at_physical_scale():
     """Texture space follows the surface: UV edge lengths match surface edge lengths wherever the
     part is a sweep; only the columns of the hood's cheeks, where the profile changes with x,
-    shear (down to the bottom edge, since v is the arc length from the top), and their UVs are
-    relaxed, which spreads that shear over the cheek's width (tests/test_flatten.py)."""
+    shear (down to the bottom edge, since v is the arc length from the top)."""
     from leather_warp.render.panel import hood_weight
     from leather_warp.render.forming import stretch_ratios
 
@@ -199,12 +198,10 @@ def test_panel_uvs_are_at_physical_scale():
     ratio = stretch_ratios(panel.positions, panel.uvs, panel.faces).reshape(3, -1)
     a = hood_weight(panel.positions[panel.faces][:, :, 0].astype(np.float64))
     sweep = ((a == 0) | (a == 1)).all(1)
-    # measured on the shipped 281 × 211 grid: median 1.000, 95th percentile 1.071, max 2.535 and
-    # min 0.408 (cheeks); before the cheeks were relaxed 1.013, 2.384 and 0.268 (the shear then sat
-    # in fewer triangles, more strongly: the cheeks' max|log σ| fell from 1.319 to 1.161)
+    # measured on the shipped 281 × 211 grid: median 1.000, 95th percentile 1.013, max 2.38 (cheeks)
     # (chords of this coarser grid cut the visor's tight curl: 3.5 % there, 0 elsewhere)
     assert np.abs(ratio[:, sweep] - 1).max() < 0.04 and np.percentile(np.abs(ratio[:, sweep] - 1), 95) < 1e-3
-    assert np.percentile(ratio, 95) < 1.08 and 0.4 < ratio.min() and ratio.max() < 2.6
+    assert np.percentile(ratio, 95) < 1.03
     extent = panel.positions.max(0) - panel.positions.min(0)
     assert extent[0] == pytest.approx(120, abs=0.1) and 40 < extent[1] < 50 and 30 < extent[2] < 40
 

@@ -8,8 +8,6 @@
 * :mod:`.displaced`: the panel tessellated finely and moved by the height map (``--mode
   displace``), and the bilinear wrapping height lookup it shares with the scene.
 * :mod:`.forming`: the grain after the skin is formed onto the part, and the compensated grain.
-* :mod:`.flatten`: UV flattening by mass-spring relaxation (the panel's cheeks), with the
-  kernels of :mod:`leather_warp.kernels.mass_spring`.
 
 ``import leather_warp.render`` does not import Warp: ``leather-warp render`` starts without it.
 """

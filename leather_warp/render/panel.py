@@ -18,12 +18,8 @@ Two UV sets, both in centimetres:
 
 * ``uvs`` (what the PLY carries): the part flattened, ``u = x`` and ``v`` the arc length along
   the profile, so a tile of ``tile_cm`` has the same physical grain size wherever the part is a
-  sweep: all of it but the hood's cheeks, where the profile changes with x. There that map
-  shears (the hood's profile is 26.5 cm longer than the plain one, and ``v`` takes that up
-  across the cheek, down to the bottom edge), so the cheeks' UVs are relaxed with the package's
-  mass-spring kernels (:func:`leather_warp.render.flatten.relax_uvs`), every vertex where the
-  hood weight is 0 or 1 pinned: the shear is spread over the cheek's width, which lowers the
-  worst stretch and raises the typical one (``scripts/make_dashboard.py`` prints both).
+  sweep (all of it but the hood's cheeks, where the profile changes with x and the map shears;
+  see the tests for the measured stretch).
 * ``cut_uvs``: the flat skin as cut, before forming (see :mod:`leather_warp.render.forming`): the
   pattern of the plain sweep (developable, so exact), stretched over the hood where the part
   leaves the plain sweep.
@@ -35,7 +31,6 @@ handedness.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -177,7 +172,7 @@ class Panel:
     normals: np.ndarray
     """(N, 3) float32 unit vertex normals, out of the surface."""
     uvs: np.ndarray
-    """(N, 2) float32 flattened UVs [cm] (the cheeks relaxed, unless built with ``relax=False``)."""
+    """(N, 2) float32 flattened UVs [cm]."""
     faces: np.ndarray
     """(F, 3) int32 counter-clockwise seen from outside."""
     shape: tuple[int, int]
@@ -206,85 +201,6 @@ def _flat_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.stack([x + PANEL_WIDTH / 2, v], axis=-1)
 
 
-_RELAX_STEP = 0.4
-"""Column spacing of the grid the cheeks' UVs are relaxed on [cm]: the cheeks' ends (x = −1, 15,
-35 and 51) fall on its columns, so a vertex where the hood weight is 0 or 1 is never moved."""
-_RELAX_ROWS = 211  # rows of that grid: those of the shipped panel
-_RELAX_DIAGONAL = 0.3
-"""Stiffness of the grid's cell diagonals relative to its rows and columns [1]. The cheeks' shear
-stretches or squeezes every diagonal strongly, and squeezed springs buckle: at full stiffness
-the worst triangle of the cheeks came out at max|log σ| 1.29, at 0.3 at 1.14 (development runs
-on a 0.5 cm grid). Weaker, the diagonals still remove the shear mechanism of a cell of row and
-column springs."""
-
-
-def _grid_edge_scale(rows: int, cols: int) -> np.ndarray:
-    """Stiffness factors of the edges ``(bc, ca, ab)`` of :func:`_grid_faces`' triangles: 1 on
-    rows and columns, :data:`_RELAX_DIAGONAL` on the cell diagonals (a, d)."""
-    half = (rows - 1) * (cols - 1)
-    scale = np.ones((2 * half, 3))
-    scale[:half, 1] = _RELAX_DIAGONAL  # (a, b, d): ca is d → a
-    scale[half:, 2] = _RELAX_DIAGONAL  # (a, d, c): ab is a → d
-    return scale
-
-
-def _relaxed_grid(step: float, rows: int, start=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The cheeks' UVs relaxed (:func:`leather_warp.render.flatten.relax_uvs`) on a grid of
-    ``step`` [cm] by ``rows`` over the binnacle and its cheeks, from :func:`_flat_uv` plus the
-    correction ``start`` (a coarser result) if given, with every vertex where the hood weight is 0
-    or 1 pinned (the map is an isometry there). Returns the grid's ``x`` (C,) and ``s`` (R,) [cm]
-    and the relaxed minus the analytic UVs, (R, C, 2) [cm]: exactly 0 where pinned."""
-    from .flatten import relax_uvs
-
-    centre, half, cheek = HOOD
-    cols = int(round(2 * (half + cheek) / step)) + 1
-    x = np.linspace(centre - half - cheek, centre + half + cheek, cols)
-    s = np.linspace(0.0, profile_length(), rows)
-    ends = (-half - cheek, -half, half, half + cheek)
-    assert all(np.isclose(x, centre + e).any() for e in ends), "the cheeks' ends must fall on columns"
-    a = hood_weight(x)
-    X, S = np.broadcast_arrays(x[None, :], s[:, None])
-    uv = _flat_uv(X, S).reshape(-1, 2)
-    free = np.broadcast_to((a > 0) & (a < 1), X.shape).ravel()
-    first = uv if start is None else uv + np.where(free[:, None], _interpolate(start, X, S).reshape(-1, 2), 0.0)
-    relaxed = relax_uvs(_position(X, S).reshape(-1, 3), first, _grid_faces(rows, cols), free,
-                        edge_scale=_grid_edge_scale(rows, cols))
-    return x, s, (relaxed.uvs - uv).reshape(rows, cols, 2)
-
-
-@lru_cache(maxsize=1)
-def _uv_correction() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_relaxed_grid` at :data:`_RELAX_STEP` by :data:`_RELAX_ROWS`, started from the same
-    relaxation on a grid twice as coarse (which settles in a fraction of the steps); computed once
-    per process, read-only."""
-    coarse = _relaxed_grid(2 * _RELAX_STEP, (_RELAX_ROWS + 1) // 2)
-    table = _relaxed_grid(_RELAX_STEP, _RELAX_ROWS, start=coarse)
-    for arr in table:
-        arr.setflags(write=False)
-    return table
-
-
-def _interpolate(table, x: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """A correction table ``(gx, gs, delta)`` of :func:`_relaxed_grid` at (x, s) [cm], linear on the
-    triangles of its grid (exact at its vertices), its edge columns' value (0) beyond it;
-    ``x.shape + (2,)``."""
-    gx, gs, delta = table
-    fx = np.clip((x - gx[0]) / (gx[1] - gx[0]), 0.0, len(gx) - 1.0)
-    fs = np.clip((s - gs[0]) / (gs[1] - gs[0]), 0.0, len(gs) - 1.0)
-    j = np.minimum(fx.astype(int), len(gx) - 2)
-    i = np.minimum(fs.astype(int), len(gs) - 2)
-    tx, ts = (fx - j)[..., None], (fs - i)[..., None]
-    a, b, c, d = delta[i, j], delta[i, j + 1], delta[i + 1, j], delta[i + 1, j + 1]
-    # the cell's triangles (a, b, d) below its diagonal (tx ≥ ts) and (a, d, c) above it
-    return np.where(tx >= ts, a + tx * (b - a) + ts * (d - b), a + ts * (c - a) + tx * (d - c))
-
-
-def _uv_offset(x: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """The relaxation's change to :func:`_flat_uv` at (x, s) [cm], 0 wherever the hood weight is
-    0 or 1; ``x.shape + (2,)``."""
-    return _interpolate(_uv_correction(), x, s)
-
-
 def grid_normals(p: np.ndarray) -> np.ndarray:
     """Vertex normals of a (rows, cols, 3) grid: cross of the central differences along columns
     (x, ∂p/∂u) and rows (s, ∂p/∂v)."""
@@ -308,7 +224,6 @@ def panel_grid(
     s_range: tuple[float, float] | None = None,
     columns: int = 281,
     rows: int = 211,
-    relax: bool = True,
 ) -> Panel:
     """Tessellate (part of) the panel as a regular grid in (x, s).
 
@@ -316,9 +231,6 @@ def panel_grid(
         x_range: Range along the width [cm], within ±60.
         s_range: Range of the profile parameter [cm]; default the whole profile.
         columns, rows: Grid vertices along x and along s.
-        relax: ``uvs`` with the cheeks relaxed (the first call in a process that needs them
-            relaxes them, a few seconds, with Warp); ``False``: the analytic map
-            (:func:`_flat_uv`) everywhere, for a caller that only needs ``cut_uvs``.
     """
     s_range = s_range if s_range is not None else (0.0, profile_length())
     x = np.linspace(*x_range, columns)
@@ -326,11 +238,7 @@ def panel_grid(
     X, S = np.broadcast_arrays(x[None, :], s[:, None])
     p = _position(X, S)  # (rows, cols, 3)
     cut = _cut_uv(X, S).reshape(-1, 2).astype(np.float32)
-    uv = _flat_uv(X, S)
-    a = hood_weight(x)
-    if relax and ((a > 0) & (a < 1)).any():  # elsewhere the correction is 0
-        uv = uv + _uv_offset(X, S)
-    uv = uv.reshape(-1, 2).astype(np.float32)
+    uv = _flat_uv(X, S).reshape(-1, 2).astype(np.float32)
     n = grid_normals(p)
     return Panel(
         positions=p.reshape(-1, 3).astype(np.float32),

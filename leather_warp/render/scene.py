@@ -395,7 +395,7 @@ def _panel_files(tmp: Path, folder: "MapsFolder", *, mode: str, camera: str, for
         write_ply(tmp / "displaced.ply", mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
         return {"displaced": str(tmp / "displaced.ply")}
     if forming == "formed":
-        mesh = panel_grid(relax=False)  # only its cut_uvs are written
+        mesh = panel_grid()
         write_ply(tmp / "formed.ply", mesh.positions, mesh.normals, mesh.cut_uvs, mesh.faces)
         return {"panel": str(tmp / "formed.ply")}
     return {}
