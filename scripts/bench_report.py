@@ -134,10 +134,13 @@ rows measured before the material existed).
 """,
         "after": """\
 `generate-f12f9df.json` is the same section run on the code before this stop's material work
-(commit `f12f9df`, from a worktree), on the same machine right after `generate.json`: with the
-material, 8192² went from 48.5 to 30.6 s and 16384² from 183 to 109 s; without it nothing
-changed beyond the noise (17.3 against 18.2 s, 55.3 against 53.0 s), as nothing of that path was
-touched but the integer wraps. What made the material cheaper, each with the same bytes (the
+(commit `f12f9df`, from a worktree), on the same machine, quiet, within the hour: with the
+material, 8192² went from 48.5 to 28.5 s and 16384² from 183 to 101 s; without it nothing
+changed beyond the noise (17.3 against 18.2 s, 54.4 against 53.0 s), as nothing of that path was
+touched but the integer wraps. A first run of `generate.json` on the new code, just before the
+baseline, gave 30.6 and 109 s. The row `growth cached` reads the grown mesh from the disk cache
+of grown meshes ([guarantees.md](guarantees.md#the-growth-cache)), which every other row turns
+off: the 2048² command takes 4.1 s instead of 6.0 s. What made the material cheaper, each with the same bytes (the
 base colour: a few pixels in a million one code apart): the ambient occlusion by NumPy on the
 CPU (`texture.horizon_occlusion_numpy`, 1.3 against 4.9 ns a sample: NumPy's loops use the
 host's vector units, the kernels are compiled for a generic CPU), the shading kernel without
