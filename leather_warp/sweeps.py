@@ -486,8 +486,19 @@ def sweep(
         if show is not False:
             print(f"sweep: all {_count(len(records))} are already in {out_dir}", file=log, flush=True)
     else:
-        _run_on_dask(runnable, records, out_dir, render=render, spp=spp, workers=workers, scheduler=scheduler,
-                     show=show, log=log)
+        try:
+            _run_on_dask(runnable, records, out_dir, render=render, spp=spp, workers=workers, scheduler=scheduler,
+                         show=show, log=log)
+        except KeyboardInterrupt:  # the cluster is closed: say in the index what is done, then stop
+            for rec in records.values():
+                if rec["status"] == "pending":
+                    rec["status"] = "interrupted"
+            done = sum(rec["status"] in ("done", "skipped") for rec in records.values())
+            _index(list(records.values()), keys, out_dir / "index.csv")
+            if show is not False:
+                print(f"sweep: interrupted; {out_dir / 'index.csv'} lists {done} of {_count(len(records))} done; "
+                      "the same command again makes the rest", file=log, flush=True)
+            raise
     result = list(records.values())
     _index(result, keys, out_dir / "index.csv")
     contact_sheet(result, out_dir, keys, out_dir / "contact_sheet.png", flat=rows is not None and not parsed)

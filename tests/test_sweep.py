@@ -187,6 +187,10 @@ def test_ctrl_c_stops_the_sweep_and_its_cluster(tmp_path):
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    # the index says what is done and what was interrupted; the same command makes the rest
+    status = {r["id"]: r["status"] for r in _index(out)}
+    assert len(status) == 8 and set(status.values()) <= {"done", "interrupted"} and "interrupted" in status.values()
+    assert "lists" in err and "the same command again makes the rest" in err
     deadline = time.monotonic() + 15
     while time.monotonic() < deadline:  # the workers close with the cluster, within seconds
         left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True).stdout.split()
