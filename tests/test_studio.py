@@ -209,6 +209,13 @@ def test_an_export_is_a_whole_set_that_generate_reproduces(engine, tmp_path):
         assert (again / name).read_bytes() == (folder / name).read_bytes(), name
     job, errors = engine.export(Request(values=values), "../escape")
     assert job == 0 and "export" in errors
+    # the same name again: refused (the first export stays), unless replace
+    job, errors = engine.export(Request(values={**values, "crista.alpha": 1.8}), "runs/first")
+    assert job == 0 and "already holds files" in errors["export"] and "'replace'" in errors["export"]
+    assert load_config(folder / "params.toml") == params
+    job, errors = engine.export(Request(values={**values, "crista.alpha": 1.8}), "runs/first", replace=True)
+    assert not errors and _wait(engine, job)["state"] == "done"
+    assert load_config(folder / "params.toml").crista.alpha == 1.8
 
 
 def test_a_failing_job_is_reported_and_the_engine_goes_on(engine):

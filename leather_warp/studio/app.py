@@ -12,7 +12,8 @@ Routes (all JSON but the page, its assets and the images):
 * ``GET /api/variant/{id}/{file}``: a map of a variant (``preview.png``, ``height.png`` …),
   ``render.png`` (the newest pass), ``stats`` (JSON), ``params.toml``.
 * ``POST /api/pin/{id}``, ``POST /api/cancel``.
-* ``POST /api/export`` ``{preset, values, name}``: write the whole output set into ``--root/name``.
+* ``POST /api/export`` ``{preset, values, name, replace}``: write the whole output set into ``--root/name``
+  (a folder that holds files only with ``replace: true``).
 """
 
 from __future__ import annotations
@@ -101,7 +102,7 @@ def _job_routes(app, engine: Engine) -> None:
 
     @app.post("/api/export")
     def export(body: dict = Body(...)):
-        job, errors = engine.export(_request_of(body), body.get("name", ""))
+        job, errors = engine.export(_request_of(body), body.get("name", ""), replace=body.get("replace") is True)
         if errors:
             return JSONResponse({"errors": errors}, status_code=422)
         return {"job": job}

@@ -321,8 +321,10 @@ class Engine:
             self._shown, self._last_preview = shown, job
         return job, {}
 
-    def export(self, request: Request, name: str) -> tuple[int, dict[str, str]]:
-        """Queue an export of ``request`` into ``--root/name`` (see :func:`check_export_name`)."""
+    def export(self, request: Request, name: str, *, replace: bool = False) -> tuple[int, dict[str, str]]:
+        """Queue an export of ``request`` into ``--root/name`` (see :func:`check_export_name`); a
+        folder that already holds files is refused unless ``replace`` (then the new set takes its
+        place as one, as ``generate`` does)."""
         params, errors = validate(request)
         if errors:
             return 0, errors
@@ -330,6 +332,9 @@ class Engine:
             dest = check_export_name(self.root, name)
         except ParamError as exc:
             return 0, {"export": str(exc)}
+        if not replace and dest.is_dir() and any(dest.iterdir()):
+            return 0, {"export": f"export folder = {name!r} already holds files: allowed a new name, or tick "
+                                 "'replace' to write the new set in their place"}
         return self._queue("export", (params, dest, name)), {}
 
     def cancel(self) -> None:

@@ -270,7 +270,7 @@ async function init() {
   });
   $("export-button").addEventListener("click", async () => {
     $("export-result").hidden = true;
-    const body = { ...formState(), name: $("export-name").value };
+    const body = { ...formState(), name: $("export-name").value, replace: $("export-replace").checked };
     const { status, data } = await post("/api/export", body);
     if (status === 422) { showErrors(data.errors); return; }
     showErrors({});
