@@ -119,6 +119,8 @@ def _add_studio(sub) -> None:
                      help="folder the exports go into; no export leaves it (default: ./studio-exports)")
     stu.add_argument("--device", default=None, help="Warp device of the previews: cpu (default) or cuda:0")
     stu.add_argument("--no-render", action="store_true", help="maps and statistics only, no Mitsuba close-up")
+    stu.add_argument("--config", default=None, metavar="FILE",
+                     help="start from this params.toml (an export's, a sweep variant's) instead of the default preset")
     stu.add_argument("--verbose", action="store_true", help="show Warp's start-up and compile messages")
 
 
@@ -305,6 +307,7 @@ def _studio(args) -> int:
     root = Path(args.root)
     if root.exists() and not root.is_dir():
         raise ParamError(f"--root = {args.root!r} is a file, not a folder")
+    start = resolve(preset="default", config=args.config) if args.config else None  # a bad file: one line, exit 2
     init_warp(args.verbose)
     device = str(_pick_device(args.device)) if args.device else None
     import socket
@@ -318,7 +321,8 @@ def _studio(args) -> int:
         raise ParamError(f"--host/--port = {args.host}:{args.port} cannot be listened on: {exc.strerror or exc}") from None
     from .studio import serve
 
-    serve(host=args.host, port=args.port, root=root, device=device, render=not args.no_render)
+    serve(host=args.host, port=args.port, root=root, device=device, render=not args.no_render, start=start,
+          start_name=args.config)
     return 0
 
 

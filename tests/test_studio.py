@@ -350,3 +350,38 @@ def test_a_new_session_reads_the_growth_that_an_earlier_one_simulated(tmp_path, 
             e.close()
     assert stats[0][0] == 1 and stats[1][0] == 0  # the second session simulated nothing
     assert stats[0][1:] == stats[1][1:] and len(list((tmp_path / "cache").glob("*.npz"))) >= 1
+
+
+def test_the_studio_starts_from_a_params_toml(tmp_path):
+    import json
+    import urllib.request
+
+    config = tmp_path / "params.toml"
+    start = LeatherParams().replace({"crista.alpha": 1.4, "mesh.side": [36, 24], "maps.size": [720, 480], "seed": 5})
+    config.write_text(start.to_toml())
+    port = _free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "leather_warp", "studio", "--port", str(port), "--root",
+                             str(tmp_path / "exports"), "--no-render", "--config", str(config)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert f"http://127.0.0.1:{port}/" in proc.stdout.readline()
+        deadline = time.monotonic() + 60
+        while True:  # the line comes just before the server listens
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/fields", timeout=30) as r:
+                    meta = json.loads(r.read())
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.1)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+    assert meta["start"]["name"] == str(config)
+    assert LeatherParams().replace(meta["start"]["values"]) == start  # the form's values make the same params
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[crista]\nalpha = 9\n")
+    proc = subprocess.run([sys.executable, "-m", "leather_warp", "studio", "--config", str(bad)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "crista.alpha" in proc.stderr

@@ -25,8 +25,10 @@ LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
 
 
 def serve(*, host: str = "127.0.0.1", port: int = 8000, root: str | Path = "studio-exports",
-          device: str | None = None, render: bool = True) -> None:
-    """Start the studio and serve it until interrupted (Ctrl-C stops it cleanly)."""
+          device: str | None = None, render: bool = True, start=None, start_name: str | None = None) -> None:
+    """Start the studio and serve it until interrupted (Ctrl-C stops it cleanly); ``start`` (a
+    :class:`~leather_warp.params.LeatherParams`, named ``start_name`` on the page) is the form's
+    first state instead of the default preset."""
     import uvicorn
 
     from .app import create_app
@@ -43,6 +45,6 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, root: str | Path = "stud
     print(f"leather-warp studio: open http://{shown}:{port}/  (exports go to {root.resolve()}; Ctrl-C stops)",
           flush=True)
     try:
-        uvicorn.run(create_app(engine), host=host, port=port, log_level="warning")
+        uvicorn.run(create_app(engine, start=start, start_name=start_name), host=host, port=port, log_level="warning")
     finally:
         engine.close()

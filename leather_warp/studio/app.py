@@ -37,15 +37,16 @@ def _flat(params) -> dict[str, Any]:
     return out
 
 
-def create_app(engine: Engine):
-    """The ASGI app of the studio, serving ``engine``."""
+def create_app(engine: Engine, *, start=None, start_name: str | None = None):
+    """The ASGI app of the studio, serving ``engine``; ``start`` (parameters, named ``start_name``)
+    is the form's first state instead of the default preset."""
     from fastapi import FastAPI
     from fastapi.staticfiles import StaticFiles
 
     static = Path(str(resources.files("leather_warp.studio") / "static"))
     app = FastAPI(title="leather-warp studio", docs_url=None, redoc_url=None, openapi_url=None)
     app.mount("/static", StaticFiles(directory=static), name="static")
-    _page_routes(app, engine, static)
+    _page_routes(app, engine, static, start, start_name)
     _job_routes(app, engine)
     _variant_routes(app, engine)
     return app
@@ -62,7 +63,7 @@ def _request_of(body: dict) -> Request:
                    preview_size=size if isinstance(size, int) else -1)
 
 
-def _page_routes(app, engine: Engine, static: Path) -> None:
+def _page_routes(app, engine: Engine, static: Path, start=None, start_name: str | None = None) -> None:
     """The page and what its form is built from."""
     from fastapi import HTTPException
     from fastapi.responses import HTMLResponse
@@ -79,7 +80,8 @@ def _page_routes(app, engine: Engine, static: Path) -> None:
                                                "hi_open", "choices", "unit", "help", "allowed")}
             rows.append(row)
         return {"fields": rows, "presets": preset_descriptions(), "preview_sizes": list(PREVIEW_SIZES),
-                "root": str(engine.root), "render": engine.do_render}
+                "root": str(engine.root), "render": engine.do_render,
+                "start": None if start is None else {"name": str(start_name), "values": _flat(start)}}
 
     @app.get("/api/preset/{name}")
     def preset(name: str):

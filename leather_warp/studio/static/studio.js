@@ -276,7 +276,14 @@ async function init() {
     showErrors({});
     state.exportJob = data.job;
   });
-  await loadPreset("default");
+  if (meta.start) {  // leather-warp studio --config FILE: the form starts from that file
+    for (const [k, v] of Object.entries(meta.start.values)) setValue(k, v);
+    $("preset-description").textContent = "from " + meta.start.name;
+    state.lastSent = "";
+    sendPreview();
+  } else {
+    await loadPreset("default");
+  }
   poll();
 }
 
