@@ -435,6 +435,46 @@ def main() -> int:
         kib = int(err.rsplit("maxrss_kib=", 1)[1].split()[0])
         return (dt, kib / 1024, text) if want_stdout else (dt, kib / 1024)
 
+    def kernel_rows(tmp, *, compile_row: bool = True):
+        """The ambient occlusion's two implementations on one 4096 × 256 band (one thread each, the
+        same bits), and the kernel modules' compilation into an empty kernel cache (fresh process)."""
+        from leather_warp.kernels import texture
+
+        cols, rows_ = (512, 64) if quick else (4096, 256)
+        offsets, inv, halo = texture.horizon_offsets(0.6, (48 / cols, 48 / cols))
+        band = np.random.default_rng(0).normal(size=(rows_ + 2 * halo, cols + 2 * halo)).astype(np.float32)
+        samples = rows_ * cols * offsets.shape[0] * offsets.shape[1]
+        with wp.ScopedDevice("cpu"):
+            h, o, iv = wp.array(band, dtype=float), wp.array(offsets, dtype=wp.vec2i), wp.array(inv, dtype=float)
+            ao = wp.empty((rows_, cols), dtype=float)
+
+            def kernel():
+                texture.launch_horizon_occlusion(height=h, halo=halo, offsets=o, inv_distance=iv, ao=ao)
+                wp.synchronize()
+
+            t_k = timed(kernel, repeat)
+        t_n = timed(lambda: texture.horizon_occlusion_numpy(band, halo, offsets, inv), repeat)
+        same = np.array_equal(ao.numpy(), texture.horizon_occlusion_numpy(band, halo, offsets, inv))
+        row(f"ambient occlusion {cols}x{rows_} band, Warp kernel (CPU)", *t_k,
+            note=f"{t_k[0] / samples * 1e9:.2f} ns a sample, one thread")
+        row(f"ambient occlusion {cols}x{rows_} band, NumPy (horizon_occlusion_numpy)", *t_n,
+            note=f"{t_n[0] / samples * 1e9:.2f} ns a sample; {t_k[0] / t_n[0]:.2f}x the kernel's speed; "
+                 f"{'the same bits' if same else 'NOT the same bits'}")
+        if quick or not compile_row:  # the full run has its own compile rows
+            return
+        probe = ("import sys, time, importlib, warp as wp; wp.config.quiet = True; "
+                 "wp.config.kernel_cache_dir = sys.argv[1]; wp.init(); t = time.perf_counter()\n"
+                 "for m in ('leather_warp.kernels.mass_spring', 'leather_warp.kernels.splat', "
+                 "'leather_warp.kernels.fields', 'leather_warp.kernels.texture', 'leather_warp.pbr'):\n"
+                 "    wp.load_module(importlib.import_module(m), device='cpu')\n"
+                 "print(time.perf_counter() - t)")
+        cache = os.path.join(tmp, "empty-kernel-cache")
+        out = subprocess.run([sys.executable, "-c", probe, cache], check=True, capture_output=True, text=True,
+                             cwd=ROOT).stdout
+        t = float(out.split()[-1])
+        row("kernel modules compiled into an empty kernel cache", t, t, t,
+            note="the five modules of the package, no adjoints (what a first run on a new machine pays)")
+
     def generate_rows(tmp):
         """``leather-warp generate`` end to end: 2048² (warm, median of ``repeat``), 8192² and 16384²
         (one run each, with the command's peak RSS), each with the material and without it
@@ -470,6 +510,7 @@ def main() -> int:
 
     if args.only == "generate":
         with tempfile.TemporaryDirectory() as tmp:
+            kernel_rows(tmp)
             generate_rows(tmp)
         return _write_json(args, device, quick, rows)
 
@@ -650,6 +691,7 @@ def main() -> int:
         row("kernel compile, cold cache", cold, cold, cold)
         row("kernel load, warm cache", warm, warm, warm, note=f"{cold / max(warm, 1e-9):.0f}× faster")
 
+        kernel_rows(tmp, compile_row=False)
         out = generate_rows(tmp)
         # a whole instrument panel, one grain that never repeats: 720x300 cells at 8192x3413
         side, size = ("24x10", "256x107") if quick else ("720x300", "8192x3413")

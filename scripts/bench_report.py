@@ -127,7 +127,10 @@ linear in spp), a cheaper light set-up (both change the picture) or a GPU (`--va
     "generate": {
         "title": "`leather-warp generate` end to end",
         "before": """\
-The command in fresh processes: 2048² with a warm kernel cache (median of the repeats), 8192²
+First the ambient occlusion's two implementations on one 4096 × 256 band, one thread each
+(the Warp kernel and its NumPy twin, which the CPU uses; the note says whether their bits agree),
+and the package's five kernel modules compiled into an empty kernel cache in a fresh process.
+Then the command in fresh processes: 2048² with a warm kernel cache (median of the repeats), 8192²
 and 16384² one run each with the command's peak RSS and the size of what it wrote; each once with
 the material and once without it (`maps.material = false`: the relief maps only, the set these
 rows measured before the material existed).
@@ -135,14 +138,15 @@ rows measured before the material existed).
         "after": """\
 `generate-f12f9df.json` is the same section run on the code before this stop's material work
 (commit `f12f9df`, from a worktree), on the same machine, quiet, within the hour: with the
-material, 8192² went from 48.5 to 28.5 s and 16384² from 183 to 101 s; without it nothing
-changed beyond the noise (17.3 against 18.2 s, 54.4 against 53.0 s), as nothing of that path was
-touched but the integer wraps. A first run of `generate.json` on the new code, just before the
-baseline, gave 30.6 and 109 s. The row `growth cached` reads the grown mesh from the disk cache
-of grown meshes ([guarantees.md](guarantees.md#the-growth-cache)), which every other row turns
-off: the 2048² command takes 4.1 s instead of 6.0 s. What made the material cheaper, each with the same bytes (the
+material, 8192² went from 48.5 to 29.1 s and 16384² from 183 to 98.0 s. Without it the code did
+not change but for the integer wraps, and the rows moved within this VM's run-to-run spread
+(14.8 and 49.0 s here, 17.3 and 54.4 s in the run before, 18.2 and 53.0 s on the old code): two
+earlier runs of the new code gave 30.6 / 109 s and 28.5 / 101 s with the material. The row
+`growth cached` reads the grown mesh from the disk cache of grown meshes
+([guarantees.md](guarantees.md#the-growth-cache)), which every other row turns off: the 2048²
+command takes 3.7 s instead of 7.0 s (4.1 and 6.0 s in the run before). What made the material cheaper, each with the same bytes (the
 base colour: a few pixels in a million one code apart): the ambient occlusion by NumPy on the
-CPU (`texture.horizon_occlusion_numpy`, 1.3 against 4.9 ns a sample: NumPy's loops use the
+CPU (`texture.horizon_occlusion_numpy`, the rows `ambient occlusion …` above: NumPy's loops use the
 host's vector units, the kernels are compiled for a generic CPU), the shading kernel without
 integer modulos, `floorf` calls and sRGB powers (134 → 72 ns a pixel). This VM (AMD EPYC) is
 slower than the Intel Xeon VM of the earlier files by about 1.5× on these rows (8192² without the

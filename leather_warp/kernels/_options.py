@@ -11,7 +11,8 @@ DETERMINISTIC_CPU = {
     "cpu_compiler_flags": "-mllvm=-inline-threshold=9000 -mllvm=-inline-cold-callsite-threshold=3000",
     # Nothing in the package differentiates its kernels, and compiling their adjoints as well made
     # a fresh kernel cache take 21.1 s instead of 8.8 s on the 2-core CPU (all five modules, the
-    # first run on a new machine). A caller who wants
+    # first run on a new machine; measured once each way; the shipped setting is the bench row
+    # "kernel modules compiled into an empty kernel cache"). A caller who wants
     # gradients through a kernel turns it back on before the module's first launch:
     # ``wp.set_module_options({"enable_backward": True}, module=leather_warp.kernels.mass_spring)``.
     "enable_backward": False,

@@ -242,7 +242,8 @@ def horizon_occlusion_numpy(height: np.ndarray, halo: int, offsets: np.ndarray, 
 
     On the CPU this is what to use: NumPy's loops run on the host's vector units, which the
     kernels, compiled for a generic CPU so that results do not depend on the machine, do not
-    (1.3 against 4.9 ns a sample on a 4096 × 256 band on the 2-core development CPU, 3.7×), and
+    (1.2 against 5.0 ns a sample on a 4096 × 256 band on the 2-core development CPU, 4.3×: the
+    rows ``ambient occlusion …`` of ``scripts/bench.py --only generate``), and
     they release the GIL, so bands run side by side on threads. On a GPU, the kernel.
 
     Args:
