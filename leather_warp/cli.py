@@ -307,6 +307,10 @@ def _studio(args) -> int:
     root = Path(args.root)
     if root.exists() and not root.is_dir():
         raise ParamError(f"--root = {args.root!r} is a file, not a folder")
+    try:  # made now, so a folder that cannot be is bad input (exit 2), not a failure later
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParamError(f"--root = {args.root!r} is not a folder that can be made: {exc.strerror or exc}") from None
     start = resolve(preset="default", config=args.config) if args.config else None  # a bad file: one line, exit 2
     init_warp(args.verbose)
     device = str(_pick_device(args.device)) if args.device else None

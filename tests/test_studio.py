@@ -134,6 +134,10 @@ def test_the_command_line_refuses_a_bad_port_and_warns_of_a_public_host(tmp_path
                          text=True)
     assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
         "leather-warp: error: --port = 70000 is out of range: allowed 1 <= port <= 65535"]
+    (tmp_path / "a-file").write_text("x")
+    unmade = subprocess.run([sys.executable, "-m", "leather_warp", "studio", "--root", str(tmp_path / "a-file" / "x")],
+                            capture_output=True, text=True)
+    assert unmade.returncode == 2 and unmade.stderr.count("\n") == 1 and "is not a folder that can be made" in unmade.stderr
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
         busy.listen()
