@@ -148,7 +148,8 @@ command takes 3.7 s instead of 7.0 s (4.1 and 6.0 s in the run before). What mad
 base colour: a few pixels in a million one code apart): the ambient occlusion by NumPy on the
 CPU (`texture.horizon_occlusion_numpy`, the rows `ambient occlusion …` above: NumPy's loops use the
 host's vector units, the kernels are compiled for a generic CPU), the shading kernel without
-integer modulos, `floorf` calls and sRGB powers (134 → 72 ns a pixel). This VM (AMD EPYC) is
+integer modulos, `floorf` calls and sRGB powers (134 → 72 ns a pixel, measured once side by side
+by a development script on a 1024 × 128 band). This VM (AMD EPYC) is
 slower than the Intel Xeon VM of the earlier files by about 1.5× on these rows (8192² without the
 material: 17.3 s here, 11.6 s there), so compare rows of one file. At 2048² the time above the
 target is the start-up (Warp, SciPy), the random mesh (12 Lloyd steps) and its growth (3 650

@@ -191,8 +191,8 @@ def horizon_occlusion(
     Launch it with :func:`launch_horizon_occlusion`, which takes the padded band as a 2D array.
 
     The band is read as one flat row-major array and each sample as a precomputed offset into it
-    (``dy · row_stride + dx``): 20 % faster on the CPU than 2D indexing (4.9 against 6.1 ns a
-    sample, measured on a 4096 × 256 band), the same values.
+    (``dy · row_stride + dx``): 20 % faster on the CPU than the 2D indexing it replaced (4.9
+    against 6.1 ns a sample on a 4096 × 256 band, measured once, side by side), the same values.
 
     Args:
         height: ``(rows + 2·halo) · row_stride`` heights [L], row by row (a flattened padded band).

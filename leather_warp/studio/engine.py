@@ -437,21 +437,27 @@ class Engine:
                                          "result": self._job.result}
 
     def _grow(self, params: LeatherParams, on_draft=None):
+        """``(initial, growth)`` of ``params``: from the session's cache, else from the disk cache
+        of grown meshes (an earlier session's or a ``generate``'s), else simulated here."""
         import warp as wp
 
-        from .. import growth_cache
-        from ..generate import initial_mesh
-        from ..grain import growth_axis
-        from ..growth import GrowthSolver
+        from ..growth_cache import cached_growth
 
         key = _growth_key(params)
         cached = self._growth_cache.get(key)
         if cached is not None:
             return cached
-        disk_key = growth_cache.growth_key(params, mesh="fine", device=wp.get_device(self.device))
-        stored = growth_cache.load(disk_key)  # grown by an earlier session or a generate
-        if stored is not None:
-            return self._growth_cache.put(key, stored)
+        grown = cached_growth(params, mesh="fine", device=wp.get_device(self.device),
+                              compute=lambda: self._simulate(params, key, on_draft))
+        return self._growth_cache.put(key, grown)
+
+    def _simulate(self, params: LeatherParams, key: tuple, on_draft=None):
+        """Grow ``params``' mesh with the stage and progress shown and a draft after the damped
+        phase; :meth:`check` stops it between steps."""
+        from ..generate import initial_mesh
+        from ..grain import growth_axis
+        from ..growth import GrowthSolver
+
         self._set(stage="initial mesh", progress=0.0)
         self.simulations += 1
         mesh_key = key[:2]  # a growth change keeps the initial mesh (the Lloyd relaxation is ~0.2 s)
@@ -473,9 +479,7 @@ class Engine:
                                                                      / np.log(1e-1 / tol)))
                 self._set(stage=f"growth: {solver.steps} steps, residual {solver.residual:.1e}",
                           progress=max(frac, solver.steps / limit))
-            grown = solver.result()
-        growth_cache.store(disk_key, initial, grown)
-        return self._growth_cache.put(key, (initial, grown))
+            return initial, solver.result()
 
     def _creases(self, params: LeatherParams):
         from ..generate import crease_network
