@@ -23,6 +23,12 @@ triangles and edges: 175 KB at the default side 48, about 17 MB for a 720×300 p
 evicted, and deleting the folder is always safe. A file that cannot
 be read or does not fit (damaged, from a crash) counts as absent and is replaced; a folder that
 cannot be written is skipped: the cache never stops a run.
+
+The same folder keeps arrays derived from a grown mesh that cost more to recompute than to read
+(:func:`cached_arrays`): the Delaunay graph of the cristae's sites that the material's labels
+walk (:func:`leather_warp.pbr.cell_sites`), named ``delaunay-<hash>.npz`` by a hash of the
+sites, the period, the code and the versions, so a run whose growth comes from the cache does
+not import ``scipy.spatial`` (0.6–1.1 s on a 2-core VM) to triangulate the same sites again.
 """
 
 from __future__ import annotations
@@ -40,7 +46,7 @@ import numpy as np
 from .mesh import Mesh
 from .params import LeatherParams
 
-__all__ = ["cache_dir", "code_fingerprint", "growth_key", "load", "store", "cached_growth"]
+__all__ = ["cache_dir", "code_fingerprint", "growth_key", "load", "store", "cached_growth", "cached_arrays"]
 
 _OFF = {"off", "0", "false", "no"}
 
@@ -60,15 +66,18 @@ def cache_dir() -> Path | None:
 
 @functools.lru_cache(maxsize=1)
 def code_fingerprint() -> str:
-    """SHA-256 of the sources in :data:`_CODE` and the versions of Warp, NumPy and SciPy."""
-    import scipy
+    """SHA-256 of the sources in :data:`_CODE` and the versions of Warp, NumPy and SciPy (SciPy's
+    from its package metadata: importing it would cost 0.1 s on a run that does not need it)."""
+    import importlib.metadata
+
     import warp
 
     h = hashlib.sha256()
     root = Path(__file__).resolve().parent
     for name in _CODE:
         h.update(name.encode() + b"\0" + (root / name).read_bytes() + b"\0")
-    h.update(f"warp {warp.__version__} numpy {np.__version__} scipy {scipy.__version__}".encode())
+    scipy_version = importlib.metadata.version("scipy")
+    h.update(f"warp {warp.__version__} numpy {np.__version__} scipy {scipy_version}".encode())
     return h.hexdigest()
 
 
@@ -108,20 +117,26 @@ def load(key: str):
 def store(key: str, initial: Mesh, result) -> None:
     """Write ``(initial, result)`` under ``key``, atomically (a temporary file, then a rename);
     does nothing when the cache is off or the folder cannot be written."""
+    _write(key, initial=initial.points, grown=result.mesh.points, triangles=initial.triangles, edges=initial.edges,
+           fixed=initial.fixed, period=np.asarray(initial.period, np.float64),
+           extent=np.asarray(initial.extent, np.float64),
+           counts=np.array([result.steps, result.fire_steps, int(result.converged)], np.int64),
+           times=np.array([result.residual, result.seconds], np.float64))
+
+
+def _write(name: str, **arrays: np.ndarray) -> None:
+    """``arrays`` into ``<name>.npz`` of the cache folder, atomically (a temporary file, then a
+    rename); nothing when the cache is off or the folder cannot be written."""
     folder = cache_dir()
     if folder is None:
         return
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{key}.", suffix=".npz", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".npz", dir=folder)
         try:
             with os.fdopen(fd, "wb") as out:
-                np.savez(out, initial=initial.points, grown=result.mesh.points, triangles=initial.triangles,
-                         edges=initial.edges, fixed=initial.fixed, period=np.asarray(initial.period, np.float64),
-                         extent=np.asarray(initial.extent, np.float64),
-                         counts=np.array([result.steps, result.fire_steps, int(result.converged)], np.int64),
-                         times=np.array([result.residual, result.seconds], np.float64))
-            os.replace(tmp, folder / f"{key}.npz")
+                np.savez(out, **arrays)
+            os.replace(tmp, folder / f"{name}.npz")
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
@@ -138,3 +153,27 @@ def cached_growth(params: LeatherParams, *, mesh: str, device, compute: Callable
     initial, result = compute()
     store(key, initial, result)
     return initial, result
+
+
+def cached_arrays(kind: str, key: str, compute: Callable[[], dict[str, np.ndarray]],
+                  valid: Callable[[dict[str, np.ndarray]], bool] | None = None) -> dict[str, np.ndarray]:
+    """The arrays ``compute()`` returns, from ``<kind>-<key>.npz`` in the cache folder when it
+    holds them (then ``compute`` is not called), else computed and stored.
+
+    ``key`` must name everything the arrays depend on (a hash of the inputs, the code and the
+    versions). A file that cannot be read, or that ``valid`` rejects, counts as absent and is
+    replaced. With the cache off this is ``compute()``.
+    """
+    folder = cache_dir()
+    name = f"{kind}-{key}"
+    if folder is not None:
+        try:
+            with np.load(folder / f"{name}.npz", allow_pickle=False) as z:
+                hit = {k: z[k] for k in z.files}
+        except Exception:  # noqa: BLE001 - a damaged or absent file means: compute it
+            hit = None
+        if hit and (valid is None or valid(hit)):
+            return hit
+    arrays = compute()
+    _write(name, **arrays)
+    return arrays

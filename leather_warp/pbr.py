@@ -24,12 +24,15 @@ has the height map's size, tiles as it does, and matches it pixel for pixel.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import warp as wp
 
+from . import growth_cache
 from .cells import PolygonCells, polygon_cells, triangle_centroids
 from .kernels import texture
 from .kernels._options import DETERMINISTIC_CPU
@@ -390,7 +393,33 @@ class SurfaceMaps:
 
 
 def _site_neighbours(sites: np.ndarray, period: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """CSR ``(start, neighbours)`` of the sites' Delaunay graph (on the torus where periodic)."""
+    """CSR ``(start, neighbours)`` of the sites' Delaunay graph (on the torus where periodic),
+    kept in the growth cache's folder (:func:`leather_warp.growth_cache.cached_arrays`): a run
+    whose growth comes from the cache then triangulates nothing and does not import
+    ``scipy.spatial``."""
+    sites = np.ascontiguousarray(sites, dtype=np.float64).reshape(-1, 2)
+    per = np.asarray(period, dtype=np.float64)
+    h = hashlib.sha256(growth_cache.code_fingerprint().encode())
+    h.update(Path(__file__).read_bytes())  # this function's own code
+    h.update(per.tobytes() + sites.tobytes())
+    n = len(sites)
+
+    def compute() -> dict[str, np.ndarray]:
+        start, nb = _delaunay_neighbours(sites, (float(per[0]), float(per[1])))
+        return {"start": start, "neighbours": nb}
+
+    def valid(a: dict[str, np.ndarray]) -> bool:
+        start, nb = a.get("start"), a.get("neighbours")
+        return (start is not None and nb is not None and start.shape == (n + 1,) and start.dtype == np.int32
+                and nb.dtype == np.int32 and nb.ndim == 1 and int(start[-1]) == len(nb)
+                and bool(np.all(np.diff(start) >= 0)) and (len(nb) == 0 or (0 <= nb.min() and nb.max() < n)))
+
+    got = growth_cache.cached_arrays("delaunay", h.hexdigest()[:32], compute, valid)
+    return got["start"], got["neighbours"]
+
+
+def _delaunay_neighbours(sites: np.ndarray, period: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_site_neighbours`, computed."""
     from scipy.spatial import Delaunay
 
     n = len(sites)

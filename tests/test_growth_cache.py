@@ -26,7 +26,8 @@ def _files(folder, params):
 
 def test_a_cached_growth_writes_the_bytes_of_a_simulated_one(cache, tmp_path, monkeypatch):
     first, _ = generate_outputs(P, tmp_path / "a", progress=False)
-    assert not first.cached and len(list(cache.glob("*.npz"))) == 2  # the fine mesh and the crease network's
+    meshes = [f for f in cache.glob("*.npz") if not f.name.startswith("delaunay-")]
+    assert not first.cached and len(meshes) == 2  # the fine mesh and the crease network's
     second, _ = generate_outputs(P, tmp_path / "b", progress=False)
     assert second.cached and second.steps == first.steps and second.residual == first.residual
     assert np.array_equal(second.mesh.points, first.mesh.points)
@@ -80,3 +81,28 @@ def test_the_cli_says_when_the_growth_came_from_the_cache(cache, tmp_path, capsy
     assert cli.main(args + ["--out", str(tmp_path / "b")]) == 0
     out = capsys.readouterr().out
     assert "from the growth cache: LEATHER_WARP_CACHE=off to simulate" in out and out.count("\n") == 2
+
+
+def test_the_sites_delaunay_graph_is_kept_and_read_back(cache, tmp_path, monkeypatch):
+    """The material's site graph is computed once for the same sites; read back it is the same
+    CSR, and a damaged file is computed again."""
+    from leather_warp import pbr
+
+    calls = []
+    real = pbr._delaunay_neighbours
+    monkeypatch.setattr(pbr, "_delaunay_neighbours", lambda *a: calls.append(1) or real(*a))
+    sites = np.random.default_rng(5).uniform(0.0, 10.0, size=(50, 2))
+    first = pbr._site_neighbours(sites, (10.0, 10.0))
+    files = list(cache.glob("delaunay-*.npz"))
+    assert len(calls) == 1 and len(files) == 1
+    again = pbr._site_neighbours(sites, (10.0, 10.0))
+    assert len(calls) == 1 and all(np.array_equal(a, b) and a.dtype == b.dtype for a, b in zip(first, again))
+    pbr._site_neighbours(sites, (0.0, 0.0))  # another period: another graph
+    pbr._site_neighbours(sites[:-1], (10.0, 10.0))  # other sites: another graph
+    assert len(calls) == 3 and len(list(cache.glob("delaunay-*.npz"))) == 3
+    files[0].write_bytes(files[0].read_bytes()[:60])
+    third = pbr._site_neighbours(sites, (10.0, 10.0))
+    assert len(calls) == 4 and all(np.array_equal(a, b) for a, b in zip(first, third))
+    np.savez(files[0], start=first[0], neighbours=first[1] + 1000)  # neighbours out of range: rejected
+    pbr._site_neighbours(sites, (10.0, 10.0))
+    assert len(calls) == 5
