@@ -50,7 +50,10 @@ def _write_maps(folder, height, side=24):
 @pytest.mark.parametrize("mode", MODES)
 def test_every_mode_renders_a_finite_lit_image(maps_dir, variant, mode):
     for camera in ("closeup", "overview"):
-        img = render(maps_dir, mode=mode, camera=camera, spp=4, size=(48, 32), displace_density=20, max_depth=2)
+        # a coarse tessellation of the whole panel in the overview (3 vertices/cm, 0.1 M vertices;
+        # at 20 it was 2.4 M and 26 s of this test): the test is about finite, lit pixels
+        density = 20 if camera == "closeup" else 3
+        img = render(maps_dir, mode=mode, camera=camera, spp=4, size=(48, 32), displace_density=density, max_depth=2)
         assert img.shape == (32, 48, 3) and np.isfinite(img).all()
         assert img.mean() > 0.01
 
