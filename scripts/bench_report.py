@@ -136,24 +136,27 @@ the material and once without it (`maps.material = false`: the relief maps only,
 rows measured before the material existed).
 """,
         "after": """\
-`generate-f12f9df.json` is the same section run on the code before this stop's material work
-(commit `f12f9df`, from a worktree), on the same machine, quiet, within the hour: with the
-material, 8192² went from 48.5 to 29.1 s and 16384² from 183 to 98.0 s. Without it the code did
-not change but for the integer wraps, and the rows moved within this VM's run-to-run spread
-(14.8 and 49.0 s here, 17.3 and 54.4 s in the run before, 18.2 and 53.0 s on the old code): two
-earlier runs of the new code gave 30.6 / 109 s and 28.5 / 101 s with the material. The row
-`growth cached` reads the grown mesh from the disk cache of grown meshes
-([guarantees.md](guarantees.md#the-growth-cache)), which every other row turns off: the 2048²
-command takes 3.7 s instead of 7.0 s (4.1 and 6.0 s in the run before). What made the material cheaper, each with the same bytes (the
-base colour: a few pixels in a million one code apart): the ambient occlusion by NumPy on the
-CPU (`texture.horizon_occlusion_numpy`, the rows `ambient occlusion …` above: NumPy's loops use the
-host's vector units, the kernels are compiled for a generic CPU), the shading kernel without
-integer modulos, `floorf` calls and sRGB powers (134 → 72 ns a pixel, measured once side by side
-by a development script on a 1024 × 128 band). This VM (AMD EPYC) is
-slower than the Intel Xeon VM of the earlier files by about 1.5× on these rows (8192² without the
-material: 17.3 s here, 11.6 s there), so compare rows of one file. At 2048² the time above the
-target is the start-up (Warp, SciPy), the random mesh (12 Lloyd steps) and its growth (3 650
-steps, 0.36–0.41 ms each on this VM).
+`generate-6f98071.json` is the same section run on the code before this stop's change (commit
+`6f98071`, from a worktree), on the same machine, quiet, right after. The one change on these
+rows: the material's Delaunay graph of the cristae's sites is kept in the growth cache's folder
+([guarantees.md](guarantees.md#the-growth-cache)), so a run whose growth comes from the cache no
+longer imports `scipy.spatial`. It shows on the row `growth cached` (the grown mesh read from the
+disk cache, which every other row turns off): 2048² in 2.14 s against 2.77 s. The other rows
+ran the same code in both files and moved by their one-run spread: 8192² 19.7 against 24.0 s
+with the material, 12.5 against 11.7 s without it, so the 12 s target of 8192² without the
+material is met in one of the two runs and missed by 0.45 s in the other. These two files ran
+on a faster day of this AMD EPYC VM than the last stop's (8192² 29.1 s, 16384² 98.0 s, 2048²
+7.0 s then; there the material work of that stop took 8192² from 48.5 to 29.1 s and 16384² from
+183 to 98.0 s on the same day), so compare rows of one file or of these two. What made the
+material cheaper, each with the same bytes (the base colour: a few pixels in a million one code
+apart): the ambient occlusion by NumPy on the CPU (`texture.horizon_occlusion_numpy`, the rows
+`ambient occlusion …` above: NumPy's loops use the host's vector units, the kernels are compiled
+for a generic CPU), the shading kernel without integer modulos, `floorf` calls and sRGB powers
+(134 → 72 ns a pixel, measured once side by side by a development script on a 1024 × 128 band).
+At 2048² the time above the target is the start-up (Warp 0.4–0.7 s, SciPy), the random mesh (12
+Lloyd steps) and its growth (3 650 steps, about 0.32 ms each today); with the growth cached the
+command is 0.14 s above it: the start-up, the cells (0.16 s, a Python loop of merges) and the
+two passes over the bands (about 1.3 s on both cores).
 """,
     },
     "studio": {
@@ -228,8 +231,8 @@ every renderer has.
 }
 
 FILE_NOTES: dict[str, str] = {
-    "generate-f12f9df": """\
-The baseline of `generate.json`: the same rows on the code before this stop's material work.
+    "generate-6f98071": """\
+The baseline of `generate.json`: the same rows on the code before this stop's change, the same day.
 """,
     "previous-full": """\
 The render rows of this run were measured on the panel's 321 × 241 tessellation; it now ships at
