@@ -231,6 +231,16 @@ every renderer has.
 }
 
 FILE_NOTES: dict[str, str] = {
+    "render-amd": """\
+The render rows on the AMD EPYC VM that measured `generate.json`, the same code and scene as
+`render.json` (Intel Xeon): the overview takes 20.7 s and the close-up 12.6 s, 2.2× and 2.0×
+the Intel rows, with the render kernel 96 % of the overview. The megakernel is the same; at
+16 spp its 8.3 M paths of about 8 000 operations took 5.3 s here, 1.3 µs of CPU time a path
+against about 0.45 µs on the Intel VM (a development measurement with Dr.Jit's kernel history,
+one run). Dr.Jit's LLVM backend takes its vector width from the CPU: this one has AVX2 and no
+AVX-512, and on the Intel VM 8-wide vectors measured slower than its default 16-wide
+([rendering.md](rendering.md#render-speed)). The render targets are further off on this VM.
+""",
     "generate-6f98071": """\
 The baseline of `generate.json`: the same rows on the code before this stop's change, the same day.
 """,
