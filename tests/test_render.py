@@ -192,8 +192,8 @@ def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_pat
 
 def test_panel_uvs_are_at_physical_scale():
     """Texture space follows the surface: UV edge lengths match surface edge lengths wherever the
-    part is a sweep; only the columns of the hood's cheeks, where the profile changes with x,
-    shear (down to the bottom edge, since v is the arc length from the top)."""
+    part is a sweep; only the hood's cheeks on the upper skin panel, where the profile changes
+    with x, shear."""
     from leather_warp.render.panel import hood_weight
     from leather_warp.render.forming import stretch_ratios
 
@@ -205,8 +205,58 @@ def test_panel_uvs_are_at_physical_scale():
     # (chords of this coarser grid cut the visor's tight curl: 3.5 % there, 0 elsewhere)
     assert np.abs(ratio[:, sweep] - 1).max() < 0.04 and np.percentile(np.abs(ratio[:, sweep] - 1), 95) < 1e-3
     assert np.percentile(ratio, 95) < 1.03
+    # the lower skin panel is an exact flattening, under the hood's columns too
+    lower = (panel.faces >= (panel.seam_row + 1) * panel.shape[1]).all(1)  # the lower panel's triangles
+    # (up to the chords across the groove's curl, as on the sweep; with v the arc length from the
+    # top, the cheeks' columns sheared here too: up to 0.73)
+    assert 0.05 < lower.mean() < 0.3 and np.abs(ratio[:, lower] - 1).max() < 0.04
+    assert np.median(np.abs(ratio[:, lower] - 1)) < 1e-4
     extent = panel.positions.max(0) - panel.positions.min(0)
     assert extent[0] == pytest.approx(120, abs=0.1) and 40 < extent[1] < 50 and 30 < extent[2] < 40
+
+
+@pytest.mark.parametrize("which", ["uvs", "cut_uvs"])
+def test_the_two_skin_panels_meet_at_a_seam_with_charts_of_their_own(which):
+    """The seam's row is doubled: the same positions and normals, each panel's UVs, no triangle
+    across; the lower panel's chart lies beyond every UV of the upper one (no texture point is
+    used twice), and on the plain columns it is the upper chart shifted by the hood's extra length."""
+    from leather_warp.render.panel import LOWER_PANEL_OFFSET, SEAM_S, hood_weight
+
+    panel = panel_grid(columns=161, rows=121)
+    rows, cols = panel.shape
+    k = panel.seam_row
+    assert rows == 122 and k is not None
+    p, uv = panel.positions.reshape(rows, cols, 3), getattr(panel, which).reshape(rows, cols, 2)
+    assert np.array_equal(p[k], p[k + 1])
+    assert np.array_equal(panel.normals.reshape(rows, cols, 3)[k], panel.normals.reshape(rows, cols, 3)[k + 1])
+    upper_vertex = np.arange(rows * cols) < (k + 1) * cols
+    across = upper_vertex[panel.faces].any(1) & ~upper_vertex[panel.faces].all(1)
+    assert not across.any()
+    assert uv[: k + 1, :, 1].max() <= uv[k + 1:, :, 1].min() + 1e-4
+    plain = hood_weight(p[k, :, 0].astype(np.float64)) == 0
+    assert np.allclose(uv[k + 1, plain, 1] - uv[k, plain, 1], LOWER_PANEL_OFFSET, atol=1e-3)
+    assert np.allclose(uv[k, :, 0], uv[k + 1, :, 0]) and 0 < SEAM_S
+    # a grid that does not cross the seam has no doubled row
+    top = panel_grid(columns=11, rows=11, s_range=(0.0, SEAM_S - 1.0))
+    assert top.seam_row is None and top.shape == (11, 11)
+
+
+def test_the_displaced_panel_has_no_crack_at_the_seam():
+    """The grain fades out at the bottom of the groove, so both copies of the seam row stay
+    together when the panel is displaced."""
+    from leather_warp.render.displaced import displaced_panel
+    from leather_warp.render.panel import SEAM_S
+
+    h = np.random.default_rng(1).random((64, 64)).astype(np.float32)
+    region = ((-5.0, 5.0), (SEAM_S - 3.0, SEAM_S + 3.0))
+    panel = displaced_panel(h, bump_scale=0.05, tile_cm=4.0, region=region, density=8)
+    rows, cols = panel.shape
+    k = panel.seam_row
+    p = panel.positions.reshape(rows, cols, 3)
+    assert k is not None and np.allclose(p[k], p[k + 1], atol=1e-6)
+    base = panel_grid(x_range=region[0], s_range=region[1], columns=cols, rows=rows - 1)
+    moved = np.linalg.norm(panel.positions - base.positions, axis=1)
+    assert moved.max() > 0.01  # displaced away from the seam
 
 
 @pytest.mark.parametrize("which", ["uvs", "cut_uvs"])

@@ -55,7 +55,7 @@ def displaced_panel(
     """
     from .forming import forming_uvs
 
-    from .panel import PANEL_WIDTH, Panel, grid_normals, panel_grid, profile_length
+    from .panel import GROOVE_HALF_WIDTH, PANEL_WIDTH, Panel, _smoothstep, grid_normals, panel_grid, profile_length
 
     (x0, x1), (s0, s1) = region if region is not None else ((-PANEL_WIDTH / 2, PANEL_WIDTH / 2), (0.0, profile_length()))
     cols = max(2, int(round((x1 - x0) * density)) + 1)
@@ -66,9 +66,13 @@ def displaced_panel(
     base = panel_grid(x_range=(x0, x1), s_range=(s0, s1), columns=cols, rows=rows)
     uvs = forming_uvs(base, forming)
     h = sample_height(height, uvs.astype(np.float64), tile_cm)
+    # the two skin panels meet at the bottom of the groove with different grain: it fades out
+    # over the groove's half-width there, so both copies of the seam row stay where they are
+    # and the surface has no crack
+    h *= _smoothstep(base.seam_distance.astype(np.float64) / GROOVE_HALF_WIDTH)
     p = base.positions.astype(np.float64) + base.normals.astype(np.float64) * (bump_scale * h)[:, None]
-    n = grid_normals(p.reshape(rows, cols, 3)).reshape(-1, 3)
+    n = grid_normals(p.reshape(*base.shape, 3), base.seam_row).reshape(-1, 3)
     return Panel(positions=p.astype(np.float32), normals=n.astype(np.float32), uvs=uvs, faces=base.faces,
-                 shape=(rows, cols))
+                 shape=base.shape, seam_row=base.seam_row, seam_distance=base.seam_distance)
 
 

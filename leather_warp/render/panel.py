@@ -16,13 +16,24 @@ many rows across the groove.
 
 Two UV sets, both in centimetres:
 
+The skin is two panels sewn together at the bottom of the groove (the *seam*): the upper one
+over the top pad, the hood and the face down to the groove, the lower one below it. Each panel
+has a chart of its own in both UV sets, so a grid row on the seam is doubled (the same
+positions, each panel's UVs; no triangle joins the two), and the grain changes across the seam,
+as it does where two pieces of hide meet.
+
 * ``uvs`` (what the PLY carries): the part flattened, ``u = x`` and ``v`` the arc length along
   the profile, so a tile of ``tile_cm`` has the same physical grain size wherever the part is a
   sweep (all of it but the hood's cheeks, where the profile changes with x and the map shears;
-  see the tests for the measured stretch).
+  see the tests for the measured stretch). The upper panel's ``v`` runs from the windshield
+  edge; the lower panel, where every section is the plain one, is an exact flattening on its
+  own: ``v`` is the plain arc length plus :data:`LOWER_PANEL_OFFSET`, the hood's extra length,
+  so its chart lies beyond the upper one's in texture space and no point of the part shares its
+  texture with another one (a whole-part map never repeats), and the hood's shear ends at the
+  seam instead of running down to the bottom edge.
 * ``cut_uvs``: the flat skin as cut, before forming (see :mod:`leather_warp.render.forming`): the
   pattern of the plain sweep (developable, so exact), stretched over the hood where the part
-  leaves the plain sweep.
+  leaves the plain sweep; the lower panel as in ``uvs``.
 
 For both, ``∂p/∂u × ∂p/∂v`` points out of the surface, so tangent-space normal maps keep their
 handedness.
@@ -45,6 +56,9 @@ __all__ = [
     "write_ply",
     "read_ply",
     "closeup_target",
+    "SEAM_S",
+    "LOWER_PANEL_OFFSET",
+    "seam_distance",
 ]
 
 PANEL_WIDTH = 120.0
@@ -70,7 +84,11 @@ _HOOD[3:14] = [
 HOOD = (25.0, 10.0, 16.0)
 """Binnacle along x: centre, half-width of the full hood, width of each cheek [cm]."""
 
-_GROOVE = (16.5, 0.45, 0.25)  # profile control-point position, half-width, depth [cm]
+_GROOVE = (15.3, 0.45, 0.25)  # profile control-point position, half-width, depth [cm]
+# (just below control point 15, where the hood's profile has rejoined the plain one: the lower
+# skin panel below it is then a plain sweep across the whole width)
+GROOVE_HALF_WIDTH = _GROOVE[1]
+"""Half-width of the groove at the seam [cm], along the profile."""
 _SAMPLES = 400  # spline samples per control segment
 
 
@@ -122,10 +140,18 @@ def _tables():
     mid = 0.5 * (t[1:] + t[:-1])
     step *= 1.0 + 3.0 * (np.abs(mid) < 2.0)  # denser rows across the groove
     s = np.concatenate([[0.0], np.cumsum(step)])
-    return plain, hood, arc, s
+    seam = float(np.interp(0.0, t, s))  # the bottom of the groove
+    return plain, hood, arc, s, seam
 
 
-_PLAIN_T, _HOOD_T, _ARC_T, _S_T = _tables()
+_PLAIN_T, _HOOD_T, _ARC_T, _S_T, SEAM_S = _tables()
+"""SEAM_S: profile parameter ``s`` [cm] of the seam between the upper and the lower skin panel,
+the bottom of the groove."""
+_SEAM_ARC = float(np.interp(SEAM_S, _S_T, _ARC_T))
+_HOOD_ARC_T = _arc(_HOOD_T)
+LOWER_PANEL_OFFSET = float(np.interp(SEAM_S, _S_T, _HOOD_ARC_T)) - _SEAM_ARC
+"""How much longer the hood's profile is than the plain one down to the seam [cm]: the lower
+panel's charts start that much further along ``v`` than the plain upper panel's end."""
 
 
 def profile_length() -> float:
@@ -163,6 +189,20 @@ def _cut_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.stack([x + PANEL_WIDTH / 2, np.interp(s, _S_T, _ARC_T)], axis=-1)
 
 
+def _lower_panel_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Both UV sets of the lower panel (``s`` at or beyond :data:`SEAM_S`) [cm]: the plain
+    sweep's flattening, exact there, shifted by :data:`LOWER_PANEL_OFFSET` along ``v``."""
+    uv = _cut_uv(x, s)
+    uv[..., 1] += LOWER_PANEL_OFFSET
+    return uv
+
+
+def seam_distance(s: np.ndarray) -> np.ndarray:
+    """Arc length from the seam along the plain profile [cm] (≥ 0 on both sides) at profile
+    parameter ``s``."""
+    return np.abs(np.interp(np.asarray(s, dtype=np.float64), _S_T, _ARC_T) - _SEAM_ARC)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Panel:
     """A triangulated grid over (x, s) with positions, normals and physical UVs."""
@@ -176,7 +216,12 @@ class Panel:
     faces: np.ndarray
     """(F, 3) int32 counter-clockwise seen from outside."""
     shape: tuple[int, int]
-    """Grid size (rows along s, columns along x)."""
+    """Grid size (rows along s, columns along x), the seam's row counted twice."""
+    seam_row: int | None = None
+    """The grid row of the upper panel's copy of the seam (the lower panel's is the next row),
+    or None where the grid does not cross the seam."""
+    seam_distance: np.ndarray | None = None
+    """(N,) float32 :func:`seam_distance` of each vertex [cm]."""
     cut_uvs: np.ndarray | None = None
     """(N, 2) float32 coordinates on the flat skin as cut, before forming [cm]."""
     formed: np.ndarray | None = None
@@ -201,21 +246,44 @@ def _flat_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.stack([x + PANEL_WIDTH / 2, v], axis=-1)
 
 
-def grid_normals(p: np.ndarray) -> np.ndarray:
+def grid_normals(p: np.ndarray, seam_row: int | None = None) -> np.ndarray:
     """Vertex normals of a (rows, cols, 3) grid: cross of the central differences along columns
-    (x, ∂p/∂u) and rows (s, ∂p/∂v)."""
+    (x, ∂p/∂u) and rows (s, ∂p/∂v). ``seam_row``: rows ``seam_row`` and ``seam_row + 1`` are
+    one row of the surface doubled (:attr:`Panel.seam_row`); both get the normals of the grid
+    without the copy, so the shading does not crease at the seam."""
+    if seam_row is not None:
+        n = grid_normals(np.delete(p, seam_row + 1, axis=0))
+        return np.insert(n, seam_row + 1, n[seam_row], axis=0)
     du = np.gradient(p, axis=1)
     dv = np.gradient(p, axis=0)
     n = np.cross(du, dv)
     return n / np.linalg.norm(n, axis=2, keepdims=True)
 
 
-def _grid_faces(rows: int, cols: int) -> np.ndarray:
+def _grid_faces(rows: int, cols: int, seam_row: int | None = None) -> np.ndarray:
+    """Two triangles a grid cell, none between the two copies of ``seam_row``."""
     idx = np.arange(rows * cols).reshape(rows, cols)
-    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
-    c, d = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    keep = np.ones(rows - 1, dtype=bool)
+    if seam_row is not None:
+        keep[seam_row] = False
+    cells = idx[:-1][keep], idx[1:][keep]
+    a, b = cells[0][:, :-1].ravel(), cells[0][:, 1:].ravel()
+    c, d = cells[1][:, :-1].ravel(), cells[1][:, 1:].ravel()
     # u grows along columns, v along rows; (a, b, d) is CCW when du × dv points out
     return np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
+
+
+def _seam_rows(s: np.ndarray) -> tuple[np.ndarray, int | None]:
+    """The rows ``s`` with the one nearest :data:`SEAM_S` moved onto it and doubled, and the index
+    of its first copy; unchanged (and None) when the seam is not inside the range."""
+    if not s[0] < SEAM_S < s[-1]:
+        return s, None
+    k = int(np.argmin(np.abs(s - SEAM_S)))
+    if k in (0, len(s) - 1):  # keep the range's ends: the next row inside moves
+        k = 1 if k == 0 else len(s) - 2
+    s = s.copy()
+    s[k] = SEAM_S
+    return np.insert(s, k + 1, SEAM_S), k
 
 
 def panel_grid(
@@ -230,23 +298,30 @@ def panel_grid(
     Args:
         x_range: Range along the width [cm], within ±60.
         s_range: Range of the profile parameter [cm]; default the whole profile.
-        columns, rows: Grid vertices along x and along s.
+        columns, rows: Grid vertices along x and along s. Where the range crosses the seam, the
+            row nearest it moves onto it and is doubled (:attr:`Panel.seam_row`): ``rows + 1``
+            rows of vertices then.
     """
     s_range = s_range if s_range is not None else (0.0, profile_length())
     x = np.linspace(*x_range, columns)
-    s = np.linspace(*s_range, rows)
+    s, seam = _seam_rows(np.linspace(*s_range, rows))
     X, S = np.broadcast_arrays(x[None, :], s[:, None])
     p = _position(X, S)  # (rows, cols, 3)
-    cut = _cut_uv(X, S).reshape(-1, 2).astype(np.float32)
-    uv = _flat_uv(X, S).reshape(-1, 2).astype(np.float32)
-    n = grid_normals(p)
+    cut, uv = _cut_uv(X, S), _flat_uv(X, S)
+    lower = S > SEAM_S
+    if seam is not None:
+        lower[seam + 1] = True  # the seam row's second copy belongs to the lower panel
+    uv[lower] = cut[lower] = _lower_panel_uv(X[lower], S[lower])
+    n = grid_normals(p, seam)
     return Panel(
         positions=p.reshape(-1, 3).astype(np.float32),
         normals=n.reshape(-1, 3).astype(np.float32),
-        uvs=uv,
-        faces=_grid_faces(rows, columns),
-        shape=(rows, columns),
-        cut_uvs=cut,
+        uvs=uv.reshape(-1, 2).astype(np.float32),
+        faces=_grid_faces(len(s), columns, seam),
+        shape=(len(s), columns),
+        seam_row=seam,
+        seam_distance=seam_distance(S).ravel().astype(np.float32),
+        cut_uvs=cut.reshape(-1, 2).astype(np.float32),
         formed=_formed(X, S).ravel(),
     )
 
