@@ -239,6 +239,12 @@ def test_the_two_skin_panels_meet_at_a_seam_with_charts_of_their_own(which):
     # a grid that does not cross the seam has no doubled row
     top = panel_grid(columns=11, rows=11, s_range=(0.0, SEAM_S - 1.0))
     assert top.seam_row is None and top.shape == (11, 11)
+    # a range that starts on the seam is all lower panel; one that ends there all upper
+    below = panel_grid(columns=11, rows=11, s_range=(SEAM_S, SEAM_S + 5.0))
+    above = panel_grid(columns=11, rows=11, s_range=(SEAM_S - 5.0, SEAM_S))
+    assert below.seam_row is None and above.seam_row is None
+    assert np.allclose(getattr(below, which)[:11], uv[k + 1, ::16], atol=1e-3)
+    assert np.allclose(getattr(above, which)[-11:], uv[k, ::16], atol=1e-3)
 
 
 def test_the_displaced_panel_has_no_crack_at_the_seam():

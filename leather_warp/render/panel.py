@@ -308,7 +308,7 @@ def panel_grid(
     X, S = np.broadcast_arrays(x[None, :], s[:, None])
     p = _position(X, S)  # (rows, cols, 3)
     cut, uv = _cut_uv(X, S), _flat_uv(X, S)
-    lower = S > SEAM_S
+    lower = S > SEAM_S if s[0] < SEAM_S else np.ones(S.shape, dtype=bool)  # a range from the seam down: all lower
     if seam is not None:
         lower[seam + 1] = True  # the seam row's second copy belongs to the lower panel
     uv[lower] = cut[lower] = _lower_panel_uv(X[lower], S[lower])
