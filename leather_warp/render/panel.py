@@ -14,13 +14,13 @@ binnacle, 0 away from it, a C² ramp on the cheeks) blends them. Grid rows follo
 parameter ``s`` [cm]: the arc length of whichever profile is longer there, with four times as
 many rows across the groove.
 
-Two UV sets, both in centimetres:
-
 The skin is two panels sewn together at the bottom of the groove (the *seam*): the upper one
 over the top pad, the hood and the face down to the groove, the lower one below it. Each panel
 has a chart of its own in both UV sets, so a grid row on the seam is doubled (the same
 positions, each panel's UVs; no triangle joins the two), and the grain changes across the seam,
 as it does where two pieces of hide meet.
+
+Two UV sets, both in centimetres:
 
 * ``uvs`` (what the PLY carries): the part flattened, ``u = x`` and ``v`` the arc length along
   the profile, so a tile of ``tile_cm`` has the same physical grain size wherever the part is a
