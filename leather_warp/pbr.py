@@ -411,6 +411,7 @@ def _site_neighbours(sites: np.ndarray, period: tuple[float, float]) -> tuple[np
     def valid(a: dict[str, np.ndarray]) -> bool:
         start, nb = a.get("start"), a.get("neighbours")
         return (start is not None and nb is not None and start.shape == (n + 1,) and start.dtype == np.int32
+                and int(start[0]) == 0
                 and nb.dtype == np.int32 and nb.ndim == 1 and int(start[-1]) == len(nb)
                 and bool(np.all(np.diff(start) >= 0)) and (len(nb) == 0 or (0 <= nb.min() and nb.max() < n)))
 

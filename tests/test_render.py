@@ -247,6 +247,30 @@ def test_the_two_skin_panels_meet_at_a_seam_with_charts_of_their_own(which):
     assert np.allclose(getattr(above, which)[-11:], uv[k, ::16], atol=1e-3)
 
 
+@pytest.mark.parametrize("s_range", [(-1.0, 1.0), (-0.3, 0.2), (-0.2, 0.3)])
+def test_a_two_row_grid_across_the_seam_keeps_its_range_and_both_panels(s_range):
+    from leather_warp.render.panel import LOWER_PANEL_OFFSET, SEAM_S
+
+    panel = panel_grid(columns=3, rows=2, s_range=(SEAM_S + s_range[0], SEAM_S + s_range[1]))
+    assert panel.shape == (4, 3) and panel.seam_row == 1
+    v = panel.uvs.reshape(4, 3, 2)[..., 1]
+    assert v[2, 0] - v[1, 0] == pytest.approx(LOWER_PANEL_OFFSET, abs=1e-3)  # plain column: both charts
+    assert (np.diff(v[:2], axis=0) > 0).all() and (np.diff(v[2:], axis=0) > 0).all()
+    assert len(panel.faces) == 2 * 2 * 2  # one cell row above the seam, one below
+
+
+def test_a_range_that_ends_a_rounding_error_past_the_seam_ends_on_it():
+    from leather_warp.render.forming import jacobian_singular_values
+    from leather_warp.render.panel import SEAM_S
+
+    for end in (np.nextafter(SEAM_S, np.inf), SEAM_S + 1e-9):
+        panel = panel_grid(columns=5, rows=5, s_range=(SEAM_S - 2.0, end))
+        assert panel.seam_row is None and panel.shape == (5, 5)
+        assert np.isfinite(jacobian_singular_values(panel.positions, panel.uvs, panel.faces)).all()
+    with pytest.raises(ValueError, match="s_range"):
+        panel_grid(columns=3, rows=3, s_range=(SEAM_S + 1.0, SEAM_S - 1.0))
+
+
 def test_the_displaced_panel_has_no_crack_at_the_seam():
     """The grain fades out at the bottom of the groove, so both copies of the seam row stay
     together when the panel is displaced."""

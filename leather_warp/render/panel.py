@@ -18,7 +18,9 @@ The skin is two panels sewn together at the bottom of the groove (the *seam*): t
 over the top pad, the hood and the face down to the groove, the lower one below it. Each panel
 has a chart of its own in both UV sets, so a grid row on the seam is doubled (the same
 positions, each panel's UVs; no triangle joins the two), and the grain changes across the seam,
-as it does where two pieces of hide meet.
+as it does where two pieces of hide meet: on the plain columns and the cheeks. Under the full hood
+the upper chart ends where the lower one starts (its offset is the hood's extra length), so the
+grain runs on there.
 
 Two UV sets, both in centimetres:
 
@@ -273,15 +275,28 @@ def _grid_faces(rows: int, cols: int, seam_row: int | None = None) -> np.ndarray
     return np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
 
 
+_SEAM_SNAP = 1.0e-4
+"""A range end this close to :data:`SEAM_S` [cm] ends on the seam (a rounding error of
+``SEAM_S − d + d`` must not make a panel of zero thickness)."""
+
+
 def _seam_rows(s: np.ndarray) -> tuple[np.ndarray, int | None]:
-    """The rows ``s`` with the one nearest :data:`SEAM_S` moved onto it and doubled, and the index
-    of its first copy; unchanged (and None) when the seam is not inside the range."""
+    """The rows ``s`` (increasing) with the seam doubled where the range crosses it, and the index
+    of its first copy: the row nearest :data:`SEAM_S` moves onto it (not an end of the range: then
+    the next one inside; with only two rows the seam is inserted between them). An end within
+    :data:`_SEAM_SNAP` of the seam is moved onto it, and such a range does not cross it (None)."""
+    s = np.array(s, dtype=np.float64)
+    if s[0] > s[-1]:
+        raise ValueError(f"s_range = ({s[0]}, {s[-1]}): allowed s_range[0] <= s_range[1]")
+    for end in (0, -1):
+        if abs(s[end] - SEAM_S) <= _SEAM_SNAP:
+            s[end] = SEAM_S
     if not s[0] < SEAM_S < s[-1]:
         return s, None
+    if len(s) == 2:
+        return np.array([s[0], SEAM_S, SEAM_S, s[1]]), 1
     k = int(np.argmin(np.abs(s - SEAM_S)))
-    if k in (0, len(s) - 1):  # keep the range's ends: the next row inside moves
-        k = 1 if k == 0 else len(s) - 2
-    s = s.copy()
+    k = min(max(k, 1), len(s) - 2)  # keep the range's ends: the next row inside moves
     s[k] = SEAM_S
     return np.insert(s, k + 1, SEAM_S), k
 
