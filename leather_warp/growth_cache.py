@@ -28,7 +28,8 @@ The same folder keeps arrays derived from a grown mesh that cost more to recompu
 (:func:`cached_arrays`): the Delaunay graph of the cristae's sites that the material's labels
 walk (:func:`leather_warp.pbr.cell_sites`), named ``delaunay-<hash>.npz`` by a hash of the
 sites, the period, the code and the versions, so a run whose growth comes from the cache does
-not import ``scipy.spatial`` (0.6–1.1 s on a 2-core VM) to triangulate the same sites again.
+not import ``scipy.spatial`` to triangulate the same sites again (the bench row ``leather-warp
+generate --size 2048, growth cached``: 2.77 → 2.14 s on a 2-core VM).
 """
 
 from __future__ import annotations
@@ -95,12 +96,10 @@ def load(key: str):
     or it cannot be read as one."""
     from .growth import GrowthResult
 
-    folder = cache_dir()
-    if folder is None:
+    f = _read(key)
+    if f is None:
         return None
     try:
-        with np.load(folder / f"{key}.npz", allow_pickle=False) as z:
-            f = {k: z[k] for k in z.files}
         period, extent = tuple(map(float, f["period"])), tuple(map(float, f["extent"]))
         initial = Mesh(points=f["initial"], triangles=f["triangles"], edges=f["edges"], period=period,
                        extent=extent, fixed=f["fixed"])
@@ -108,7 +107,7 @@ def load(key: str):
             return None
         steps, fire_steps, converged = (int(v) for v in f["counts"])
         residual, seconds = (float(v) for v in f["times"])
-    except Exception:  # noqa: BLE001 - whatever a damaged file raises (BadZipFile, EOFError, …) means: absent
+    except Exception:  # noqa: BLE001 - a file that reads but does not fit (a missing array, a bad shape): absent
         return None
     return initial, GrowthResult(mesh=initial.with_points(f["grown"]), steps=steps, residual=residual,
                                  converged=bool(converged), fire_steps=fire_steps, seconds=seconds, cached=True)
@@ -122,6 +121,19 @@ def store(key: str, initial: Mesh, result) -> None:
            extent=np.asarray(initial.extent, np.float64),
            counts=np.array([result.steps, result.fire_steps, int(result.converged)], np.int64),
            times=np.array([result.residual, result.seconds], np.float64))
+
+
+def _read(name: str) -> dict[str, np.ndarray] | None:
+    """The arrays of ``<name>.npz`` in the cache folder, or None when the cache is off or the file
+    is absent or cannot be read (damaged, cut short)."""
+    folder = cache_dir()
+    if folder is None:
+        return None
+    try:
+        with np.load(folder / f"{name}.npz", allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except Exception:  # noqa: BLE001 - whatever a damaged file raises (BadZipFile, EOFError, …) means: absent
+        return None
 
 
 def _write(name: str, **arrays: np.ndarray) -> None:
@@ -164,16 +176,10 @@ def cached_arrays(kind: str, key: str, compute: Callable[[], dict[str, np.ndarra
     versions). A file that cannot be read, or that ``valid`` rejects, counts as absent and is
     replaced. With the cache off this is ``compute()``.
     """
-    folder = cache_dir()
     name = f"{kind}-{key}"
-    if folder is not None:
-        try:
-            with np.load(folder / f"{name}.npz", allow_pickle=False) as z:
-                hit = {k: z[k] for k in z.files}
-        except Exception:  # noqa: BLE001 - a damaged or absent file means: compute it
-            hit = None
-        if hit and (valid is None or valid(hit)):
-            return hit
+    hit = _read(name)
+    if hit and (valid is None or valid(hit)):
+        return hit
     arrays = compute()
     _write(name, **arrays)
     return arrays

@@ -153,10 +153,12 @@ apart): the ambient occlusion by NumPy on the CPU (`texture.horizon_occlusion_nu
 `ambient occlusion …` above: NumPy's loops use the host's vector units, the kernels are compiled
 for a generic CPU), the shading kernel without integer modulos, `floorf` calls and sRGB powers
 (134 → 72 ns a pixel, measured once side by side by a development script on a 1024 × 128 band).
-At 2048² the time above the target is the start-up (Warp 0.4–0.7 s, SciPy), the random mesh (12
-Lloyd steps) and its growth (3 650 steps, about 0.32 ms each today); with the growth cached the
-command is 0.14 s above it: the start-up, the cells (0.16 s, a Python loop of merges) and the
-two passes over the bands (about 1.3 s on both cores).
+At 2048² the time above the target is the start-up (Warp, SciPy), the random mesh (12 Lloyd steps)
+and its growth (3 650 steps); with the growth cached the command is 0.14 s above it: the
+start-up, the cells and the two passes over the bands. One-off measurements by development
+scripts and profiles on this VM put numbers on these: importing Warp 0.4 s (`python3 -X
+importtime`), a growth step of the 48-side mesh 0.32 ms, the polygonal cells 0.05 s, the two
+passes about 1.2 s (pyinstrument, which adds its own overhead).
 """,
     },
     "studio": {

@@ -25,7 +25,7 @@ def main() -> None:
     lo, hi = panel.positions.min(0), panel.positions.max(0)
     print(f"wrote {out}: {len(panel.positions)} vertices, {len(panel.faces)} triangles, "
           f"extent {np.round(hi - lo, 1)} cm")
-    lower = (panel.faces >= (panel.seam_row + 1) * panel.shape[1]).all(1)
+    lower = panel.lower_faces
     for name, mask in (("part", np.ones(len(panel.faces), bool)), ("upper panel", ~lower), ("lower panel", lower)):
         r, ls = ratio[:, mask], log_sigma[mask]
         print(f"{name}: surface/UV edge length median {np.median(r):.3f}, p95 {np.percentile(r, 95):.3f}, "

@@ -206,7 +206,7 @@ def test_panel_uvs_are_at_physical_scale():
     assert np.abs(ratio[:, sweep] - 1).max() < 0.04 and np.percentile(np.abs(ratio[:, sweep] - 1), 95) < 1e-3
     assert np.percentile(ratio, 95) < 1.03
     # the lower skin panel is an exact flattening, under the hood's columns too
-    lower = (panel.faces >= (panel.seam_row + 1) * panel.shape[1]).all(1)  # the lower panel's triangles
+    lower = panel.lower_faces
     # (up to the chords across the groove's curl, as on the sweep; with v the arc length from the
     # top, the cheeks' columns sheared here too: up to 0.73)
     assert 0.05 < lower.mean() < 0.3 and np.abs(ratio[:, lower] - 1).max() < 0.04

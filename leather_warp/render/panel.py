@@ -191,14 +191,6 @@ def _cut_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.stack([x + PANEL_WIDTH / 2, np.interp(s, _S_T, _ARC_T)], axis=-1)
 
 
-def _lower_panel_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Both UV sets of the lower panel (``s`` at or beyond :data:`SEAM_S`) [cm]: the plain
-    sweep's flattening, exact there, shifted by :data:`LOWER_PANEL_OFFSET` along ``v``."""
-    uv = _cut_uv(x, s)
-    uv[..., 1] += LOWER_PANEL_OFFSET
-    return uv
-
-
 def seam_distance(s: np.ndarray) -> np.ndarray:
     """Arc length from the seam along the plain profile [cm] (≥ 0 on both sides) at profile
     parameter ``s``."""
@@ -228,6 +220,14 @@ class Panel:
     """(N, 2) float32 coordinates on the flat skin as cut, before forming [cm]."""
     formed: np.ndarray | None = None
     """(N,) bool: the vertex lies where forming stretches the skin (the hood and its cheeks)."""
+
+    @property
+    def lower_faces(self) -> np.ndarray:
+        """(F,) bool: the triangle lies below :attr:`seam_row`, on the lower skin panel; all False on
+        a grid that does not cross the seam."""
+        if self.seam_row is None:
+            return np.zeros(len(self.faces), dtype=bool)
+        return (self.faces >= (self.seam_row + 1) * self.shape[1]).all(axis=1)
 
 
 def _flat_uv(x: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -326,7 +326,10 @@ def panel_grid(
     lower = S > SEAM_S if s[0] < SEAM_S else np.ones(S.shape, dtype=bool)  # a range from the seam down: all lower
     if seam is not None:
         lower[seam + 1] = True  # the seam row's second copy belongs to the lower panel
-    uv[lower] = cut[lower] = _lower_panel_uv(X[lower], S[lower])
+    # the lower panel: the plain sweep's flattening (exact there) in both sets, its chart placed
+    # LOWER_PANEL_OFFSET further along v
+    cut[lower, 1] += LOWER_PANEL_OFFSET
+    uv[lower] = cut[lower]
     n = grid_normals(p, seam)
     return Panel(
         positions=p.reshape(-1, 3).astype(np.float32),
