@@ -16,7 +16,7 @@ has the height map's size, tiles as it does, and matches it pixel for pixel.
 * ``ao.png`` (8-bit, linear): horizon-based ambient occlusion of the height field within
   ``surface.ao_radius`` (:func:`leather_warp.kernels.texture.horizon_occlusion` on a GPU, its
   NumPy twin :func:`~leather_warp.kernels.texture.horizon_occlusion_numpy`, the same bits and
-  4× faster, on the CPU), the heights and distances both in lattice spacings, so the
+  several times faster, on the CPU), the heights and distances both in lattice spacings, so the
   occlusion is that of the real relief.
 * ``orm.png`` (8-bit RGB, linear): R = AO, G = roughness, B = metallic (0), the glTF and Unreal
   packing.

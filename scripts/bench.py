@@ -436,11 +436,13 @@ def main() -> int:
         return (dt, kib / 1024, text) if want_stdout else (dt, kib / 1024)
 
     def kernel_rows(tmp, *, compile_row: bool = True):
-        """The ambient occlusion's two implementations on one 4096 × 256 band (one thread each, the
-        same bits), and the kernel modules' compilation into an empty kernel cache (fresh process)."""
+        """The ambient occlusion's implementations on one 8192 × 256 band, the band of an 8192² map
+        (the kernel and NumPy in blocks and whole, one thread each, the same bits; the blocks also
+        on two threads, as the bands run), and the kernel modules' compilation into an empty
+        kernel cache (fresh process)."""
         from leather_warp.kernels import texture
 
-        cols, rows_ = (512, 64) if quick else (4096, 256)
+        cols, rows_ = (512, 64) if quick else (8192, 256)
         offsets, inv, halo = texture.horizon_offsets(0.6, (48 / cols, 48 / cols))
         band = np.random.default_rng(0).normal(size=(rows_ + 2 * halo, cols + 2 * halo)).astype(np.float32)
         samples = rows_ * cols * offsets.shape[0] * offsets.shape[1]
@@ -454,12 +456,29 @@ def main() -> int:
 
             t_k = timed(kernel, repeat)
         t_n = timed(lambda: texture.horizon_occlusion_numpy(band, halo, offsets, inv), repeat)
-        same = np.array_equal(ao.numpy(), texture.horizon_occlusion_numpy(band, halo, offsets, inv))
+        t_w = timed(lambda: texture.horizon_occlusion_numpy(band, halo, offsets, inv, block=None), repeat)
+        same = (np.array_equal(ao.numpy(), texture.horizon_occlusion_numpy(band, halo, offsets, inv))
+                and np.array_equal(ao.numpy(), texture.horizon_occlusion_numpy(band, halo, offsets, inv, block=None)))
+        bits = "the same bits" if same else "NOT the same bits"
         row(f"ambient occlusion {cols}x{rows_} band, Warp kernel (CPU)", *t_k,
             note=f"{t_k[0] / samples * 1e9:.2f} ns a sample, one thread")
-        row(f"ambient occlusion {cols}x{rows_} band, NumPy (horizon_occlusion_numpy)", *t_n,
-            note=f"{t_n[0] / samples * 1e9:.2f} ns a sample; {t_k[0] / t_n[0]:.2f}x the kernel's speed; "
-                 f"{'the same bits' if same else 'NOT the same bits'}")
+        row(f"ambient occlusion {cols}x{rows_} band, NumPy whole band (block=None)", *t_w,
+            note=f"{t_w[0] / samples * 1e9:.2f} ns a sample, one thread; {t_k[0] / t_w[0]:.2f}x the kernel's speed")
+        row(f"ambient occlusion {cols}x{rows_} band, NumPy in blocks (horizon_occlusion_numpy)", *t_n,
+            note=f"{t_n[0] / samples * 1e9:.2f} ns a sample, one thread; {t_w[0] / t_n[0]:.2f}x the whole band's "
+                 f"speed, {t_k[0] / t_n[0]:.2f}x the kernel's; {bits}")
+        from concurrent.futures import ThreadPoolExecutor
+
+        def two_threads(block):
+            with ThreadPoolExecutor(2) as pool:
+                list(pool.map(lambda _: texture.horizon_occlusion_numpy(band, halo, offsets, inv, block=block), range(4)))
+
+        t2w = timed(lambda: two_threads(None), repeat)
+        t2b = timed(lambda: two_threads(texture.AO_BLOCK_PIXELS), repeat)
+        row(f"ambient occlusion 4 {cols}x{rows_} bands on 2 threads, NumPy whole band", *t2w,
+            note=f"{t2w[0] / (4 * samples) * 1e9:.2f} ns a sample, wall")
+        row(f"ambient occlusion 4 {cols}x{rows_} bands on 2 threads, NumPy in blocks", *t2b,
+            note=f"{t2b[0] / (4 * samples) * 1e9:.2f} ns a sample, wall; {t2w[0] / t2b[0]:.2f}x the whole bands' speed")
         if quick or not compile_row:  # the full run has its own compile rows
             return
         probe = ("import sys, time, importlib, warp as wp; wp.config.quiet = True; "

@@ -111,6 +111,33 @@ def test_the_same_parameters_give_the_same_bytes(leather, folder, device, tmp_pa
 
 
 # -- the kernels on their own ---------------------------------------------------------------------
+@wp.kernel
+def _wrap(d: wp.array(dtype=float), period: float, out: wp.array(dtype=float)):
+    i = wp.tid()
+    out[i] = texture._wrap_delta(d[i], period)
+
+
+def test_wrap_delta_is_the_rounded_formula_bit_for_bit(device):
+    # its shortcut within 0.49 periods must give what d - period·round(d / period) gives
+    # (roundf: halves away from zero), also at and around the half period and beyond it
+    period = np.float32(7.3)
+    half = np.float32(0.5) * period
+    d = np.concatenate([np.linspace(-3 * period, 3 * period, 20001, dtype=np.float32),
+                        np.nextafter(half, [-np.inf, np.inf]), [half, -half, 0.49 * period, -0.49 * period, 0.0]])
+    d = d.astype(np.float32)
+    with wp.ScopedDevice(device):
+        out = wp.empty(len(d), dtype=float)
+        wp.launch(_wrap, len(d), inputs=[wp.array(d, dtype=float), float(period)], outputs=[out])
+        got = out.numpy().copy()
+        wp.launch(_wrap, len(d), inputs=[wp.array(d, dtype=float), 0.0], outputs=[out])
+        assert np.array_equal(out.numpy(), d)
+    x = (d / period).astype(np.float64)
+    k = np.sign(x) * np.floor(np.abs(x) + 0.5)  # exact in float64 for float32 x: roundf
+    want = (d - (period * k.astype(np.float32))).astype(np.float32)
+    assert np.array_equal(np.abs(got), np.abs(want))  # the sign of a zero difference may differ
+    assert np.all(np.abs(got) <= half)
+
+
 @pytest.mark.parametrize("periodic", [True, False])
 def test_nearest_site_labels_are_the_voronoi_diagram(periodic, device):
     from scipy.spatial import cKDTree
@@ -163,6 +190,9 @@ def test_horizon_occlusion_matches_its_formula_on_a_non_square_band(device):
     # the NumPy twin the CPU uses: the same float32 operations, so the same bits as the kernel
     twin = texture.horizon_occlusion_numpy(height, halo, offsets, inv_distance)
     assert np.array_equal(twin, got) if wp.get_device(device).is_cpu else np.allclose(twin, got, atol=1e-6)
+    # in blocks of rows (a partial last block, one row, more than the band) or whole: the same bits
+    for block in (5 * cols, cols, 1, 10**9, None):
+        assert np.array_equal(texture.horizon_occlusion_numpy(height, halo, offsets, inv_distance, block=block), twin)
 
 
 @wp.kernel

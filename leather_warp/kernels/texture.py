@@ -34,7 +34,8 @@ wp.set_module_options(DETERMINISTIC_CPU)
 
 __all__ = ["SiteGrid", "site_grid_arrays", "label_nearest_site", "launch_label_nearest_site",
            "label_nearest_site_by_walk", "launch_label_nearest_site_by_walk", "nearest_in_buckets",
-           "horizon_occlusion", "launch_horizon_occlusion", "horizon_offsets", "site_grid"]
+           "horizon_occlusion", "launch_horizon_occlusion", "horizon_occlusion_numpy", "AO_BLOCK_PIXELS",
+           "horizon_offsets", "site_grid"]
 
 
 @wp.struct
@@ -56,7 +57,13 @@ class SiteGrid:
 
 @wp.func
 def _wrap_delta(d: float, period: float):
+    """``d`` wrapped into ``[−period/2, period/2]`` [L] (unchanged where ``period`` is 0)."""
     if period > 0.0:
+        # within 0.49 periods the rounding below is 0 and d comes back unchanged: the same bits
+        # without roundf, a library call on the generic CPU target (a quarter of the labelling's
+        # time on the 2-core development CPU, measured by a development script)
+        if wp.abs(d) < 0.49 * period:
+            return d
         return d - period * wp.round(d / period)
     return d
 
@@ -234,46 +241,62 @@ def launch_horizon_occlusion(*, height: wp.array, halo: int, offsets: wp.array, 
               device=device)
 
 
+AO_BLOCK_PIXELS = 1 << 17
+"""Pixels :func:`horizon_occlusion_numpy` works on at a time: its four work arrays of 512 KiB
+then stay in the CPU's caches, where a whole band's (8 MiB at 8192 × 256) stream from memory 64
+times (2.5× faster on one thread and 2.7× on two on the 2-core development CPU, an AMD EPYC: the
+rows ``ambient occlusion …`` of ``scripts/bench.py --only generate``)."""
+
+
 def horizon_occlusion_numpy(height: np.ndarray, halo: int, offsets: np.ndarray, inv_distance: np.ndarray,
-                            ) -> np.ndarray:
+                            *, block: int | None = AO_BLOCK_PIXELS) -> np.ndarray:
     """:func:`horizon_occlusion` evaluated with NumPy: the same float32 operations in the same
     order per pixel (a difference, a product and a max per sample, then ``best / √(1 + best²)``
-    summed over the azimuths), so the same bits, one whole-band array operation at a time.
+    summed over the azimuths), so the same bits, one array operation over a block of rows at a
+    time.
 
     On the CPU this is what to use: NumPy's loops run on the host's vector units, which the
     kernels, compiled for a generic CPU so that results do not depend on the machine, do not
-    (1.2 against 5.0 ns a sample on a 4096 × 256 band on the 2-core development CPU, 4.3×: the
-    rows ``ambient occlusion …`` of ``scripts/bench.py --only generate``), and
-    they release the GIL, so bands run side by side on threads. On a GPU, the kernel.
+    (the rows ``ambient occlusion …`` of ``scripts/bench.py --only generate``), and they release
+    the GIL, so bands run side by side on threads. On a GPU, the kernel.
 
     Args:
         height: ``(rows + 2·halo, cols + 2·halo)`` heights [L] (a padded band).
         halo: Padding on each side [pixels], at least the largest offset.
         offsets: ``(D, K, 2)`` pixel offsets ``(dx, dy)`` (:func:`horizon_offsets`).
         inv_distance: ``(K,)`` ``1/s_k`` [1/L].
+        block: Pixels per block of whole rows (at least one row; :data:`AO_BLOCK_PIXELS`), None
+            for the whole band at once. Any value gives the same bits.
 
     Returns:
         ``(rows, cols)`` float32 occlusion in ``[0, 1]``.
     """
     h = np.asarray(height, dtype=np.float32)
     rows, cols = h.shape[0] - 2 * halo, h.shape[1] - 2 * halo
-    h0 = h[halo:halo + rows, halo:halo + cols]
     inv = np.asarray(inv_distance, dtype=np.float32)
-    total = np.zeros((rows, cols), np.float32)
-    best, tmp = np.empty_like(total), np.empty_like(total)
-    for d in range(offsets.shape[0]):
-        best.fill(0.0)
-        for k, (dx, dy) in enumerate(np.asarray(offsets[d], dtype=np.int64)):
-            np.subtract(h[halo + dy:halo + dy + rows, halo + dx:halo + dx + cols], h0, out=tmp)
-            np.multiply(tmp, inv[k], out=tmp)
-            np.maximum(best, tmp, out=best)
-        np.multiply(best, best, out=tmp)
-        np.add(tmp, np.float32(1.0), out=tmp)
-        np.sqrt(tmp, out=tmp)
-        np.divide(best, tmp, out=tmp)
-        np.add(total, tmp, out=total)
-    np.divide(total, np.float32(offsets.shape[0]), out=total)
-    return np.subtract(np.float32(1.0), total, out=total)
+    offs = np.asarray(offsets, dtype=np.int64)
+    step = rows if block is None else max(1, min(rows, int(block) // max(cols, 1)))
+    out = np.empty((rows, cols), np.float32)
+    work = np.empty((3, step, cols), np.float32)
+    for a in range(0, rows, step):
+        n = min(step, rows - a)
+        total, best, tmp = work[0, :n], work[1, :n], work[2, :n]
+        total.fill(0.0)
+        h0 = h[halo + a:halo + a + n, halo:halo + cols]
+        for d in range(offs.shape[0]):
+            best.fill(0.0)
+            for k, (dx, dy) in enumerate(offs[d]):
+                np.subtract(h[halo + a + dy:halo + a + dy + n, halo + dx:halo + dx + cols], h0, out=tmp)
+                np.multiply(tmp, inv[k], out=tmp)
+                np.maximum(best, tmp, out=best)
+            np.multiply(best, best, out=tmp)
+            np.add(tmp, np.float32(1.0), out=tmp)
+            np.sqrt(tmp, out=tmp)
+            np.divide(best, tmp, out=tmp)
+            np.add(total, tmp, out=total)
+        np.divide(total, np.float32(offs.shape[0]), out=total)
+        np.subtract(np.float32(1.0), total, out=out[a:a + n])
+    return out
 
 
 def horizon_offsets(radius: float, texel: tuple[float, float], *, directions: int = 8,
