@@ -334,6 +334,8 @@ class SurfaceMaps:
             self._grid = texture.site_grid_arrays(sites, self.extent, bucket)
             self._nb_start = wp.array(nb_start, dtype=int)
             self._nb = wp.array(nb, dtype=int)
+            self._clearance2 = wp.array(texture.site_clearance(sites, nb_start, nb, (float(period[0]), float(period[1]))),
+                                        dtype=float)
             self._offsets = wp.array(offsets, dtype=wp.vec2i)
             self._offsets_np, self._inv_distance_np = offsets, inv_distance
             self._inv_distance = wp.array(inv_distance, dtype=float)
@@ -369,7 +371,8 @@ class SurfaceMaps:
             height = wp.array(np.ascontiguousarray(padded), dtype=float)
             labels = wp.empty((rows, cols), dtype=int)
             texture.launch_label_nearest_site_by_walk(grid=self._grid, neighbour_start=self._nb_start,
-                                                      neighbours=self._nb, raster=self._raster(r0), labels=labels)
+                                                      neighbours=self._nb, clearance2=self._clearance2,
+                                                      raster=self._raster(r0), labels=labels)
             if s.ao_radius <= 0.0:
                 ao = wp.ones((rows, cols), dtype=float)
             elif self.device.is_cpu:  # NumPy's vector loops, the same bits (horizon_occlusion_numpy)

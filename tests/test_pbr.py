@@ -159,11 +159,40 @@ def test_nearest_site_labels_are_the_voronoi_diagram(periodic, device):
         raster = splat.struct_of(splat.Raster, scale=scale, period=wp.vec2(*period), rows=rows, row_begin=0)
         per_pixel = wp.empty((rows, cols), dtype=int)
         texture.launch_label_nearest_site(grid=grid, raster=raster, labels=per_pixel)
-        walked = wp.empty((rows, cols), dtype=int)
-        texture.launch_label_nearest_site_by_walk(grid=grid, neighbour_start=wp.array(nb_start, dtype=int),
-                                                  neighbours=wp.array(nb, dtype=int), raster=raster, labels=walked)
+        walked = {}
+        clearance2 = texture.site_clearance(sites, nb_start, nb, period)
+        for name, c2 in (("walk", np.zeros(len(sites), np.float32)), ("walk with clearance", clearance2)):
+            walked[name] = wp.empty((rows, cols), dtype=int)
+            texture.launch_label_nearest_site_by_walk(
+                grid=grid, neighbour_start=wp.array(nb_start, dtype=int), neighbours=wp.array(nb, dtype=int),
+                clearance2=wp.array(c2, dtype=float), raster=raster, labels=walked[name])
     assert (per_pixel.numpy() == want).mean() > 0.999
-    assert np.array_equal(walked.numpy(), per_pixel.numpy())
+    for name, labels in walked.items():
+        assert np.array_equal(labels.numpy(), per_pixel.numpy()), name
+    # the clearance: every pixel within it of a site has that site as its nearest, by a margin,
+    # and it covers a good share of the pixels even of these uniformly random sites (about half
+    # of the grown cells' ones)
+    dist, idx = tree.query(q, k=2)
+    inside = dist[:, 0] ** 2 < clearance2[idx[:, 0]]
+    assert np.all(dist[inside, 1] > dist[inside, 0] * 1.2)
+    assert inside.mean() > 0.15
+
+
+def test_site_clearance_is_a_margin_of_half_the_nearest_neighbour_distance():
+    from leather_warp.pbr import _site_neighbours
+
+    # a square lattice of spacing 2 on a 10 x 10 torus: every site's nearest neighbour is 2 away
+    # (across the wrap too), so its clearance is (0.9 * 1)^2
+    g = np.arange(0.0, 10.0, 2.0)
+    sites = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2) + 0.25
+    start, nb = _site_neighbours(sites, (10.0, 10.0))
+    assert np.allclose(texture.site_clearance(sites, start, nb, (10.0, 10.0)), 0.81)
+    assert np.allclose(texture.site_clearance(sites, start, nb, (10.0, 10.0), margin=0.5), 0.25)
+    # no neighbours: no clearance; a margin outside (0, 1) is refused
+    assert np.array_equal(texture.site_clearance(np.zeros((1, 2)), np.array([0, 0]), np.array([], int), (0.0, 0.0)),
+                          np.zeros(1, np.float32))
+    with pytest.raises(ValueError, match="margin = 1.0: allowed 0 < margin < 1"):
+        texture.site_clearance(sites, start, nb, (10.0, 10.0), margin=1.0)
 
 
 def test_horizon_occlusion_matches_its_formula_on_a_non_square_band(device):

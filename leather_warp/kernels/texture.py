@@ -33,7 +33,7 @@ from .splat import Raster, pixel_x, pixel_y, struct_of
 wp.set_module_options(DETERMINISTIC_CPU)
 
 __all__ = ["SiteGrid", "site_grid_arrays", "label_nearest_site", "launch_label_nearest_site",
-           "label_nearest_site_by_walk", "launch_label_nearest_site_by_walk", "nearest_in_buckets",
+           "label_nearest_site_by_walk", "launch_label_nearest_site_by_walk", "site_clearance", "nearest_in_buckets",
            "horizon_occlusion", "launch_horizon_occlusion", "horizon_occlusion_numpy", "AO_BLOCK_PIXELS",
            "horizon_offsets", "site_grid"]
 
@@ -129,6 +129,7 @@ def label_nearest_site_by_walk(
     grid: SiteGrid,
     neighbour_start: wp.array(dtype=int),
     neighbours: wp.array(dtype=int),
+    clearance2: wp.array(dtype=float),
     raster: Raster,
     labels: wp.array2d(dtype=int),
 ):
@@ -138,10 +139,14 @@ def label_nearest_site_by_walk(
     of the one before and moves to a closer Delaunay neighbour for as long as there is one. On a
     Delaunay triangulation such a greedy walk ends at the nearest site, so the labels are those
     of :func:`label_nearest_site` (ties aside), for a few distances a pixel instead of the
-    buckets' dozens.
+    buckets' dozens. A pixel within its site's clearance (:func:`site_clearance`) stays with it
+    without looking at the neighbours, which the walk would not have left: the same labels
+    for one distance a pixel over most of each cell.
 
     Args:
         neighbour_start, neighbours: CSR of each site's Delaunay neighbours.
+        clearance2: ``(S,)`` squared radius around each site within which it is the nearest
+            [L²] (:func:`site_clearance`; zeros: always walk).
         The others: as in :func:`label_nearest_site`.
     """
     r = wp.tid()
@@ -156,6 +161,8 @@ def label_nearest_site_by_walk(
         else:
             d = _distance2(grid.sites[cur], q, period)
             moving = int(1)
+            if d < clearance2[cur]:
+                moving = 0
             while moving == 1:
                 moving = 0
                 step = cur
@@ -167,15 +174,50 @@ def label_nearest_site_by_walk(
                         step = n
                 if step != cur:
                     cur = step
-                    moving = 1
+                    if d >= clearance2[cur]:
+                        moving = 1
         labels[r, c] = cur
 
 
 def launch_label_nearest_site_by_walk(*, grid: SiteGrid, neighbour_start: wp.array, neighbours: wp.array,
-                                      raster: Raster, labels: wp.array, device=None) -> None:
+                                      clearance2: wp.array, raster: Raster, labels: wp.array, device=None) -> None:
     """:func:`label_nearest_site_by_walk`, one thread per row of ``labels``."""
-    wp.launch(label_nearest_site_by_walk, labels.shape[0], inputs=[grid, neighbour_start, neighbours, raster],
-              outputs=[labels], device=device)
+    wp.launch(label_nearest_site_by_walk, labels.shape[0],
+              inputs=[grid, neighbour_start, neighbours, clearance2, raster], outputs=[labels], device=device)
+
+
+def site_clearance(sites: np.ndarray, neighbour_start: np.ndarray, neighbours: np.ndarray,
+                   period: tuple[float, float], *, margin: float = 0.9) -> np.ndarray:
+    """``(S,)`` float32: the squared radius around each site inside which no other site is
+    nearer [L²], for :func:`label_nearest_site_by_walk`.
+
+    Half the distance to the site's nearest neighbour (the nearest neighbour is a Delaunay
+    neighbour), times ``margin``: a point within ``margin·r`` of the site is at least
+    ``(2 − margin)·r`` from every other site, a margin that float32 rounding cannot cross.
+    A site without neighbours gets 0.
+
+    Args:
+        sites: ``(S, 2)`` positions [L] (as the kernel reads them, float32).
+        neighbour_start, neighbours: CSR of each site's Delaunay neighbours.
+        period: Per axis, the period [L] or 0 where it does not wrap.
+        margin: Fraction of the half distance, in ``(0, 1)``.
+    """
+    if not 0.0 < margin < 1.0:
+        raise ValueError(f"margin = {margin}: allowed 0 < margin < 1")
+    p = np.asarray(sites, dtype=np.float32).astype(np.float64).reshape(-1, 2)
+    start = np.asarray(neighbour_start, dtype=np.int64)
+    nb = np.asarray(neighbours, dtype=np.int64)
+    count = np.diff(start)
+    owner = np.repeat(np.arange(len(p)), count)
+    d = p[nb] - p[owner]
+    for axis in range(2):
+        if period[axis] > 0.0:
+            d[:, axis] -= period[axis] * np.round(d[:, axis] / period[axis])
+    d2 = np.einsum("ij,ij->i", d, d)
+    nearest = np.full(len(p), np.inf)
+    np.minimum.at(nearest, owner, d2)
+    out = np.where(np.isfinite(nearest), (0.5 * margin) ** 2 * nearest, 0.0)
+    return out.astype(np.float32)
 
 
 @wp.kernel
