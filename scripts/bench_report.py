@@ -53,7 +53,7 @@ hour to the next: compare rows of one run, not rows of different runs.
 To measure anew and regenerate this page:
 
 ```bash
-python3 scripts/bench.py --json docs/bench/full.json                    # everything, about 40 minutes on 2 cores
+python3 scripts/bench.py --json docs/bench/full.json                    # everything, about an hour on 2 cores
 python3 scripts/bench.py --only render --json docs/bench/render.json    # the render rows: a minute
 python3 scripts/bench.py --only generate --json docs/bench/generate.json  # generate, with and without the material
 python3 scripts/bench.py --only studio --json docs/bench/studio.json    # the studio over HTTP: a minute
@@ -79,20 +79,22 @@ state at sides 64 to 512, both ways of settling at 140; the synthesis of the def
 the settings before the band writer against those it uses now; the Warp kernels' compile (an
 empty kernel cache) and load; `leather-warp generate` end to end (the rows of `--only
 generate`), the 720x300 panel at 8192x3413; and the render rows (those of `--only render`). Most
-of its 40 minutes are the 512-side mesh and the 720x300 panel running to the step limit. The
+of its hour (57 minutes in `full.json`) is the 512-side mesh and the 720x300 panel running to the
+step limit (14 and 28 minutes). The
 growth rows grow the paper's jittered lattice; the `generate` rows are the default preset, which
 grows on the random mesh and writes the material's maps and files.
 """,
         "after": """\
-**What misses, and why: the growth.** Its step costs what it did before the solver work (about
-2.4 ms damped, 2.6 ms FIRE at side 140 on the development VM), and every faster method tried
+**What misses, and why: the growth.** Its step costs what it did before the solver work (2.8 ms
+damped, 3.4 ms FIRE at side 140 in `full.json`), and every faster method tried
 needed as many force evaluations or did not converge at all: the force field is not a gradient,
 has kinks at the cap and the floor, and settles through a long cascade of local events, which
 grows with the mesh (the 512-side mesh and the panel do not settle within 30 000 steps).
 [growth-solver.md](growth-solver.md) has the measurements and what is left to try. On the map
 side, the maps are written band by band (*Big maps* in [outputs.md](outputs.md)), so the memory
-no longer grows with the map; the time of big maps goes to the material's ambient occlusion,
-which `maps.material = false` leaves out.
+no longer grows with the map; the time of big maps goes to the cristae's splat and the
+material's maps (the shading, the cells' labels, the occlusion), which `maps.material = false`
+leaves out.
 
 The 720×300 target is for the growth, but the bench times the whole `generate --side 720x300
 --size 8192x3413` (random mesh, material included), of which the growth to the step limit is
@@ -100,8 +102,10 @@ most: its verdict is an upper bound on the growth's. The row's note gives the me
 the left/right (u) and top/bottom (v) seams over the mean interior step; near 1, the 8192x3413
 map tiles both ways.
 
-Synthesis runs at roughly 70 ns per pixel per thread for the cristae (the Hermite outline from a
-per-cell table plus one Newton step, `pow`, up to 10 Gaussian pits) on 2 threads. The kernels
+The synthesis of 8192² takes 8.3 s on the 2 threads in `full.json`, about 250 ns of thread time
+a pixel, of which the cristae are about 146 ns (the Hermite outline from a per-cell table plus
+one Newton step, `pow`, the Gaussian pits within 3ρ: 76 ns; a development script at 4096², one
+thread, in the last stop). The kernels
 are compiled for a generic CPU target (no `-march=native`), so results do not depend on the
 host; that costs 10–20 % on the development VM.
 """,
@@ -127,38 +131,38 @@ linear in spp), a cheaper light set-up (both change the picture) or a GPU (`--va
     "generate": {
         "title": "`leather-warp generate` end to end",
         "before": """\
-First the ambient occlusion's two implementations on one 4096 × 256 band, one thread each
-(the Warp kernel and its NumPy twin, which the CPU uses; the note says whether their bits agree),
-and the package's five kernel modules compiled into an empty kernel cache in a fresh process.
+First the ambient occlusion on one 8192 × 256 band, the band an 8192² map is written in: the
+Warp kernel and its NumPy twin, which the CPU uses, the twin over the whole band at once and in
+blocks of rows (what it does now), one thread each, then four bands on two threads both ways (the
+note says whether the bits agree); and the package's five kernel modules compiled into an empty
+kernel cache in a fresh process.
 Then the command in fresh processes: 2048² with a warm kernel cache (median of the repeats), 8192²
 and 16384² one run each with the command's peak RSS and the size of what it wrote; each once with
 the material and once without it (`maps.material = false`: the relief maps only, the set these
 rows measured before the material existed).
 """,
         "after": """\
-`generate-6f98071.json` is the same section run on the code before this stop's change (commit
-`6f98071`, from a worktree), on the same machine, quiet, right after. The one change on these
-rows: the material's Delaunay graph of the cristae's sites is kept in the growth cache's folder
-([guarantees.md](guarantees.md#the-growth-cache)), so a run whose growth comes from the cache no
-longer imports `scipy.spatial`. It shows on the row `growth cached` (the grown mesh read from the
-disk cache, which every other row turns off): 2048² in 2.14 s against 2.77 s. The other rows
-ran the same code in both files and moved by their one-run spread: 8192² 19.7 against 24.0 s
-with the material, 12.5 against 11.7 s without it, so the 12 s target of 8192² without the
-material is met in one of the two runs and missed by 0.45 s in the other. These two files ran
-on a faster day of this AMD EPYC VM than the last stop's (8192² 29.1 s, 16384² 98.0 s, 2048²
-7.0 s then; there the material work of that stop took 8192² from 48.5 to 29.1 s and 16384² from
-183 to 98.0 s on the same day), so compare rows of one file or of these two. What made the
-material cheaper, each with the same bytes (the base colour: a few pixels in a million one code
-apart): the ambient occlusion by NumPy on the CPU (`texture.horizon_occlusion_numpy`, the rows
-`ambient occlusion …` above: NumPy's loops use the host's vector units, the kernels are compiled
-for a generic CPU), the shading kernel without integer modulos, `floorf` calls and sRGB powers
-(134 → 72 ns a pixel, measured once side by side by a development script on a 1024 × 128 band).
-At 2048² the time above the target is the start-up (Warp, SciPy), the random mesh (12 Lloyd steps)
-and its growth (3 650 steps); with the growth cached the command is 0.14 s above it: the
-start-up, the cells and the two passes over the bands. One-off measurements by development
-scripts and profiles on this VM put numbers on these: importing Warp 0.4 s (`python3 -X
-importtime`), a growth step of the 48-side mesh 0.32 ms, the polygonal cells 0.05 s, the two
-passes about 1.2 s (pyinstrument, which adds its own overhead).
+`generate-98a9d94.json` is the same section on the code before this stop's change (commit
+`98a9d94`, from a worktree), run right before `generate.json` on the same machine, quiet. The
+change makes the material's maps cheaper on the CPU, with the same bytes: the ambient
+occlusion's NumPy twin works in blocks of 2¹⁷ pixels of whole rows, whose work arrays stay in
+the caches (the rows `ambient occlusion …`: 2.8× faster than the whole band on one thread, 2.7×
+for four bands on two threads; 2.0× and 2.05× in the full run), and each pixel's cell is labelled
+without walking the sites' graph where the pixel lies within its site's clearance (66.8 → 39.4
+ns a pixel on an 8192 × 256 band, a development script). Inside the command, both occlusions
+timed on every band of one 4096² run (a temporary instrumentation, not shipped): 2.23 → 0.94 s on
+one thread. End to end the gain is smaller than this VM's drift that hour: between these two
+files the material's share (the row with it minus the row without) went 10.7 → 9.3 s at 8192²
+and 43.0 → 37.8 s at 16384², the whole commands 29.9 → 29.2 s and 98.2 → 95.0 s. The VM ran 20–40
+% slower during these two files than during the full run an hour before (`full.json`, the new
+code: 8192² 22.2 s, 16384² 77.7 s, the material's share 5.5 s and 25.1 s) and than in the last
+stop (8192² 19.7 s and 16384² 73.5 s on the code before), so compare rows of one file. What the
+material costs now at 8192², by a one-thread profile: the shading kernel most (base colour,
+roughness, AO and ORM of a pixel, about 75 ns), then the labels, the occlusion and the deflate of
+its four PNGs; without the material the time is the cristae's splat (about 146 ns a pixel, half
+of it the pits' Gaussians), the normals and the deflate. At 2048² the time above the target is
+the start-up (importing Warp alone 0.4 s), the random mesh and its growth (3 650 steps); with
+the growth cached, the start-up, the cells and the two passes over the bands.
 """,
     },
     "studio": {
@@ -243,15 +247,20 @@ one run). Dr.Jit's LLVM backend takes its vector width from the CPU: this one ha
 AVX-512, and on the Intel VM 8-wide vectors measured slower than its default 16-wide
 ([rendering.md](rendering.md#render-speed)). The render targets are further off on this VM.
 """,
-    "generate-6f98071": """\
-The baseline of `generate.json`: the same rows on the code before this stop's change, the same day.
+    "generate-98a9d94": """\
+The baseline of `generate.json`: the same rows on the code before this stop's change, the same
+hour. Its occlusion rows are of that code's bench (a 4096 × 256 band, the kernel against the
+whole-band twin).
 """,
-    "previous-full": """\
-The render rows of this run were measured on the panel's 321 × 241 tessellation; it now ships at
-281 × 211 (3.3 MiB), which `python3 scripts/bench.py --only render` measures anew. The verdict
-table written beside this run also listed: a 720×300 domain gives an 8192x3413 map that tiles
-both ways, the mean step across the left/right seam 1.03× and across the top/bottom seam 1.01×
-the mean interior step: met.
+    "full": """\
+Every section in one run, on the code of this stop. The growth rows are the ones the solver
+targets speak of: the paper's 140-side mesh settles in 11.75 s by FIRE (4 950 steps) against
+19.3 s by the dynamics (9 750 steps), 1.64×; the 512-side mesh and the 720×300 panel reach the
+30 000-step limit without settling (865 s and 1 681 s, residual 3.4e-4 and 6.1e-4 a/step); the
+panel's 8192x3413 map tiles both ways (mean step across the left/right seam 1.03×, across the
+top/bottom seam 1.01× the mean interior step). The generate and render rows ran slower this day
+than in the last stop (the overview 26.2 s against 20.7 s in `render-amd.json`, 8192² 22.2 s
+against 19.7 s on the code before): compare within this file.
 """,
 }
 
