@@ -54,7 +54,8 @@ AO_STEPS = 8
 """Samples along each azimuth."""
 BYTES_PER_PIXEL = 4 * 4 + 2 * 8 + 3 * 4
 """Memory per pixel of a band's material [bytes]: the padded heights, labels and AO on the
-device, their maps and encodings, and on the CPU the occlusion's three NumPy work arrays."""
+device, their maps and encodings, and on the CPU the occlusion's NumPy arrays (an upper bound:
+they were three band-sized arrays before the occlusion worked in blocks)."""
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     """sRGB-encoded values in [0, 1] → linear light (IEC 61966-2-1)."""

@@ -286,9 +286,9 @@ def launch_horizon_occlusion(*, height: wp.array, halo: int, offsets: wp.array, 
 AO_BLOCK_PIXELS = 1 << 17
 """Pixels :func:`horizon_occlusion_numpy` works on at a time: its three work arrays of 512 KiB
 then stay in the CPU's caches, where a whole band's (8 MiB each at 8192 × 256) stream from
-memory for each of the 64 samples (on the 2-core development CPU, an AMD EPYC, one run of the
-rows ``ambient occlusion …`` of ``scripts/bench.py --only generate``: 2.4× faster on one thread,
-1.7× for four bands on two threads)."""
+memory for each of the 64 samples (on the 2-core development CPU, an AMD EPYC, the rows
+``ambient occlusion …`` of ``scripts/bench.py``: 2.0–2.8× faster on one thread and 2.05–2.7× for
+four bands on two threads, in ``docs/bench/full.json`` and ``docs/bench/generate.json``)."""
 
 
 def horizon_occlusion_numpy(height: np.ndarray, halo: int, offsets: np.ndarray, inv_distance: np.ndarray,
