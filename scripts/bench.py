@@ -479,6 +479,36 @@ def main() -> int:
             note=f"{t2w[0] / (4 * samples) * 1e9:.2f} ns a sample, wall")
         row(f"ambient occlusion 4 {cols}x{rows_} bands on 2 threads, NumPy in blocks", *t2b,
             note=f"{t2b[0] / (4 * samples) * 1e9:.2f} ns a sample, wall; {t2w[0] / t2b[0]:.2f}x the whole bands' speed")
+        # the cells' labels on the same band: the Delaunay walk alone, and with the sites' clearance
+        from leather_warp.kernels.splat import Raster, struct_of
+        from leather_warp.mesh import build_mesh
+        from leather_warp.pbr import _delaunay_neighbours
+
+        sites = build_mesh(48, kind="random", rng=0).points.astype(np.float64)  # blue noise, like the cells
+        period = (48.0, 48.0)
+        nb_start, nb = _delaunay_neighbours(sites, period)
+        clearance = texture.site_clearance(sites, nb_start, nb, period)
+        with wp.ScopedDevice("cpu"):
+            grid = texture.site_grid_arrays(sites, period, 2.0 * 48.0 / len(sites) ** 0.5)
+            raster = struct_of(Raster, scale=wp.vec2(cols / 48.0, cols / 48.0), period=wp.vec2(*period), rows=cols,
+                               row_begin=0)
+            labels = {}
+
+            def walk(name, c2):
+                labels[name] = wp.empty((rows_, cols), dtype=int)
+                args = dict(grid=grid, neighbour_start=wp.array(nb_start, dtype=int), neighbours=wp.array(nb, dtype=int),
+                            clearance2=wp.array(c2, dtype=float), raster=raster, labels=labels[name])
+                return timed(lambda: (texture.launch_label_nearest_site_by_walk(**args), wp.synchronize()), repeat)
+
+            t_walk = walk("walk", np.zeros_like(clearance))
+            t_clear = walk("clearance", clearance)
+        same = np.array_equal(labels["walk"].numpy(), labels["clearance"].numpy())
+        px = rows_ * cols
+        row(f"cell labels {cols}x{rows_} band, Delaunay walk", *t_walk,
+            note=f"{t_walk[0] / px * 1e9:.1f} ns a pixel, one thread a row; {len(sites)} blue-noise sites")
+        row(f"cell labels {cols}x{rows_} band, walk with the sites' clearance (texture.site_clearance)", *t_clear,
+            note=f"{t_clear[0] / px * 1e9:.1f} ns a pixel; {t_walk[0] / t_clear[0]:.2f}x the walk's speed; "
+                 f"{'the same labels' if same else 'NOT the same labels'}")
         if quick or not compile_row:  # the full run has its own compile rows
             return
         probe = ("import sys, time, importlib, warp as wp; wp.config.quiet = True; "

@@ -134,8 +134,9 @@ linear in spp), a cheaper light set-up (both change the picture) or a GPU (`--va
 First the ambient occlusion on one 8192 × 256 band, the band an 8192² map is written in: the
 Warp kernel and its NumPy twin, which the CPU uses, the twin over the whole band at once and in
 blocks of rows (what it does now), one thread each, then four bands on two threads both ways (the
-note says whether the bits agree); and the package's five kernel modules compiled into an empty
-kernel cache in a fresh process.
+note says whether the bits agree); the cells' labels of the same band, the Delaunay walk alone and
+with the sites' clearance (the note says whether the labels agree); and the package's five kernel
+modules compiled into an empty kernel cache in a fresh process.
 Then the command in fresh processes: 2048² with a warm kernel cache (median of the repeats), 8192²
 and 16384² one run each with the command's peak RSS and the size of what it wrote; each once with
 the material and once without it (`maps.material = false`: the relief maps only, the set these
@@ -149,7 +150,8 @@ occlusion's NumPy twin works in blocks of 2¹⁷ pixels of whole rows, whose wor
 the caches (the rows `ambient occlusion …`: 2.8× faster than the whole band on one thread, 2.7×
 for four bands on two threads; 2.0× and 2.05× in the full run), and each pixel's cell is labelled
 without walking the sites' graph where the pixel lies within its site's clearance (66.8 → 39.4
-ns a pixel on an 8192 × 256 band, a development script). Inside the command, both occlusions
+ns a pixel on an 8192 × 256 band of the default preset's cells, a development script; the rows
+`cell labels …`, added after these files were measured, time it on blue-noise sites). Inside the command, both occlusions
 timed on every band of one 4096² run (a temporary instrumentation, not shipped): 2.23 → 0.94 s on
 one thread. End to end the gain is smaller than this VM's drift that hour: between these two
 files the material's share (the row with it minus the row without) went 10.7 → 9.3 s at 8192²
