@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from leather_warp import outdir
@@ -24,6 +25,26 @@ ROOT = Path(__file__).resolve().parent.parent
 def _set(folder: Path) -> dict[str, str]:
     """File name → SHA-1 of everything in ``folder`` (hidden files included)."""
     return {p.name: hashlib.sha1(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def _differences(folder: Path, root: Path) -> str:
+    """For an assertion message: which files of ``folder`` differ from the reference sets
+    ``root/s1`` and ``root/s2``, and for a PNG whether its decoded pixels differ too (a file whose
+    pixels match but bytes do not points at the compressor, not at the maps)."""
+    from leather_warp.io import read_png
+
+    lines = []
+    for seed in (1, 2):
+        ref = root / f"s{seed}"
+        for p in sorted(folder.iterdir()):
+            q = ref / p.name
+            if not p.is_file() or (q.is_file() and q.read_bytes() == p.read_bytes()):
+                continue
+            note = "absent from the reference" if not q.is_file() else "bytes differ"
+            if q.is_file() and p.suffix == ".png":
+                note += ", pixels " + ("equal" if np.array_equal(read_png(p), read_png(q)) else "differ")
+            lines.append(f"{p.name} vs s{seed}: {note}")
+    return "; ".join(lines)
 
 
 def _leftovers(folder: Path) -> list[str]:
@@ -140,7 +161,7 @@ def test_a_kill_at_any_instant_leaves_the_old_set_or_the_new_one(two_sets, tmp_p
         proc.kill()
         proc.wait()
         now = _set(out)
-        assert now in (sets[1], sets[2]), f"kill {k}: a mixed set {sorted(now)}"
+        assert now in (sets[1], sets[2]), f"kill {k}: a mixed set: {_differences(out, root)}"
         seen.add(1 if now == sets[1] else 2)
         if now == sets[2]:
             shutil.rmtree(out)
@@ -156,7 +177,8 @@ def test_two_runs_into_one_folder_never_mix(two_sets, tmp_path):
     procs = [subprocess.Popen(_generate(out, seed), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
                               text=True) for seed in (1, 2)]
     results = [(p.wait(), p.stderr.read()) for p in procs]
-    assert _set(out) in (sets[1], sets[2]) and _leftovers(out) == []
+    assert _set(out) in (sets[1], sets[2]), _differences(out, root)
+    assert _leftovers(out) == []
     for rc, err in results:
         assert rc == 0 or (rc == 1 and "being written by another leather-warp run" in err
                            and len(err.strip().splitlines()) == 1), (rc, err)
