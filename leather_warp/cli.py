@@ -24,7 +24,10 @@ QUICK = {"mesh.side": 16, "maps.size": 128}
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse's default also prints usage)
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        # "leather-warp: error: …" as every other error, the subcommand named in the message
+        command = self.prog.split(maxsplit=1)
+        where = f"{command[1]}: " if len(command) > 1 else ""
+        self.exit(2, f"{command[0]}: error: {where}{message}\n")
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -68,7 +71,7 @@ def _add_render(sub) -> None:
                           "forming the skin onto the part, or a pre-distorted one that comes out even (default: none)")
     ren.add_argument("--spp", type=int, default=64, help="samples per pixel (default: 64)")
     ren.add_argument("--size", default=None, metavar="WxH", help="image size (default: 960x540 overview, 720x720 closeup)")
-    ren.add_argument("--out", default=None, help="output PNG (default: <maps>/render_<camera>_<mode>.png)")
+    ren.add_argument("--out", default=None, help="output PNG (default: <maps>/render_<camera>_<mode>.png, with _<forming> before .png unless --forming none)")
     ren.add_argument("--exr", action="store_true", help="also write the linear render as EXR beside the PNG")
     ren.add_argument("--tile-cm", default="8", metavar="CM|WxH|whole",
                      help="one texture tile's width in cm (default: 8; its height from the map's aspect), "
@@ -202,6 +205,9 @@ def _generate(args) -> int:
     check_memory(params)
     out = Path(args.out)
     _check_out_dir(out)
+    from .outdir import check_target
+
+    check_target(out)  # not the folder the shell stands in: refused before the growth
     check_disk(params, out)
 
     init_warp(args.verbose)
@@ -246,7 +252,8 @@ def _render(args) -> int:
     tile_cm = parse_tile_cm(args.tile_cm)
     maps = read_maps(args.maps)
     maps.tile_size(tile_cm)  # a tile that does not fit the maps' aspect: refused before anything is written
-    out = Path(args.out) if args.out else Path(args.maps) / f"render_{args.camera}_{args.mode}.png"
+    forming = "" if args.forming == "none" else f"_{args.forming}"  # a formed render never overwrites an even one
+    out = Path(args.out) if args.out else Path(args.maps) / f"render_{args.camera}_{args.mode}{forming}.png"
     if out.is_dir():
         raise ParamError(f"--out = {str(out)!r} is a folder: give the PNG's file name")
     if out.suffix.lower() != ".png":
@@ -367,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    from .outdir import OutputBusy
+    from .outdir import OutputBusy, OutputHoldsCwd
 
     try:
         if args.command == "presets":
@@ -385,7 +392,7 @@ def _run(args) -> int:
         if args.command == "sweep":
             return _sweep(args)
         return _generate(args)
-    except ParamError as exc:
+    except (ParamError, OutputHoldsCwd) as exc:
         print(f"leather-warp: error: {exc}", file=sys.stderr)
         return 2
     except OutputBusy as exc:

@@ -1,7 +1,8 @@
 """Output folders that change as one set: staged beside the target, swapped in whole, locked.
 
 A run never writes into its output folder. It takes the folder's lock (a hidden lock file
-beside the folder, held with ``flock`` so that the kernel releases it when the process dies),
+beside the folder, held with ``flock`` so that the kernel releases it when the process dies, and
+removed when the run lets it go),
 removes what killed runs left behind, writes every file into a staging folder beside the target
 (same file system), carries over the files of the target that the run does not make (a render
 the user saved there, say) as hard links, and then exchanges the staging folder and the target
@@ -11,6 +12,10 @@ old set or the whole new set; the old set, now under the staging name, is remove
 Where the exchange is not available (a kernel or file system without ``RENAME_EXCHANGE``), the
 target is first renamed aside and the staging folder renamed in; a kill between the two leaves
 the old set aside, and the next run into the folder puts it back before doing anything else.
+
+Paths are resolved first (``..``, ``.`` and symbolic links), so one folder named two ways has one
+lock. A folder that holds the current working directory cannot be an output folder
+(:class:`OutputHoldsCwd`): swapping it would leave the caller's shell in the old, removed one.
 
 Example:
     >>> import pathlib, tempfile
@@ -32,7 +37,7 @@ import shutil
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["OutputBusy", "output_set", "folder_lock", "exchange"]
+__all__ = ["OutputBusy", "OutputHoldsCwd", "check_target", "output_set", "folder_lock", "exchange"]
 
 _STAGING = ".{name}.staging-"
 _ASIDE = ".{name}.previous-"
@@ -43,27 +48,56 @@ class OutputBusy(RuntimeError):
     """Another run holds the output folder's lock. The message is one line."""
 
 
+class OutputHoldsCwd(ValueError):
+    """The output folder is the current working directory or one above it. The message is one
+    line."""
+
+
 def _hidden(target: Path, pattern: str) -> str:
     return pattern.format(name=target.name)
+
+
+def _resolved(target: str | Path) -> Path:
+    """``target`` as an absolute path without ``.``, ``..`` or symbolic links (so that every name
+    of one folder gives one lock and one staging place)."""
+    return Path(target).expanduser().resolve()
 
 
 @contextlib.contextmanager
 def folder_lock(target: str | Path) -> Iterator[Path]:
     """Hold the lock of output folder ``target`` (created beside it, never inside) while the block
-    runs; raise :class:`OutputBusy` at once if another process holds it."""
-    target = Path(target).absolute()
+    runs; raise :class:`OutputBusy` at once if another process holds it.
+
+    The lock file is removed when the block ends, so no run leaves one behind (a killed run's
+    stays until the next run into the folder takes and removes it). Removing it is safe: a run
+    that locked the file while it was being removed sees that its path now names another file,
+    or none, and takes the lock again.
+    """
+    target = _resolved(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     lock_path = target.parent / _hidden(target, _LOCK)
-    with open(lock_path, "a+b") as handle:
+    while True:
+        handle = open(lock_path, "a+b")
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
+            handle.close()
             raise OutputBusy(f"{str(target)!r} is being written by another leather-warp run "
                              f"(its lock {lock_path.name} is held): wait for it to finish") from None
         try:
-            yield lock_path
-        finally:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+            same = os.stat(lock_path).st_ino == os.fstat(handle.fileno()).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        handle.close()  # the holder before us removed this file after we opened it: lock the new one
+    try:
+        yield lock_path
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(lock_path)  # while still held, so nobody locks a file that is going away
+        fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+        handle.close()
 
 
 _RENAME_EXCHANGE = 2
@@ -130,6 +164,23 @@ def _link_or_copy(src, dst) -> None:
         shutil.copy2(src, dst, follow_symlinks=False)
 
 
+def check_target(target: str | Path) -> Path:
+    """``target`` resolved, if it can be an output folder: not a file, and not the current working
+    directory or a folder above it (:class:`OutputHoldsCwd`)."""
+    given = str(target)
+    resolved = _resolved(target)
+    if resolved.exists() and not resolved.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "not a folder", str(resolved))
+    cwd = Path.cwd().resolve()
+    if resolved == cwd or resolved in cwd.parents:
+        where = "the current folder" if resolved == cwd else f"a folder above the current one ({cwd})"
+        inside = "out" if resolved == cwd else f"{given.rstrip('/')}/out"
+        raise OutputHoldsCwd(f"--out = {given!r} is {where}: the output folder is replaced as a whole, which "
+                             f"would leave your shell in the old, removed folder; name a folder inside it, "
+                             f"e.g. --out {inside}")
+    return resolved
+
+
 @contextlib.contextmanager
 def output_set(target: str | Path) -> Iterator[Path]:
     """Yield an empty staging folder; when the block succeeds, it becomes ``target`` in one step.
@@ -139,9 +190,7 @@ def output_set(target: str | Path) -> Iterator[Path]:
     is left exactly as it was. Two processes cannot write one target at once
     (:class:`OutputBusy`).
     """
-    target = Path(target).absolute()
-    if target.exists() and not target.is_dir():
-        raise NotADirectoryError(errno.ENOTDIR, "not a folder", str(target))
+    target = check_target(target)
     with folder_lock(target):
         _recover(target)
         stage = target.parent / f"{_hidden(target, _STAGING)}{os.getpid()}"

@@ -77,6 +77,7 @@ def test_presets_lists_names_and_descriptions(capsys):
         (["--set", "mesh.side=axb"], "mesh.side = 'axb' is not of the form N or WxH"),
         (["--set", "mesh.side=720x300x2"], "mesh.side = '720x300x2' is not of the form N or WxH"),
         (["--set", "mesh.side=720x"], "mesh.side = '720x' is not of the form N or WxH"),
+        (["--seed", "abc"], "leather-warp: error: generate: argument --seed: invalid int value: 'abc'"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, message, tmp_path, capsys):
@@ -84,6 +85,7 @@ def test_bad_input_is_one_line_and_exit_code_2(args, message, tmp_path, capsys):
     rc = main(["generate", "--quick", "--out", str(out), "--no-progress", *args])
     err = capsys.readouterr().err.strip()
     assert rc == 2
+    assert err.startswith("leather-warp: error: ")  # argparse's errors too, as every other one
     assert message in err
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())  # nothing half-written

@@ -93,6 +93,63 @@ def test_a_second_writer_is_refused_while_the_first_holds_the_lock(tmp_path):
     assert (out / "a.txt").exists()
 
 
+def test_one_folder_named_two_ways_has_one_lock_and_no_lock_file_stays(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    (tmp_path / "sub").mkdir()
+    with folder_lock(out) as lock:
+        assert lock == tmp_path / ".out.lock" and lock.is_file()
+        for other in (tmp_path / "sub" / ".." / "out", tmp_path / "." / "out"):
+            with pytest.raises(OutputBusy):
+                with folder_lock(other):
+                    pass
+    assert not lock.exists()  # removed when let go
+    monkeypatch.chdir(tmp_path / "sub")
+    with folder_lock(".."):  # the folder above: its lock beside it, not "....lock" here
+        assert (tmp_path.parent / f".{tmp_path.name}.lock").is_file()
+    assert list((tmp_path / "sub").iterdir()) == []
+
+
+def test_a_lock_file_removed_under_a_run_is_taken_again(tmp_path, monkeypatch):
+    """The lock file is removed by the run that lets it go; a run that opened it just before and
+    then locks the removed file notices (its path names another file, or none) and locks anew."""
+    out = tmp_path / "out"
+    real_stat = os.stat
+    calls = []
+
+    def stat_once_elsewhere(path, *a, **k):
+        st = real_stat(path, *a, **k)
+        if str(path).endswith(".out.lock") and not calls:
+            calls.append(path)
+            raise FileNotFoundError(path)  # as if the holder before had just removed it
+        return st
+
+    monkeypatch.setattr(outdir.os, "stat", stat_once_elsewhere)
+    with folder_lock(out) as lock:
+        assert calls and lock.is_file()
+        with pytest.raises(OutputBusy):
+            with folder_lock(out):
+                pass
+    assert not lock.exists()
+
+
+def test_the_folder_the_shell_is_in_is_not_an_output_folder(tmp_path, monkeypatch, capsys):
+    """Swapping the current folder (or one above it) would leave the shell in the removed old one:
+    one line, exit 2, nothing written."""
+    (tmp_path / "mine.txt").write_text("mine")
+    (tmp_path / "sub").mkdir()
+    for cwd, out, hint in ((tmp_path, ".", "--out out"), (tmp_path, str(tmp_path), "--out out"),
+                           (tmp_path / "sub", "..", "--out ../out")):
+        monkeypatch.chdir(cwd)
+        rc = main(["generate", "--quick", "--out", out, "--no-progress"])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and len(err.splitlines()) == 1 and "current" in err and hint in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt", "sub"]
+    assert list((tmp_path / "sub").iterdir()) == []
+    with pytest.raises(outdir.OutputHoldsCwd):
+        with output_set(tmp_path / "sub" / ".."):
+            pass
+
+
 def test_what_killed_runs_left_behind_is_cleared_or_put_back(tmp_path):
     out = tmp_path / "out"
     # a killed run's staging folder, and a set left aside by a killed fallback swap

@@ -190,6 +190,28 @@ def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_pat
     assert not (tmp_path / "x.png").exists()
 
 
+def test_the_default_render_name_says_the_forming_and_the_lock_goes_away(maps_dir, tmp_path, monkeypatch, variant):
+    """A formed render does not overwrite an even one of the same camera and mode; ``--out`` with
+    ``..`` locks the folder it names (the lock file beside it, not a "....lock" here), and no
+    lock file is left behind."""
+    import shutil
+
+    from leather_warp.cli import main
+
+    maps = tmp_path / "maps"
+    shutil.copytree(maps_dir, maps)
+    tiny = ["--spp", "1", "--size", "32x18", "--camera", "binnacle"]
+    assert main(["render", "--maps", str(maps), *tiny]) == 0
+    assert main(["render", "--maps", str(maps), *tiny, "--forming", "formed"]) == 0
+    assert (maps / "render_binnacle_bump.png").is_file() and (maps / "render_binnacle_bump_formed.png").is_file()
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    monkeypatch.chdir(sub)
+    assert main(["render", "--maps", str(maps), *tiny, "--out", "../up.png"]) == 0
+    assert (tmp_path / "up.png").is_file()
+    assert [p.name for p in sub.iterdir()] == [] and not list(tmp_path.glob(".*.lock"))
+
+
 def test_panel_uvs_are_at_physical_scale():
     """Texture space follows the surface: UV edge lengths match surface edge lengths wherever the
     part is a sweep; only the hood's cheeks on the upper skin panel, where the profile changes
