@@ -250,7 +250,7 @@ def _render(args) -> int:
 
     check_forming(args.forming)
     tile_cm = parse_tile_cm(args.tile_cm)
-    maps = read_maps(args.maps)
+    maps = read_maps(args.maps, args.mode)
     maps.tile_size(tile_cm)  # a tile that does not fit the maps' aspect: refused before anything is written
     forming = "" if args.forming == "none" else f"_{args.forming}"  # a formed render never overwrites an even one
     out = Path(args.out) if args.out else Path(args.maps) / f"render_{args.camera}_{args.mode}{forming}.png"

@@ -165,6 +165,16 @@ def test_missing_or_malformed_maps_folder_is_one_clear_error(tmp_path, maps_dir)
     (bad / "height.exr").write_bytes(b"not an exr")
     with pytest.raises(ParamError, match="height.exr is not a readable single-channel EXR"):
         read_maps(bad)
+    # normal.png is read in normal mode only
+    partial = tmp_path / "partial"
+    partial.mkdir()
+    for name in ("height.exr", "basecolor.png", "roughness.png", "params.toml"):
+        (partial / name).write_bytes((maps_dir / name).read_bytes())
+    for mode in ("plain", "bump", "displace"):
+        assert read_maps(partial, mode).height.shape == read_maps(maps_dir).height.shape
+    for mode in ("normal", None):
+        with pytest.raises(ParamError, match="lacks normal.png: run leather-warp generate"):
+            read_maps(partial, mode)
 
 
 def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_path, capsys, variant):

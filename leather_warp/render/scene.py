@@ -245,12 +245,17 @@ def _check_map_memory(path: Path) -> None:
                          f"to render but {have / 2**30:.1f} GiB are available: render a smaller size")
 
 
-def read_maps(path: str | Path) -> MapsFolder:
-    """Check a maps folder and read what the renderer needs; one-line :class:`ParamError` if not."""
+def read_maps(path: str | Path, mode: str | None = None) -> MapsFolder:
+    """Check a maps folder and read what the renderer needs; one-line :class:`ParamError` if not.
+
+    ``mode``: the render mode the folder is for; ``normal.png`` is needed in ``normal`` mode only
+    (the others read ``height.exr``). None: every map, as for any mode.
+    """
     path = Path(path)
     if not path.is_dir():
         raise ParamError(f"--maps = {str(path)!r} is not a folder: give the --out folder of leather-warp generate")
-    missing = [name for name in REQUIRED if not (path / name).is_file()]
+    needed = [n for n in REQUIRED if n != "normal.png" or mode in (None, "normal")]
+    missing = [name for name in needed if not (path / name).is_file()]
     if missing:
         hint = " (with maps.material = true: the scene renders the material)" \
             if set(missing) <= {"basecolor.png", "roughness.png"} else ""
@@ -265,6 +270,8 @@ def read_maps(path: str | Path) -> MapsFolder:
     if height.ndim != 2 or not np.isfinite(height).all():
         raise ParamError(f"--maps = {str(path)!r}: height.exr must be a 2-D map of finite values, got {height.shape}")
     for name in ("normal.png", "basecolor.png", "roughness.png"):  # headers only: Mitsuba decodes what it uses
+        if name not in needed:
+            continue
         try:
             cols, rows = io.png_size(path / name)
         except Exception:  # noqa: BLE001
@@ -324,7 +331,7 @@ def render(
 
     check_forming(forming)
     _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm)
-    folder = maps if isinstance(maps, MapsFolder) else read_maps(maps)
+    folder = maps if isinstance(maps, MapsFolder) else read_maps(maps, mode)
     tile_u, tile_v = folder.tile_size(tile_cm)
     scene_path = scene_file()
     select_variant(variant)
