@@ -290,8 +290,12 @@ class GrowthSolver:
                 if self._pool is None or len(cmds) == 1:
                     for c in cmds:
                         c.launch()
-                else:  # Warp runs a CPU launch on one thread: the ranges run side by side
-                    list(self._pool.map(lambda c: c.launch(), cmds))
+                else:  # Warp runs a CPU launch on one thread: the ranges run side by side, the
+                    # first on this thread (one hand-over fewer a pass)
+                    rest = [self._pool.submit(c.launch) for c in cmds[1:]]
+                    cmds[0].launch()
+                    for f in rest:
+                        f.result()
         if phase == "dynamics":
             self._speed.zero_()
             ms.eval_max_speed(v=self.v, out=self._speed, device=self.device)
