@@ -19,8 +19,10 @@ simulates (tested). ``leather-warp generate`` says which it was (``growth: from 
 Where: ``$LEATHER_WARP_CACHE_DIR``, else ``$XDG_CACHE_HOME/leather_warp/growth``, else
 ``~/.cache/leather_warp/growth``. ``LEATHER_WARP_CACHE=off`` (or ``0``, ``false``, ``no``)
 turns it off. A file is about 66 bytes a vertex (the initial and the grown positions, the
-triangles and edges: 175 KB at the default side 48, about 17 MB for a 720×300 panel); nothing is
-evicted, and deleting the folder is always safe. A file that cannot
+triangles and edges: 175 KB at the default side 48, about 17 MB for a 720×300 panel). The folder
+is kept under ``$LEATHER_WARP_CACHE_MAX`` (default 2 GiB; a number of bytes, with ``K``, ``M`` or
+``G``, or ``unlimited``): after each write the files used longest ago go first (a read counts as a
+use), never the one just written. Deleting the folder is always safe. A file that cannot
 be read or does not fit (damaged, from a crash) counts as absent and is replaced; a folder that
 cannot be written is skipped: the cache never stops a run.
 
@@ -47,22 +49,88 @@ import numpy as np
 from .mesh import Mesh
 from .params import LeatherParams
 
-__all__ = ["cache_dir", "code_fingerprint", "growth_key", "load", "store", "cached_growth", "cached_arrays"]
+__all__ = ["cache_dir", "cache_limit", "code_fingerprint", "growth_key", "load", "store", "cached_growth",
+           "cached_arrays"]
 
 _OFF = {"off", "0", "false", "no"}
+
+MAX_ENV = "LEATHER_WARP_CACHE_MAX"
+"""Environment variable: the most bytes the cache folder may hold (see the module text)."""
+
+DEFAULT_MAX_BYTES = 2 * 2**30
+"""The cache folder's size limit when :data:`MAX_ENV` is not set [bytes]."""
+
+_UNITS = {"": 1, "b": 1, "k": 2**10, "kb": 2**10, "kib": 2**10, "m": 2**20, "mb": 2**20, "mib": 2**20,
+          "g": 2**30, "gb": 2**30, "gib": 2**30}
 
 _CODE = ("mesh.py", "growth.py", "grain.py", "generate.py", "kernels/mass_spring.py", "kernels/_options.py")
 """The package's sources that decide a grown mesh (relative to the package)."""
 
 
 def cache_dir() -> Path | None:
-    """The cache folder (see the module text), or None when ``LEATHER_WARP_CACHE`` turns it off."""
+    """The cache folder (see the module text), or None when ``LEATHER_WARP_CACHE`` turns it off.
+    A bad ``$LEATHER_WARP_CACHE_MAX`` is refused here, at a run's first look at the cache."""
     if os.environ.get("LEATHER_WARP_CACHE", "").strip().lower() in _OFF:
         return None
+    cache_limit()
     if os.environ.get("LEATHER_WARP_CACHE_DIR"):
         return Path(os.environ["LEATHER_WARP_CACHE_DIR"])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "leather_warp" / "growth"
+
+
+def cache_limit() -> int | None:
+    """The cache folder's size limit [bytes] from ``$LEATHER_WARP_CACHE_MAX`` (None: unlimited).
+
+    Raises :class:`~leather_warp.params.ParamError` (one line) for a value that is not a size, so
+    that a run stops before its growth rather than after it.
+    """
+    from .params import ParamError
+
+    text = os.environ.get(MAX_ENV, "").strip().lower()
+    if not text:
+        return DEFAULT_MAX_BYTES
+    if text in ("unlimited", "none", "inf"):
+        return None
+    number = text.rstrip("kmgib")
+    unit = text[len(number):]
+    try:
+        value = float(number)
+    except ValueError:
+        value = -1.0
+    if unit not in _UNITS or not (value >= 0.0) or value == float("inf"):
+        raise ParamError(f"{MAX_ENV} = {os.environ[MAX_ENV]!r} is not a size: allowed a number of bytes with an "
+                         f"optional K, M or G (e.g. 500M, 2G), or 'unlimited'")
+    return int(value * _UNITS[unit])
+
+
+def _evict(folder: Path, keep: Path) -> None:
+    """Remove the files of ``folder`` used longest ago (modification time: written or read) until
+    it holds at most :func:`cache_limit` bytes; ``keep`` (just written) stays. Files another run
+    removes meanwhile are skipped."""
+    limit = cache_limit()
+    if limit is None:
+        return
+    entries = []
+    with os.scandir(folder) as it:
+        for e in it:
+            if e.name.endswith(".npz") and not e.name.startswith(".") and e.is_file(follow_symlinks=False):
+                try:
+                    st = e.stat(follow_symlinks=False)
+                except FileNotFoundError:
+                    continue
+                entries.append((st.st_mtime_ns, e.name, st.st_size))
+    total = sum(size for _, _, size in entries)
+    for _, name, size in sorted(entries):  # oldest first
+        if total <= limit:
+            break
+        if name == keep.name:
+            continue
+        try:
+            os.unlink(folder / name)
+        except FileNotFoundError:
+            pass
+        total -= size
 
 
 @functools.lru_cache(maxsize=1)
@@ -129,11 +197,17 @@ def _read(name: str) -> dict[str, np.ndarray] | None:
     folder = cache_dir()
     if folder is None:
         return None
+    path = folder / f"{name}.npz"
     try:
-        with np.load(folder / f"{name}.npz", allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
     except Exception:  # noqa: BLE001 - whatever a damaged file raises (BadZipFile, EOFError, …) means: absent
         return None
+    try:
+        os.utime(path)  # a use: the eviction removes the files used longest ago first
+    except OSError:
+        pass
+    return arrays
 
 
 def _write(name: str, **arrays: np.ndarray) -> None:
@@ -152,6 +226,7 @@ def _write(name: str, **arrays: np.ndarray) -> None:
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+        _evict(folder, keep=folder / f"{name}.npz")
     except OSError:
         pass
 

@@ -106,3 +106,41 @@ def test_the_sites_delaunay_graph_is_kept_and_read_back(cache, tmp_path, monkeyp
     np.savez(files[0], start=first[0], neighbours=first[1] + 1000)  # neighbours out of range: rejected
     pbr._site_neighbours(sites, (10.0, 10.0))
     assert len(calls) == 5
+
+
+def test_the_folder_stays_under_its_limit_and_the_least_recently_used_go_first(cache, monkeypatch):
+    """With ``LEATHER_WARP_CACHE_MAX`` the files used longest ago are removed after a write (a read
+    counts as a use); the file just written stays even when it alone is over the limit."""
+    import os
+
+    block = np.zeros(25_000, np.float64)  # 200 kB a file
+    monkeypatch.setenv(growth_cache.MAX_ENV, "650K")
+    for i, key in enumerate("abc"):
+        growth_cache.cached_arrays("test", key, lambda: {"x": block})
+        os.utime(cache / f"test-{key}.npz", ns=(10**18 + i, 10**18 + i))  # a, b, c: oldest to newest
+    assert growth_cache._read("test-a") is not None  # a read: now the most recently used
+    growth_cache.cached_arrays("test", "d", lambda: {"x": block})  # 4 files > 650 kB: the oldest, b, goes
+    assert sorted(p.name for p in cache.glob("test-*.npz")) == ["test-a.npz", "test-c.npz", "test-d.npz"]
+    monkeypatch.setenv(growth_cache.MAX_ENV, "1")
+    growth_cache.cached_arrays("test", "e", lambda: {"x": block})
+    assert sorted(p.name for p in cache.glob("*.npz")) == ["test-e.npz"]
+    monkeypatch.setenv(growth_cache.MAX_ENV, "unlimited")
+    for key in "fgh":
+        growth_cache.cached_arrays("test", key, lambda: {"x": block})
+    assert len(list(cache.glob("*.npz"))) == 4
+
+
+@pytest.mark.parametrize("value, limit", [("", growth_cache.DEFAULT_MAX_BYTES), ("2G", 2 * 2**30), ("500m", 500 * 2**20),
+                                          ("1024", 1024), ("1.5KiB", 1536), ("unlimited", None)])
+def test_the_limit_reads_bytes_and_units(value, limit, monkeypatch):
+    monkeypatch.setenv(growth_cache.MAX_ENV, value)
+    assert growth_cache.cache_limit() == limit
+
+
+@pytest.mark.parametrize("value", ["abc", "-1G", "12kk", "nan", "inf2"])
+def test_a_bad_limit_is_one_line_and_exit_2_before_the_growth(value, cache, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv(growth_cache.MAX_ENV, value)
+    rc = cli.main(["generate", "--quick", "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and f"LEATHER_WARP_CACHE_MAX = {value!r} is not a size" in err, err
+    assert not (tmp_path / "o").exists()
