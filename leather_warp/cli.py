@@ -270,7 +270,7 @@ def _render(args) -> int:
     image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=tile_cm,
                    seed=args.seed, variant=args.variant, displace_density=args.density, forming=args.forming)
     # under the folder's lock (a generate into that folder swaps it whole), each file atomic
-    with folder_lock(out.parent if str(out.parent) else Path(".")):
+    with folder_lock(out.parent if str(out.parent) else Path("."), optional=True):
         io.write_png(out, tonemap(image, args.exposure))
         if args.exr:
             io.write_exr_rgb(written[1], image)

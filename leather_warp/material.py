@@ -575,7 +575,7 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
     chosen = tuple(MaterialFormat(f) for f in formats)
     folder = read_maps_folder(maps_dir, chosen)
     texts = [(folder.path / f.file_name, _WRITERS[f](folder)) for f in chosen]  # all checks before any write
-    with folder_lock(folder.path) if lock else contextlib.nullcontext():
+    with folder_lock(folder.path, optional=True) if lock else contextlib.nullcontext():
         for path, text in texts:
             write_text(path, text)
     return [path for path, _ in texts]

@@ -64,9 +64,15 @@ def _resolved(target: str | Path) -> Path:
 
 
 @contextlib.contextmanager
-def folder_lock(target: str | Path) -> Iterator[Path]:
+def folder_lock(target: str | Path, *, optional: bool = False) -> Iterator[Path | None]:
     """Hold the lock of output folder ``target`` (created beside it, never inside) while the block
     runs; raise :class:`OutputBusy` at once if another process holds it.
+
+    ``optional``: for a writer of single files into an existing folder (a render, an export).
+    Where no lock file can be made beside the folder (its parent is not writable: ``--out
+    ~/render.png`` locks the home folder, whose parent a user cannot write), the block runs
+    without the lock and gets None: no ``generate`` can replace such a folder either, since it
+    stages its new set in the same place.
 
     The lock file is removed when the block ends, so no run leaves one behind (a killed run's
     stays until the next run into the folder takes and removes it). Removing it is safe: a run
@@ -74,10 +80,17 @@ def folder_lock(target: str | Path) -> Iterator[Path]:
     or none, and takes the lock again.
     """
     target = _resolved(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
     lock_path = target.parent / _hidden(target, _LOCK)
     while True:
-        handle = open(lock_path, "a+b")
+        try:
+            if not optional:
+                target.parent.mkdir(parents=True, exist_ok=True)
+            handle = open(lock_path, "a+b")
+        except OSError as exc:
+            if not optional or exc.errno not in (errno.EACCES, errno.EPERM, errno.EROFS):
+                raise
+            handle = None
+            break
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -91,6 +104,9 @@ def folder_lock(target: str | Path) -> Iterator[Path]:
         if same:
             break
         handle.close()  # the holder before us removed this file after we opened it: lock the new one
+    if handle is None:  # optional, and nowhere to put the lock
+        yield None
+        return
     try:
         yield lock_path
     finally:

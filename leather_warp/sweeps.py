@@ -308,7 +308,7 @@ def _render(folder: Path, camera: str, spp: int) -> None:
     from .render import render, tonemap
 
     image = render(folder, camera=camera, spp=spp, size=RENDERS[camera])
-    with folder_lock(folder):
+    with folder_lock(folder, optional=True):
         io.write_png(folder / f"render_{camera}.png", tonemap(image))
 
 

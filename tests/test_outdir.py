@@ -474,3 +474,22 @@ def test_an_address_space_limit_that_passes_the_check_is_enough(tmp_path, margin
     else:
         assert proc.stderr.strip().splitlines()[-1].startswith("leather-warp: error: maps.size = 2048 needs about")
         assert "address space" in proc.stderr and "Traceback" not in proc.stderr and not out.exists()
+
+
+def test_a_render_into_a_folder_whose_parent_cannot_be_written_goes_on_without_the_lock(tmp_path, monkeypatch):
+    """``render --out ~/x.png`` locks the home folder, beside which a user cannot make a file:
+    a writer of single files goes on without the lock (no generate could swap that folder), a
+    generate does not (it could not stage its set there either)."""
+    real_open = open
+
+    def no_lock_files(path, *a, **k):
+        if str(path).endswith(".lock"):
+            raise PermissionError(errno.EACCES, "Permission denied", str(path))
+        return real_open(path, *a, **k)
+
+    monkeypatch.setattr(outdir, "open", no_lock_files, raising=False)
+    with folder_lock(tmp_path / "home", optional=True) as lock:
+        assert lock is None
+    with pytest.raises(PermissionError):
+        with folder_lock(tmp_path / "home"):
+            pass
