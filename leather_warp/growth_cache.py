@@ -22,7 +22,8 @@ turns it off. A file is about 66 bytes a vertex (the initial and the grown posit
 triangles and edges: 175 KB at the default side 48, about 17 MB for a 720×300 panel). The folder
 is kept under ``$LEATHER_WARP_CACHE_MAX`` (default 2 GiB; a number of bytes, with ``K``, ``M`` or
 ``G``, or ``unlimited``): after each write the files used longest ago go first (a read counts as a
-use), never the one just written. Deleting the folder is always safe. A file that cannot
+use), never the one just written (one that cannot be removed is skipped), and a killed writer's
+temporary file goes once it is a day old. Deleting the folder is always safe. A file that cannot
 be read or does not fit (damaged, from a crash) counts as absent and is replaced; a folder that
 cannot be written is skipped: the cache never stops a run.
 
@@ -36,11 +37,13 @@ generate --size 2048, growth cached``: 2.77 → 2.14 s on a 2-core VM).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import json
 import os
 import tempfile
+import time
 from pathlib import Path
 from typing import Callable
 
@@ -112,14 +115,21 @@ def _evict(folder: Path, keep: Path) -> None:
     if limit is None:
         return
     entries = []
+    stale = time.time_ns() - 24 * 3600 * 10**9
     with os.scandir(folder) as it:
         for e in it:
-            if e.name.endswith(".npz") and not e.name.startswith(".") and e.is_file(follow_symlinks=False):
-                try:
-                    st = e.stat(follow_symlinks=False)
-                except FileNotFoundError:
-                    continue
-                entries.append((st.st_mtime_ns, e.name, st.st_size))
+            if not e.name.endswith(".npz") or not e.is_file(follow_symlinks=False):
+                continue
+            try:
+                st = e.stat(follow_symlinks=False)
+            except OSError:
+                continue
+            if e.name.startswith("."):  # a temporary file: a killed writer's, once a day old
+                if st.st_mtime_ns < stale:
+                    with contextlib.suppress(OSError):
+                        os.unlink(e.path)
+                continue
+            entries.append((st.st_mtime_ns, e.name, st.st_size))
     total = sum(size for _, _, size in entries)
     for _, name, size in sorted(entries):  # oldest first
         if total <= limit:
@@ -130,6 +140,8 @@ def _evict(folder: Path, keep: Path) -> None:
             os.unlink(folder / name)
         except FileNotFoundError:
             pass
+        except OSError:  # one that cannot be removed (another user's): the next one goes instead
+            continue
         total -= size
 
 

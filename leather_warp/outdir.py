@@ -59,8 +59,15 @@ def _hidden(target: Path, pattern: str) -> str:
 
 def _resolved(target: str | Path) -> Path:
     """``target`` as an absolute path without ``.``, ``..`` or symbolic links (so that every name
-    of one folder gives one lock and one staging place)."""
-    return Path(target).expanduser().resolve()
+    of one folder gives one lock and one staging place). ``~`` is the shell's to expand."""
+    try:
+        return Path(target).resolve()
+    except RuntimeError:  # a loop of symbolic links
+        raise OSError(errno.ELOOP, "Too many levels of symbolic links", str(target)) from None
+
+
+_RETRIES = 20
+"""How often :func:`folder_lock` locks again when the lock file it locked was replaced meanwhile."""
 
 
 @contextlib.contextmanager
@@ -81,30 +88,32 @@ def folder_lock(target: str | Path, *, optional: bool = False) -> Iterator[Path 
     """
     target = _resolved(target)
     lock_path = target.parent / _hidden(target, _LOCK)
-    while True:
+    fd = None
+    for _ in range(_RETRIES):
         try:
             if not optional:
                 target.parent.mkdir(parents=True, exist_ok=True)
-            handle = open(lock_path, "a+b")
+            # read-only: flock needs no more, and a lock file another user made (0644) opens too
+            fd = os.open(lock_path, os.O_RDONLY | os.O_CREAT | os.O_CLOEXEC, 0o666)
         except OSError as exc:
-            if not optional or exc.errno not in (errno.EACCES, errno.EPERM, errno.EROFS):
+            if not optional or exc.errno not in (errno.EACCES, errno.EPERM, errno.EROFS) or lock_path.exists():
                 raise
-            handle = None
-            break
+            break  # optional, and no lock file can be made there: go on without one
         try:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            handle.close()
+            os.close(fd)
             raise OutputBusy(f"{str(target)!r} is being written by another leather-warp run "
                              f"(its lock {lock_path.name} is held): wait for it to finish") from None
         try:
-            same = os.stat(lock_path).st_ino == os.fstat(handle.fileno()).st_ino
+            same = os.stat(lock_path).st_ino == os.fstat(fd).st_ino
         except FileNotFoundError:
             same = False
         if same:
             break
-        handle.close()  # the holder before us removed this file after we opened it: lock the new one
-    if handle is None:  # optional, and nowhere to put the lock
+        os.close(fd)  # the holder before us removed this file after we opened it: lock the new one
+        fd = None
+    if fd is None:  # optional, and nowhere to put the lock
         yield None
         return
     try:
@@ -112,8 +121,8 @@ def folder_lock(target: str | Path, *, optional: bool = False) -> Iterator[Path 
     finally:
         with contextlib.suppress(OSError):
             os.unlink(lock_path)  # while still held, so nobody locks a file that is going away
-        fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
-        handle.close()
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
 
 
 _RENAME_EXCHANGE = 2
@@ -187,7 +196,10 @@ def check_target(target: str | Path) -> Path:
     resolved = _resolved(target)
     if resolved.exists() and not resolved.is_dir():
         raise NotADirectoryError(errno.ENOTDIR, "not a folder", str(resolved))
-    cwd = Path.cwd().resolve()
+    try:
+        cwd = Path.cwd().resolve()
+    except FileNotFoundError:  # the shell stands in a removed folder, which no target can hold
+        return resolved
     if resolved == cwd or resolved in cwd.parents:
         where = "the current folder" if resolved == cwd else f"a folder above the current one ({cwd})"
         inside = "out" if resolved == cwd else f"{given.rstrip('/')}/out"

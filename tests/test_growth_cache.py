@@ -144,3 +144,36 @@ def test_a_bad_limit_is_one_line_and_exit_2_before_the_growth(value, cache, tmp_
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1 and f"LEATHER_WARP_CACHE_MAX = {value!r} is not a size" in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_file_that_cannot_be_removed_does_not_stop_the_eviction(cache, monkeypatch):
+    import os
+
+    block = np.zeros(25_000, np.float64)  # 200 kB a file
+    monkeypatch.setenv(growth_cache.MAX_ENV, "unlimited")
+    for i, key in enumerate("abc"):
+        growth_cache.cached_arrays("test", key, lambda: {"x": block})
+        os.utime(cache / f"test-{key}.npz", ns=(10**18 + i, 10**18 + i))
+    monkeypatch.setenv(growth_cache.MAX_ENV, "450K")
+    real_unlink = os.unlink
+
+    def refuse_a(path, *args, **kwargs):
+        if str(path).endswith("test-a.npz"):
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_unlink(path, *args, **kwargs)
+
+    monkeypatch.setattr(growth_cache.os, "unlink", refuse_a)
+    growth_cache.cached_arrays("test", "d", lambda: {"x": block})  # a stays; b and c go instead
+    assert sorted(p.name for p in cache.glob("test-*.npz")) == ["test-a.npz", "test-d.npz"]
+
+
+def test_a_killed_writers_temporary_file_goes_after_a_day(cache, monkeypatch):
+    import os
+
+    cache.mkdir(parents=True, exist_ok=True)
+    old, fresh = cache / ".test-x.abc.npz", cache / ".test-y.def.npz"
+    for f in (old, fresh):
+        f.write_bytes(b"half")
+    os.utime(old, (0, 0))
+    growth_cache.cached_arrays("test", "z", lambda: {"x": np.zeros(3)})
+    assert not old.exists() and fresh.exists()

@@ -480,16 +480,38 @@ def test_a_render_into_a_folder_whose_parent_cannot_be_written_goes_on_without_t
     """``render --out ~/x.png`` locks the home folder, beside which a user cannot make a file:
     a writer of single files goes on without the lock (no generate could swap that folder), a
     generate does not (it could not stage its set there either)."""
-    real_open = open
+    real_open = os.open
 
     def no_lock_files(path, *a, **k):
         if str(path).endswith(".lock"):
             raise PermissionError(errno.EACCES, "Permission denied", str(path))
         return real_open(path, *a, **k)
 
-    monkeypatch.setattr(outdir, "open", no_lock_files, raising=False)
+    monkeypatch.setattr(outdir.os, "open", no_lock_files)
     with folder_lock(tmp_path / "home", optional=True) as lock:
         assert lock is None
     with pytest.raises(PermissionError):
         with folder_lock(tmp_path / "home"):
             pass
+    # a lock file that is there but cannot be opened (another user's) is not a reason to go on
+    (tmp_path / ".home.lock").write_text("")
+    with pytest.raises(PermissionError):
+        with folder_lock(tmp_path / "home", optional=True):
+            pass
+
+
+def test_a_run_from_a_removed_folder_can_still_write_elsewhere(tmp_path, monkeypatch):
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    monkeypatch.chdir(gone)
+    gone.rmdir()  # the shell stands in a folder that no longer exists
+    assert main(["generate", "--quick", "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    assert (tmp_path / "out" / "height.exr").is_file()
+
+
+def test_a_loop_of_symbolic_links_is_one_line(tmp_path, capsys):
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    rc = main(["generate", "--quick", "--out", str(tmp_path / "a" / "out"), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert rc in (1, 2) and len(err.splitlines()) == 1 and "Traceback" not in err, err
