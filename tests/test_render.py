@@ -178,7 +178,7 @@ def test_missing_or_malformed_maps_folder_is_one_clear_error(tmp_path, maps_dir)
     from leather_warp.render import render
 
     with pytest.raises(ParamError, match="lacks normal.png, which --mode normal renders"):
-        render(read_maps(partial, "bump"), mode="normal", spp=1, size=(8, 8))
+        render(read_maps(partial, "bump"), mode="normal", spp=1, size=(16, 16))
 
 
 def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_path, capsys, variant):
