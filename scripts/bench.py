@@ -1,9 +1,10 @@
 """Benchmarks, side by side in one run: Warp against the NumPy reference, scaling, memory, compile
 time, the whole command, the preview render.
 
-    python3 scripts/bench.py                 # the full table (several minutes on 2 cores)
+    python3 scripts/bench.py                 # the full table (about an hour on 2 cores)
     python3 scripts/bench.py --quick         # tiny sizes, one repeat: checks the script runs
     python3 scripts/bench.py --device cuda:0 # the same table on a GPU
+    python3 scripts/bench.py --only growth   # one growth step and the growth of sides 64 and 140, repeated
     python3 scripts/bench.py --only render   # the render rows alone: end to end and by phase
     python3 scripts/bench.py --only generate # generate end to end, with and without the material
     python3 scripts/bench.py --only studio   # leather-warp studio: a change to its new preview, the close-up
@@ -374,8 +375,10 @@ def main() -> int:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default="bench.json")
-    ap.add_argument("--only", choices=["render", "generate", "studio", "sweep"], default=None,
-                    help="only the rows of one section: render (its maps generated first; a minute), "
+    ap.add_argument("--only", choices=["growth", "render", "generate", "studio", "sweep"], default=None,
+                    help="only the rows of one section: growth (one step at side 140, Warp against NumPy, and "
+                         "the growth to steady state of sides 64 and 140, FIRE and the dynamics, each run "
+                         "--repeat times; a few minutes), render (its maps generated first; a minute), "
                          "generate (2048², 8192², 16384², with and without the material; a few minutes) or "
                          "studio (the studio served in a child process, driven over HTTP; a minute) or "
                          "sweep (8 variants in one process against leather-warp sweep; two minutes)")
@@ -585,9 +588,30 @@ def main() -> int:
     side_ref = 24 if quick else 140
     p = base.replace({"mesh.side": side_ref})
     mesh = build_mesh(side_ref, jitter=p.mesh.jitter, rng=np.random.default_rng(0))
+    g = p.growth
+
+    def steady_state_rows(cases, runs: int) -> None:
+        """``growth to steady state`` rows: each (side, settle) of ``cases`` grown ``runs`` times."""
+        settled = {}
+        for side, settle in cases:
+            m = build_mesh(side, jitter=0.1, rng=np.random.default_rng(0))
+            gs = dataclasses.replace(g, settle=settle)
+            result = {}
+
+            def run():
+                result["g"] = grow(m, gs, device=device, progress=False)
+
+            t = timed(run, runs, warmup=False)  # seconds to minutes each
+            settled[side, settle] = t[0]
+            r = result["g"]
+            note = f"{m.vertex_count} vertices, {r.steps} steps ({r.fire_steps} FIRE), residual {r.residual:.1e}"
+            note += "" if r.converged else " (step limit: not settled)"
+            if settle == "dynamics" and (side, "fire") in settled:
+                note += f"; FIRE is {t[0] / settled[side, 'fire']:.2f}× faster"
+            label = side if isinstance(side, int) else "x".join(map(str, side))
+            row(f"growth to steady state, side {label}, settle = {settle}", *t, note=note)
 
     # --- one growth step: Warp vs NumPy, same state --------------------------------------------
-    g = p.growth
     mid = grow(mesh, dataclasses.replace(g, max_steps=200, tolerance=1e-12), device=device, progress=False)
     x = mid.mesh.points.astype(np.float64)
     v = np.zeros_like(x)
@@ -608,6 +632,10 @@ def main() -> int:
     row(f"growth step, Warp, side {side_ref}", *wp_step, note=f"{np_step[0] / wp_step[0]:.1f}× the reference")
     row(f"growth step, Warp FIRE, side {side_ref}", *fire_step,
         note=f"{fire_step[0] / wp_step[0]:.2f}× the damped step")
+    if args.only == "growth":
+        steady_state_rows([(16, "fire"), (16, "dynamics")] if quick else [(64, "fire"), (140, "fire"),
+                                                                           (140, "dynamics")], repeat)
+        return _write_json(args, device, quick, rows)
 
     # --- synthesis: Warp vs NumPy at the same size -----------------------------------------------
     size_ref = 128 if quick else 512
@@ -626,26 +654,8 @@ def main() -> int:
     # the targets of the solver issue: 140 (the paper's mesh) <= 1 s and >= 12x the dynamics in
     # the same run; a 512-cell mesh <= 20 s (the 720x300 panel, <= 30 s, is grown by the whole
     # command further down)
-    cases = [(16, "fire"), (16, "dynamics")] if quick else [
-        (64, "fire"), (140, "fire"), (140, "dynamics"), (256, "fire"), (512, "fire")]
-    settled = {}
-    for side, settle in cases:
-        m = build_mesh(side, jitter=0.1, rng=np.random.default_rng(0))
-        gs = dataclasses.replace(g, settle=settle)
-        result = {}
-
-        def run():
-            result["g"] = grow(m, gs, device=device, progress=False)
-
-        t = timed(run, 1, warmup=False)  # seconds to minutes each: one run
-        settled[side, settle] = t[0]
-        r = result["g"]
-        note = f"{m.vertex_count} vertices, {r.steps} steps ({r.fire_steps} FIRE), residual {r.residual:.1e}"
-        note += "" if r.converged else " (step limit: not settled)"
-        if settle == "dynamics" and (side, "fire") in settled:
-            note += f"; FIRE is {t[0] / settled[side, 'fire']:.2f}× faster"
-        label = side if isinstance(side, int) else "x".join(map(str, side))
-        row(f"growth to steady state, side {label}, settle = {settle}", *t, note=note)
+    steady_state_rows([(16, "fire"), (16, "dynamics")] if quick else [
+        (64, "fire"), (140, "fire"), (140, "dynamics"), (256, "fire"), (512, "fire")], 1)  # one run each
 
     # --- synthesis scaling -----------------------------------------------------------------------
     grown48 = grow(build_mesh(base.mesh.side, jitter=0.1, rng=np.random.default_rng(0)), g, device=device,

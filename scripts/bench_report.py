@@ -54,6 +54,7 @@ To measure anew and regenerate this page:
 
 ```bash
 python3 scripts/bench.py --json docs/bench/full.json                    # everything, about an hour on 2 cores
+python3 scripts/bench.py --only growth --json docs/bench/growth.json    # the growth rows, repeated: a few minutes
 python3 scripts/bench.py --only render --json docs/bench/render.json    # the render rows: a minute
 python3 scripts/bench.py --only generate --json docs/bench/generate.json  # generate, with and without the material
 python3 scripts/bench.py --only studio --json docs/bench/studio.json    # the studio over HTTP: a minute
@@ -65,7 +66,7 @@ python3 scripts/bench_report.py                                         # this p
 its rows measure nothing the targets speak of.
 """
 
-BENCH_SECTIONS = ("full", "render", "generate", "studio", "sweep")
+BENCH_SECTIONS = ("full", "growth", "render", "generate", "studio", "sweep")
 """The sections ``scripts/bench.py`` writes: the full run and its ``--only`` choices."""
 
 SECTIONS: dict[str, dict[str, str]] = {
@@ -108,6 +109,16 @@ one Newton step, `pow`, the Gaussian pits within 3ρ: 76 ns; a development scrip
 thread, in the last stop). The kernels
 are compiled for a generic CPU target (no `-march=native`), so results do not depend on the
 host; that costs 10–20 % on the development VM.
+""",
+    },
+    "growth": {
+        "title": "The growth alone",
+        "before": """\
+The growth rows of the full run without its hour-long meshes, each repeated: one growth step of
+the paper's 140-side mesh (the NumPy reference, Warp's damped step and its FIRE step, 1 000 steps
+from the same state after 200), then the growth to steady state of sides 64 and 140 by FIRE and
+of side 140 by the dynamics, `--repeat` runs each (the median, and the spread of the runs). The
+growth is the same bits every run; only the time varies.
 """,
     },
     "render": {
@@ -248,6 +259,20 @@ against about 0.45 µs on the Intel VM (a development measurement with Dr.Jit's 
 one run). Dr.Jit's LLVM backend takes its vector width from the CPU: this one has AVX2 and no
 AVX-512, and on the Intel VM 8-wide vectors measured slower than its default 16-wide
 ([rendering.md](rendering.md#render-speed)). The render targets are further off on this VM.
+""",
+    "growth": """\
+On the code where each pass's first range runs on the calling thread and only the others go to
+the thread pool, against `growth-b2c6322.json`, the code before, measured right before it. A
+second pair of runs that hour (not committed) gave, old → new: side 64 FIRE 2.06 → 1.67 s, side
+140 FIRE 8.22 → 7.45 s, the dynamics 13.48 → 13.04 s, the FIRE step 1.88 → 1.73 ms. Over both
+pairs new/old is 0.78 for side 64, 0.94 for side 140 by FIRE, 0.99 for the dynamics, 0.91 for a
+FIRE step and 0.97 for a damped one; the NumPy reference, whose code did not change, moved by
+0.94, so only the side-64 and FIRE-step gains are beyond the noise. The growth itself is the same
+bits (the same steps and residuals in both files).
+""",
+    "growth-b2c6322": """\
+The baseline of `growth.json`: the same rows on the code before this stop's change (commit
+`b2c6322`, from a worktree, with this stop's bench script).
 """,
     "generate-98a9d94": """\
 The baseline of `generate.json`: the same rows on the code before this stop's change, the same
@@ -454,7 +479,7 @@ def render_file(name: str, label: str, data: dict) -> tuple[str, list[str]]:
 
 
 def _order(path: Path) -> tuple:
-    known = ["full", "render", "generate", "studio", "sweep", "bigmaps", "compression"]
+    known = ["full", "growth", "render", "generate", "studio", "sweep", "bigmaps", "compression"]
     stem = path.stem.removeprefix("previous-")
     return (path.stem.startswith("previous-"), known.index(stem) if stem in known else len(known), path.stem)
 
