@@ -185,17 +185,47 @@ def initial_mesh(params: LeatherParams) -> Mesh:
     return _build(params.mesh.side, params, np.random.default_rng(params.seed))
 
 
+def check_growth(params: LeatherParams, initial: Mesh, result: GrowthResult, *, what: str = "the growth") -> None:
+    """Raise :class:`ParamError` (one line) if the grown mesh folded cells over (a signed area
+    at or below 0) or left the plane (a position that is not finite).
+
+    A growth whose force outgrows the springs and the area barrier has no steady state that keeps
+    every cell: FIRE and the dynamics run to the step limit while cells turn inside out (the
+    default preset does so from ``growth.gain`` about 0.1; it settles up to about 0.06 and is still
+    whole, unsettled, at 0.08), and maps made from it are folds and blobs, not leather. The
+    parameters are then bad input, found once the growth has run: nothing is written.
+    """
+    from .mesh import triangle_areas
+
+    points = result.mesh.points
+    finite = bool(np.isfinite(points).all())
+    folded = int((triangle_areas(points, initial.triangles, initial.period) <= 0.0).sum()) if finite else -1
+    if finite and folded == 0:
+        return
+    g = params.growth
+    damage = "left the plane (positions that are not finite)" if not finite else (
+        f"folded {folded} of {initial.triangle_count} cells inside out")
+    raise ParamError(
+        f"growth.gain = {g.gain:g} (growth.barrier_stiffness = {g.barrier_stiffness:g}, growth.spring_stiffness = "
+        f"{g.spring_stiffness:g}): {what} {damage} after {result.steps} steps (residual {result.residual:.1e} a/step): "
+        f"allowed are growth parameters under which every cell stays whole, e.g. a lower growth.gain "
+        f"(the presets use 0.04) or a stiffer growth.barrier_stiffness")
+
+
 def grow_mesh(params: LeatherParams, *, device: wp.context.Devicelike = None,
               progress: bool | None = False) -> tuple[Mesh, GrowthResult]:
     """``(initial mesh, growth)`` exactly as :func:`generate` grows them (grain included), from
     the growth cache when it holds them (:mod:`leather_warp.growth_cache`; then
-    ``growth.cached`` is True)."""
+    ``growth.cached`` is True). Raises :class:`ParamError` if the growth folds cells over
+    (:func:`check_growth`)."""
     def compute():
         initial = initial_mesh(params)
         return initial, grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
                              progress=progress)
 
-    return cached_growth(params, mesh="fine", device=wp.get_device(device), compute=compute)
+    initial, result = cached_growth(params, mesh="fine", device=wp.get_device(device), compute=compute)
+    check_growth(params, initial, result)
+    return initial, result
 
 
 def coarse_side(cells_uv: tuple[int, int], scale: float) -> int | tuple[int, int]:
@@ -224,6 +254,7 @@ def crease_network(params: LeatherParams, *, device: wp.context.Devicelike = Non
                              progress=False)
 
     initial, grown = cached_growth(params, mesh=f"crease {side}", device=wp.get_device(device), compute=compute)
+    check_growth(params, initial, grown, what="the crease network's growth")
     return initial, grown.mesh
 
 

@@ -8,7 +8,7 @@ import pytest
 from leather_warp.growth import grow
 from leather_warp.mesh import build_mesh, triangle_areas
 from leather_warp.metrics import morans_i, triangle_adjacency
-from leather_warp.params import load_preset, preset_names
+from leather_warp.params import LeatherParams, load_preset, preset_names
 
 
 def _ratios(mesh, grown):
@@ -170,3 +170,27 @@ def test_progress_off_a_terminal_is_a_line_every_few_seconds(capsys):
     quiet = _Progress(100, bar=False, every=3600.0)
     quiet.update(10, "fire", 1.0)
     assert capsys.readouterr().err == ""
+
+
+def test_a_growth_that_folds_cells_is_one_line_and_writes_nothing(tmp_path, capsys):
+    """Past what the springs and the area barrier hold (the default preset from a gain of about
+    0.1), cells turn inside out while the growth runs to its step limit: bad input, found after
+    the growth, one line, exit 2, no maps."""
+    from leather_warp.cli import main
+    from leather_warp.generate import check_growth, grow_mesh
+    from leather_warp.params import ParamError
+
+    out = tmp_path / "out"
+    rc = main(["generate", "--quick", "--set", "growth.gain=0.2", "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert "growth.gain = 0.2" in err and "inside out" in err and "lower growth.gain" in err
+    assert not out.exists()
+    # the default gain keeps every cell: the check passes
+    p = LeatherParams().replace({"mesh.side": 16})
+    initial, growth = grow_mesh(p)
+    check_growth(p, initial, growth)
+    # a mesh that left the plane is caught too
+    broken = dataclasses.replace(growth, mesh=growth.mesh.with_points(np.full_like(growth.mesh.points, np.nan)))
+    with pytest.raises(ParamError, match="left the plane"):
+        check_growth(p, initial, broken)

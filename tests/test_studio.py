@@ -236,6 +236,18 @@ def test_a_failing_job_is_reported_and_the_engine_goes_on(engine):
     assert _wait(engine, job)["state"] == "done"
 
 
+def test_a_growth_that_folds_cells_fails_its_preview_with_one_line(engine):
+    """A gain the springs and the barrier cannot hold folds cells over: the preview fails with the
+    command line's message instead of showing folds as leather, and the engine goes on."""
+    job, errors = engine.submit(Request(values={**SMALL, "growth.gain": 0.2}, preview_size=256))
+    assert not errors
+    s = _wait(engine, job)
+    assert s["state"] == "failed" and "inside out" in s["message"] and "growth.gain = 0.2" in s["message"]
+    assert "\n" not in s["message"]
+    job, _ = engine.submit(Request(values=SMALL, preview_size=256))
+    assert _wait(engine, job)["state"] == "done"
+
+
 # -- the real browser ----------------------------------------------------------------------------
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMEDRIVER = shutil.which("chromedriver")

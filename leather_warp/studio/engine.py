@@ -441,15 +441,16 @@ class Engine:
         of grown meshes (an earlier session's or a ``generate``'s), else simulated here."""
         import warp as wp
 
+        from ..generate import check_growth
         from ..growth_cache import cached_growth
 
         key = _growth_key(params)
         cached = self._growth_cache.get(key)
-        if cached is not None:
-            return cached
-        grown = cached_growth(params, mesh="fine", device=wp.get_device(self.device),
-                              compute=lambda: self._simulate(params, key, on_draft))
-        return self._growth_cache.put(key, grown)
+        if cached is None:
+            cached = self._growth_cache.put(key, cached_growth(params, mesh="fine", device=wp.get_device(self.device),
+                                                               compute=lambda: self._simulate(params, key, on_draft)))
+        check_growth(params, *cached)  # folded cells: the job fails with generate's one line
+        return cached
 
     def _simulate(self, params: LeatherParams, key: tuple, on_draft=None):
         """Grow ``params``' mesh with the stage and progress shown and a draft after the damped
