@@ -315,8 +315,16 @@ def test_the_studio_in_a_real_browser(studio, tmp_path):
         wait.until(lambda d: "out of range" in error.text)
         assert error.text == "crista.alpha = 9.0 is out of range: allowed 0.5 <= alpha <= 3.0"
         box.clear()
-        box.send_keys("2.3")
+        box.send_keys("abc")  # named as typed, not as an empty field
+        wait.until(lambda d: "is not a number" in error.text)
+        assert error.text.startswith("crista.alpha = 'abc' is not a number")
+        box.clear()
+        box.send_keys("2,3")  # a decimal comma reads as a point
         wait.until(lambda d: error.text == "")
+        assert float(slider.get_attribute("value")) == pytest.approx(2.3)
+        # an open end of a range is not on its slider: spring_stiffness must be above 0
+        spring = driver.find_element(By.CSS_SELECTOR, 'input[type=range][name="growth.spring_stiffness"]')
+        assert float(spring.get_attribute("min")) > 0.0
         # export: a whole set that the command shown reproduces byte for byte
         name = driver.find_element(By.ID, "export-name")
         name.clear()

@@ -39,14 +39,19 @@ function makeControl(f) {
     input.spellcheck = false;
     wrap.classList.add("wide");
   } else {
+    // text, not type=number: a number field hides what was typed ("abc" reads as "", "2,5" as 25),
+    // so the server could not name it; readValue takes a decimal comma as a point
     input = document.createElement("input");
-    input.type = "number";
-    input.step = "any";
+    input.type = "text";
+    input.inputMode = f.kind === "int" ? "numeric" : "decimal";
+    input.spellcheck = false;
     const bounded = f.lo !== null && f.hi !== null && (f.kind === "float" || f.hi - f.lo <= 1000);
     if (bounded) {
       slider = document.createElement("input");
       slider.type = "range";
-      slider.min = f.lo; slider.max = f.hi; slider.step = niceStep(f.lo, f.hi, f.kind);
+      const step = niceStep(f.lo, f.hi, f.kind);
+      // an open end is not allowed: the slider stops one step inside it
+      slider.min = f.lo_open ? f.lo + step : f.lo; slider.max = f.hi_open ? f.hi - step : f.hi; slider.step = step;
       slider.name = f.name;
       slider.setAttribute("aria-label", f.name);
       wrap.appendChild(slider);
@@ -60,7 +65,8 @@ function makeControl(f) {
   input.title = f.help;
   wrap.appendChild(input);
   input.addEventListener(f.kind === "enum" || f.kind === "bool" ? "change" : "input", () => {
-    if (slider) slider.value = input.value;
+    const n = readValue(state.controls.get(f.name));
+    if (slider && typeof n === "number") slider.value = n;
     changed();
   });
   const help = document.createElement("div");
@@ -87,8 +93,10 @@ function readValue(c) {
   const v = c.input.value;
   if (c.f.kind === "bool") return c.input.checked;
   if (c.f.kind === "int" || c.f.kind === "float") {
-    if (v.trim() === "" || isNaN(Number(v))) return v;  // the server names it
-    return Number(v);
+    const t = v.trim();
+    const n = /^[-+]?\d*,\d+$/.test(t) ? t.replace(",", ".") : t;  // 2,5: a decimal comma
+    if (n === "" || isNaN(Number(n))) return v;  // as typed: the server names it
+    return Number(n);
   }
   return v;
 }
