@@ -325,6 +325,14 @@ def test_the_studio_in_a_real_browser(studio, tmp_path):
         # an open end of a range is not on its slider: spring_stiffness must be above 0
         spring = driver.find_element(By.CSS_SELECTOR, 'input[type=range][name="growth.spring_stiffness"]')
         assert float(spring.get_attribute("min")) > 0.0
+        # a reload takes up the form the session shows, not the preset's defaults
+        driver.refresh()
+        wait.until(lambda d: d.find_elements(By.ID, "f-crista.alpha"))
+        box = driver.find_element(By.ID, "f-crista.alpha")
+        wait.until(lambda d: box.get_attribute("value") not in ("", None))
+        assert float(box.get_attribute("value")) == pytest.approx(2.3)
+        tile = driver.find_element(By.ID, "preview-tile")
+        slider = driver.find_element(By.CSS_SELECTOR, 'input[type=range][name="crista.alpha"]')
         # export: a whole set that the command shown reproduces byte for byte
         name = driver.find_element(By.ID, "export-name")
         name.clear()

@@ -4,7 +4,8 @@ Routes (all JSON but the page, its assets and the images):
 
 * ``GET /``, ``GET /static/…``: the page, its script and style (all served from the package).
 * ``GET /api/fields``: every parameter's declaration (:func:`leather_warp.params.describe_fields`),
-  the presets with their descriptions, the preview sizes.
+  the presets with their descriptions, the preview sizes, and the newest form that became a
+  preview (``current``: a reloaded page starts from it).
 * ``GET /api/preset/{name}``: the preset's values, dotted names.
 * ``POST /api/preview`` ``{preset, values, preview_size}``: queue a preview; 422 with
   ``{"errors": {field: message}}`` for a bad value.
@@ -81,7 +82,10 @@ def _page_routes(app, engine: Engine, static: Path, start=None, start_name: str 
             rows.append(row)
         return {"fields": rows, "presets": preset_descriptions(), "preview_sizes": list(PREVIEW_SIZES),
                 "root": str(engine.root), "render": engine.do_render,
-                "start": None if start is None else {"name": str(start_name), "values": _flat(start)}}
+                "start": None if start is None else {"name": str(start_name), "values": _flat(start)},
+                "current": None if engine.last_form is None else {
+                    "preset": engine.last_form.preset, "values": engine.last_form.values,
+                    "preview_size": engine.last_form.preview_size}}
 
     @app.get("/api/preset/{name}")
     def preset(name: str):

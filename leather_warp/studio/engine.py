@@ -294,6 +294,8 @@ class Engine:
         self._last_export: dict[str, Any] | None = None
         self._shown: tuple | None = None  # what the newest preview request shows
         self._last_preview = 0
+        self.last_form: Request | None = None
+        """The newest form that became a preview (a page loaded later starts from it)."""
         self._stop = False
         self.simulations = 0
         """Growths simulated so far (the others came from the cache)."""
@@ -319,6 +321,7 @@ class Engine:
         job = self._queue("preview", (params, request.preview_size))
         with self._lock:
             self._shown, self._last_preview = shown, job
+            self.last_form = request  # a reloaded page takes the form up from here
         return job, {}
 
     def export(self, request: Request, name: str, *, replace: bool = False) -> tuple[int, dict[str, str]]:

@@ -153,6 +153,10 @@ function url(id, name) { return `/api/variant/${id}/${name}`; }
 async function showVariant(v) {
   state.variant = v.id;
   state.renderSpp = 0;  // the last render stays until this variant's first pass is there
+  const before = $("render").dataset.variant;
+  if (before && before !== String(v.id)) {  // say so: the caption would name the old render's samples
+    $("render-caption").textContent = `close-up of variant ${before} (variant ${v.id} is being rendered)`;
+  }
   const tile = $("preview-tile");
   tile.style.backgroundImage = `url(${url(v.id, "preview.png")})`;
   tile.dataset.variant = v.id;
@@ -215,7 +219,8 @@ async function poll() {
       state.renderSpp = s.variant.render_spp;
       $("render").src = url(state.variant, "render.png") + `?spp=${state.renderSpp}`;
       $("render").dataset.spp = state.renderSpp;
-      $("render-caption").textContent = `close-up on the instrument panel, ${state.renderSpp} spp`;
+      $("render").dataset.variant = state.variant;
+      $("render-caption").textContent = `close-up on the instrument panel, variant ${state.variant}, ${state.renderSpp} spp`;
       updateAB();
     }
     const ex = s.last_export;
@@ -284,7 +289,14 @@ async function init() {
     showErrors({});
     state.exportJob = data.job;
   });
-  if (meta.start) {  // leather-warp studio --config FILE: the form starts from that file
+  if (meta.current) {  // a reloaded page: the form this session shows, not the preset's defaults
+    $("preset").value = meta.current.preset;
+    $("preview-size").value = meta.current.preview_size;
+    for (const [k, v] of Object.entries(meta.current.values)) setValue(k, v);
+    $("preset-description").textContent = state.presets[meta.current.preset] || "";
+    state.lastSent = "";
+    sendPreview();  // the same form: the server answers with the job it already has
+  } else if (meta.start) {  // leather-warp studio --config FILE: the form starts from that file
     for (const [k, v] of Object.entries(meta.start.values)) setValue(k, v);
     $("preset-description").textContent = "from " + meta.start.name;
     state.lastSent = "";
