@@ -1,10 +1,13 @@
-"""Property test: random valid parameters never crash the pipeline and never give NaN."""
+"""Property test: random valid parameters never crash the pipeline and never give NaN: they give
+finite maps, or, where the growth folds cells over (a strong gain on a small, anisotropic mesh),
+the one-line refusal of :func:`leather_warp.generate.check_growth`."""
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from leather_warp import generate, load_preset
+from leather_warp.params import ParamError
 
 fields = st.fixed_dictionaries({
     "seed": st.integers(0, 2**32 - 1),
@@ -36,7 +39,13 @@ fields = st.fixed_dictionaries({
 @given(overrides=fields)
 def test_random_valid_parameters_give_finite_maps(overrides):
     p = load_preset("default").replace({**overrides, "growth.max_steps": 3000})
-    leather = generate(p, progress=False)
+    try:
+        leather = generate(p, progress=False)
+    except ParamError as exc:  # cells folded over: bad input found after the growth, said in one line
+        message = str(exc)
+        assert "\n" not in message and message.startswith("growth.gain = ")
+        assert "inside out" in message or "left the plane" in message
+        return
     rows, cols = leather.height.shape
     assert (rows, cols) == (p.maps.size, p.maps.size)
     assert np.isfinite(leather.height).all() and np.isfinite(leather.normal).all()
