@@ -346,9 +346,9 @@ class GrowthParams(_Validated):
     damping: float = _spec(0.6, 0.0, 100.0)
     """Velocity damping d [M/step]."""
     gain: float = _spec(0.04, 0.0, 1.0)
-    """Growth gain: G = gain·(x_v − centroid) while a cell is below its cap [M/step²]. With the
-    default springs and barrier the growth settles up to about 0.06; beyond, it runs to the step
-    limit, and from about 0.1 cells fold over, which generate refuses (one line, exit 2)."""
+    """Growth gain: G = gain·(x_v − centroid) while a cell is below its cap [M/step²]. The default
+    preset's growth settles up to about 0.06; beyond, it runs to the step limit, and from about 0.1
+    cells fold over (small or anisotropic meshes sooner), which generate refuses (one line, exit 2)."""
     area_cap: float = _spec(1.5, 1.0, 4.0, lo_open=True)
     """Area ratio A/A0 at which a cell stops growing (paper 1.5; 1.7 for fig. 5.4) [1]."""
     cap_ramp: float = _spec(0.05, 0.001, 0.5)
