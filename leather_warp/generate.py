@@ -15,7 +15,7 @@ from .growth import GrowthResult, grow
 from .growth_cache import cached_growth
 from .maps import normal_map
 from .memory import address_space_headroom, available_memory, cgroup_headroom  # noqa: F401 - patched in tests
-from .mesh import Mesh, build_mesh
+from .mesh import Mesh, build_mesh, triangle_areas
 from .outdir import output_set
 from .pbr import cell_sites
 from .params import Border, LeatherParams, NormalConvention, ParamError, format_pair, map_shape
@@ -195,8 +195,6 @@ def check_growth(params: LeatherParams, initial: Mesh, result: GrowthResult, *, 
     whole, unsettled, at 0.08), and maps made from it are folds and blobs, not leather. The
     parameters are then bad input, found once the growth has run: nothing is written.
     """
-    from .mesh import triangle_areas
-
     points = result.mesh.points
     finite = bool(np.isfinite(points).all())
     folded = int((triangle_areas(points, initial.triangles, initial.period) <= 0.0).sum()) if finite else -1

@@ -89,7 +89,7 @@ def folder_lock(target: str | Path, *, optional: bool = False) -> Iterator[Path 
     target = _resolved(target)
     lock_path = target.parent / _hidden(target, _LOCK)
     fd = None
-    for _ in range(_RETRIES):
+    for attempt in range(_RETRIES):
         try:
             if not optional:
                 target.parent.mkdir(parents=True, exist_ok=True)
@@ -109,7 +109,7 @@ def folder_lock(target: str | Path, *, optional: bool = False) -> Iterator[Path 
             same = os.stat(lock_path).st_ino == os.fstat(fd).st_ino
         except FileNotFoundError:
             same = False
-        if same:
+        if same or attempt == _RETRIES - 1:  # the last try keeps its lock (a file system whose inodes disagree)
             break
         os.close(fd)  # the holder before us removed this file after we opened it: lock the new one
         fd = None

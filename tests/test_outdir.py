@@ -123,9 +123,19 @@ def test_a_lock_file_removed_under_a_run_is_taken_again(tmp_path, monkeypatch):
             raise FileNotFoundError(path)  # as if the holder before had just removed it
         return st
 
+    real_open = os.open
+    opened = []
+
+    def counting_open(path, *a, **k):
+        if str(path).endswith(".out.lock"):
+            opened.append(path)
+        return real_open(path, *a, **k)
+
     monkeypatch.setattr(outdir.os, "stat", stat_once_elsewhere)
+    monkeypatch.setattr(outdir.os, "open", counting_open)
     with folder_lock(out) as lock:
         assert calls and lock.is_file()
+        assert len(opened) == 2  # locked, found the path naming another file, locked again
         with pytest.raises(OutputBusy):
             with folder_lock(out):
                 pass
@@ -498,6 +508,30 @@ def test_a_render_into_a_folder_whose_parent_cannot_be_written_goes_on_without_t
     with pytest.raises(PermissionError):
         with folder_lock(tmp_path / "home", optional=True):
             pass
+
+
+def test_a_lock_that_never_matches_its_path_is_still_held_after_the_last_try(tmp_path, monkeypatch):
+    """On a file system whose inode numbers disagree between stat and fstat, the re-check never
+    succeeds: the last try keeps its lock instead of running unlocked."""
+    real_fstat = os.fstat
+
+    class Elsewhere:
+        def __init__(self, st):
+            self.st = st
+
+        def __getattr__(self, name):
+            return getattr(self.st, name)
+
+        @property
+        def st_ino(self):
+            return -1
+
+    monkeypatch.setattr(outdir.os, "fstat", lambda fd: Elsewhere(real_fstat(fd)))
+    with folder_lock(tmp_path / "out") as lock:
+        assert lock is not None and lock.is_file()
+        with pytest.raises(OutputBusy):
+            with folder_lock(tmp_path / "out"):
+                pass
 
 
 def test_a_run_from_a_removed_folder_can_still_write_elsewhere(tmp_path, monkeypatch):

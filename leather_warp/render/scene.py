@@ -332,7 +332,8 @@ def render(
     check_forming(forming)
     _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm)
     folder = maps if isinstance(maps, MapsFolder) else read_maps(maps, mode)
-    if mode == "normal" and not (folder.path / "normal.png").is_file():  # a folder read for another mode
+    if isinstance(maps, MapsFolder) and mode == "normal" and not (folder.path / "normal.png").is_file():
+        # a folder read for another mode (read_maps checks the one it reads here)
         raise ParamError(f"--maps = {str(folder.path)!r} lacks normal.png, which --mode normal renders: run "
                          f"leather-warp generate --out {folder.path} first")
     tile_u, tile_v = folder.tile_size(tile_cm)
