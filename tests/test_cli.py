@@ -8,6 +8,7 @@ from leather_warp import io
 from leather_warp.cli import main
 from leather_warp.generate import OUTPUT_FILES
 from leather_warp.params import load_config
+from same_files import assert_same_files
 
 
 @pytest.fixture(scope="module")
@@ -35,8 +36,7 @@ def test_params_toml_reproduces_the_same_bytes(quick_out, tmp_path, device):
     rc = main(["generate", "--config", str(quick_out / "params.toml"), "--out", str(again), "--no-progress",
                "--device", device])
     assert rc == 0
-    for name in OUTPUT_FILES:
-        assert (again / name).read_bytes() == (quick_out / name).read_bytes(), name
+    assert_same_files(again, quick_out, OUTPUT_FILES)
 
 
 def test_sixteen_bit_directx_normals_on_request(tmp_path, device):
@@ -154,8 +154,7 @@ def test_rectangular_params_toml_reproduces_the_same_bytes(rect_out, tmp_path, d
     rc = main(["generate", "--config", str(rect_out / "params.toml"), "--out", str(tmp_path), "--no-progress",
                "--device", device])
     assert rc == 0
-    for name in OUTPUT_FILES:
-        assert (tmp_path / name).read_bytes() == (rect_out / name).read_bytes(), name
+    assert_same_files(tmp_path, rect_out, OUTPUT_FILES)
 
 
 def test_set_side_and_one_number_size_give_the_same_maps(rect_out, tmp_path, device):
@@ -164,6 +163,5 @@ def test_set_side_and_one_number_size_give_the_same_maps(rect_out, tmp_path, dev
     rc = main(["generate", "--quick", "--set", "mesh.side=24x12", "--size", "256", "--out", str(tmp_path),
                "--no-progress", "--device", device])
     assert rc == 0
-    for name in [n for n in OUTPUT_FILES if n != "params.toml"]:
-        assert (tmp_path / name).read_bytes() == (rect_out / name).read_bytes(), name
+    assert_same_files(tmp_path, rect_out, [n for n in OUTPUT_FILES if n != "params.toml"])
     assert load_config(tmp_path / "params.toml").maps.size == 256

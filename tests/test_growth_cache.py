@@ -8,6 +8,7 @@ import pytest
 from leather_warp import cli, growth_cache
 from leather_warp.generate import generate_outputs, output_files
 from leather_warp.params import LeatherParams
+from same_files import assert_same_files
 
 P = LeatherParams().replace({"mesh.side": 16, "maps.size": 64, "crease.depth": 0.05, "crease.scale": 2.0})
 
@@ -20,10 +21,6 @@ def cache(tmp_path, monkeypatch):
     return folder
 
 
-def _files(folder, params):
-    return {name: (folder / name).read_bytes() for name in output_files(params)}
-
-
 def test_a_cached_growth_writes_the_bytes_of_a_simulated_one(cache, tmp_path, monkeypatch):
     first, _ = generate_outputs(P, tmp_path / "a", progress=False)
     meshes = [f for f in cache.glob("*.npz") if not f.name.startswith("delaunay-")]
@@ -33,9 +30,9 @@ def test_a_cached_growth_writes_the_bytes_of_a_simulated_one(cache, tmp_path, mo
     assert np.array_equal(second.mesh.points, first.mesh.points)
     monkeypatch.setenv("LEATHER_WARP_CACHE", "off")
     fresh, _ = generate_outputs(P, tmp_path / "c", progress=False)
-    assert not fresh.cached
-    a, b, c = (_files(tmp_path / n, P) for n in "abc")
-    assert a == b == c
+    assert not fresh.cached and np.array_equal(fresh.mesh.points, first.mesh.points)
+    assert_same_files(tmp_path / "a", tmp_path / "b", output_files(P))
+    assert_same_files(tmp_path / "a", tmp_path / "c", output_files(P))
 
 
 def test_the_key_follows_what_decides_the_growth(cache, monkeypatch):
@@ -62,7 +59,8 @@ def test_a_damaged_file_is_simulated_again_and_replaced(cache, tmp_path):
     again, _ = generate_outputs(P, tmp_path / "b", progress=False)
     assert not again.cached and np.array_equal(again.mesh.points, first.mesh.points)
     third, _ = generate_outputs(P, tmp_path / "c", progress=False)
-    assert third.cached and _files(tmp_path / "a", P) == _files(tmp_path / "c", P)
+    assert third.cached
+    assert_same_files(tmp_path / "a", tmp_path / "c", output_files(P))
 
 
 def test_an_unwritable_cache_folder_does_not_stop_a_run(tmp_path, monkeypatch):

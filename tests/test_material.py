@@ -24,6 +24,7 @@ from leather_warp.material import (
 )
 from leather_warp.outdir import folder_lock
 from leather_warp.params import ParamError
+from same_files import digest, explain
 
 
 def tile_cm_of(folder):
@@ -208,8 +209,7 @@ def test_gltf_refuses_a_directx_folder(maps_dir, tmp_path):
     dx = _directx_copy(maps_dir, tmp_path)
     with pytest.raises(ParamError, match="DirectX"):
         write_materials(dx, ["gltf"])
-    assert not (dx / "material.gltf").exists() or (dx / "material.gltf").read_bytes() == (
-        maps_dir / "material.gltf").read_bytes()
+    assert not (dx / "material.gltf").exists() or not explain(dx / "material.gltf", maps_dir / "material.gltf")
 
 
 def test_writing_needs_none_of_the_validating_libraries(maps_dir):
@@ -252,12 +252,12 @@ def test_export_bad_input_is_one_line_and_exit_code_2(args, message, maps_dir, t
     elif args == "no-params":
         (folder / "params.toml").unlink()
         args = []
-    before = {p.name: p.read_bytes() for p in folder.iterdir()} if folder.exists() else {}
+    before = digest(folder) if folder.exists() else {}
     assert main(["export", "--maps", str(folder), *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("leather-warp: error: ") and message in err
     assert "Traceback" not in err
-    after = {p.name: p.read_bytes() for p in folder.iterdir()} if folder.exists() else {}
+    after = digest(folder) if folder.exists() else {}
     assert after == before
 
 

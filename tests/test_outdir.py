@@ -2,7 +2,6 @@
 interrupts leave the previous set as it was (leather_warp.outdir, the CLI's exit codes)."""
 
 import errno
-import hashlib
 import os
 import shutil
 import signal
@@ -18,33 +17,20 @@ from leather_warp import outdir
 from leather_warp.cli import main
 from leather_warp.generate import OUTPUT_FILES
 from leather_warp.outdir import OutputBusy, exchange, folder_lock, output_set
+from same_files import differences, digest
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def _set(folder: Path) -> dict[str, str]:
     """File name → SHA-1 of everything in ``folder`` (hidden files included)."""
-    return {p.name: hashlib.sha1(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
+    return digest(folder)
 
 
 def _differences(folder: Path, root: Path) -> str:
-    """For an assertion message: which files of ``folder`` differ from the reference sets
-    ``root/s1`` and ``root/s2``, and for a PNG whether its decoded pixels differ too (a file whose
-    pixels match but bytes do not points at the compressor, not at the maps)."""
-    from leather_warp.io import read_png
-
-    lines = []
-    for seed in (1, 2):
-        ref = root / f"s{seed}"
-        for p in sorted(folder.iterdir()):
-            q = ref / p.name
-            if not p.is_file() or (q.is_file() and q.read_bytes() == p.read_bytes()):
-                continue
-            note = "absent from the reference" if not q.is_file() else "bytes differ"
-            if q.is_file() and p.suffix == ".png":
-                note += ", pixels " + ("equal" if np.array_equal(read_png(p), read_png(q)) else "differ")
-            lines.append(f"{p.name} vs s{seed}: {note}")
-    return "; ".join(lines)
+    """For an assertion message: how the files of ``folder`` differ from the reference sets
+    ``root/s1`` and ``root/s2`` (:func:`same_files.differences`)."""
+    return " | ".join(f"vs s{seed}: {differences(folder, root / f's{seed}') or 'the same'}" for seed in (1, 2))
 
 
 def _leftovers(folder: Path) -> list[str]:
@@ -234,7 +220,7 @@ def test_a_kill_at_any_instant_leaves_the_old_set_or_the_new_one(two_sets, tmp_p
             shutil.rmtree(out)
             shutil.copytree(root / "s1", out)
     subprocess.run(_generate(out, 2), check=True, capture_output=True, cwd=ROOT)
-    assert _set(out) == sets[2] and _leftovers(out) == []
+    assert _set(out) == sets[2] and _leftovers(out) == [], _differences(out, root)
     print(f"kills that left the old set / the new set: {sorted(seen)}")
 
 
@@ -273,7 +259,7 @@ def test_an_interrupt_exits_at_once_with_one_line_and_the_old_set(two_sets, tmp_
         pytest.skip("the run ended before the signal")
     assert rc == code and err.strip().splitlines() == [line], (rc, err)
     assert waited < 1.0
-    assert _set(out) == sets[1] and _leftovers(out) == []
+    assert _set(out) == sets[1] and _leftovers(out) == [], _differences(out, root)
 
 
 def test_a_full_disk_is_one_line_exit_1_and_the_old_set(two_sets, tmp_path, monkeypatch, capsys):
@@ -289,7 +275,7 @@ def test_a_full_disk_is_one_line_exit_1_and_the_old_set(two_sets, tmp_path, monk
     assert main(["generate", "--quick", "--seed", "2", "--out", str(out), "--no-progress"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "No space left on device" in err[0] and "params.toml" in err[0]
-    assert _set(out) == sets[1] and _leftovers(out) == []
+    assert _set(out) == sets[1] and _leftovers(out) == [], _differences(out, root)
 
 
 def test_a_map_name_taken_by_a_folder_does_not_stop_a_run(two_sets, tmp_path):
@@ -297,7 +283,7 @@ def test_a_map_name_taken_by_a_folder_does_not_stop_a_run(two_sets, tmp_path):
     out = tmp_path / "out"
     (out / "normal.png").mkdir(parents=True)  # the new set replaces it
     assert main(["generate", "--quick", "--seed", "2", "--out", str(out), "--no-progress"]) == 0
-    assert _set(out) == sets[2]
+    assert _set(out) == sets[2], _differences(out, root)
 
 
 @pytest.mark.parametrize("case", ["out-is-a-file", "render-out-is-a-folder"])

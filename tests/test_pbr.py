@@ -12,6 +12,7 @@ from leather_warp.kernels import splat, texture
 from leather_warp.params import LEATHER_COLORS, LeatherColor, LeatherParams, ParamError
 from leather_warp import pbr
 from leather_warp.pbr import PBR_FILES
+from same_files import assert_same_files
 
 P = LeatherParams().replace({"mesh.side": 16, "maps.size": 192})
 
@@ -106,8 +107,7 @@ def test_the_maps_tile_and_do_not_depend_on_the_bands(leather, device, tmp_path)
 
 def test_the_same_parameters_give_the_same_bytes(leather, folder, device, tmp_path):
     write_outputs(leather, tmp_path / "again", device=device)
-    for name in PBR_FILES:
-        assert (folder / name).read_bytes() == (tmp_path / "again" / name).read_bytes(), name
+    assert_same_files(folder, tmp_path / "again", PBR_FILES)
 
 
 # -- the kernels on their own ---------------------------------------------------------------------

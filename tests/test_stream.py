@@ -22,6 +22,7 @@ from leather_warp.maps import cavity_map, encode_normals, normal_map, shaded_rel
 from leather_warp.params import LeatherParams
 from leather_warp.stream import MAP_FILES, ArrayHeights, write_maps
 from leather_warp.synthesis import HeightSynthesizer
+from same_files import assert_same_files
 
 SIZE, BAND = 96, 7  # 14 bands, the last one short
 
@@ -141,8 +142,7 @@ def test_same_bytes_whatever_the_threads(tmp_path, device):
         (tmp_path / str(threads)).mkdir()
         write_maps(ArrayHeights(h, periodic=True), tmp_path / str(threads), p, extent=48.0, device=device,
                    band=6, threads=threads)
-    for name in MAP_FILES:
-        assert (tmp_path / "1" / name).read_bytes() == (tmp_path / "3" / name).read_bytes(), name
+    assert_same_files(tmp_path / "1", tmp_path / "3", MAP_FILES)
 
 
 def test_a_failing_band_leaves_no_file(tmp_path, device):
@@ -270,8 +270,7 @@ def test_the_cli_path_and_write_outputs_give_the_same_bytes(tmp_path, device):
     growth, paths = generate_outputs(p, tmp_path / "cli", device=device, progress=False)
     assert growth.converged and sorted(paths) == sorted(OUTPUT_FILES)
     write_outputs(generate(p, device=device, progress=False), tmp_path / "api", device=device)
-    for name in OUTPUT_FILES:
-        assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "api" / name).read_bytes(), name
+    assert_same_files(tmp_path / "cli", tmp_path / "api", OUTPUT_FILES)
 
 
 # -- rectangular domains, streamed -------------------------------------------------------------

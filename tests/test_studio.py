@@ -17,6 +17,7 @@ import pytest
 from leather_warp.generate import initial_mesh, output_files
 from leather_warp.params import LeatherParams, ParamError, _SECTIONS, describe_fields, load_config
 from leather_warp.studio import Engine, Request, check_export_name, validate
+from same_files import assert_same_files
 
 SMALL = {"mesh.side": 16, "crease.depth": 0.0}
 
@@ -209,8 +210,7 @@ def test_an_export_is_a_whole_set_that_generate_reproduces(engine, tmp_path):
     again = tmp_path / "again"
     subprocess.run([sys.executable, "-m", "leather_warp", "generate", "--config", str(folder / "params.toml"),
                     "--out", str(again)], check=True, capture_output=True)
-    for name in output_files(params):
-        assert (again / name).read_bytes() == (folder / name).read_bytes(), name
+    assert_same_files(again, folder, output_files(params))
     job, errors = engine.export(Request(values=values), "../escape")
     assert job == 0 and "export" in errors
     # the same name again: refused (the first export stays), unless replace
@@ -362,8 +362,7 @@ def test_the_studio_in_a_real_browser(studio, tmp_path):
     again = tmp_path / "again"
     subprocess.run([sys.executable, "-m", "leather_warp", "generate", "--config", str(folder / "params.toml"),
                     "--out", str(again)], check=True, capture_output=True)
-    for file in output_files(params):
-        assert (again / file).read_bytes() == (folder / file).read_bytes(), file
+    assert_same_files(again, folder, output_files(params))
     assert proc.poll() is None  # the server survived the bad value and the bad path
 
 

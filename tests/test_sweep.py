@@ -17,6 +17,7 @@ import pytest
 from leather_warp.generate import output_files
 from leather_warp.params import LeatherParams, ParamError, load_config, load_preset
 from leather_warp.sweeps import expand, is_whole_set, parse_grid, parse_seeds, read_variants, sweep, variant_id
+from same_files import assert_same_files
 
 QUICK = {"mesh.side": 16, "maps.size": 96}
 
@@ -135,8 +136,7 @@ def test_a_sweep_on_two_workers_makes_whole_sets_an_index_and_a_contact_sheet(tm
     again = tmp_path / "again"
     subprocess.run([sys.executable, "-m", "leather_warp", "generate", "--config", str(out / one["id"] / "params.toml"),
                     "--out", str(again)], check=True, capture_output=True)
-    for name in output_files(load_config(again / "params.toml")):
-        assert (again / name).read_bytes() == (out / one["id"] / name).read_bytes(), name
+    assert_same_files(again, out / one["id"], output_files(load_config(again / "params.toml")))
     from PIL import Image
 
     with Image.open(out / "contact_sheet.png") as sheet:
