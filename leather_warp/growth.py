@@ -176,6 +176,11 @@ class GrowthSolver:
             default isotropic, as in the paper.
         device: Warp device (``"cpu"``, ``"cuda:0"``); default: Warp's current device.
         fire: FIRE's constants.
+        rest: Optional rest state ``(edge_rest, rest_area)`` in place of the mesh's own:
+            ``(T, 3)`` rest lengths of each triangle's edges ``(bc, ca, ab)`` [L] and ``(T,)``
+            rest areas [L²]. With ``gain = 0`` the solver then relaxes the mesh towards those
+            lengths and areas: a mass-spring flattening of a surface whose edges and areas these
+            are (:func:`leather_warp.flatten.flatten`).
     """
 
     def __init__(
@@ -186,6 +191,7 @@ class GrowthSolver:
         growth_axis: np.ndarray | None = None,
         device: wp.context.Devicelike = None,
         fire: FireConstants = FireConstants(),
+        rest: tuple[np.ndarray, np.ndarray] | None = None,
     ):
         self.mesh = mesh
         self.params = p = params
@@ -207,20 +213,26 @@ class GrowthSolver:
             self.v = wp.zeros_like(self.x)
             self.fire = ms.fire_state(p.time_step, fire.alpha_start)
             self._speed = wp.zeros(1, dtype=float)
-            self._passes = self._record(growth_axis, threads)
+            self._passes = self._record(growth_axis, threads, rest)
         self._graphs: dict[str, object] = {}
 
-    def _record(self, growth_axis: np.ndarray | None, threads: int) -> dict[str, list[list[wp.Launch]]]:
+    def _record(self, growth_axis: np.ndarray | None, threads: int,
+                rest: tuple[np.ndarray, np.ndarray] | None) -> dict[str, list[list[wp.Launch]]]:
         """Upload the rest state and record every launch of a step, each pass over ``threads``
         disjoint ranges of its items (on the current device). Returns the passes per phase."""
         mesh, p, fire, x, v, state = self.mesh, self.params, self.constants, self.x, self.v, self.fire
         nv, nt, period = mesh.vertex_count, mesh.triangle_count, mesh.period
         offsets, corner_slots = slot_layout(mesh)
         spring_rest, spring_share = triangle_springs(mesh, p.spring_stiffness)
+        rest_area = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+        if rest is not None:
+            spring_rest, rest_area = (np.asarray(a, dtype=np.float32) for a in rest)
+            if spring_rest.shape != (nt, 3) or rest_area.shape != (nt,):
+                raise ValueError(f"rest: shapes {spring_rest.shape} and {rest_area.shape}: allowed ({nt}, 3) and ({nt},)")
         tris = wp.array(mesh.triangles, dtype=wp.vec3i)
-        l0 = wp.array(spring_rest, dtype=wp.vec3)
+        l0 = wp.array(np.ascontiguousarray(spring_rest, dtype=np.float32), dtype=wp.vec3)
         ks = wp.array(spring_share, dtype=wp.vec3)
-        a0 = wp.array(triangle_areas(mesh.points, mesh.triangles, mesh.period).astype(np.float32), dtype=float)
+        a0 = wp.array(np.ascontiguousarray(rest_area, dtype=np.float32), dtype=float)
         axis = (wp.zeros(nt, dtype=wp.vec2) if growth_axis is None
                 else wp.array(np.ascontiguousarray(growth_axis, dtype=np.float32), dtype=wp.vec2))
         w = wp.array(np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32), dtype=float)

@@ -1,35 +1,54 @@
-"""Regenerate scenes/dashboard.ply, the instrument-panel sample (see leather_warp.render.panel).
+"""Regenerate scenes/dashboard.ply, the instrument-panel sample (see leather_warp.render.panel),
+and scenes/dashboard_flattening.npz, its upper skin panel's mass-spring flattening.
 
     python3 scripts/make_dashboard.py
 
 120 × 47 cm section with a binnacle, 281 × 211 vertices and the seam's row doubled (3.3 MiB), UVs
-in centimetres. Prints the UV stretch it measured (surface / UV edge length per triangle edge, and
-the larger of |log σ| of each triangle's Jacobian), on the whole part and on each skin panel, and
-the forming numbers of :mod:`leather_warp.render.forming`.
+in centimetres. The upper panel's chart is flattened with the package's mass-spring kernels
+(:func:`leather_warp.render.panel.flatten_upper_panel`, coarse to fine, about a minute on 2
+cores). Prints the solver's steps, then the UV stretch it measured (surface / UV edge length per
+triangle edge, and the cell elongation σ1/σ2 of each triangle's Jacobian) of the analytic chart
+it starts from and of the flattened one, on the whole part, each skin panel, the binnacle and its
+cheeks; then the forming numbers of :mod:`leather_warp.render.forming`.
 """
 
 from pathlib import Path
 
 import numpy as np
 
-from leather_warp.render.panel import panel_grid, write_ply
-from leather_warp.render.forming import forming_report, jacobian_singular_values, stretch_ratios
+from leather_warp.render.forming import elongation, forming_report, hood_regions, stretch_ratios
+from leather_warp.render.panel import FLATTENING_FILE, _offset_table, flatten_upper_panel, panel_grid, write_ply
+
+
+def _stretch(panel, uvs) -> list[str]:
+    ratio = stretch_ratios(panel.positions, uvs, panel.faces).reshape(3, -1)
+    e = elongation(panel.positions, uvs, panel.faces)
+    lower = panel.lower_faces
+    regions = {"part": np.ones(len(panel.faces), bool), "upper panel": ~lower, "lower panel": lower,
+               **hood_regions(panel)}
+    return [f"  {name}: surface/UV edge length median {np.median(ratio[:, m]):.3f}, "
+            f"p5 {np.percentile(ratio[:, m], 5):.3f}, p95 {np.percentile(ratio[:, m], 95):.3f}, "
+            f"min {ratio[:, m].min():.3f}, max {ratio[:, m].max():.3f}; "
+            f"elongation median {np.median(e[m]):.3f}, p95 {np.percentile(e[m], 95):.3f}, max {e[m].max():.3f}"
+            for name, m in regions.items()]
 
 
 def main() -> None:
+    scenes = Path(__file__).resolve().parent.parent / "scenes"
+    table = flatten_upper_panel(log=print)
+    np.savez_compressed(scenes / FLATTENING_FILE, s=table["s"], x=table["x"], offset=table["offset"])
+    _offset_table.cache_clear()
     panel = panel_grid()
-    out = Path(__file__).resolve().parent.parent / "scenes" / "dashboard.ply"
+    out = scenes / "dashboard.ply"
     write_ply(out, panel.positions, panel.normals, panel.uvs, panel.faces)
-    ratio = stretch_ratios(panel.positions, panel.uvs, panel.faces).reshape(3, -1)
-    log_sigma = np.abs(np.log(jacobian_singular_values(panel.positions, panel.uvs, panel.faces))).max(1)
     lo, hi = panel.positions.min(0), panel.positions.max(0)
     print(f"wrote {out}: {len(panel.positions)} vertices, {len(panel.faces)} triangles, "
-          f"extent {np.round(hi - lo, 1)} cm")
-    lower = panel.lower_faces
-    for name, mask in (("part", np.ones(len(panel.faces), bool)), ("upper panel", ~lower), ("lower panel", lower)):
-        r, ls = ratio[:, mask], log_sigma[mask]
-        print(f"{name}: surface/UV edge length median {np.median(r):.3f}, p95 {np.percentile(r, 95):.3f}, "
-              f"max {r.max():.3f}, min {r.min():.3f}; max|log σ| p95 {np.percentile(ls, 95):.3f}, max {ls.max():.3f}")
+          f"extent {np.round(hi - lo, 1)} cm; offsets up to {np.abs(table['offset']).max():.2f} cm")
+    analytic = panel_grid(flattened=False)
+    for name, uvs in (("analytic chart", analytic.uvs), ("mass-spring flattening (shipped)", panel.uvs)):
+        print(name)
+        for line in _stretch(panel, uvs):
+            print(line)
     for line in forming_report(panel):
         print(line)
 

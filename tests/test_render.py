@@ -227,28 +227,64 @@ def test_the_default_render_name_says_the_forming_and_the_lock_goes_away(maps_di
 
 
 def test_panel_uvs_are_at_physical_scale():
-    """Texture space follows the surface: UV edge lengths match surface edge lengths wherever the
-    part is a sweep; only the hood's cheeks on the upper skin panel, where the profile changes
-    with x, shear."""
+    """Texture space follows the surface. The analytic chart (u = x, v the arc length down the
+    profile) is exact wherever the part is a sweep and shears the hood's cheeks; the shipped chart
+    is that chart outside the flattening window (and on the lower skin panel), and around the
+    binnacle the mass-spring flattening spreads the cheeks' shear over its neighbourhood."""
+    from leather_warp.render.forming import elongation, hood_regions, stretch_ratios
     from leather_warp.render.panel import hood_weight
-    from leather_warp.render.forming import stretch_ratios
 
-    panel = panel_grid(columns=161, rows=121)
-    ratio = stretch_ratios(panel.positions, panel.uvs, panel.faces).reshape(3, -1)
-    a = hood_weight(panel.positions[panel.faces][:, :, 0].astype(np.float64))
+    analytic = panel_grid(columns=161, rows=121, flattened=False)
+    ratio = stretch_ratios(analytic.positions, analytic.uvs, analytic.faces).reshape(3, -1)
+    a = hood_weight(analytic.positions[analytic.faces][:, :, 0].astype(np.float64))
     sweep = ((a == 0) | (a == 1)).all(1)
-    # measured on the shipped 281 × 211 grid: median 1.000, 95th percentile 1.013, max 2.38 (cheeks)
     # (chords of this coarser grid cut the visor's tight curl: 3.5 % there, 0 elsewhere)
     assert np.abs(ratio[:, sweep] - 1).max() < 0.04 and np.percentile(np.abs(ratio[:, sweep] - 1), 95) < 1e-3
-    assert np.percentile(ratio, 95) < 1.03
+    panel = panel_grid(columns=161, rows=121)
+    x = panel.positions[:, 0]
+    outside = (x <= -12.0) | (x >= 58.3)  # FLATTEN_WINDOW, its ends on the coarsest level's columns
+    assert np.array_equal(panel.uvs[outside], analytic.uvs[outside])
+    assert np.array_equal(panel.uvs.reshape(*panel.shape, 2)[0], analytic.uvs.reshape(*panel.shape, 2)[0])  # top edge
+    # measured on this grid: upper panel elongation p95 2.16, max 5.8 (analytic 4.14, 13.9);
+    # cheeks p95 2.21 (analytic 10.8); edge ratios 0.64 … 1.67 (analytic 0.27 … 2.37)
+    up, cheeks = ~panel.lower_faces, hood_regions(panel)["cheeks"]
+    flat_e = elongation(panel.positions, panel.uvs, panel.faces)
+    analytic_e = elongation(analytic.positions, analytic.uvs, analytic.faces)
+    assert np.percentile(flat_e[up], 95) < 2.5 and flat_e[up].max() < 7.0
+    assert np.percentile(analytic_e[up], 95) > 4.0 and analytic_e[up].max() > 12.0
+    assert np.percentile(flat_e[cheeks], 95) < 2.5 < 10.0 < np.percentile(analytic_e[cheeks], 95)
+    flat_r = stretch_ratios(panel.positions, panel.uvs, panel.faces)
+    assert 0.6 < flat_r.min() and flat_r.max() < 1.8
     # the lower skin panel is an exact flattening, under the hood's columns too
     lower = panel.lower_faces
-    # (up to the chords across the groove's curl, as on the sweep; with v the arc length from the
-    # top, the cheeks' columns sheared here too: up to 0.73)
+    ratio = flat_r.reshape(3, -1)
+    # (up to the chords across the groove's curl, as on the sweep)
     assert 0.05 < lower.mean() < 0.3 and np.abs(ratio[:, lower] - 1).max() < 0.04
     assert np.median(np.abs(ratio[:, lower] - 1)) < 1e-4
     extent = panel.positions.max(0) - panel.positions.min(0)
     assert extent[0] == pytest.approx(120, abs=0.1) and 40 < extent[1] < 50 and 30 < extent[2] < 40
+
+
+def test_the_shipped_scene_carries_the_shipped_flattening():
+    """scenes/dashboard.ply's UVs are panel_grid()'s (the flattening table's on its own grid), and
+    the table is a flattening the package's kernels make: one coarse level from the analytic chart
+    already takes most of the cheeks' shear out."""
+    from leather_warp.render.forming import elongation, hood_regions
+    from leather_warp.render.panel import flatten_upper_panel, read_ply
+    from leather_warp.render.scene import scene_file
+
+    shipped = read_ply(scene_file().parent / "dashboard.ply")
+    panel = panel_grid()
+    assert np.array_equal(shipped.uvs, panel.uvs) and np.array_equal(shipped.positions, panel.positions)
+    table = flatten_upper_panel(((41, 31, 4000),))
+    coarse = panel_grid(columns=41, rows=31, flattened=False)
+    n = table["offset"].shape[0] * 41
+    uv = coarse.uvs.astype(np.float64)
+    uv[:n] += table["offset"].reshape(-1, 2)
+    cheeks = hood_regions(coarse)["cheeks"]
+    before = elongation(coarse.positions, coarse.uvs, coarse.faces)[cheeks]
+    after = elongation(coarse.positions, uv, coarse.faces)[cheeks]
+    assert np.percentile(after, 95) < 0.5 * np.percentile(before, 95), (np.percentile(before, 95), np.percentile(after, 95))
 
 
 @pytest.mark.parametrize("which", ["uvs", "cut_uvs"])
@@ -269,9 +305,12 @@ def test_the_two_skin_panels_meet_at_a_seam_with_charts_of_their_own(which):
     across = upper_vertex[panel.faces].any(1) & ~upper_vertex[panel.faces].all(1)
     assert not across.any()
     assert uv[: k + 1, :, 1].max() <= uv[k + 1:, :, 1].min() + 1e-4
-    plain = hood_weight(p[k, :, 0].astype(np.float64)) == 0
+    x = p[k, :, 0].astype(np.float64)
+    plain = (hood_weight(x) == 0) & ((x <= -12.0) | (x >= 58.3))  # outside the flattening window
+    assert plain.sum() > 40
     assert np.allclose(uv[k + 1, plain, 1] - uv[k, plain, 1], LOWER_PANEL_OFFSET, atol=1e-3)
-    assert np.allclose(uv[k, :, 0], uv[k + 1, :, 0]) and 0 < SEAM_S
+    outside = (x <= -12.0) | (x >= 58.3)
+    assert np.allclose(uv[k, outside, 0], uv[k + 1, outside, 0]) and 0 < SEAM_S
     # a grid that does not cross the seam has no doubled row
     top = panel_grid(columns=11, rows=11, s_range=(0.0, SEAM_S - 1.0))
     assert top.seam_row is None and top.shape == (11, 11)
@@ -353,19 +392,27 @@ def test_closeup_target_is_on_the_flat_top_pad():
 def test_forming_elongates_cells_on_the_binnacle_and_compensation_undoes_it():
     """Cell elongation σ1/σ2 of the Jacobian from texture space to the surface. Measured on the
     shipped 281 × 211 grid (binnacle): an even grain after forming median 1.53, p95 3.55; a
-    compensated one after forming p95 1.004 (and on the flat skin, pre-squeezed, p95 3.55)."""
+    compensated one after forming is the design chart's own, median 1.22, p95 2.39 (the
+    mass-spring flattening's distortion, spread there from the cheeks; on the flat skin,
+    pre-squeezed, p95 4.03)."""
     from leather_warp.render.forming import elongation, forming_uvs, hood_regions
-
-    panel = panel_grid(columns=161, rows=121)
-    hood = hood_regions(panel)["binnacle"]
-    formed = elongation(panel.positions, forming_uvs(panel, "formed"), panel.faces)[hood]
-    compensated = elongation(panel.positions, forming_uvs(panel, "compensated"), panel.faces)[hood]
-    assert np.median(formed) > 1.4 and np.percentile(formed, 95) > 3
-    assert np.percentile(compensated, 95) < 1.02
     from leather_warp.render.panel import hood_weight
 
-    plain = (hood_weight(panel.positions[panel.faces][:, :, 0].astype(np.float64)) == 0).all(1)
-    # away from the hood forming changes nothing
+    panel = panel_grid(columns=161, rows=121)
+    for region in ("binnacle", "cheeks"):
+        hood = hood_regions(panel)[region]
+        formed = elongation(panel.positions, forming_uvs(panel, "formed"), panel.faces)[hood]
+        compensated = elongation(panel.positions, forming_uvs(panel, "compensated"), panel.faces)[hood]
+        design = elongation(panel.positions, panel.uvs, panel.faces)[hood]
+        assert np.array_equal(compensated, design)  # after forming the compensated grain is the design grain
+        assert np.percentile(formed, 95) > 1.3 * np.percentile(compensated, 95), region
+        if region == "binnacle":
+            assert np.median(formed) > 1.4 and np.percentile(formed, 95) > 3 and np.percentile(compensated, 95) < 2.6
+
+    x = panel.positions[panel.faces][:, :, 0].astype(np.float64)
+    plain = ((hood_weight(x) == 0) & ((x <= -12.0) | (x >= 58.3))).all(1)
+    # away from the hood and the flattening window forming changes nothing
+    assert plain.mean() > 0.4
     assert np.allclose(panel.uvs[panel.faces][plain], panel.cut_uvs[panel.faces][plain], atol=1e-3)
 
 

@@ -18,21 +18,22 @@ The skin is two panels sewn together at the bottom of the groove (the *seam*): t
 over the top pad, the hood and the face down to the groove, the lower one below it. Each panel
 has a chart of its own in both UV sets, so a grid row on the seam is doubled (the same
 positions, each panel's UVs; no triangle joins the two), and the grain changes across the seam,
-as it does where two pieces of hide meet: on the plain columns and the cheeks. Under the full hood
-the upper chart ends where the lower one starts (its offset is the hood's extra length), so the
-grain runs on there.
+as it does where two pieces of hide meet.
 
 Two UV sets, both in centimetres:
 
-* ``uvs`` (what the PLY carries): the part flattened, ``u = x`` and ``v`` the arc length along
-  the profile, so a tile of ``tile_cm`` has the same physical grain size wherever the part is a
-  sweep (all of it but the hood's cheeks, where the profile changes with x and the map shears;
-  see the tests for the measured stretch). The upper panel's ``v`` runs from the windshield
-  edge; the lower panel, where every section is the plain one, is an exact flattening on its
-  own: ``v`` is the plain arc length plus :data:`LOWER_PANEL_OFFSET`, the hood's extra length,
-  so its chart lies beyond the upper one's in texture space and no point of the part shares its
-  texture with another one (a whole-part map never repeats), and the hood's shear ends at the
-  seam instead of running down to the bottom edge.
+* ``uvs`` (what the PLY carries): the part flattened. The analytic chart, ``u = x`` and ``v``
+  the arc length along the profile from the windshield edge, is exact wherever the part is a
+  sweep (all of it but the hood's cheeks, where the profile changes with x and the map shears).
+  On the upper panel around the binnacle (:data:`FLATTEN_WINDOW`) the package's mass-spring
+  kernels relax it (:func:`flatten_upper_panel`, shipped as the offsets of
+  :data:`FLATTENING_FILE`, :func:`uv_offsets`), which spreads the cheeks' shear over the hood;
+  ``scripts/make_dashboard.py`` prints the stretch of both. The lower panel, where every
+  section is the plain one, is an exact flattening on its own: ``v`` is the plain arc length
+  plus :data:`LOWER_PANEL_OFFSET`, the hood's extra length, so its chart lies beyond the upper
+  one's in texture space and no point of the part shares its texture with another one (a
+  whole-part map never repeats), and the hood's shear ends at the seam instead of running down
+  to the bottom edge.
 * ``cut_uvs``: the flat skin as cut, before forming (see :mod:`leather_warp.render.forming`): the
   pattern of the plain sweep (developable, so exact), stretched over the hood where the part
   leaves the plain sweep; the lower panel as in ``uvs``.
@@ -44,6 +45,7 @@ handedness.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +63,10 @@ __all__ = [
     "SEAM_S",
     "LOWER_PANEL_OFFSET",
     "seam_distance",
+    "FLATTENING_FILE",
+    "FLATTEN_WINDOW",
+    "uv_offsets",
+    "flatten_upper_panel",
 ]
 
 PANEL_WIDTH = 120.0
@@ -307,6 +313,7 @@ def panel_grid(
     s_range: tuple[float, float] | None = None,
     columns: int = 281,
     rows: int = 211,
+    flattened: bool = True,
 ) -> Panel:
     """Tessellate (part of) the panel as a regular grid in (x, s).
 
@@ -316,6 +323,8 @@ def panel_grid(
         columns, rows: Grid vertices along x and along s. Where the range crosses the seam, the
             row nearest it moves onto it and is doubled (:attr:`Panel.seam_row`): ``rows + 1``
             rows of vertices then.
+        flattened: ``uvs`` of the upper panel with the shipped mass-spring flattening
+            (:func:`uv_offsets`); False: the analytic chart it starts from.
     """
     s_range = s_range if s_range is not None else (0.0, profile_length())
     x = np.linspace(*x_range, columns)
@@ -329,6 +338,8 @@ def panel_grid(
     # the lower panel: the plain sweep's flattening (exact there) in both sets, its chart placed
     # LOWER_PANEL_OFFSET further along v
     cut[lower, 1] += LOWER_PANEL_OFFSET
+    if flattened:
+        uv[~lower] += uv_offsets(X[~lower], S[~lower])
     uv[lower] = cut[lower]
     n = grid_normals(p, seam)
     return Panel(
@@ -342,6 +353,103 @@ def panel_grid(
         cut_uvs=cut.reshape(-1, 2).astype(np.float32),
         formed=_formed(X, S).ravel(),
     )
+
+
+FLATTENING_FILE = "dashboard_flattening.npz"
+"""The shipped mass-spring flattening of the upper skin panel, in the package's scenes
+(``leather_warp.scenes``): ``uv − analytic chart`` [cm] on the default grid's upper rows
+(:func:`flatten_upper_panel`, written by ``scripts/make_dashboard.py``)."""
+
+FLATTEN_WINDOW = (-12.0, 57.0)
+"""The upper panel's vertices with x [cm] outside this range (its ends moved out onto the
+nearest columns of the coarsest level of :data:`FLATTEN_LEVELS`: -12 and 58.3) keep the analytic chart (an exact
+flattening of the plain sweep there, and where the other panel's chart and the cut pattern
+agree with it), and so does its top edge (the windshield edge, v = 0); inside, around the
+binnacle and its cheeks, the springs relax."""
+
+FLATTEN_LEVELS = ((71, 53, 20000), (141, 106, 10000), (281, 211, 8000))
+"""(columns, rows, steps) of the coarse-to-fine flattening: each level starts from the offsets of
+the one before, interpolated; the last is the shipped grid."""
+
+
+def _scenes_dir() -> Path:
+    from importlib.resources import files
+
+    return Path(str(files("leather_warp.scenes")))
+
+
+@lru_cache(maxsize=1)
+def _offset_table():
+    from scipy.interpolate import RegularGridInterpolator
+
+    path = _scenes_dir() / FLATTENING_FILE
+    with np.load(path) as f:
+        s, x, offset = f["s"], f["x"], f["offset"].astype(np.float64)
+    return RegularGridInterpolator((s, x), offset, bounds_error=False, fill_value=None)
+
+
+def uv_offsets(x: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``(..., 2)`` the mass-spring flattening's offset [cm] from the analytic chart of the upper
+    panel at (x, s) [cm]: bilinear in the shipped table (exact on its grid's vertices, 0 outside
+    :data:`FLATTEN_WINDOW`)."""
+    x, s = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(s, dtype=np.float64))
+    if x.size == 0:
+        return np.zeros(x.shape + (2,))
+    return _offset_table()(np.stack([s.ravel(), x.ravel()], 1)).reshape(x.shape + (2,))
+
+
+def flatten_upper_panel(levels=FLATTEN_LEVELS, *, device=None, log=None) -> dict[str, np.ndarray]:
+    """Flatten the upper skin panel with the package's mass-spring kernels
+    (:func:`leather_warp.flatten.flatten`), coarse to fine over ``levels``, from the analytic
+    chart, its vertices outside :data:`FLATTEN_WINDOW` pinned.
+
+    Returns ``{"s", "x", "offset", "steps", "residual"}``: the last level's upper rows and columns
+    [cm], its offsets ``(rows, columns, 2)`` float32 [cm] (what :data:`FLATTENING_FILE` holds),
+    and per level the steps taken and the final residual. ``log``: called with a line per level.
+    """
+    import time
+
+    from scipy.interpolate import RegularGridInterpolator
+
+    from ..flatten import flatten
+
+    # the window's ends on columns of the coarsest grid, which every finer one contains when its
+    # column count is one more than a multiple of the coarsest's intervals (71, 141, 281): the
+    # pinned vertices of a finer level then take no offset from a free one of the coarser
+    coarse = np.linspace(-PANEL_WIDTH / 2, PANEL_WIDTH / 2, levels[0][0])
+    lo = coarse[coarse <= FLATTEN_WINDOW[0] + 1e-9].max()
+    hi = coarse[coarse >= FLATTEN_WINDOW[1] - 1e-9].min()
+    previous, steps, residuals = None, [], []
+    for columns, rows, max_steps in levels:
+        t0 = time.perf_counter()
+        panel = panel_grid(columns=columns, rows=rows, flattened=False)
+        cols = panel.shape[1]
+        n = (panel.seam_row + 1) * cols
+        up = panel.positions[:n].astype(np.float64)
+        x, s = np.linspace(-PANEL_WIDTH / 2, PANEL_WIDTH / 2, columns), _grid_s(rows)[: panel.seam_row + 1]
+        guess = panel.uvs[:n].astype(np.float64)
+        X, S = np.broadcast_arrays(x[None, :], s[:, None])
+        pinned = (X <= lo + 1e-9) | (X >= hi - 1e-9)
+        pinned[0] = True  # the windshield edge: the chart keeps v >= 0 (a whole-part map starts there)
+        if previous is not None:  # the free vertices start where the coarser level left them
+            free = ~pinned.ravel()
+            guess[free] += previous(np.stack([S.ravel()[free], X.ravel()[free]], 1))
+        result = flatten(up, panel.faces[~panel.lower_faces], guess, pinned=pinned.ravel(), max_steps=max_steps,
+                         device=device)
+        offset = (result.uvs.astype(np.float64) - panel.uvs[:n]).reshape(len(s), cols, 2)
+        previous = RegularGridInterpolator((s, x), offset, bounds_error=False, fill_value=None)
+        steps.append(result.steps)
+        residuals.append(result.residual)
+        if log is not None:
+            log(f"flattening {columns} x {rows}: {result.steps} steps, residual {result.residual:.1e}"
+                f"{'' if result.converged else ' (step limit)'}, {time.perf_counter() - t0:.1f} s")
+    return {"s": s, "x": x, "offset": offset.astype(np.float32), "steps": np.array(steps),
+            "residual": np.array(residuals)}
+
+
+def _grid_s(rows: int) -> np.ndarray:
+    """The profile parameter [cm] of the rows of a whole-profile :func:`panel_grid` of ``rows``."""
+    return _seam_rows(np.linspace(0.0, profile_length(), rows))[0]
 
 
 CLOSEUP_XS = (-25.0, 16.0)
