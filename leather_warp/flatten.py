@@ -91,6 +91,9 @@ def flatten(
     faces = np.ascontiguousarray(faces, dtype=np.int32)
     guess = np.asarray(guess, dtype=np.float64)
     n = len(guess)
+    if len(positions) != n or guess.shape != (n, 2) or (pinned is not None and np.shape(pinned) != (n,)):
+        raise ValueError(f"positions {np.shape(positions)}, guess {guess.shape}, pinned {np.shape(pinned)}: "
+                         "allowed (N, 3), (N, 2) and (N,) for one N")
     _, signed = _signed_areas(guess, faces)
     if not np.all(signed > 0.0):
         raise ValueError(f"guess: {int((signed <= 0.0).sum())} of {len(faces)} triangles are not counter-clockwise")

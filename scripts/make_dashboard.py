@@ -6,7 +6,7 @@ and scenes/dashboard_flattening.npz, its upper skin panel's mass-spring flatteni
 120 × 47 cm section with a binnacle, 281 × 211 vertices and the seam's row doubled (3.3 MiB), UVs
 in centimetres. The upper panel's chart is flattened with the package's mass-spring kernels
 (:func:`leather_warp.render.panel.flatten_upper_panel`, coarse to fine, about a minute on 2
-cores). Prints the solver's steps, then the UV stretch it measured (surface / UV edge length per
+cores here). Prints the solver's steps, then the UV stretch it measured (surface / UV edge length per
 triangle edge, and the cell elongation σ1/σ2 of each triangle's Jacobian) of the analytic chart
 it starts from and of the flattened one, on the whole part, each skin panel, the binnacle and its
 cheeks; then the forming numbers of :mod:`leather_warp.render.forming`.
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from leather_warp.render.forming import elongation, forming_report, hood_regions, stretch_ratios
-from leather_warp.render.panel import FLATTENING_FILE, _offset_table, flatten_upper_panel, panel_grid, write_ply
+from leather_warp.render.panel import FLATTENING_FILE, flatten_upper_panel, panel_grid, write_ply
 
 
 def _stretch(panel, uvs) -> list[str]:
@@ -37,8 +37,7 @@ def main() -> None:
     scenes = Path(__file__).resolve().parent.parent / "scenes"
     table = flatten_upper_panel(log=print)
     np.savez_compressed(scenes / FLATTENING_FILE, s=table["s"], x=table["x"], offset=table["offset"])
-    _offset_table.cache_clear()
-    panel = panel_grid()
+    panel = panel_grid(offsets=table)  # this table, not whichever one the installed package carries
     out = scenes / "dashboard.ply"
     write_ply(out, panel.positions, panel.normals, panel.uvs, panel.faces)
     lo, hi = panel.positions.min(0), panel.positions.max(0)

@@ -21,8 +21,9 @@ def digest(folder: str | Path, names=None) -> dict[str, str]:
     """File name → SHA-1 of ``names`` in ``folder`` (default: every file in it, hidden ones too)."""
     folder = Path(folder)
     if names is None:
-        names = sorted(p.name for p in folder.iterdir() if p.is_file())
-    return {n: hashlib.sha1((folder / n).read_bytes()).hexdigest() for n in names}
+        names = sorted(p.name for p in folder.iterdir() if p.is_file()) if folder.is_dir() else []
+    return {n: hashlib.sha1((folder / n).read_bytes()).hexdigest() if (folder / n).is_file() else "missing"
+            for n in names}
 
 
 def _png_chunks(data: bytes) -> list[tuple[bytes, int, int]]:
@@ -60,7 +61,8 @@ def explain(a: str | Path, b: str | Path) -> str:
     if x == y:
         return ""
     n = min(len(x), len(y))
-    first = next((i for i in range(n) if x[i] != y[i]), n)
+    unequal = np.flatnonzero(np.frombuffer(x, np.uint8, n) != np.frombuffer(y, np.uint8, n))
+    first = int(unequal[0]) if len(unequal) else n
     line = f"{a.name}: {len(x)} vs {len(y)} bytes, first difference at byte {first}"
     if a.suffix == ".png" and x[:8] == y[:8] == b"\x89PNG\r\n\x1a\n":
         chunks = [c for c in _png_chunks(x) if c[1] <= first < c[2]]
@@ -88,7 +90,7 @@ def differences(a: str | Path, b: str | Path, names=None) -> str:
     folders' files) that differ between folders ``a`` and ``b``; "" when all are the same."""
     a, b = Path(a), Path(b)
     if names is None:
-        names = sorted({p.name for p in a.iterdir() if p.is_file()} | {p.name for p in b.iterdir() if p.is_file()})
+        names = sorted({p.name for f in (a, b) if f.is_dir() for p in f.iterdir() if p.is_file()})
     return "; ".join(s for s in (explain(a / n, b / n) for n in names) if s)
 
 

@@ -84,3 +84,11 @@ def test_a_rest_state_of_the_wrong_shape_is_refused():
     mesh = build_mesh(6, rng=0)
     with pytest.raises(ValueError, match=r"rest: shapes \(3, 3\) and \(3,\)"):
         GrowthSolver(mesh, GrowthParams(), rest=(np.ones((3, 3)), np.ones(3)))
+
+
+def test_arrays_of_different_lengths_are_refused():
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
+    with pytest.raises(ValueError, match="allowed"):
+        flatten(pos, np.array([[0, 1, 2]]), pos[:2, :2])
+    with pytest.raises(ValueError, match="allowed"):
+        flatten(pos, np.array([[0, 1, 2]]), pos[:, :2], pinned=np.zeros(2, bool))

@@ -20,6 +20,7 @@ def test_the_wheel_installs_into_a_fresh_environment_and_renders(tmp_path):
     wheel = next(dist.glob("leather_warp-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     for member in ("leather_warp/scenes/dashboard.xml", "leather_warp/scenes/dashboard.ply",
+                   "leather_warp/scenes/dashboard_flattening.npz",
                    "leather_warp/scenes/fragments/leather.xml", "leather_warp/presets/default.toml"):
         assert member in names, member
     # a fresh environment; the dependencies (Warp, Mitsuba, ...) come from this one's site-packages,

@@ -6,7 +6,7 @@ import pytest
 mi = pytest.importorskip("mitsuba")
 
 from leather_warp import generate, io, write_outputs  # noqa: E402
-from leather_warp.render.panel import closeup_target, panel_grid, write_ply  # noqa: E402
+from leather_warp.render.panel import FLATTEN_PINNED, closeup_target, panel_grid, write_ply  # noqa: E402
 from leather_warp.maps import cavity_map, encode_normals, normal_map  # noqa: E402
 from leather_warp.params import LeatherParams, ParamError  # noqa: E402
 from leather_warp.render import MODES, read_maps, render, select_variant, tonemap  # noqa: E402
@@ -242,7 +242,8 @@ def test_panel_uvs_are_at_physical_scale():
     assert np.abs(ratio[:, sweep] - 1).max() < 0.04 and np.percentile(np.abs(ratio[:, sweep] - 1), 95) < 1e-3
     panel = panel_grid(columns=161, rows=121)
     x = panel.positions[:, 0]
-    outside = (x <= -12.0) | (x >= 58.3)  # FLATTEN_WINDOW, its ends on the coarsest level's columns
+    x0, x1 = FLATTEN_PINNED
+    outside = (x <= x0) | (x >= x1)  # the analytic chart there
     assert np.array_equal(panel.uvs[outside], analytic.uvs[outside])
     assert np.array_equal(panel.uvs.reshape(*panel.shape, 2)[0], analytic.uvs.reshape(*panel.shape, 2)[0])  # top edge
     # measured on this grid: upper panel elongation p95 2.16, max 5.8 (analytic 4.14, 13.9);
@@ -266,9 +267,11 @@ def test_panel_uvs_are_at_physical_scale():
 
 
 def test_the_shipped_scene_carries_the_shipped_flattening():
-    """scenes/dashboard.ply's UVs are panel_grid()'s (the flattening table's on its own grid), and
-    the table is a flattening the package's kernels make: one coarse level from the analytic chart
-    already takes most of the cheeks' shear out."""
+    """scenes/dashboard.ply's UVs are panel_grid()'s (the flattening table's on its own grid); the
+    shipped chart is close to a steady state of the package's flattening (a few hundred more
+    steps from it hardly move it); and one coarse level from the analytic chart already takes
+    most of the cheeks' shear out."""
+    from leather_warp.flatten import flatten
     from leather_warp.render.forming import elongation, hood_regions
     from leather_warp.render.panel import flatten_upper_panel, read_ply
     from leather_warp.render.scene import scene_file
@@ -276,6 +279,16 @@ def test_the_shipped_scene_carries_the_shipped_flattening():
     shipped = read_ply(scene_file().parent / "dashboard.ply")
     panel = panel_grid()
     assert np.array_equal(shipped.uvs, panel.uvs) and np.array_equal(shipped.positions, panel.positions)
+    cols = panel.shape[1]
+    n = (panel.seam_row + 1) * cols
+    x = panel.positions[:n, 0]
+    pinned = (x <= FLATTEN_PINNED[0]) | (x >= FLATTEN_PINNED[1])
+    pinned[:cols] = True
+    more = flatten(panel.positions[:n], panel.faces[~panel.lower_faces], panel.uvs[:n], pinned=pinned, max_steps=300)
+    moved = np.abs(more.uvs - panel.uvs[:n]).max()
+    # measured: 0.022 cm (16 000 more steps: 0.098 cm); from the analytic chart, 300 steps move
+    # it by 5.5 cm
+    assert moved < 0.05, moved
     table = flatten_upper_panel(((41, 31, 4000),))
     coarse = panel_grid(columns=41, rows=31, flattened=False)
     n = table["offset"].shape[0] * 41
@@ -306,10 +319,11 @@ def test_the_two_skin_panels_meet_at_a_seam_with_charts_of_their_own(which):
     assert not across.any()
     assert uv[: k + 1, :, 1].max() <= uv[k + 1:, :, 1].min() + 1e-4
     x = p[k, :, 0].astype(np.float64)
-    plain = (hood_weight(x) == 0) & ((x <= -12.0) | (x >= 58.3))  # outside the flattening window
+    x0, x1 = FLATTEN_PINNED
+    plain = (hood_weight(x) == 0) & ((x <= x0) | (x >= x1))  # outside the flattening window
     assert plain.sum() > 40
     assert np.allclose(uv[k + 1, plain, 1] - uv[k, plain, 1], LOWER_PANEL_OFFSET, atol=1e-3)
-    outside = (x <= -12.0) | (x >= 58.3)
+    outside = (x <= x0) | (x >= x1)
     assert np.allclose(uv[k, outside, 0], uv[k + 1, outside, 0]) and 0 < SEAM_S
     # a grid that does not cross the seam has no doubled row
     top = panel_grid(columns=11, rows=11, s_range=(0.0, SEAM_S - 1.0))
@@ -389,7 +403,7 @@ def test_closeup_target_is_on_the_flat_top_pad():
     assert np.linalg.norm(panel.positions - p, axis=1).min() < 0.5  # on the panel
 
 
-def test_forming_elongates_cells_on_the_binnacle_and_compensation_undoes_it():
+def test_forming_elongates_cells_on_the_binnacle_and_compensation_brings_back_the_design():
     """Cell elongation σ1/σ2 of the Jacobian from texture space to the surface. Measured on the
     shipped 281 × 211 grid (binnacle): an even grain after forming median 1.53, p95 3.55; a
     compensated one after forming is the design chart's own, median 1.22, p95 2.39 (the
@@ -403,14 +417,17 @@ def test_forming_elongates_cells_on_the_binnacle_and_compensation_undoes_it():
         hood = hood_regions(panel)[region]
         formed = elongation(panel.positions, forming_uvs(panel, "formed"), panel.faces)[hood]
         compensated = elongation(panel.positions, forming_uvs(panel, "compensated"), panel.faces)[hood]
-        design = elongation(panel.positions, panel.uvs, panel.faces)[hood]
-        assert np.array_equal(compensated, design)  # after forming the compensated grain is the design grain
+        # the flat skin is embossed pre-squeezed: the design grain carried to the cut pattern
+        squeezed = elongation(panel.cut_uvs, panel.uvs, panel.faces)[hood]
         assert np.percentile(formed, 95) > 1.3 * np.percentile(compensated, 95), region
+        assert np.percentile(squeezed, 95) > 1.3 * np.percentile(compensated, 95), region
         if region == "binnacle":
             assert np.median(formed) > 1.4 and np.percentile(formed, 95) > 3 and np.percentile(compensated, 95) < 2.6
+            assert np.percentile(squeezed, 95) > 3.5
 
     x = panel.positions[panel.faces][:, :, 0].astype(np.float64)
-    plain = ((hood_weight(x) == 0) & ((x <= -12.0) | (x >= 58.3))).all(1)
+    x0, x1 = FLATTEN_PINNED
+    plain = ((hood_weight(x) == 0) & ((x <= x0) | (x >= x1))).all(1)
     # away from the hood and the flattening window forming changes nothing
     assert plain.mean() > 0.4
     assert np.allclose(panel.uvs[panel.faces][plain], panel.cut_uvs[panel.faces][plain], atol=1e-3)

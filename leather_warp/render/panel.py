@@ -25,7 +25,7 @@ Two UV sets, both in centimetres:
 * ``uvs`` (what the PLY carries): the part flattened. The analytic chart, ``u = x`` and ``v``
   the arc length along the profile from the windshield edge, is exact wherever the part is a
   sweep (all of it but the hood's cheeks, where the profile changes with x and the map shears).
-  On the upper panel around the binnacle (:data:`FLATTEN_WINDOW`) the package's mass-spring
+  On the upper panel around the binnacle (:data:`FLATTEN_PINNED`) the package's mass-spring
   kernels relax it (:func:`flatten_upper_panel`, shipped as the offsets of
   :data:`FLATTENING_FILE`, :func:`uv_offsets`), which spreads the cheeks' shear over the hood;
   ``scripts/make_dashboard.py`` prints the stretch of both. The lower panel, where every
@@ -65,6 +65,7 @@ __all__ = [
     "seam_distance",
     "FLATTENING_FILE",
     "FLATTEN_WINDOW",
+    "FLATTEN_PINNED",
     "uv_offsets",
     "flatten_upper_panel",
 ]
@@ -314,6 +315,7 @@ def panel_grid(
     columns: int = 281,
     rows: int = 211,
     flattened: bool = True,
+    offsets: dict[str, np.ndarray] | None = None,
 ) -> Panel:
     """Tessellate (part of) the panel as a regular grid in (x, s).
 
@@ -324,7 +326,10 @@ def panel_grid(
             row nearest it moves onto it and is doubled (:attr:`Panel.seam_row`): ``rows + 1``
             rows of vertices then.
         flattened: ``uvs`` of the upper panel with the shipped mass-spring flattening
-            (:func:`uv_offsets`); False: the analytic chart it starts from.
+            (:func:`uv_offsets`); False: the analytic chart it starts from. The offsets are
+            interpolated bilinearly, so a grid much coarser than the shipped one along one axis
+            only (cells of 30 × 0.5 cm) can fold a few triangles that the flattening does not.
+        offsets: A :func:`flatten_upper_panel` result to use instead of the shipped table.
     """
     s_range = s_range if s_range is not None else (0.0, profile_length())
     x = np.linspace(*x_range, columns)
@@ -339,7 +344,7 @@ def panel_grid(
     # LOWER_PANEL_OFFSET further along v
     cut[lower, 1] += LOWER_PANEL_OFFSET
     if flattened:
-        uv[~lower] += uv_offsets(X[~lower], S[~lower])
+        uv[~lower] += uv_offsets(X[~lower], S[~lower], offsets)
     uv[lower] = cut[lower]
     n = grid_normals(p, seam)
     return Panel(
@@ -372,36 +377,59 @@ FLATTEN_LEVELS = ((71, 53, 20000), (141, 106, 10000), (281, 211, 8000))
 the one before, interpolated; the last is the shipped grid."""
 
 
-def _scenes_dir() -> Path:
-    from importlib.resources import files
+def _pinned_window(window=FLATTEN_WINDOW, columns: int = FLATTEN_LEVELS[0][0]) -> tuple[float, float]:
+    """``window``'s ends moved out onto the nearest columns of a ``columns``-column grid: the
+    coarsest level's, which every finer one contains when its column count is one more than a
+    multiple of the coarsest's intervals (71, 141, 281), so the pinned vertices of a finer level
+    take no offset from a free one of the coarser."""
+    coarse = np.linspace(-PANEL_WIDTH / 2, PANEL_WIDTH / 2, columns)
+    return float(coarse[coarse <= window[0] + 1e-9].max()), float(coarse[coarse >= window[1] - 1e-9].min())
 
-    return Path(str(files("leather_warp.scenes")))
+
+FLATTEN_PINNED = _pinned_window()
+"""(x0, x1) [cm]: the upper panel keeps its analytic chart at x ≤ x0 and x ≥ x1 (−12 and 58.29):
+:data:`FLATTEN_WINDOW`'s ends on the coarsest level's columns."""
 
 
-@lru_cache(maxsize=1)
-def _offset_table():
+def _table_path() -> Path:
+    """:data:`FLATTENING_FILE` beside the scene's ``dashboard.ply`` (the package's scenes, or
+    ``$LEATHER_WARP_SCENES``), so the offsets and the PLY always come from one folder."""
+    from .scene import scene_file
+
+    return scene_file().parent / FLATTENING_FILE
+
+
+@lru_cache(maxsize=4)
+def _offset_table(path: str):
+    """The interpolator of the offset table at ``path``."""
+    with np.load(path) as f:
+        return _interpolator({"s": f["s"], "x": f["x"], "offset": f["offset"]})
+
+
+def _interpolator(table: dict[str, np.ndarray]):
     from scipy.interpolate import RegularGridInterpolator
 
-    path = _scenes_dir() / FLATTENING_FILE
-    with np.load(path) as f:
-        s, x, offset = f["s"], f["x"], f["offset"].astype(np.float64)
-    return RegularGridInterpolator((s, x), offset, bounds_error=False, fill_value=None)
+    return RegularGridInterpolator((np.asarray(table["s"], np.float64), np.asarray(table["x"], np.float64)),
+                                   np.asarray(table["offset"], np.float64), bounds_error=False, fill_value=None)
 
 
-def uv_offsets(x: np.ndarray, s: np.ndarray) -> np.ndarray:
+def uv_offsets(x: np.ndarray, s: np.ndarray, table: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """``(..., 2)`` the mass-spring flattening's offset [cm] from the analytic chart of the upper
-    panel at (x, s) [cm]: bilinear in the shipped table (exact on its grid's vertices, 0 outside
-    :data:`FLATTEN_WINDOW`)."""
+    panel at (x, s) [cm]: bilinear in the offset table (exact on its grid's vertices, 0 at
+    x ≤ x0 and x ≥ x1 of :data:`FLATTEN_PINNED`). ``table``: a :func:`flatten_upper_panel`
+    result instead of the shipped :data:`FLATTENING_FILE`."""
     x, s = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(s, dtype=np.float64))
     if x.size == 0:
         return np.zeros(x.shape + (2,))
-    return _offset_table()(np.stack([s.ravel(), x.ravel()], 1)).reshape(x.shape + (2,))
+    f = _offset_table(str(_table_path())) if table is None else _interpolator(table)
+    return f(np.stack([s.ravel(), x.ravel()], 1)).reshape(x.shape + (2,))
 
 
 def flatten_upper_panel(levels=FLATTEN_LEVELS, *, device=None, log=None) -> dict[str, np.ndarray]:
     """Flatten the upper skin panel with the package's mass-spring kernels
     (:func:`leather_warp.flatten.flatten`), coarse to fine over ``levels``, from the analytic
-    chart, its vertices outside :data:`FLATTEN_WINDOW` pinned.
+    chart, its vertices outside :data:`FLATTEN_WINDOW` (moved out onto the first level's columns,
+    :data:`FLATTEN_PINNED` for the shipped levels) and on its top edge pinned.
 
     Returns ``{"s", "x", "offset", "steps", "residual"}``: the last level's upper rows and columns
     [cm], its offsets ``(rows, columns, 2)`` float32 [cm] (what :data:`FLATTENING_FILE` holds),
@@ -413,12 +441,7 @@ def flatten_upper_panel(levels=FLATTEN_LEVELS, *, device=None, log=None) -> dict
 
     from ..flatten import flatten
 
-    # the window's ends on columns of the coarsest grid, which every finer one contains when its
-    # column count is one more than a multiple of the coarsest's intervals (71, 141, 281): the
-    # pinned vertices of a finer level then take no offset from a free one of the coarser
-    coarse = np.linspace(-PANEL_WIDTH / 2, PANEL_WIDTH / 2, levels[0][0])
-    lo = coarse[coarse <= FLATTEN_WINDOW[0] + 1e-9].max()
-    hi = coarse[coarse >= FLATTEN_WINDOW[1] - 1e-9].min()
+    lo, hi = _pinned_window(FLATTEN_WINDOW, levels[0][0])
     previous, steps, residuals = None, [], []
     for columns, rows, max_steps in levels:
         t0 = time.perf_counter()
