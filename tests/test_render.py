@@ -152,6 +152,25 @@ def test_bump_normal_and_displace_agree_in_the_closeup(maps_dir, variant):
     assert _flip(img["bump"], img["normal"]) < 0.6 * flat
 
 
+def test_a_scene_folder_without_the_flattening_is_one_line(tmp_path, maps_dir, monkeypatch, capsys):
+    """$LEATHER_WARP_SCENES pointing at a scene folder made before the flattening: the renders
+    that rebuild the panel (displace, formed) say what is missing, exit 2."""
+    import shutil
+
+    from leather_warp.cli import main
+    from leather_warp.render.scene import scene_file
+
+    old = tmp_path / "scenes"
+    shutil.copytree(scene_file().parent, old)
+    (old / "dashboard_flattening.npz").unlink()
+    monkeypatch.setenv("LEATHER_WARP_SCENES", str(old))
+    assert main(["render", "--maps", str(maps_dir), "--mode", "displace", "--spp", "1", "--size", "32x18",
+                 "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "lacks dashboard_flattening.npz" in err[0], err
+    assert not (tmp_path / "x.png").exists()
+
+
 def test_missing_or_malformed_maps_folder_is_one_clear_error(tmp_path, maps_dir):
     with pytest.raises(ParamError, match="is not a folder"):
         read_maps(tmp_path / "nope")

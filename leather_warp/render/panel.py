@@ -394,9 +394,14 @@ FLATTEN_PINNED = _pinned_window()
 def _table_path() -> Path:
     """:data:`FLATTENING_FILE` beside the scene's ``dashboard.ply`` (the package's scenes, or
     ``$LEATHER_WARP_SCENES``), so the offsets and the PLY always come from one folder."""
+    from ..params import ParamError
     from .scene import scene_file
 
-    return scene_file().parent / FLATTENING_FILE
+    path = scene_file().parent / FLATTENING_FILE
+    if not path.is_file():
+        raise ParamError(f"scene folder {str(path.parent)!r} lacks {FLATTENING_FILE} (the UV flattening beside "
+                         "dashboard.ply): copy it from the package's scenes or run scripts/make_dashboard.py")
+    return path
 
 
 @lru_cache(maxsize=4)
