@@ -286,8 +286,9 @@ class GrowthSolver:
         return max(0, limit - self.steps)
 
     def points(self) -> np.ndarray:
-        """Current vertex positions, (V, 2) float32 [a] (a copy from the device)."""
-        return self.x.numpy()
+        """Current vertex positions, (V, 2) float32 [a]: a copy, which later steps leave alone
+        (on the CPU ``wp.array.numpy()`` is a view of the solver's own memory)."""
+        return self.x.numpy().copy()
 
     def result(self) -> GrowthResult:
         """The mesh as it stands, with the counts and residual of the last step."""

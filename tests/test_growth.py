@@ -150,7 +150,10 @@ def test_the_solver_steps_through_both_phases_and_solve_equals_grow(small_params
         assert solver.phase == "fire" and solver.fire_steps == 0
         solver.step()
         assert (solver.steps, solver.fire_steps) == (250, 50)
+        draft = solver.result()  # what the studio shows while FIRE goes on: later steps leave it alone
+        kept = draft.mesh.points.copy()
         stepped = solver.solve(progress=False)
+    assert np.array_equal(draft.mesh.points, kept) and not np.array_equal(kept, stepped.mesh.points)
     assert stepped.converged and stepped.seconds > 0
     whole = grow(mesh, p, progress=False)
     assert (whole.steps, whole.fire_steps) == (stepped.steps, stepped.fire_steps)
