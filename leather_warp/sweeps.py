@@ -386,7 +386,7 @@ def contact_sheet(records: Sequence[Mapping[str, Any]], out_dir: Path, keys: Seq
         i, j = place[rec["id"]]
         x, y = left + j * (thumb + pad), top + i * row_h
         folder = out_dir / rec["id"]
-        image = next((folder / n for n in sorted(folder.glob("render_*.png"))), folder / "preview.png")
+        image = next(iter(sorted(folder.glob("render_*.png"))), folder / "preview.png")  # glob gives whole paths
         if flat:
             for n, line in enumerate(textwrap.wrap(label(rec, keys), 28)[:2]):
                 draw.text((x, y - 32 + 15 * n), line, fill=(230, 225, 220), font=font)

@@ -214,3 +214,22 @@ def test_variants_from_a_file_lie_flat_on_the_contact_sheet(tmp_path):
         cell = np.asarray(sheet.convert("RGB"))[40:40 + 192, 8:8 + 192]
         rows_with_picture = np.flatnonzero(np.ptp(cell, axis=(1, 2)) > 40)
         assert 80 < len(rows_with_picture) < 110  # a 2:1 map keeps its aspect: about 96 of 192 rows
+
+
+def test_the_contact_sheet_finds_the_renders_under_a_relative_folder(tmp_path, monkeypatch):
+    """``--out sweep`` (relative, as docs/sweep.md writes it): each cell shows the variant's render."""
+    from PIL import Image
+
+    from leather_warp import io
+    from leather_warp.sweeps import contact_sheet
+
+    monkeypatch.chdir(tmp_path)
+    out = Path("sweep")
+    picture = np.random.default_rng(0).integers(0, 255, (64, 64, 3), dtype=np.uint8)
+    (out / "v0").mkdir(parents=True)
+    io.write_png(out / "v0" / "render_closeup.png", picture)
+    sheet = contact_sheet([{"id": "v0", "status": "done", "crista.alpha": 1.3}], out, ["crista.alpha"],
+                          out / "contact_sheet.png")
+    with Image.open(sheet) as im:
+        cell = np.asarray(im.convert("RGB"))[40:40 + 192, 150:150 + 192]
+    assert len(np.unique(cell.reshape(-1, 3), axis=0)) > 1000  # the render, not a red "failed" cell
