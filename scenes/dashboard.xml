@@ -8,6 +8,8 @@
      mode:    plain | normal | bump | displace   (how the leather maps are applied)
      camera:  overview | closeup | binnacle
      maps:    folder written by `leather-warp generate` (height.exr, normal.png, cavity.png)
+     normal_map: the normal map of mode=normal, OpenGL (+Y up) tangent space; default
+                 $maps/normal.png (`leather-warp render` passes an OpenGL copy of a DirectX one)
      uv_scale:   1 / (width of one texture tile in cm); the panel's UVs are in cm
      v_scale:    1 / (height of one texture tile in cm); = uv_scale for a square map, else
                  uv_scale · cells_u / cells_v of a rectangular mesh.side = [cells_u, cells_v]
@@ -20,6 +22,7 @@
     <default name="mode" value="bump"/>
     <default name="camera" value="overview"/>
     <default name="maps" value="../out"/>
+    <default name="normal_map" value="$maps/normal.png"/>
     <default name="uv_scale" value="0.125"/>
     <default name="v_scale" value="0.125"/>
     <default name="bump_scale" value="0.1667"/>

@@ -152,6 +152,26 @@ def test_bump_normal_and_displace_agree_in_the_closeup(maps_dir, variant):
     assert _flip(img["bump"], img["normal"]) < 0.6 * flat
 
 
+def test_normal_mode_reads_a_directx_map_as_directx(tmp_path, maps_dir, variant):
+    """A folder generated with maps.normal_convention = "directx" (green flipped) renders in
+    normal mode exactly as its OpenGL twin: Mitsuba is given an OpenGL copy of the map."""
+    import shutil
+
+    dx = tmp_path / "dx"
+    shutil.copytree(maps_dir, dx)
+    toml = (dx / "params.toml").read_text()
+    assert 'normal_convention = "opengl"' in toml
+    (dx / "params.toml").write_text(toml.replace('normal_convention = "opengl"', 'normal_convention = "directx"'))
+    pixels = np.array(mi.Bitmap(str(maps_dir / "normal.png")), copy=True)
+    pixels[..., 1] = np.iinfo(pixels.dtype).max - pixels[..., 1]
+    io.write_png(dx / "normal.png", pixels)
+    assert read_maps(dx, "normal").normal_convention == "directx"
+    kw = dict(mode="normal", camera="closeup", spp=4, size=(64, 64))
+    opengl, directx = render(maps_dir, **kw), render(dx, **kw)
+    assert np.array_equal(opengl, directx)
+    assert not np.array_equal(opengl, render(maps_dir, **{**kw, "mode": "plain"}))  # the map shows
+
+
 def test_a_scene_folder_without_the_flattening_is_one_line(tmp_path, maps_dir, monkeypatch, capsys):
     """$LEATHER_WARP_SCENES pointing at a scene folder made before the flattening: the renders
     that rebuild the panel (displace, formed) say what is missing, exit 2."""

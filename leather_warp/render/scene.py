@@ -159,6 +159,9 @@ class MapsFolder:
     """float32 heights [a]."""
     side: int | tuple[int, int]
     """mesh.side of its params.toml: the tile is ``cells_u`` lattice spacings wide and ``cells_v`` tall."""
+    normal_convention: str = "opengl"
+    """maps.normal_convention of its params.toml: ``"opengl"`` (+Y up) or ``"directx"`` (green
+    flipped); ``normal`` mode gives Mitsuba an OpenGL copy of a DirectX map."""
 
     @property
     def cells_uv(self) -> tuple[int, int]:
@@ -286,7 +289,8 @@ def read_maps(path: str | Path, mode: str | None = None) -> MapsFolder:
         raise ParamError(
             f"--maps = {str(path)!r}: height.exr is {cols}x{rows} pixels, which does not fit the aspect of "
             f"mesh.side = {format_pair(params.mesh.side)} in its params.toml") from None
-    return MapsFolder(path=path, height=height, side=params.mesh.side)
+    return MapsFolder(path=path, height=height, side=params.mesh.side,
+                      normal_convention=params.maps.normal_convention.value)
 
 
 def render(
@@ -393,23 +397,41 @@ def _scene_params(folder: "MapsFolder", scene_path: Path, *, mode: str, camera: 
 
 def _panel_files(tmp: Path, folder: "MapsFolder", *, mode: str, camera: str, forming: str,
                  tile: tuple[float, float], bump_scale: float, density: float | None) -> dict:
-    """The meshes a render writes for itself into ``tmp``: the displaced panel (``displace``), or
-    the panel with the cut skin's coordinates (``forming = "formed"``); ``{}`` otherwise."""
+    """The files a render writes for itself into ``tmp``, as scene parameters: the displaced
+    panel (``displace``) or the panel with the cut skin's coordinates (``forming = "formed"``),
+    and in ``normal`` mode an OpenGL copy of a DirectX normal map; ``{}`` when none is needed."""
     from .displaced import displaced_panel
     from .panel import panel_grid, write_ply
 
+    files = {}
+    if mode == "normal" and folder.normal_convention == "directx":
+        files["normal_map"] = str(opengl_normal_map(folder.path / "normal.png", tmp / "normal-opengl.png"))
     if mode == "displace":
         closeup = camera == "closeup"
         mesh = displaced_panel(folder.height, bump_scale=bump_scale, tile_cm=tile,
                                region=CLOSEUP_REGION if closeup else None,
                                density=density or (200.0 if closeup else 12.0), forming=forming)
         write_ply(tmp / "displaced.ply", mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
-        return {"displaced": str(tmp / "displaced.ply")}
-    if forming == "formed":
+        files["displaced"] = str(tmp / "displaced.ply")
+    elif forming == "formed":
         mesh = panel_grid()
         write_ply(tmp / "formed.ply", mesh.positions, mesh.normals, mesh.cut_uvs, mesh.faces)
-        return {"panel": str(tmp / "formed.ply")}
-    return {}
+        files["panel"] = str(tmp / "formed.ply")
+    return files
+
+
+def opengl_normal_map(source: Path, target: Path) -> Path:
+    """Write ``source``, a DirectX (green-down) tangent-space normal map, to ``target`` as an
+    OpenGL (+Y up) one, the convention of Mitsuba's ``normalmap``: green becomes its complement,
+    ``255 − g`` (``65535 − g`` in a 16-bit file), red and blue are kept. Returns ``target``."""
+    import mitsuba as mi
+
+    pixels = np.array(mi.Bitmap(str(source)), copy=True)
+    if pixels.dtype not in (np.uint8, np.uint16) or pixels.ndim != 3 or pixels.shape[2] != 3:
+        raise ParamError(f"{str(source)!r}: a {pixels.dtype} image of shape {pixels.shape}: allowed 8- or 16-bit RGB")
+    pixels[..., 1] = np.iinfo(pixels.dtype).max - pixels[..., 1]
+    mi.Bitmap(pixels, mi.Bitmap.PixelFormat.RGB).write(str(target))
+    return target
 
 
 def tonemap(linear: np.ndarray, exposure: float = 1.0) -> np.ndarray:

@@ -4,7 +4,7 @@
         <string name="filename" value="$panel"/>
         <bsdf type="normalmap">
             <texture name="normalmap" type="bitmap">
-                <string name="filename" value="$maps/normal.png"/>
+                <string name="filename" value="$normal_map"/>
                 <boolean name="raw" value="true"/>
                 <transform name="to_uv">
                     <scale x="$uv_scale" y="-$v_scale"/>
