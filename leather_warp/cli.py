@@ -279,12 +279,28 @@ def _render(args) -> int:
 
 
 def _export(args) -> int:
-    from .material import parse_formats, write_materials
+    from .material import MaterialFormat, parse_formats, write_materials
 
     formats = parse_formats(args.formats or ["all"])
+    skipped = ""
+    if "all" in (args.formats or ["all"]) and MaterialFormat.GLTF in formats and _directx_folder(args.maps):
+        # as generate does: glTF's normal textures are +Y up with no flip; asked by name, it is refused
+        formats = tuple(f for f in formats if f is not MaterialFormat.GLTF)
+        skipped = " (glTF skipped: its normal textures must be OpenGL, this folder's normal.png is DirectX)"
     paths = write_materials(args.maps, formats)
-    print(f"wrote {', '.join(p.name for p in paths)} to {args.maps.rstrip('/')}/")
+    print(f"wrote {', '.join(p.name for p in paths)} to {args.maps.rstrip('/')}/{skipped}")
     return 0
+
+
+def _directx_folder(maps: str) -> bool:
+    """Whether the params.toml of the maps folder ``maps`` says its normal map is DirectX (False
+    when it cannot be read: :func:`~.material.write_materials` then says what is wrong)."""
+    from .params import NormalConvention, load_config
+
+    try:
+        return load_config(Path(maps) / "params.toml").maps.normal_convention is NormalConvention.DIRECTX
+    except Exception:  # noqa: BLE001 - a missing or bad params.toml is reported by the writer
+        return False
 
 
 def _sweep(args) -> int:

@@ -212,6 +212,18 @@ def test_gltf_refuses_a_directx_folder(maps_dir, tmp_path):
     assert not (dx / "material.gltf").exists() or not explain(dx / "material.gltf", maps_dir / "material.gltf")
 
 
+def test_export_of_every_format_skips_gltf_for_a_directx_folder_as_generate_does(maps_dir, tmp_path, capsys):
+    dx = _directx_copy(maps_dir, tmp_path)
+    for f in MaterialFormat:
+        (dx / f.file_name).unlink()
+    assert main(["export", "--maps", str(dx)]) == 0
+    out = capsys.readouterr().out
+    assert sorted(p.name for p in dx.glob("material.*")) == ["material.mtlx", "material.usda"]
+    assert "wrote material.mtlx, material.usda" in out and "glTF skipped" in out and out.count("\n") == 1
+    assert main(["export", "--maps", str(dx), "--format", "gltf"]) == 2  # asked for by name: refused, one line
+    assert "DirectX" in capsys.readouterr().err and not (dx / "material.gltf").exists()
+
+
 def test_writing_needs_none_of_the_validating_libraries(maps_dir):
     code = ("import sys; from leather_warp.material import write_materials; write_materials(sys.argv[1]); "
             "print([m for m in ('pxr', 'MaterialX', 'pygltflib') if m in sys.modules])")
