@@ -222,6 +222,18 @@ def test_an_export_is_a_whole_set_that_generate_reproduces(engine, tmp_path):
     assert load_config(folder / "params.toml").crista.alpha == 1.8
 
 
+def test_an_export_from_beside_a_folder_named_leather_warp_runs_the_installed_package(engine, tmp_path,
+                                                                                       monkeypatch):
+    """The studio started from the parent of a clone: the export's child must not import the
+    ``leather_warp`` folder of the working directory."""
+    (tmp_path / "cwd" / "leather_warp").mkdir(parents=True)
+    monkeypatch.chdir(tmp_path / "cwd")
+    job, errors = engine.export(Request(values={**SMALL, "maps.size": 64}), "beside")
+    assert not errors
+    s = _wait(engine, job)
+    assert s["state"] == "done", s
+
+
 def test_a_failing_job_is_reported_and_the_engine_goes_on(engine):
     (engine.root / "taken").write_text("x")
     job, errors = engine.export(Request(values=SMALL), "taken")

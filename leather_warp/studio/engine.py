@@ -569,7 +569,9 @@ class Engine:
         dest.parent.mkdir(parents=True, exist_ok=True)
         config = self._work / f"export-{os.getpid()}-{time.monotonic_ns()}.toml"
         config.write_text(params.to_toml(), encoding="utf-8")
-        command = [sys.executable, "-m", "leather_warp", "generate", "--config", str(config), "--out", str(dest)]
+        # -P: not the working directory first on sys.path, where a folder named leather_warp (the
+        # parent of a clone, say) would shadow the installed package
+        command = [sys.executable, "-P", "-m", "leather_warp", "generate", "--config", str(config), "--out", str(dest)]
         if self.device:
             command += ["--device", str(self.device)]
         env = dict(os.environ, PYTHONUNBUFFERED="1")
