@@ -152,6 +152,26 @@ def test_bump_normal_and_displace_agree_in_the_closeup(maps_dir, variant):
     assert _flip(img["bump"], img["normal"]) < 0.6 * flat
 
 
+def test_a_render_over_the_samples_of_one_pass_is_split_into_passes_and_averaged(maps_dir, variant, monkeypatch):
+    """Mitsuba's own split of a render beyond 2^32 samples crashed; render() splits at
+    PASS_SAMPLES into passes with their own seeds, weighted by their samples."""
+    from leather_warp.render import scene
+    from leather_warp.render.scene import pass_seed, sample_passes
+
+    assert sample_passes((960, 540), 64) == [64]
+    big = sample_passes((960, 540), 16384)
+    assert sum(big) == 16384 and max(big) * 960 * 540 <= scene.PASS_SAMPLES and max(big) - min(big) <= 1
+    assert pass_seed(7, 0) == 7 and len({pass_seed(7, i) for i in range(64)}) == 64
+    monkeypatch.setattr(scene, "PASS_SAMPLES", 32 * 32 * 4)
+    assert sample_passes((32, 32), 10) == [4, 3, 3]
+    kw = dict(mode="bump", camera="closeup", size=(32, 32))
+    whole = render(maps_dir, spp=10, seed=3, **kw)
+    parts = [render(maps_dir, spp=n, seed=pass_seed(3, i), **kw) for i, n in enumerate([4, 3, 3])]
+    expected = (4 * parts[0].astype(np.float64) + 3 * parts[1] + 3 * parts[2]) / 10
+    assert np.allclose(whole, expected, rtol=1e-6, atol=1e-7)
+    assert not np.array_equal(parts[1], parts[2])  # the passes sample differently
+
+
 def test_normal_mode_reads_a_directx_map_as_directx(tmp_path, maps_dir, variant):
     """A folder generated with maps.normal_convention = "directx" (green flipped) renders in
     normal mode exactly as its OpenGL twin: Mitsuba is given an OpenGL copy of the map."""

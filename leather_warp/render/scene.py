@@ -57,6 +57,13 @@ CLOSEUP_REGION = ((-30.0, -20.0), (9.0, 23.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
 displaced mesh for that camera covers only this patch."""
 
+PASS_SAMPLES = 2**28
+"""Most samples one ``mi.render`` call takes [samples] (8 times the default overview's; 517 spp
+at 960×540): Mitsuba counts a wavefront's samples in 32 bits, and its own split of a larger render
+crashed (``--spp 16384`` at 960×540 ended in a segmentation fault), so :func:`render` splits a
+render into passes of its own and averages them (:func:`sample_passes`). A pass's memory does not
+grow with its samples (measured: the same 0.3 GB peak at 1 M and 33 M samples)."""
+
 DEFAULT_TILE_CM = 8.0
 """Width of one tile on the panel when ``tile_cm`` is not given [cm]."""
 
@@ -356,8 +363,29 @@ def render(
         except RuntimeError as exc:  # a map whose header read but whose pixels do not decode
             last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
             raise ParamError(f"--maps = {str(folder.path)!r}: Mitsuba could not load the scene: {last}") from None
-        image = mi.render(scene, seed=seed, spp=spp)
-        return np.array(image, dtype=np.float32)[..., :3]
+        passes = sample_passes(size, spp)
+        total = np.zeros((size[1], size[0], 3), np.float64)
+        for i, n in enumerate(passes):
+            image = np.array(mi.render(scene, seed=pass_seed(seed, i), spp=n), dtype=np.float32)[..., :3]
+            if len(passes) == 1:
+                return image
+            total += image * (n / spp)  # each pass is the mean of its n samples
+        return total.astype(np.float32)
+
+
+def sample_passes(size: tuple[int, int], spp: int) -> list[int]:
+    """Samples per pixel of each render pass: one pass while ``width · height · spp`` is at most
+    :data:`PASS_SAMPLES`, else as few passes as keep each under it, their counts as even as
+    possible (they sum to ``spp``)."""
+    per_pass = max(1, PASS_SAMPLES // (size[0] * size[1]))
+    count = -(-spp // per_pass)
+    return [spp // count + (1 if i < spp % count else 0) for i in range(count)]
+
+
+def pass_seed(seed: int, index: int) -> int:
+    """The sampler seed of render pass ``index``: ``seed`` itself for the first, so a render of one
+    pass is the plain ``mi.render(scene, seed=seed)``; the others spread over 32 bits."""
+    return seed if index == 0 else (seed + index * 0x9E3779B9) & 0xFFFFFFFF
 
 
 def _check_render_args(*, mode: str, camera: str, spp, size: tuple[int, int], tile_cm) -> None:
