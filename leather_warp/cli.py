@@ -235,6 +235,9 @@ def _render(args) -> int:
         raise ParamError(f"--seed = {args.seed} is out of range: allowed 0 <= seed < 4294967296")
     if args.density is not None and not (math.isfinite(args.density) and 0.0 < args.density <= 1000.0):
         raise ParamError(f"--density = {args.density!r} is out of range: allowed 0 < density <= 1000 vertices per cm")
+    if args.density is not None and args.mode != "displace":
+        raise ParamError(f"--density = {args.density!r} is for --mode displace only: --mode {args.mode} tessellates "
+                         "nothing")
     if args.variant is not None and args.variant.startswith("cuda"):
         import warp as wp
 

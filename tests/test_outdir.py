@@ -323,6 +323,7 @@ def bad_config(tmp_path):
     (["render", "--maps", "MAPS", "--seed", str(2**32)], "is out of range"),
     (["render", "--maps", "MAPS", "--density", "nan"], "--density = nan is out of range"),
     (["render", "--maps", "MAPS", "--density", "0"], "--density = 0.0 is out of range"),
+    (["render", "--maps", "MAPS", "--density", "50"], "--density = 50.0 is for --mode displace only"),
     (["render", "--maps", "MAPS", "--variant", "cuda_ad_rgb"], "needs an NVIDIA GPU"),
 ])
 def test_bad_input_matrix(argv, expect, two_sets, bad_config, tmp_path, capsys):
