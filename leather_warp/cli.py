@@ -199,6 +199,7 @@ def _generate(args) -> int:
         overrides["seed"] = args.seed
     preset = args.preset if args.preset is not None else (None if args.config else "default")
     params = resolve(preset=preset, config=args.config, overrides=overrides)
+    _warn_if_cells_unresolved(params)
 
     from .generate import check_disk, check_memory, generate_outputs
 
@@ -218,6 +219,24 @@ def _generate(args) -> int:
     print(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state}){source}")
     print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/")
     return 0
+
+
+MIN_PIXELS_PER_CELL = 6.0
+"""Below this many pixels per lattice spacing a map no longer shows its cells (the plateau, its
+rounded edge and the furrow around it): at 3.7 (the 140-side paper presets at 512²) they blur into
+noise, at 6 their outlines show. ``generate`` then warns (one line on stderr) and goes on."""
+
+
+def _warn_if_cells_unresolved(params) -> None:
+    rows, cols = params.map_shape
+    cells_u, cells_v = params.mesh.cells_uv
+    per_cell = min(cols / cells_u, rows / cells_v)
+    if per_cell < MIN_PIXELS_PER_CELL:
+        w, h = (math.ceil(MIN_PIXELS_PER_CELL * c) for c in (cells_u, cells_v))
+        size = str(w) if cells_u == cells_v else f"{w}x{h}"
+        print(f"leather-warp: warning: maps.size = {cols}x{rows} gives {per_cell:.1f} pixels per cell of the "
+              f"{cells_u}x{cells_v} mesh, too few to show the cells: --size {size} or more gives "
+              f"{MIN_PIXELS_PER_CELL:g}", file=sys.stderr)
 
 
 def _parse_size(text: str) -> tuple[int, int]:

@@ -165,3 +165,15 @@ def test_set_side_and_one_number_size_give_the_same_maps(rect_out, tmp_path, dev
     assert rc == 0
     assert_same_files(tmp_path, rect_out, [n for n in OUTPUT_FILES if n != "params.toml"])
     assert load_config(tmp_path / "params.toml").maps.size == 256
+
+
+def test_a_map_too_small_for_its_cells_is_a_one_line_warning_and_still_made(tmp_path, capsys):
+    from leather_warp.cli import main
+
+    assert main(["generate", "--side", "32", "--size", "128", "--no-progress", "--out", str(tmp_path / "a")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["leather-warp: warning: maps.size = 128x128 gives 4.0 pixels per cell of the 32x32 mesh, too few "
+                   "to show the cells: --size 192 or more gives 6"], err
+    assert (tmp_path / "a" / "height.exr").is_file()
+    assert main(["generate", "--quick", "--no-progress", "--out", str(tmp_path / "b")]) == 0  # 8 px a cell
+    assert "warning" not in capsys.readouterr().err
