@@ -131,11 +131,14 @@ def _ranges(count: int, parts: int) -> list[tuple[int, int]]:
 
 class _Progress:
     """A tqdm bar on a terminal; otherwise one line on stderr every ``every`` seconds, so a long
-    run in a log or a pipe never looks hung."""
+    run in a log or a pipe never looks hung, and a last one on :meth:`close` where the run printed
+    any (so the log ends at the step count the run ended at)."""
 
     def __init__(self, total: int, *, bar: bool, every: float = 5.0):
         self.total, self.every, self.done = total, every, 0
         self._bar = None
+        self._shown: int | None = None  # the step count of the last line printed
+        self._state = ("", 0.0)
         self._last = time.monotonic()
         if bar:
             from tqdm import tqdm
@@ -145,17 +148,24 @@ class _Progress:
 
     def update(self, n: int, phase: str, residual: float) -> None:
         self.done += n
+        self._state = (phase, residual)
         if self._bar is not None:
             self._bar.update(n)
             self._bar.set_postfix(phase=phase, residual=f"{residual:.2e}")
         elif time.monotonic() - self._last >= self.every:
             self._last = time.monotonic()
-            print(f"growth: {self.done} steps ({phase}), residual {residual:.2e} a/step", file=sys.stderr,
-                  flush=True)
+            self._line()
+
+    def _line(self) -> None:
+        phase, residual = self._state
+        print(f"growth: {self.done} steps ({phase}), residual {residual:.2e} a/step", file=sys.stderr, flush=True)
+        self._shown = self.done
 
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
+        elif self._shown is not None and self._shown != self.done:
+            self._line()
 
 
 class GrowthSolver:

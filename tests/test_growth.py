@@ -172,7 +172,15 @@ def test_progress_off_a_terminal_is_a_line_every_few_seconds(capsys):
                      "growth: 100 steps (fire), residual 2.00e-05 a/step"]
     quiet = _Progress(100, bar=False, every=3600.0)
     quiet.update(10, "fire", 1.0)
+    quiet.close()  # a run that printed nothing ends silently
     assert capsys.readouterr().err == ""
+    slow = _Progress(100, bar=False, every=0.0)
+    slow.update(40, "dynamics", 1.0e-2)
+    slow.every = 3600.0
+    slow.update(60, "fire", 3.0e-4)
+    slow.close()  # the log ends at the count the run ended at, not at the last periodic line
+    assert capsys.readouterr().err.splitlines() == ["growth: 40 steps (dynamics), residual 1.00e-02 a/step",
+                                                    "growth: 100 steps (fire), residual 3.00e-04 a/step"]
 
 
 def test_a_growth_that_folds_cells_is_one_line_and_writes_nothing(tmp_path, capsys):
