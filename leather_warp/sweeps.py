@@ -144,9 +144,13 @@ def read_variants(path: str | Path) -> list[dict[str, Any]]:
         for n, cells in enumerate(table[1:], start=2):
             if not any(c.strip() for c in cells):
                 continue  # a blank line
-            if len(cells) != len(header) or not all(c.strip() for c in cells):
-                raise ParamError(f"--variants {path.name}: line {n} has {sum(bool(c.strip()) for c in cells)} values "
-                                 f"for {len(header)} columns: allowed one value in every column")
+            if len(cells) != len(header):
+                raise ParamError(f"--variants {path.name}: line {n} has {len(cells)} cell{'s' * (len(cells) != 1)} for {len(header)} "
+                                 f"columns: allowed one value in every column")
+            empty = [k for k, c in zip(header, cells) if not c.strip()]
+            if empty:
+                raise ParamError(f"--variants {path.name}: line {n} leaves {', '.join(empty)} empty: allowed one "
+                                 f"value in every column")
             rows.append({k: _value(k, c.strip()) for k, c in zip(header, cells)})
     else:
         try:

@@ -81,8 +81,8 @@ def test_variants_from_toml_and_csv_files(tmp_path):
     (tmp_path / "bom.csv").write_text("\ufeffcrista.alpha\n1.3\n", encoding="utf-8")  # Excel's "CSV UTF-8"
     assert read_variants(tmp_path / "bom.csv") == [{"crista.alpha": 1.3}]
     for text, message in [("crista.alpha,crista.alpha\n1.3,1.4\n", "named twice"),
-                          ("crista.alpha,sulcus.width\n1.3\n", "line 2 has 1 values for 2 columns"),
-                          ("crista.alpha,sulcus.width\n1.3,\n", "line 2 has 1 values for 2 columns")]:
+                          ("crista.alpha,sulcus.width\n1.3\n", "line 2 has 1 cell for 2 columns"),
+                          ("crista.alpha,sulcus.width\n1.3,\n", "line 2 leaves sulcus.width empty")]:
         (tmp_path / "x.csv").write_text(text)
         with pytest.raises(ParamError, match=message):
             read_variants(tmp_path / "x.csv")
