@@ -39,7 +39,7 @@ def _write_materials(stage: Path, params: LeatherParams) -> None:
 
     formats = [f for f in MaterialFormat
                if f is not MaterialFormat.GLTF or params.maps.normal_convention is NormalConvention.OPENGL]
-    write_materials(stage, formats, lock=False)
+    write_materials(stage, formats, lock=False, verify=False)  # the maps were written just before
 
 
 def output_files(params: LeatherParams) -> tuple[str, ...]:

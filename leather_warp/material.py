@@ -146,12 +146,15 @@ def _png_text(path: Path) -> dict[str, str]:
                 out[key.decode("latin-1")] = value.decode("latin-1")
 
 
-def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple(MaterialFormat)) -> MapsFolder:
-    """Check that ``path`` holds params.toml and every map that ``formats`` refer to; read the
-    tile size, the domain's aspect and the normal convention.
+def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple(MaterialFormat), *,
+                     verify: bool = True) -> MapsFolder:
+    """Check that ``path`` holds params.toml and every map that ``formats`` refer to (with
+    ``verify``, also that each PNG's chunks are whole and all have one size: a few milliseconds a
+    map); read the tile size, the domain's aspect and the normal convention.
 
     Raises:
-        ParamError: Not a folder, params.toml missing or unreadable, or maps missing (one line).
+        ParamError: Not a folder, params.toml missing or unreadable, maps missing, damaged (a
+            chunk's checksum, a file cut short) or of different sizes (one line).
     """
     folder = Path(path)
     if not folder.is_dir():
@@ -161,6 +164,18 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
     if missing:
         raise ParamError(f"--maps = {str(folder)!r} lacks {', '.join(missing)}: "
                          "give a folder written by 'leather-warp generate'")
+    from .io import png_size
+
+    sizes = {}
+    for name in (n for n in needed if verify and n.endswith(".png")):  # chunks and checksums, no pixel decoded
+        try:
+            sizes[name] = png_size(folder / name)
+        except Exception:  # noqa: BLE001 - Pillow raises several types for a damaged file
+            raise ParamError(f"--maps = {str(folder)!r}: {name} is not a readable PNG (cut short or damaged): "
+                             "run leather-warp generate again") from None
+    if len(set(sizes.values())) > 1:
+        raise ParamError(f"--maps = {str(folder)!r}: its maps differ in size ("
+                         + ", ".join(f"{n} {w}x{h}" for n, (w, h) in sizes.items()) + "): allowed one size for all")
     try:
         params = tomllib.loads((folder / "params.toml").read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
@@ -547,7 +562,7 @@ _WRITERS = {MaterialFormat.MTLX: materialx_text, MaterialFormat.USD: usda_text, 
 
 
 def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str] = tuple(MaterialFormat), *,
-                    lock: bool = True) -> list[Path]:
+                    lock: bool = True, verify: bool = True) -> list[Path]:
     """Write the material descriptions of ``formats`` into the maps folder ``maps_dir``.
 
     Each file is written atomically; with ``lock`` (the default) under the folder's lock
@@ -559,12 +574,14 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
         maps_dir: Folder written by ``leather-warp generate``.
         formats: ``MaterialFormat`` members or their names.
         lock: Take the folder's lock while writing.
+        verify: Check the maps' PNG chunks and sizes first (``generate``, which has just written
+            them, passes False).
 
     Returns:
         The paths written, in the order of ``formats``.
 
     Raises:
-        ParamError: Missing maps or params.toml, or a DirectX folder for glTF (one line).
+        ParamError: Missing or damaged maps or params.toml, or a DirectX folder for glTF (one line).
         OutputBusy: Another run holds the folder's lock.
     """
     import contextlib
@@ -573,7 +590,7 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
     from .outdir import folder_lock
 
     chosen = tuple(MaterialFormat(f) for f in formats)
-    folder = read_maps_folder(maps_dir, chosen)
+    folder = read_maps_folder(maps_dir, chosen, verify=verify)
     texts = [(folder.path / f.file_name, _WRITERS[f](folder)) for f in chosen]  # all checks before any write
     with folder_lock(folder.path, optional=True) if lock else contextlib.nullcontext():
         for path, text in texts:

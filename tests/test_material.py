@@ -252,6 +252,8 @@ def test_export_writes_the_chosen_formats(maps_dir, tmp_path, capsys):
     ("no-folder", "is not a folder"),
     ("no-orm", "lacks orm.png"),
     ("no-params", "lacks params.toml"),
+    ("cut-orm", "orm.png is not a readable PNG (cut short or damaged)"),
+    ("small-ao", "its maps differ in size"),
 ])
 def test_export_bad_input_is_one_line_and_exit_code_2(args, message, maps_dir, tmp_path, capsys):
     folder = tmp_path / "m"
@@ -263,6 +265,15 @@ def test_export_bad_input_is_one_line_and_exit_code_2(args, message, maps_dir, t
         args = ["--format", "gltf"]
     elif args == "no-params":
         (folder / "params.toml").unlink()
+        args = []
+    elif args == "cut-orm":  # as a full disk or a killed copy leaves it
+        data = (folder / "orm.png").read_bytes()
+        (folder / "orm.png").write_bytes(data[: len(data) // 2])
+        args = []
+    elif args == "small-ao":
+        from leather_warp import io
+
+        io.write_png(folder / "ao.png", np.zeros((8, 8), np.uint8))
         args = []
     before = digest(folder) if folder.exists() else {}
     assert main(["export", "--maps", str(folder), *args]) == 2
