@@ -240,6 +240,24 @@ def test_missing_or_malformed_maps_folder_is_one_clear_error(tmp_path, maps_dir)
         render(read_maps(partial, "bump"), mode="normal", spp=1, size=(16, 16))
 
 
+def test_a_height_exr_cut_short_is_one_line_and_nothing_else(tmp_path, maps_dir):
+    """The OpenEXR module printed a line to stdout and one to stderr at exit around the error;
+    the maps are read with OpenImageIO, which only reports."""
+    import shutil
+    import subprocess
+    import sys
+
+    cut = tmp_path / "cut"
+    shutil.copytree(maps_dir, cut)
+    data = (cut / "height.exr").read_bytes()
+    (cut / "height.exr").write_bytes(data[: len(data) // 2])
+    run = subprocess.run([sys.executable, "-m", "leather_warp", "render", "--maps", str(cut), "--spp", "1",
+                          "--size", "32x18", "--out", str(tmp_path / "x.png")], capture_output=True, text=True)
+    assert run.returncode == 2 and run.stdout == ""
+    assert run.stderr.splitlines() == [f"leather-warp: error: --maps = {str(cut)!r}: height.exr is not a readable "
+                                       "single-channel EXR"], run.stderr
+
+
 def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_path, capsys, variant):
     from leather_warp.cli import main
 
