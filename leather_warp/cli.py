@@ -14,7 +14,7 @@ import sys
 import threading
 from pathlib import Path
 
-from .params import ParamError, parse_assignment, preset_descriptions, resolve
+from .params import NormalConvention, ParamError, parse_assignment, preset_descriptions, resolve
 
 __all__ = ["main"]
 
@@ -199,7 +199,6 @@ def _generate(args) -> int:
         overrides["seed"] = args.seed
     preset = args.preset if args.preset is not None else (None if args.config else "default")
     params = resolve(preset=preset, config=args.config, overrides=overrides)
-    _warn_if_cells_unresolved(params)
 
     from .generate import check_disk, check_memory, generate_outputs
 
@@ -213,13 +212,20 @@ def _generate(args) -> int:
 
     init_warp(args.verbose)
     device = _pick_device(args.device)
+    _warn_if_cells_unresolved(params)  # after every check: bad input stays one line
     g, paths = generate_outputs(params, out, device=device, progress=not args.no_progress)
     state = "steady state" if g.converged else "step limit reached"
     source = " (from the growth cache: LEATHER_WARP_CACHE=off to simulate)" if g.cached else ""
     print(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state}){source}")
-    print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/")
+    skipped = ""
+    if params.maps.material and params.maps.normal_convention is NormalConvention.DIRECTX:
+        skipped = f" ({GLTF_SKIPPED})"
+    print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/{skipped}")
     return 0
 
+
+GLTF_SKIPPED = "glTF skipped: its normal textures must be OpenGL, this folder's normal.png is DirectX"
+"""What generate and export add to their last line for a DirectX folder."""
 
 MIN_PIXELS_PER_CELL = 6.0
 """Below this many pixels per lattice spacing a map no longer shows its cells (the plateau, its
@@ -248,13 +254,13 @@ def _parse_size(text: str) -> tuple[int, int]:
 
 def _render(args) -> int:
     from . import io
-    from .render import parse_tile_cm, read_maps, render, tonemap
+    from .render import MODES, parse_tile_cm, read_maps, render, tonemap
 
     if not 0 <= args.seed < 2**32:
         raise ParamError(f"--seed = {args.seed} is out of range: allowed 0 <= seed < 4294967296")
     if args.density is not None and not (math.isfinite(args.density) and 0.0 < args.density <= 1000.0):
         raise ParamError(f"--density = {args.density!r} is out of range: allowed 0 < density <= 1000 vertices per cm")
-    if args.density is not None and args.mode != "displace":
+    if args.density is not None and args.mode != "displace" and args.mode in MODES:  # a bad mode: its own error
         raise ParamError(f"--density = {args.density!r} is for --mode displace only: --mode {args.mode} tessellates "
                          "nothing")
     if args.variant is not None and args.variant.startswith("cuda"):
@@ -305,10 +311,11 @@ def _export(args) -> int:
 
     formats = parse_formats(args.formats or ["all"])
     skipped = ""
-    if "all" in (args.formats or ["all"]) and MaterialFormat.GLTF in formats and _directx_folder(args.maps):
+    named = args.formats or ["all"]
+    if "all" in named and "gltf" not in named and _directx_folder(args.maps):
         # as generate does: glTF's normal textures are +Y up with no flip; asked by name, it is refused
         formats = tuple(f for f in formats if f is not MaterialFormat.GLTF)
-        skipped = " (glTF skipped: its normal textures must be OpenGL, this folder's normal.png is DirectX)"
+        skipped = f" ({GLTF_SKIPPED})"
     paths = write_materials(args.maps, formats)
     print(f"wrote {', '.join(p.name for p in paths)} to {args.maps.rstrip('/')}/{skipped}")
     return 0
@@ -317,7 +324,7 @@ def _export(args) -> int:
 def _directx_folder(maps: str) -> bool:
     """Whether the params.toml of the maps folder ``maps`` says its normal map is DirectX (False
     when it cannot be read: :func:`~.material.write_materials` then says what is wrong)."""
-    from .params import NormalConvention, load_config
+    from .params import load_config
 
     try:
         return load_config(Path(maps) / "params.toml").maps.normal_convention is NormalConvention.DIRECTX

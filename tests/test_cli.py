@@ -39,10 +39,14 @@ def test_params_toml_reproduces_the_same_bytes(quick_out, tmp_path, device):
     assert_same_files(again, quick_out, OUTPUT_FILES)
 
 
-def test_sixteen_bit_directx_normals_on_request(tmp_path, device):
+def test_sixteen_bit_directx_normals_on_request(tmp_path, device, capsys):
     rc = main(["generate", "--quick", "--out", str(tmp_path), "--no-progress", "--device", device,
                "--set", "maps.normal_bits=16", "--set", "maps.normal_convention=directx"])
     assert rc == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert "material.usda to" in last and last.endswith("(glTF skipped: its normal textures must be OpenGL, this "
+                                                         "folder's normal.png is DirectX)")
+    assert not (tmp_path / "material.gltf").exists()
     import png
 
     w, h, _, meta = png.Reader(filename=str(tmp_path / "normal.png")).read()

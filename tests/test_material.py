@@ -220,8 +220,9 @@ def test_export_of_every_format_skips_gltf_for_a_directx_folder_as_generate_does
     out = capsys.readouterr().out
     assert sorted(p.name for p in dx.glob("material.*")) == ["material.mtlx", "material.usda"]
     assert "wrote material.mtlx, material.usda" in out and "glTF skipped" in out and out.count("\n") == 1
-    assert main(["export", "--maps", str(dx), "--format", "gltf"]) == 2  # asked for by name: refused, one line
-    assert "DirectX" in capsys.readouterr().err and not (dx / "material.gltf").exists()
+    for named in (["--format", "gltf"], ["--format", "all", "--format", "gltf"]):  # asked for by name: refused
+        assert main(["export", "--maps", str(dx), *named]) == 2
+        assert "DirectX" in capsys.readouterr().err and not (dx / "material.gltf").exists()
 
 
 def test_writing_needs_none_of_the_validating_libraries(maps_dir):

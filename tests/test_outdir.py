@@ -246,7 +246,7 @@ def test_an_interrupt_exits_at_once_with_one_line_and_the_old_set(two_sets, tmp_
     # a growth long enough to be interrupted in the middle (the paper's 140-side mesh)
     # SIGINT as a terminal delivers it: a test run started in the background inherits it ignored,
     # and a Python started with SIGINT ignored never raises KeyboardInterrupt
-    proc = subprocess.Popen(_generate(out, 2, "--set", "mesh.side=140"), stdout=subprocess.PIPE,
+    proc = subprocess.Popen(_generate(out, 2, "--set", "mesh.side=140", "--set", "maps.size=840"), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, cwd=ROOT, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(3.0)

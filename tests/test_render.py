@@ -666,3 +666,18 @@ def test_a_map_that_passes_its_checksums_but_does_not_decode_is_one_clear_error(
     assert read_maps(bad).path == bad  # the checksums hold
     with pytest.raises(ParamError, match="Mitsuba could not load the scene"):
         render(bad, mode="normal", spp=1, size=(16, 16), max_depth=2)
+    # the same map in a DirectX folder: decoded by the render itself (its OpenGL copy), one line too
+    toml = (bad / "params.toml").read_text()
+    (bad / "params.toml").write_text(toml.replace('normal_convention = "opengl"', 'normal_convention = "directx"'))
+    with pytest.raises(ParamError, match=r"^--maps = .*: normal.png cannot be read: "):
+        render(bad, mode="normal", spp=1, size=(16, 16), max_depth=2)
+
+
+def test_a_maps_folder_built_by_hand_takes_its_normal_convention_from_params_toml(tmp_path, maps_dir, variant):
+    from leather_warp.render.scene import MapsFolder
+
+    folder = read_maps(maps_dir)
+    by_hand = MapsFolder(path=folder.path, height=folder.height, side=folder.side)
+    assert by_hand.normal_convention is None and by_hand.convention() == "opengl"
+    with pytest.raises(ParamError, match="normal_convention = 'DirectX' is not allowed: one of opengl, directx"):
+        MapsFolder(path=folder.path, height=folder.height, side=folder.side, normal_convention="DirectX").convention()

@@ -226,7 +226,9 @@ def test_an_export_from_beside_a_folder_named_leather_warp_runs_the_installed_pa
                                                                                        monkeypatch):
     """The studio started from the parent of a clone: the export's child must not import the
     ``leather_warp`` folder of the working directory."""
-    (tmp_path / "cwd" / "leather_warp").mkdir(parents=True)
+    decoy = tmp_path / "cwd" / "leather_warp"
+    decoy.mkdir(parents=True)  # a package that wins over any install when it is first on sys.path
+    (decoy / "__init__.py").write_text("raise ImportError('the decoy in the working directory was imported')\n")
     monkeypatch.chdir(tmp_path / "cwd")
     job, errors = engine.export(Request(values={**SMALL, "maps.size": 64}), "beside")
     assert not errors

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import io
-from ..params import ParamError, format_pair, load_config, map_dims
+from ..params import NormalConvention, ParamError, format_pair, load_config, map_dims
 
 __all__ = [
     "MODES",
@@ -166,9 +166,22 @@ class MapsFolder:
     """float32 heights [a]."""
     side: int | tuple[int, int]
     """mesh.side of its params.toml: the tile is ``cells_u`` lattice spacings wide and ``cells_v`` tall."""
-    normal_convention: str = "opengl"
+    normal_convention: str | None = None
     """maps.normal_convention of its params.toml: ``"opengl"`` (+Y up) or ``"directx"`` (green
-    flipped); ``normal`` mode gives Mitsuba an OpenGL copy of a DirectX map."""
+    flipped); ``normal`` mode gives Mitsuba an OpenGL copy of a DirectX map. None (a folder built
+    by hand): read from its params.toml when a render needs it."""
+
+    def convention(self) -> str:
+        """:attr:`normal_convention`, from params.toml where it is None (OpenGL without one)."""
+        value = self.normal_convention
+        if value is None:
+            toml = self.path / "params.toml"
+            value = load_config(toml).maps.normal_convention.value if toml.is_file() else "opengl"
+        try:
+            return NormalConvention(value).value
+        except ValueError:
+            raise ParamError(f"normal_convention = {value!r} is not allowed: one of "
+                             f"{', '.join(c.value for c in NormalConvention)}") from None
 
     @property
     def cells_uv(self) -> tuple[int, int]:
@@ -363,14 +376,17 @@ def render(
         except RuntimeError as exc:  # a map whose header read but whose pixels do not decode
             last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
             raise ParamError(f"--maps = {str(folder.path)!r}: Mitsuba could not load the scene: {last}") from None
-        passes = sample_passes(size, spp)
-        total = np.zeros((size[1], size[0], 3), np.float64)
-        for i, n in enumerate(passes):
+        total = None
+        for i, n in enumerate(sample_passes(size, spp)):
             image = np.array(mi.render(scene, seed=pass_seed(seed, i), spp=n), dtype=np.float32)[..., :3]
-            if len(passes) == 1:
+            if n == spp:
                 return image
-            total += image * (n / spp)  # each pass is the mean of its n samples
-        return total.astype(np.float32)
+            image *= np.float32(n / spp)  # each pass is the mean of its n samples
+            if total is None:
+                total = np.ascontiguousarray(image)
+            else:
+                total += image  # in place: the sum and one pass in memory
+        return total
 
 
 def sample_passes(size: tuple[int, int], spp: int) -> list[int]:
@@ -432,8 +448,12 @@ def _panel_files(tmp: Path, folder: "MapsFolder", *, mode: str, camera: str, for
     from .panel import panel_grid, write_ply
 
     files = {}
-    if mode == "normal" and folder.normal_convention == "directx":
-        files["normal_map"] = str(opengl_normal_map(folder.path / "normal.png", tmp / "normal-opengl.png"))
+    if mode == "normal" and folder.convention() == "directx":
+        try:
+            files["normal_map"] = str(opengl_normal_map(folder.path / "normal.png", tmp / "normal-opengl.png"))
+        except (RuntimeError, ValueError) as exc:  # pixels that do not decode, or not RGB
+            last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+            raise ParamError(f"--maps = {str(folder.path)!r}: normal.png cannot be read: {last}") from None
     if mode == "displace":
         closeup = camera == "closeup"
         mesh = displaced_panel(folder.height, bump_scale=bump_scale, tile_cm=tile,
@@ -456,7 +476,7 @@ def opengl_normal_map(source: Path, target: Path) -> Path:
 
     pixels = np.array(mi.Bitmap(str(source)), copy=True)
     if pixels.dtype not in (np.uint8, np.uint16) or pixels.ndim != 3 or pixels.shape[2] != 3:
-        raise ParamError(f"{str(source)!r}: a {pixels.dtype} image of shape {pixels.shape}: allowed 8- or 16-bit RGB")
+        raise ValueError(f"a {pixels.dtype} image of shape {pixels.shape}: allowed 8- or 16-bit RGB")
     pixels[..., 1] = np.iinfo(pixels.dtype).max - pixels[..., 1]
     mi.Bitmap(pixels, mi.Bitmap.PixelFormat.RGB).write(str(target))
     return target
