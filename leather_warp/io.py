@@ -85,8 +85,9 @@ def write_exr_rgb(path: str | Path, image: np.ndarray) -> None:
 
 
 def read_exr(path: str | Path, *, channel: str = "Y") -> np.ndarray:
-    """Read one channel of an EXR (scanlines or tiles) as float32; ``ValueError`` if the file
-    cannot be read or lacks the channel.
+    """Read one channel of an EXR (scanlines or tiles) as float32 ``(H, W)``, or several named
+    by their letters (``"RGB"``: ``(H, W, 3)``, in that order); ``ValueError`` if the file cannot
+    be read or lacks a channel.
 
     Read with OpenImageIO, which reports a damaged file only by its error, where the OpenEXR
     module also prints a line to stdout and another to stderr at exit, around a caller's one-line
@@ -100,14 +101,16 @@ def read_exr(path: str | Path, *, channel: str = "Y") -> np.ndarray:
         raise ValueError(f"{path}: {oiio.geterror() or 'not a readable image'}")
     try:
         names = list(inp.spec().channelnames)
-        if channel not in names:
+        wanted = [channel] if channel in names else list(channel)
+        if not channel or any(c not in names for c in wanted):
             raise ValueError(f"{path}: no channel {channel!r} (it has {', '.join(names)})")
-        pixels = inp.read_image(0, 0, names.index(channel), names.index(channel) + 1, "float")
+        pixels = inp.read_image(0, 0, 0, len(names), "float")
         if pixels is None:
             raise ValueError(f"{path}: {inp.geterror() or 'its pixels cannot be read'}")
     finally:
         inp.close()
-    return np.ascontiguousarray(pixels.reshape(pixels.shape[0], pixels.shape[1]), dtype=np.float32)
+    pixels = pixels.reshape(pixels.shape[0], pixels.shape[1], len(names))[..., [names.index(c) for c in wanted]]
+    return np.ascontiguousarray(pixels[..., 0] if channel in names else pixels, dtype=np.float32)
 
 
 PNG_LEVEL = 1

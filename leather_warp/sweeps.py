@@ -621,8 +621,37 @@ def _run_on_dask(runnable: Sequence[SweepVariant], records: dict[str, dict[str, 
     finally:
         if report is not None:
             report.close()
-        if cluster is not None:
-            cluster.close()
+        if cluster is not None:  # our own LocalCluster (a running cluster's workers are left as they are)
+            _close_quietly(client, cluster)
+
+
+def _silence_distributed() -> None:
+    import logging
+
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+
+
+def _close_quietly(client, cluster) -> None:
+    """Close our LocalCluster with its workers and scheduler logging nothing below CRITICAL.
+    Closing races with the workers' heartbeats, and a worker whose scheduler went first logs an
+    ERROR with a traceback (seen after a Ctrl-C on a busy machine); the sweep has already put every
+    variant's own failure in its index. The scheduler runs in this process: its logger's level is
+    put back afterwards."""
+    import logging
+
+    logger = logging.getLogger("distributed")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        try:
+            if client is not None and client.status == "running":
+                client.run(_silence_distributed)
+                client.close()
+        except Exception:  # noqa: BLE001 - the cluster is going away anyway: nothing to report
+            pass
+        cluster.close()
+    finally:
+        logger.setLevel(level)
 
 
 def _count(n: int) -> str:
