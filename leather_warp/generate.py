@@ -202,7 +202,7 @@ def check_growth(params: LeatherParams, initial: Mesh, result: GrowthResult, *, 
         return
     g = params.growth
     damage = "left the plane (positions that are not finite)" if not finite else (
-        f"folded {folded} of {initial.triangle_count} cells inside out")
+        f"folded {folded} of its {initial.triangle_count} triangles inside out")
     raise ParamError(
         f"growth.gain = {g.gain:g} (growth.barrier_stiffness = {g.barrier_stiffness:g}, growth.spring_stiffness = "
         f"{g.spring_stiffness:g}): {what} {damage} after {result.steps} steps (residual {result.residual:.1e} a/step): "
