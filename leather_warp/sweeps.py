@@ -494,8 +494,15 @@ def sweep(
             _run_on_dask(runnable, records, out_dir, render=render, spp=spp, workers=workers, scheduler=scheduler,
                          show=show, log=log)
         except KeyboardInterrupt:  # the cluster is closed: say in the index what is done, then stop
+            params_of = {v.id: v.params for v in runnable}
             for rec in records.values():
-                if rec["status"] == "pending":
+                if rec["status"] != "pending":
+                    continue
+                if is_whole_set(out_dir / rec["id"], params_of[rec["id"]], render, spp):  # finished, not yet collected
+                    record = _read_record(out_dir / rec["id"])
+                    rec.update(status="done", steps=record.get("steps", ""), seconds=record.get("seconds", ""),
+                               files=_files(out_dir / rec["id"]))
+                else:
                     rec["status"] = "interrupted"
             done = sum(rec["status"] in ("done", "skipped") for rec in records.values())
             _index(list(records.values()), keys, out_dir / "index.csv")

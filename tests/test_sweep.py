@@ -233,3 +233,21 @@ def test_the_contact_sheet_finds_the_renders_under_a_relative_folder(tmp_path, m
     with Image.open(sheet) as im:
         cell = np.asarray(im.convert("RGB"))[40:40 + 192, 150:150 + 192]
     assert len(np.unique(cell.reshape(-1, 3), axis=0)) > 1000  # the render, not a red "failed" cell
+
+
+def test_an_interrupt_lists_a_variant_that_finished_but_was_not_collected_as_done(tmp_path, monkeypatch):
+    """A Ctrl-C between a worker writing a variant's whole set and the client collecting its
+    result: the index says done (the folder is whole), the others interrupted."""
+    from leather_warp import sweeps
+
+    def interrupted_run(runnable, records, out_dir, **_):
+        first = runnable[0]
+        sweeps.run_variant(first.params.to_toml(), str(out_dir / first.id))  # finished on a worker...
+        raise KeyboardInterrupt  # ...and Ctrl-C before its result came back
+
+    monkeypatch.setattr(sweeps, "_run_on_dask", interrupted_run)
+    with pytest.raises(KeyboardInterrupt):
+        sweep(grid=["crista.alpha=1.3,2.7"], overrides=QUICK, out=tmp_path / "s", workers=1, progress=False)
+    rows = _index(tmp_path / "s")
+    assert [r["status"] for r in rows] == ["done", "interrupted"]
+    assert rows[0]["files"] and rows[0]["steps"]
