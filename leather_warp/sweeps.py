@@ -483,7 +483,23 @@ def sweep(
     if seed_list:
         keys.append("seed")
     out_dir = Path(out)
+    made = [d for d in (out_dir, *out_dir.parents) if not d.exists()]  # the folders this run creates
     out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        return _sweep_into(out_dir, todo, keys, rows, parsed, render=render, spp=spp, workers=workers,
+                           scheduler=scheduler, progress=progress, log=log)
+    except ParamError:  # refused before anything was made (an unreachable scheduler): no empty folder left
+        for d in made:
+            try:
+                d.rmdir()
+            except OSError:  # not empty after all, or already gone
+                break
+        raise
+
+
+def _sweep_into(out_dir: Path, todo, keys, rows, parsed, *, render, spp, workers, scheduler, progress, log
+                ) -> list[dict[str, Any]]:
+    """:func:`sweep` once its variants are planned and ``out_dir`` exists."""
     records, runnable = _plan(todo, keys, out_dir, render, spp)
     show = progress if progress is not None else sys.stderr.isatty()
     if not runnable:

@@ -96,6 +96,7 @@ def test_a_bad_scheduler_address_is_one_line(address, message, tmp_path):
                            "mesh.side=16", "--size", "64", "--scheduler", address, "--out", str(tmp_path / "s")],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "s").exists()  # refused: no empty output folder left behind
 
 
 def test_a_rerun_with_other_render_samples_renders_again(tmp_path):
