@@ -287,6 +287,23 @@ def height_png_text(lo: float, hi: float) -> dict[str, str]:
     return {"height_min": repr(lo), "height_max": repr(hi), "height_unit": "lattice spacing"}
 
 
+def read_height_png(path: str | Path) -> np.ndarray:
+    """The heights [a] of a ``height.png`` (:func:`write_height_png`), float64: its 16-bit values
+    mapped back through the range in its ``height_min`` / ``height_max`` text chunks;
+    ``ValueError`` if it lacks them."""
+    with Image.open(path) as im:
+        text = dict(getattr(im, "text", {}) or {})
+    try:
+        lo, hi = float(text["height_min"]), float(text["height_max"])
+    except (KeyError, ValueError):
+        raise ValueError(f"{path}: no height_min / height_max text chunks: not a height.png of leather-warp") from None
+    values = read_png(path)
+    if values.dtype != np.uint16 or values.ndim != 2:
+        raise ValueError(f"{path}: a {values.dtype} image of shape {values.shape}: a height.png is 16-bit grey")
+    span = hi - lo if hi > lo else 1.0
+    return lo + values.astype(np.float64) / 65535.0 * span
+
+
 def quantize_height(height: np.ndarray, lo: float, hi: float) -> np.ndarray:
     """Heights as the uint16 of ``height.png``: ``rint((h − lo) / (hi − lo) · 65535)``."""
     span = hi - lo if hi > lo else 1.0

@@ -61,6 +61,12 @@ def _load(image) -> np.ndarray:
     return np.asarray(image)
 
 
+def _load_heights(image) -> np.ndarray:
+    if isinstance(image, (str, Path)) and str(image).lower().endswith(".png"):
+        return io.read_height_png(image)
+    return _load(image)
+
+
 def _unit(image: np.ndarray) -> np.ndarray:
     """Scale to float32 [0, 1]: uint8 / 255, uint16 / 65535, floats as they are; grey → RGB."""
     a = np.asarray(image)
@@ -169,9 +175,11 @@ def assert_heights_close(
     name: str = "height",
 ) -> float:
     """Assert ``max |test − reference| ≤ rtol · (max − min of reference)`` for height maps
-    (arrays or EXR paths). Returns the relative error when it holds."""
-    t = np.asarray(_load(test), dtype=np.float64)
-    r = np.asarray(_load(reference), dtype=np.float64)
+    (arrays, EXR paths, or ``height.png`` paths, whose 16-bit values are mapped back to heights
+    through their ``height_min`` / ``height_max`` text chunks: a PNG's quantisation step is then
+    1/65535 of its range). Returns the relative error when it holds."""
+    t = np.asarray(_load_heights(test), dtype=np.float64)
+    r = np.asarray(_load_heights(reference), dtype=np.float64)
     if t.shape != r.shape:
         raise AssertionError(f"{name}: shapes differ: test {t.shape}, reference {r.shape}")
     span = float(r.max() - r.min()) or 1.0

@@ -136,3 +136,18 @@ def test_helpers_pass_identical_inputs_and_report_scores():
     d = assert_images_close(img, img.copy(), threshold=1e-9)
     assert d.mean == 0.0 and d.max == 0.0
     assert assert_heights_close(np.ones((4, 4)), np.ones((4, 4))) == 0.0
+
+
+def test_a_height_png_compares_as_heights_through_its_range_chunks(tmp_path):
+    """A height.png is read back to heights (its text chunks' range), so it compares with the EXR
+    of the same map to its quantisation step, and a changed map is still caught."""
+    h = np.random.default_rng(1).normal(size=(32, 48)).astype(np.float32)
+    io.write_exr(tmp_path / "h.exr", h)
+    io.write_height_png(tmp_path / "h.png", h)
+    assert assert_heights_close(tmp_path / "h.png", tmp_path / "h.exr", rtol=1e-5) < 0.51 / 65535  # half a step, and float32 rounding
+    io.write_height_png(tmp_path / "other.png", h * 1.01)
+    with pytest.raises(AssertionError, match="max |Δh|"):
+        assert_heights_close(tmp_path / "other.png", tmp_path / "h.exr", rtol=1e-4, artifacts_dir=tmp_path / "a")
+    io.write_png(tmp_path / "plain.png", np.zeros((4, 4), np.uint16))
+    with pytest.raises(ValueError, match="no height_min / height_max text chunks"):
+        assert_heights_close(tmp_path / "plain.png", np.zeros((4, 4)))
