@@ -212,8 +212,8 @@ def _generate(args) -> int:
 
     init_warp(args.verbose)
     device = _pick_device(args.device)
-    _warn_if_cells_unresolved(params)  # after every check: bad input stays one line
     g, paths = generate_outputs(params, out, device=device, progress=not args.no_progress)
+    _warn_if_cells_unresolved(params)  # once made: bad input (found up to the end) stays one line
     state = "steady state" if g.converged else "step limit reached"
     source = " (from the growth cache: LEATHER_WARP_CACHE=off to simulate)" if g.cached else ""
     print(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state}){source}")
@@ -230,7 +230,8 @@ GLTF_SKIPPED = "glTF skipped: its normal textures must be OpenGL, this folder's 
 MIN_PIXELS_PER_CELL = 6.0
 """Below this many pixels per lattice spacing a map no longer shows its cells (the plateau, its
 rounded edge and the furrow around it): at 3.7 (the 140-side paper presets at 512²) they blur into
-noise, at 6 their outlines show. ``generate`` then warns (one line on stderr) and goes on."""
+noise, at 6 their outlines show. ``generate`` then warns in one line on stderr once the maps are
+written."""
 
 
 def _warn_if_cells_unresolved(params) -> None:
@@ -256,11 +257,13 @@ def _render(args) -> int:
     from . import io
     from .render import MODES, parse_tile_cm, read_maps, render, tonemap
 
+    if args.mode not in MODES:  # before anything is read or made
+        raise ParamError(f"--mode = {args.mode!r} is not allowed: one of {', '.join(MODES)}")
     if not 0 <= args.seed < 2**32:
         raise ParamError(f"--seed = {args.seed} is out of range: allowed 0 <= seed < 4294967296")
     if args.density is not None and not (math.isfinite(args.density) and 0.0 < args.density <= 1000.0):
         raise ParamError(f"--density = {args.density!r} is out of range: allowed 0 < density <= 1000 vertices per cm")
-    if args.density is not None and args.mode != "displace" and args.mode in MODES:  # a bad mode: its own error
+    if args.density is not None and args.mode != "displace":
         raise ParamError(f"--density = {args.density!r} is for --mode displace only: --mode {args.mode} tessellates "
                          "nothing")
     if args.variant is not None and args.variant.startswith("cuda"):

@@ -44,7 +44,7 @@ def read_direction_field(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         raise ParamError(f"grain.field = {str(path)!r} is not a file: allowed a PNG or EXR image, or \"\" for none")
     try:
         if p.suffix.lower() == ".exr":
-            img = io.read_exr(p).astype(np.float64)
+            img = io.read_exr(p, channel=None).astype(np.float64)  # Y (grey), or RGB (a flow map)
         else:
             raw = io.read_png(p, max_pixels=FIELD_MAX_PIXELS)
             img = raw.astype(np.float64) / (65535.0 if raw.dtype == np.uint16 else 255.0)

@@ -84,10 +84,11 @@ def write_exr_rgb(path: str | Path, image: np.ndarray) -> None:
         OpenEXR.File(header, channels).write(str(tmp))
 
 
-def read_exr(path: str | Path, *, channel: str = "Y") -> np.ndarray:
+def read_exr(path: str | Path, *, channel: str | None = "Y") -> np.ndarray:
     """Read one channel of an EXR (scanlines or tiles) as float32 ``(H, W)``, or several named
-    by their letters (``"RGB"``: ``(H, W, 3)``, in that order); ``ValueError`` if the file cannot
-    be read or lacks a channel.
+    by their letters (``"RGB"``: ``(H, W, 3)``, in that order); ``None``: ``Y`` where the file
+    has it, else ``RGB``. ``ValueError`` if the file is not an EXR, cannot be read or lacks a
+    channel.
 
     Read with OpenImageIO, which reports a damaged file only by its error, where the OpenEXR
     module also prints a line to stdout and another to stderr at exit, around a caller's one-line
@@ -100,7 +101,11 @@ def read_exr(path: str | Path, *, channel: str = "Y") -> np.ndarray:
     if inp is None:
         raise ValueError(f"{path}: {oiio.geterror() or 'not a readable image'}")
     try:
+        if inp.format_name() != "openexr":
+            raise ValueError(f"{path}: a {inp.format_name()} file, not an EXR")
         names = list(inp.spec().channelnames)
+        if channel is None:
+            channel = "Y" if "Y" in names else "RGB"
         wanted = [channel] if channel in names else list(channel)
         if not channel or any(c not in names for c in wanted):
             raise ValueError(f"{path}: no channel {channel!r} (it has {', '.join(names)})")
@@ -287,12 +292,32 @@ def height_png_text(lo: float, hi: float) -> dict[str, str]:
     return {"height_min": repr(lo), "height_max": repr(hi), "height_unit": "lattice spacing"}
 
 
+def png_text(path: str | Path) -> dict[str, str]:
+    """The ``tEXt`` chunks of a PNG before its image data (reads only the head of the file; ``{}``
+    for a file that is not a PNG)."""
+    out: dict[str, str] = {}
+    with open(path, "rb") as f:
+        if f.read(8) != b"\x89PNG\r\n\x1a\n":
+            return out
+        while True:
+            head = f.read(8)
+            if len(head) < 8:
+                return out
+            length, kind = struct.unpack(">I4s", head)
+            if kind in (b"IDAT", b"IEND"):
+                return out
+            data = f.read(length)
+            f.read(4)  # CRC
+            if kind == b"tEXt" and b"\0" in data:
+                key, _, value = data.partition(b"\0")
+                out[key.decode("latin-1")] = value.decode("latin-1")
+
+
 def read_height_png(path: str | Path) -> np.ndarray:
     """The heights [a] of a ``height.png`` (:func:`write_height_png`), float64: its 16-bit values
     mapped back through the range in its ``height_min`` / ``height_max`` text chunks;
     ``ValueError`` if it lacks them."""
-    with Image.open(path) as im:
-        text = dict(getattr(im, "text", {}) or {})
+    text = png_text(path)
     try:
         lo, hi = float(text["height_min"]), float(text["height_max"])
     except (KeyError, ValueError):

@@ -127,23 +127,10 @@ class MapsFolder:
 
 
 def _png_text(path: Path) -> dict[str, str]:
-    """The ``tEXt`` chunks of a PNG before its image data (reads only the head of the file)."""
-    out: dict[str, str] = {}
-    with open(path, "rb") as f:
-        if f.read(8) != b"\x89PNG\r\n\x1a\n":
-            return out
-        while True:
-            head = f.read(8)
-            if len(head) < 8:
-                return out
-            length, kind = struct.unpack(">I4s", head)
-            if kind in (b"IDAT", b"IEND"):
-                return out
-            data = f.read(length)
-            f.read(4)  # CRC
-            if kind == b"tEXt" and b"\0" in data:
-                key, _, value = data.partition(b"\0")
-                out[key.decode("latin-1")] = value.decode("latin-1")
+    """The ``tEXt`` chunks of a PNG before its image data (:func:`leather_warp.io.png_text`)."""
+    from .io import png_text
+
+    return png_text(path)
 
 
 def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple(MaterialFormat), *,
@@ -195,8 +182,12 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
             height_range = (float(text["height_min"]), float(text["height_max"]))
         except (KeyError, ValueError):
             height_range = None
+    convention = maps.get("normal_convention", "opengl")
+    if convention not in ("opengl", "directx"):
+        raise ParamError(f"--maps = {str(folder)!r}: params.toml has maps.normal_convention = {convention!r}: "
+                         "allowed 'opengl' or 'directx'")
     return MapsFolder(path=folder, tile_cm=float(tile_cm), cells=(int(cells[0]), int(cells[1])),
-                      normal_convention=str(maps.get("normal_convention", "opengl")), height_range=height_range)
+                      normal_convention=convention, height_range=height_range)
 
 
 def _num(x: float) -> str:

@@ -482,6 +482,8 @@ def sweep(
     keys = list(dict.fromkeys([*(k for r in rows or [] for k in r), *(k for k, _ in parsed)]))
     if seed_list:
         keys.append("seed")
+    if scheduler:
+        _check_scheduler(scheduler)  # before anything is made
     out_dir = Path(out)
     made = [d for d in (out_dir, *out_dir.parents) if not d.exists()]  # the folders this run creates
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -556,6 +558,14 @@ def _plan(todo: Sequence[SweepVariant], keys: Sequence[str], out_dir: Path, rend
     return records, runnable
 
 
+def _check_scheduler(scheduler: str) -> None:
+    """One line (:class:`ParamError`) unless ``scheduler`` is a scheduler address, ``tcp://HOST:PORT``
+    or ``tls://HOST:PORT``."""
+    if not re.fullmatch(r"(tcp|tls)://[^\s:/]+:\d{1,5}", scheduler):
+        raise ParamError(f"--scheduler = {scheduler!r} is not a scheduler address: allowed tcp://HOST:PORT, "
+                         "e.g. tcp://scheduler:8786")
+
+
 def _start_client(workers: int | None, scheduler: str | None):
     """``(client, cluster or None, package threads per worker)``: a running cluster's, or a new
     LocalCluster of ``workers`` processes (default: the cores, up to 4)."""
@@ -564,13 +574,14 @@ def _start_client(workers: int | None, scheduler: str | None):
     from distributed import Client, LocalCluster
 
     if scheduler:
-        if not re.fullmatch(r"(tcp|tls)://[^\s:/]+:\d{1,5}", scheduler):
-            raise ParamError(f"--scheduler = {scheduler!r} is not a scheduler address: allowed tcp://HOST:PORT, "
-                             "e.g. tcp://scheduler:8786")
+        _check_scheduler(scheduler)
         try:
             return Client(scheduler, timeout="20s"), None, 1
         except (OSError, TimeoutError) as exc:
             raise ParamError(f"--scheduler = {scheduler!r} cannot be reached: {str(exc).splitlines()[0]}") from None
+        except Exception as exc:  # noqa: BLE001 - e.g. tls:// without a security configuration
+            first = str(exc).splitlines()[0] if str(exc) else ""
+            raise ParamError(f"--scheduler = {scheduler!r} cannot be used: {type(exc).__name__}: {first}") from None
     cores = available_cores()
     n = workers or max(1, min(4, cores))
     # the workers start with SIGINT ignored (an ignored signal stays ignored in a child): a Ctrl-C,
@@ -640,12 +651,16 @@ def _run_on_dask(runnable: Sequence[SweepVariant], records: dict[str, dict[str, 
                 result = {"status": "failed", "error": f"{type(exc).__name__}: {first}"}
             records[futures[fut]].update(result)
             report.update(result["status"], min(len(futures) - report.done - 1, len(client.scheduler_info()["workers"])))
-        client.close()
     finally:
         if report is not None:
             report.close()
-        if cluster is not None:  # our own LocalCluster (a running cluster's workers are left as they are)
+        if cluster is not None:  # our own LocalCluster
             _close_quietly(client, cluster)
+        elif client is not None:  # a running cluster's: its workers are left as they are
+            try:
+                client.close()
+            except Exception:  # noqa: BLE001 - already gone: nothing to close
+                pass
 
 
 def _silence_distributed() -> None:
@@ -668,13 +683,20 @@ def _close_quietly(client, cluster) -> None:
     try:
         try:
             if client is not None and client.status == "running":
-                client.run(_silence_distributed)
-                client.close()
+                client.run(_silence_distributed)  # the workers, before the client goes
         except Exception:  # noqa: BLE001 - the cluster is going away anyway: nothing to report
             pass
-        cluster.close()
+        finally:
+            try:
+                if client is not None:
+                    client.close()
+            except Exception:  # noqa: BLE001
+                pass
     finally:
-        logger.setLevel(level)
+        try:
+            cluster.close()  # even after a second Ctrl-C
+        finally:
+            logger.setLevel(level)
 
 
 def _count(n: int) -> str:

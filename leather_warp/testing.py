@@ -57,7 +57,7 @@ class ImageDifference:
 
 def _load(image) -> np.ndarray:
     if isinstance(image, (str, Path)):
-        image = io.read_png(image) if str(image).lower().endswith(".png") else io.read_exr(image)
+        image = io.read_png(image) if str(image).lower().endswith(".png") else io.read_exr(image, channel=None)
     return np.asarray(image)
 
 

@@ -181,3 +181,15 @@ def test_a_map_too_small_for_its_cells_is_a_one_line_warning_and_still_made(tmp_
     assert (tmp_path / "a" / "height.exr").is_file()
     assert main(["generate", "--quick", "--no-progress", "--out", str(tmp_path / "b")]) == 0  # 8 px a cell
     assert "warning" not in capsys.readouterr().err
+    # bad input found only while generating (a grain field that does not exist) is still one line
+    assert main(["generate", "--side", "32", "--size", "128", "--no-progress", "--set", "grain.amount=0.3",
+                 "--set", "grain.field=/nonexistent.png", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "grain.field" in err[0], err
+
+
+def test_a_bad_render_mode_is_one_line_and_makes_no_folder(tmp_path, capsys):
+    assert main(["render", "--maps", str(tmp_path), "--mode", "bogus", "--out", str(tmp_path / "new" / "sub" / "x.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["leather-warp: error: --mode = 'bogus' is not allowed: one of plain, normal, bump, displace"], err
+    assert not (tmp_path / "new").exists()

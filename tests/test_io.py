@@ -85,3 +85,22 @@ def test_normal_comparisons_are_exact_on_16_bit_files(tmp_path):
     with pytest.raises(AssertionError, match="differ by up to 0.1"):
         assert_normals_close(nudged, path, max_degrees=0.05, artifacts_dir=tmp_path / "art")
     np.testing.assert_array_equal(io.read_png(path) >> 8, enc >> 8)
+
+
+def test_read_exr_reads_exrs_only_and_takes_y_or_rgb(tmp_path):
+    from leather_warp import io
+
+    grey = np.arange(12, dtype=np.float32).reshape(3, 4)
+    rgb = np.random.default_rng(0).random((3, 4, 3)).astype(np.float32)
+    io.write_exr(tmp_path / "y.exr", grey)
+    io.write_exr_rgb(tmp_path / "rgb.exr", rgb)
+    assert np.array_equal(io.read_exr(tmp_path / "y.exr"), grey)
+    assert np.array_equal(io.read_exr(tmp_path / "y.exr", channel=None), grey)
+    assert np.array_equal(io.read_exr(tmp_path / "rgb.exr", channel="RGB"), rgb)
+    assert np.array_equal(io.read_exr(tmp_path / "rgb.exr", channel=None), rgb)
+    assert np.array_equal(io.read_exr(tmp_path / "rgb.exr", channel="G"), rgb[..., 1])
+    with pytest.raises(ValueError, match="no channel 'Y'"):
+        io.read_exr(tmp_path / "rgb.exr")
+    io.write_png(tmp_path / "fake.exr", np.zeros((4, 4), np.uint16))  # a PNG under an EXR's name
+    with pytest.raises(ValueError, match="not an EXR"):
+        io.read_exr(tmp_path / "fake.exr")

@@ -205,6 +205,15 @@ def test_gltf_loads_and_its_accessors_describe_one_tile_in_metres(rect_dir):
     assert mat.extras["tile_cm"] == [10.0, 5.0]
 
 
+def test_an_unknown_normal_convention_is_refused(maps_dir, tmp_path):
+    bad = tmp_path / "bad"
+    shutil.copytree(maps_dir, bad)
+    text = (bad / "params.toml").read_text().replace('normal_convention = "opengl"', 'normal_convention = "DirectX"')
+    (bad / "params.toml").write_text(text)
+    with pytest.raises(ParamError, match="maps.normal_convention = 'DirectX': allowed 'opengl' or 'directx'"):
+        write_materials(bad)
+
+
 def test_gltf_refuses_a_directx_folder(maps_dir, tmp_path):
     dx = _directx_copy(maps_dir, tmp_path)
     with pytest.raises(ParamError, match="DirectX"):

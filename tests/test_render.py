@@ -676,8 +676,15 @@ def test_a_map_that_passes_its_checksums_but_does_not_decode_is_one_clear_error(
 def test_a_maps_folder_built_by_hand_takes_its_normal_convention_from_params_toml(tmp_path, maps_dir, variant):
     from leather_warp.render.scene import MapsFolder
 
+    import shutil
+
     folder = read_maps(maps_dir)
     by_hand = MapsFolder(path=folder.path, height=folder.height, side=folder.side)
     assert by_hand.normal_convention is None and by_hand.convention() == "opengl"
+    dx = tmp_path / "dx"
+    shutil.copytree(maps_dir, dx)
+    toml = (dx / "params.toml").read_text()
+    (dx / "params.toml").write_text(toml.replace('normal_convention = "opengl"', 'normal_convention = "directx"'))
+    assert MapsFolder(path=dx, height=folder.height, side=folder.side).convention() == "directx"
     with pytest.raises(ParamError, match="normal_convention = 'DirectX' is not allowed: one of opengl, directx"):
         MapsFolder(path=folder.path, height=folder.height, side=folder.side, normal_convention="DirectX").convention()

@@ -90,7 +90,8 @@ def test_variants_from_toml_and_csv_files(tmp_path):
 
 @pytest.mark.parametrize("address, message", [("nonsense", "is not a scheduler address"),
                                               ("http://127.0.0.1:8786", "is not a scheduler address"),
-                                              ("tcp://127.0.0.1:abc", "is not a scheduler address")])
+                                              ("tcp://127.0.0.1:abc", "is not a scheduler address"),
+                                              ("tls://127.0.0.1:8786", "cannot be used: TypeError: TLS expects")])
 def test_a_bad_scheduler_address_is_one_line(address, message, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "leather_warp", "sweep", "--grid", "crista.alpha=1,2", "--set",
                            "mesh.side=16", "--size", "64", "--scheduler", address, "--out", str(tmp_path / "s")],

@@ -41,8 +41,9 @@ def test_seam_test_would_see_a_seam(height_512):
 
 def test_512_agrees_with_box_downsampled_2048(small_growth, small_params, height_512, device):
     """The same texture sampled at two rates. Point sampling at 512² aliases the thinnest features
-    a little (measured: mean |Δ| 2.9 % of the height range, correlation 0.990); the bounds leave
-    room for that and nothing more. Supersampling 4× at 512² equals the 2048² box filter."""
+    a little (measured: mean |Δ| 1.92 % of the height range, correlation 0.993, at 21 pixels per
+    cell; docs/outputs.md has the table by pixels per cell); the bounds leave room for that and
+    little more. Supersampling 4× at 512² equals the 2048² box filter."""
     mesh, g = small_growth
     h2k = synthesize_height(mesh, g.mesh, small_params, size=2048, device=device)
     down = h2k.reshape(512, 4, 512, 4).mean(axis=(1, 3))
@@ -50,8 +51,8 @@ def test_512_agrees_with_box_downsampled_2048(small_growth, small_params, height
     diff = np.abs(height_512 - down)
     print(f"512² vs 2048² box-downsampled: mean |Δ| {diff.mean() / span:.2%} of the range, "
           f"correlation {np.corrcoef(height_512.ravel(), down.ravel())[0, 1]:.3f}")
-    assert diff.mean() < 0.04 * span
-    assert np.corrcoef(height_512.ravel(), down.ravel())[0, 1] > 0.98
+    assert diff.mean() < 0.025 * span
+    assert np.corrcoef(height_512.ravel(), down.ravel())[0, 1] > 0.99
     ss = synthesize_height(mesh, g.mesh, small_params, size=512, supersample=4, device=device)
     assert np.abs(ss - down).max() < 1e-5 * span
 

@@ -182,7 +182,7 @@ class JobState:
 
     id: int = 0
     kind: str = "idle"  # preview | export | idle
-    state: str = "idle"  # queued | running | done | failed | cancelled | idle
+    state: str = "idle"  # running | done | failed | cancelled | idle
     stage: str = ""
     progress: float = 0.0
     message: str = ""
