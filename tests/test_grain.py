@@ -35,7 +35,7 @@ def test_coherence_grows_with_the_amount(by_amount):
 
 @pytest.mark.parametrize("direction", [75.0, 150.0])
 def test_orientation_follows_the_requested_direction(direction, by_amount):
-    """Measured when written (side 48, 512², polygons): 75° → 70.9°, 150° → 145.8°."""
+    """Measured (side 48, 512², polygons, the random mesh): 75° → 69.8°, 150° → 145.7°."""
     if direction == 75.0:
         leather, _, orientation = by_amount[0.6]
     else:
