@@ -152,7 +152,8 @@ def test_bump_normal_and_displace_agree_in_the_closeup(maps_dir, variant):
     assert _flip(img["bump"], img["normal"]) < 0.6 * flat
 
 
-def test_a_render_over_the_samples_of_one_pass_is_split_into_passes_and_averaged(maps_dir, variant, monkeypatch):
+def test_a_render_over_the_samples_of_one_pass_is_split_into_passes_and_averaged(maps_dir, variant, monkeypatch,
+                                                                                   capsys):
     """Mitsuba's own split of a render beyond 2^32 samples crashed; render() splits at
     PASS_SAMPLES into passes with their own seeds, weighted by their samples."""
     from leather_warp.render import scene
@@ -165,8 +166,14 @@ def test_a_render_over_the_samples_of_one_pass_is_split_into_passes_and_averaged
     monkeypatch.setattr(scene, "PASS_SAMPLES", 32 * 32 * 4)
     assert sample_passes((32, 32), 10) == [4, 3, 3]
     kw = dict(mode="bump", camera="closeup", size=(32, 32))
+    capsys.readouterr()
     whole = render(maps_dir, spp=10, seed=3, **kw)
+    lines = capsys.readouterr().err.splitlines()  # a line a pass, so a long render never looks hung
+    assert [line.split(" done")[0] for line in lines] == [f"render: pass {i} of 3 ({n} spp)"
+                                                           for i, n in ((1, 4), (2, 3), (3, 3))]
+    assert lines[-1].endswith("about 0 s to go")
     parts = [render(maps_dir, spp=n, seed=pass_seed(3, i), **kw) for i, n in enumerate([4, 3, 3])]
+    assert capsys.readouterr().err == ""  # one pass: silent
     expected = (4 * parts[0].astype(np.float64) + 3 * parts[1] + 3 * parts[2]) / 10
     assert np.allclose(whole, expected, rtol=1e-6, atol=1e-7)
     assert not np.array_equal(parts[1], parts[2])  # the passes sample differently

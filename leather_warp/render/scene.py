@@ -26,6 +26,7 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -377,7 +378,9 @@ def render(
             last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
             raise ParamError(f"--maps = {str(folder.path)!r}: Mitsuba could not load the scene: {last}") from None
         total = None
-        for i, n in enumerate(sample_passes(size, spp)):
+        passes = sample_passes(size, spp)
+        start = time.perf_counter()
+        for i, n in enumerate(passes):
             image = np.array(mi.render(scene, seed=pass_seed(seed, i), spp=n), dtype=np.float32)[..., :3]
             if n == spp:
                 return image
@@ -386,6 +389,10 @@ def render(
                 total = np.ascontiguousarray(image)
             else:
                 total += image  # in place: the sum and one pass in memory
+            # a render of several passes takes minutes each: a line a pass, so it never looks hung
+            elapsed = time.perf_counter() - start
+            print(f"render: pass {i + 1} of {len(passes)} ({n} spp) done after {elapsed:.0f} s, about "
+                  f"{elapsed / (i + 1) * (len(passes) - i - 1):.0f} s to go", file=sys.stderr, flush=True)
         return total
 
 
