@@ -310,29 +310,16 @@ def _render(args) -> int:
 
 
 def _export(args) -> int:
-    from .material import MaterialFormat, parse_formats, write_materials
+    from .material import parse_formats, read_maps_folder, writable_formats, write_materials
 
-    formats = parse_formats(args.formats or ["all"])
-    skipped = ""
     named = args.formats or ["all"]
-    if "all" in named and "gltf" not in named and _directx_folder(args.maps):
-        # as generate does: glTF's normal textures are +Y up with no flip; asked by name, it is refused
-        formats = tuple(f for f in formats if f is not MaterialFormat.GLTF)
-        skipped = f" ({GLTF_SKIPPED})"
+    formats = asked = parse_formats(named)
+    if "all" in named and "gltf" not in named:  # as generate does; glTF asked for by name is refused
+        formats = writable_formats(asked, read_maps_folder(args.maps, ()).normal_convention)
     paths = write_materials(args.maps, formats)
+    skipped = f" ({GLTF_SKIPPED})" if formats != asked else ""
     print(f"wrote {', '.join(p.name for p in paths)} to {args.maps.rstrip('/')}/{skipped}")
     return 0
-
-
-def _directx_folder(maps: str) -> bool:
-    """Whether the params.toml of the maps folder ``maps`` says its normal map is DirectX (False
-    when it cannot be read: :func:`~.material.write_materials` then says what is wrong)."""
-    from .params import load_config
-
-    try:
-        return load_config(Path(maps) / "params.toml").maps.normal_convention is NormalConvention.DIRECTX
-    except Exception:  # noqa: BLE001 - a missing or bad params.toml is reported by the writer
-        return False
 
 
 def _sweep(args) -> int:

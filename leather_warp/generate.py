@@ -35,10 +35,9 @@ OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview
 
 def _write_materials(stage: Path, params: LeatherParams) -> None:
     """The material descriptions (:mod:`leather_warp.material`) beside the maps in ``stage``."""
-    from .material import MaterialFormat, write_materials
+    from .material import MaterialFormat, writable_formats, write_materials
 
-    formats = [f for f in MaterialFormat
-               if f is not MaterialFormat.GLTF or params.maps.normal_convention is NormalConvention.OPENGL]
+    formats = writable_formats(MaterialFormat, params.maps.normal_convention.value)
     write_materials(stage, formats, lock=False, verify=False)  # the maps were written just before
 
 

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Iterable
 from xml.sax.saxutils import quoteattr
 
-from .params import ParamError
+from .params import NormalConvention, ParamError
 
 __all__ = [
     "DEFAULT_TILE_CM",
@@ -79,6 +79,12 @@ class MaterialFormat(str, enum.Enum):
         if self is MaterialFormat.GLTF:
             return ("basecolor.png", "orm.png", "normal.png")
         return ("basecolor.png", "roughness.png", "ao.png", "normal.png", "height.png")
+
+
+def writable_formats(formats: Iterable[MaterialFormat], normal_convention: str) -> tuple[MaterialFormat, ...]:
+    """``formats`` less glTF for a DirectX normal map (glTF's normal textures are +Y up and have no
+    green flip); what ``generate`` writes, and ``export`` with every format."""
+    return tuple(f for f in formats if f is not MaterialFormat.GLTF or normal_convention == "opengl")
 
 
 def parse_formats(names: Iterable[str]) -> tuple[MaterialFormat, ...]:
@@ -126,13 +132,6 @@ class MapsFolder:
         return self.tile_cm / self.cells[0]
 
 
-def _png_text(path: Path) -> dict[str, str]:
-    """The ``tEXt`` chunks of a PNG before its image data (:func:`leather_warp.io.png_text`)."""
-    from .io import png_text
-
-    return png_text(path)
-
-
 def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple(MaterialFormat), *,
                      verify: bool = True) -> MapsFolder:
     """Check that ``path`` holds params.toml and every map that ``formats`` refer to (with
@@ -151,7 +150,7 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
     if missing:
         raise ParamError(f"--maps = {str(folder)!r} lacks {', '.join(missing)}: "
                          "give a folder written by 'leather-warp generate'")
-    from .io import png_size
+    from .io import png_size, png_text
 
     sizes = {}
     for name in (n for n in needed if verify and n.endswith(".png")):  # chunks and checksums, no pixel decoded
@@ -177,15 +176,15 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
                          f"maps.tile_cm = {tile_cm!r}: allowed positive numbers")
     height_range = None
     if (folder / "height.png").is_file():
-        text = _png_text(folder / "height.png")
+        text = png_text(folder / "height.png")
         try:
             height_range = (float(text["height_min"]), float(text["height_max"]))
         except (KeyError, ValueError):
             height_range = None
     convention = maps.get("normal_convention", "opengl")
-    if convention not in ("opengl", "directx"):
+    if convention not in {c.value for c in NormalConvention}:
         raise ParamError(f"--maps = {str(folder)!r}: params.toml has maps.normal_convention = {convention!r}: "
-                         "allowed 'opengl' or 'directx'")
+                         f"allowed {' or '.join(repr(c.value) for c in NormalConvention)}")
     return MapsFolder(path=folder, tile_cm=float(tile_cm), cells=(int(cells[0]), int(cells[1])),
                       normal_convention=convention, height_range=height_range)
 

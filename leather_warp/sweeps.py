@@ -302,6 +302,13 @@ def _read_record(folder: Path) -> dict[str, Any]:
         return {}
 
 
+def _take_folder(rec: dict[str, Any], folder: Path, status: str) -> None:
+    """Fill ``rec`` from a variant folder that is already its whole set: ``status``, and the steps,
+    time and files its record and contents say."""
+    record = _read_record(folder)
+    rec.update(status=status, steps=record.get("steps", ""), seconds=record.get("seconds", ""), files=_files(folder))
+
+
 def _files(folder: Path) -> str:
     return " ".join(sorted(p.name for p in folder.iterdir() if p.is_file() and p.name != RECORD))
 
@@ -517,9 +524,7 @@ def _sweep_into(out_dir: Path, todo, keys, rows, parsed, *, render, spp, workers
                 if rec["status"] != "pending":
                     continue
                 if is_whole_set(out_dir / rec["id"], params_of[rec["id"]], render, spp):  # finished, not yet collected
-                    record = _read_record(out_dir / rec["id"])
-                    rec.update(status="done", steps=record.get("steps", ""), seconds=record.get("seconds", ""),
-                               files=_files(out_dir / rec["id"]))
+                    _take_folder(rec, out_dir / rec["id"], "done")
                 else:
                     rec["status"] = "interrupted"
             done = sum(rec["status"] in ("done", "skipped") for rec in records.values())
@@ -550,9 +555,7 @@ def _plan(todo: Sequence[SweepVariant], keys: Sequence[str], out_dir: Path, rend
         if v.params is None:
             rec["status"] = "failed"
         elif is_whole_set(out_dir / v.id, v.params, render, spp):  # made by an earlier run: nothing to do
-            record = _read_record(out_dir / v.id)
-            rec.update(status="skipped", steps=record.get("steps", ""), seconds=record.get("seconds", ""),
-                       files=_files(out_dir / v.id))
+            _take_folder(rec, out_dir / v.id, "skipped")
         else:
             runnable.append(v)
     return records, runnable
