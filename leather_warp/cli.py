@@ -192,6 +192,7 @@ def _generate(args) -> int:
     overrides = dict(pairs)
     if args.quick:
         overrides = {**QUICK, **overrides}
+    _check_not_set_twice(keys, side=args.side, size=args.size, seed=args.seed)
     for option, key in ((args.side, "mesh.side"), (args.size, "maps.size")):
         if option is not None:  # read like --set: 256 is a number, 720x300 a pair
             overrides[key] = parse_assignment(f"{key}={option}")[1]
@@ -222,6 +223,14 @@ def _generate(args) -> int:
         skipped = f" ({GLTF_SKIPPED})"
     print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/{skipped}")
     return 0
+
+
+def _check_not_set_twice(keys: list[str], **options) -> None:
+    """Refuse ``--side`` with ``--set mesh.side=…`` (and ``--size``/``maps.size``, ``--seed``/``seed``):
+    one of the two values would be dropped unchecked."""
+    for name, key in (("side", "mesh.side"), ("size", "maps.size"), ("seed", "seed")):
+        if options.get(name) is not None and key in keys:
+            raise ParamError(f"--{name} and --set {key} are both given: give the parameter once")
 
 
 GLTF_SKIPPED = "glTF skipped: its normal textures must be OpenGL, this folder's normal.png is DirectX"
@@ -293,6 +302,7 @@ def _render(args) -> int:
     for path in written[1:]:
         if path.is_dir():
             raise ParamError(f"--exr: {str(path)!r} is a folder")
+    _check_not_a_set_file(written)
     _check_out_dir(out.parent if str(out.parent) else Path("."), create=True)
     from .outdir import folder_lock
 
@@ -307,6 +317,26 @@ def _render(args) -> int:
             io.write_exr_rgb(written[1], image)
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
+
+
+def _set_files() -> frozenset[str]:
+    """The names of the files ``generate`` writes into an output folder."""
+    from .material import MaterialFormat
+    from .stream import MAP_FILES
+
+    return frozenset((*MAP_FILES, "params.toml", *(f.file_name for f in MaterialFormat)))
+
+
+def _check_not_a_set_file(paths: list[Path]) -> None:
+    """Refuse a render file that would replace a file of an output set (a folder with a
+    ``params.toml``): the set would then no longer be what its parameters make."""
+    names = _set_files()
+    for i, path in enumerate(paths):
+        if path.name.lower() in names and (path.parent / "params.toml").is_file():  # any case: macOS, Windows
+            what = "--out" if i == 0 else "--out with --exr"
+            raise ParamError(f"{what} = {str(path)!r} would replace the {path.name} of the output set in "
+                             f"{str(path.parent)!r}: give the render a name of its own, e.g. "
+                             f"{str(path.parent / 'render.png')!r}")
 
 
 def _export(args) -> int:
@@ -325,7 +355,9 @@ def _export(args) -> int:
 def _sweep(args) -> int:
     from .sweeps import sweep
 
-    overrides = dict(parse_assignment(s) for s in args.sets)
+    pairs = [parse_assignment(s) for s in args.sets]
+    _check_not_set_twice([k for k, _ in pairs], size=args.size)
+    overrides = dict(pairs)
     if args.size is not None:
         overrides["maps.size"] = args.size
     if not 1 <= args.spp <= 65536:
@@ -408,10 +440,32 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+_OPTION_NAMES = {"sets": "--set", "formats": "--format"}
+
+
+def _check_text_options(args) -> None:
+    """An option given as an empty string, or as bytes that are not UTF-8 (a file name the
+    shell passed through), is refused in one line: neither names anything the command can use."""
+    for dest, value in vars(args).items():
+        if dest == "command":
+            continue
+        option = _OPTION_NAMES.get(dest, "--" + dest.replace("_", "-"))
+        for text in value if isinstance(value, list) else [value]:
+            if not isinstance(text, str):
+                continue
+            if text == "" and not isinstance(value, list):
+                raise ParamError(f"{option} = '' is empty: give a value or leave the option out")
+            try:
+                text.encode("utf-8")
+            except UnicodeEncodeError:
+                raise ParamError(f"{option} = {text!r} is not UTF-8 text: allowed names of UTF-8 characters") from None
+
+
 def _run(args) -> int:
     from .outdir import OutputBusy, OutputHoldsCwd
 
     try:
+        _check_text_options(args)
         if args.command == "presets":
             presets = preset_descriptions()
             width = max(map(len, presets))

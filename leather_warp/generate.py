@@ -184,6 +184,11 @@ def initial_mesh(params: LeatherParams) -> Mesh:
     return _build(params.mesh.side, params, np.random.default_rng(params.seed))
 
 
+RUNAWAY_RESIDUAL = 0.1
+"""A growth that stops at the step limit with its residual above this [a/step] (a tenth of a
+cell a step) is no steady state and no leather: :func:`check_growth` refuses it."""
+
+
 def check_growth(params: LeatherParams, initial: Mesh, result: GrowthResult, *, what: str = "the growth") -> None:
     """Raise :class:`ParamError` (one line) if the grown mesh folded cells over (a signed area
     at or below 0) or left the plane (a position that is not finite).
@@ -192,20 +197,25 @@ def check_growth(params: LeatherParams, initial: Mesh, result: GrowthResult, *, 
     every cell: FIRE and the dynamics run to the step limit while cells turn inside out (the
     default preset does so from ``growth.gain`` about 0.1; it settles up to about 0.06 and is still
     whole, unsettled, at 0.08), and maps made from it are folds and blobs, not leather. The
-    parameters are then bad input, found once the growth has run: nothing is written.
+    parameters are then bad input, found once the growth has run: nothing is written. So is a
+    growth that ends at the step limit still moving faster than :data:`RUNAWAY_RESIDUAL` (the
+    default preset at side 24 with ``growth.gain`` 0.1: 0.17 a/step, its cells sheared into
+    streaks); the slow ends of large or anisotropic meshes (3e-4 to 1.4e-3) pass.
     """
     points = result.mesh.points
     finite = bool(np.isfinite(points).all())
     folded = int((triangle_areas(points, initial.triangles, initial.period) <= 0.0).sum()) if finite else -1
-    if finite and folded == 0:
+    runaway = not result.converged and result.residual > RUNAWAY_RESIDUAL
+    if finite and folded == 0 and not runaway:
         return
     g = params.growth
     damage = "left the plane (positions that are not finite)" if not finite else (
-        f"folded {folded} of its {initial.triangle_count} triangles inside out")
+        f"folded {folded} of its {initial.triangle_count} triangles inside out" if folded else
+        f"was still moving its cells by more than {RUNAWAY_RESIDUAL:g} a/step")
     raise ParamError(
         f"growth.gain = {g.gain:g} (growth.barrier_stiffness = {g.barrier_stiffness:g}, growth.spring_stiffness = "
         f"{g.spring_stiffness:g}): {what} {damage} after {result.steps} steps (residual {result.residual:.1e} a/step): "
-        f"allowed are growth parameters under which every cell stays whole, e.g. a lower growth.gain "
+        f"allowed are growth parameters under which every cell settles and stays whole, e.g. a lower growth.gain "
         f"(the presets use 0.04) or a stiffer growth.barrier_stiffness")
 
 

@@ -50,7 +50,16 @@ from .kernels import mass_spring as ms
 from .mesh import Mesh, edge_lengths, triangle_areas
 from .params import GrowthParams, Settle
 
-__all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "grow", "slot_layout", "triangle_springs"]
+__all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "FLOAT32_EXTENT", "grow", "slot_layout", "triangle_springs"]
+
+
+FLOAT32_EXTENT = 256.0
+"""Widest domain [a] whose positions the solver keeps in float32. Beyond it the spacing of
+float32 numbers (3.05e-5 a from 256, 6.1e-5 from 512) is near the moves of the last steps (the
+tolerance, 1e-4 a/step, as a force of 6e-5 at damping 0.6): each move is rounded to a few of
+those spacings, and the residual stalls above the tolerance (the 512-side lattice at 3.4e-4 after
+30 000 steps; in float64 it settles in 19 350). Narrower domains keep float32 positions and the
+bytes they always had (docs/growth-solver.md)."""
 
 
 @dataclass(frozen=True)
@@ -171,7 +180,8 @@ class _Progress:
 class GrowthSolver:
     """Grows a mesh to steady state: set up once, then :meth:`step` or :meth:`solve`.
 
-    The state lives on the device: :attr:`x` (positions [a]) and :attr:`v` (velocities
+    The state lives on the device: :attr:`x` (positions [a], ``vec2`` or, with :attr:`double`,
+    ``vec2d``) and :attr:`v` (velocities
     [a/step]), Warp arrays updated in place, and on FIRE's part :attr:`fire` (a one-element
     :class:`~.mass_spring.FireState` array). :attr:`steps`, :attr:`fire_steps`, :attr:`residual`
     and :attr:`converged` describe where the run stands after the last :meth:`step`.
@@ -191,6 +201,9 @@ class GrowthSolver:
             rest areas [L²]. With ``gain = 0`` the solver then relaxes the mesh towards those
             lengths and areas: a mass-spring flattening of a surface whose edges and areas these
             are (:func:`leather_warp.flatten.flatten`).
+        double: Keep the positions in float64 (the forces stay float32); default: only on a
+            domain wider than :data:`FLOAT32_EXTENT`, where float32 positions cannot reach the
+            tolerance.
     """
 
     def __init__(
@@ -202,8 +215,10 @@ class GrowthSolver:
         device: wp.context.Devicelike = None,
         fire: FireConstants = FireConstants(),
         rest: tuple[np.ndarray, np.ndarray] | None = None,
+        double: bool | None = None,
     ):
         self.mesh = mesh
+        self.double = bool(max(mesh.extent) > FLOAT32_EXTENT if double is None else double)
         self.params = p = params
         self.constants = fire
         self.device = device = wp.get_device(device)
@@ -219,8 +234,11 @@ class GrowthSolver:
         threads = 1 if device.is_cuda else max(1, min(cpu_workers(), nv // 2048))
         self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
         with wp.ScopedDevice(device):
-            self.x = wp.array(mesh.points, dtype=wp.vec2)
-            self.v = wp.zeros_like(self.x)
+            if self.double:
+                self.x = wp.array(mesh.points.astype(np.float64), dtype=wp.vec2d)
+            else:
+                self.x = wp.array(mesh.points, dtype=wp.vec2)
+            self.v = wp.zeros(mesh.vertex_count, dtype=wp.vec2)
             self.fire = ms.fire_state(p.time_step, fire.alpha_start)
             self._speed = wp.zeros(1, dtype=float)
             self._passes = self._record(growth_axis, threads, rest)
@@ -250,7 +268,7 @@ class GrowthSolver:
         cslots = wp.array(corner_slots, dtype=wp.vec3i)
         slot_force = wp.zeros(3 * nt, dtype=wp.vec2)
         slot_k = wp.zeros(slot_force.shape[0], dtype=float)
-        f = wp.zeros_like(x)
+        f = wp.zeros_like(v)
         w_fire = wp.zeros_like(w)
         sums = wp.zeros((-(-nv // fire.block), 4), dtype=float)
         law = ms.growth_constants(gain=p.gain, cap=p.area_cap, ramp=p.cap_ramp, lower=p.area_floor,
@@ -298,7 +316,7 @@ class GrowthSolver:
     def points(self) -> np.ndarray:
         """Current vertex positions, (V, 2) float32 [a]: a copy, which later steps leave alone
         (on the CPU ``wp.array.numpy()`` is a view of the solver's own memory)."""
-        return self.x.numpy().copy()
+        return self.x.numpy().astype(np.float32)
 
     def result(self) -> GrowthResult:
         """The mesh as it stands, with the counts and residual of the last step."""

@@ -7,7 +7,8 @@ sulci, the dents, the colour, the map size. :func:`leather_warp.generate.grow_me
 grown mesh and how the growth ended, in a file named by a hash of everything that decides it:
 
 * the resolved ``seed``, ``mesh``, ``growth`` and ``grain`` sections, and which mesh it is (the
-  fine one or the crease network's coarse one, with its side);
+  fine one or the crease network's coarse one, with its side); with a ``grain.field`` image in
+  use, the image's bytes too (a changed image under the same name is another growth);
 * the device kind (``cpu``, or the CUDA device's name: GPU and CPU results differ in the last
   bits, which the growth, an instability, amplifies);
 * a fingerprint of the code that builds and grows the mesh (the source of those modules and
@@ -162,12 +163,22 @@ def code_fingerprint() -> str:
     return h.hexdigest()
 
 
+def _file_digest(path: str) -> str:
+    """SHA-256 of a file's bytes; of its name if it cannot be read (the growth then fails on it)."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return f"unreadable {path}"
+
+
 def growth_key(params: LeatherParams, *, mesh: str, device) -> str:
     """The file name (hex) of the growth of ``params`` for ``mesh`` (``"fine"`` or, for the
     crease network, ``"crease <side>"``) on ``device`` (a Warp device)."""
     d = params.to_dict()
     what = {"seed": d["seed"], "mesh": d["mesh"], "growth": d["growth"], "grain": d["grain"], "which": mesh,
             "device": "cpu" if device.is_cpu else f"cuda {device.name}", "code": code_fingerprint()}
+    if params.grain.amount and params.grain.field:  # the image's content, not only its name
+        what["field"] = _file_digest(params.grain.field)
     return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:32]
 
 

@@ -25,6 +25,7 @@ import dataclasses
 import enum
 import functools
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -795,7 +796,17 @@ def load_config(path: str | Path, *, base: LeatherParams | None = None) -> Leath
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ParamError(f"config = {str(path)!r} is not UTF-8 text (byte {exc.start}): allowed a TOML file") from None
-    return LeatherParams.from_dict(read_toml_text(text, f"config {path}"), base=base)
+    data = read_toml_text(text, f"config {path}")
+    grain = data.get("grain")
+    if isinstance(grain, dict) and isinstance(grain.get("field"), str) and grain["field"]:
+        # a direction-field image named in a file is found beside the file, wherever it is read from
+        grain["field"] = str(_absolute(grain["field"], path.parent))
+    return LeatherParams.from_dict(data, base=base)
+
+
+def _absolute(name: str, folder: Path) -> Path:
+    p = Path(name).expanduser()
+    return p if p.is_absolute() else Path(os.path.abspath(folder / p))
 
 
 def _pair_fields() -> set[str]:
@@ -830,10 +841,21 @@ def resolve(
     config: str | Path | None = None,
     overrides: Mapping[str, Any] | None = None,
 ) -> LeatherParams:
-    """Preset → config file → overrides, each on top of the previous."""
+    """Preset → config file → overrides, each on top of the previous.
+
+    A relative ``grain.field`` is made absolute: in the config file, relative to the file's
+    folder; in ``overrides``, relative to the current folder. So the resolved parameters (an
+    output folder's ``params.toml``) name the image wherever they are read, and the image must
+    exist (one line if not), whether or not ``grain.amount`` uses it."""
     params = load_preset(preset) if preset else LeatherParams()
     if config is not None:
         params = load_config(config, base=params)
     if overrides:
         params = params.replace(overrides)
+    if params.grain.field:
+        field = _absolute(params.grain.field, Path.cwd())
+        if not field.is_file():
+            raise ParamError(f"grain.field = {params.grain.field!r} is not a file: allowed a PNG or EXR image, "
+                             f"or \"\" for none")
+        params = params.replace({"grain.field": str(field)})
     return params

@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+import warp as wp
 
 from leather_warp.growth import grow
 from leather_warp.mesh import build_mesh, triangle_areas
@@ -205,3 +206,39 @@ def test_a_growth_that_folds_cells_is_one_line_and_writes_nothing(tmp_path, caps
     broken = dataclasses.replace(growth, mesh=growth.mesh.with_points(np.full_like(growth.mesh.points, np.nan)))
     with pytest.raises(ParamError, match="left the plane"):
         check_growth(p, initial, broken)
+
+
+def test_float64_positions_settle_where_float32_rounding_stalls():
+    """Far from the origin float32 positions round the last steps' moves away: the same free
+    16-side mesh moved by 1 000 lattice spacings does not settle in float32, and settles in
+    float64 in the steps it takes at the origin, to the same shape."""
+    from leather_warp.growth import GrowthSolver
+
+    p = dataclasses.replace(load_preset("default").growth, max_steps=4000)
+    mesh = build_mesh(16, jitter=0.1, border="free", rng=0)
+    far = dataclasses.replace(mesh, points=(mesh.points.astype(np.float64) + 1000.0).astype(np.float32))
+    with GrowthSolver(mesh, p, double=True) as s:
+        near = s.solve(progress=False)
+    with GrowthSolver(far, p) as s:
+        assert not s.double  # a 16-wide domain: float32 by default
+        stalled = s.solve(progress=False)
+    with GrowthSolver(far, p, double=True) as s:
+        assert s.x.dtype == wp.vec2d
+        moved = s.solve(progress=False)
+    assert near.converged and moved.converged and not stalled.converged
+    assert stalled.residual > 2 * p.tolerance
+    assert abs(moved.steps - near.steps) <= 200
+    np.testing.assert_allclose(moved.mesh.points - 1000.0, near.mesh.points, atol=0.02)
+
+
+def test_wide_domains_keep_float64_positions():
+    from leather_warp.growth import FLOAT32_EXTENT, GrowthSolver
+
+    p = load_preset("default").growth
+    for cells, double in (((256, 8), False), ((264, 8), True)):
+        mesh = build_mesh(cells, jitter=0.1, rng=0)
+        assert max(mesh.extent) == cells[0]
+        with GrowthSolver(mesh, p) as s:
+            assert s.double is double and (max(mesh.extent) > FLOAT32_EXTENT) is double
+            s.step(50)
+            assert s.points().dtype == np.float32 and np.isfinite(s.points()).all()

@@ -175,3 +175,39 @@ def test_a_killed_writers_temporary_file_goes_after_a_day(cache, monkeypatch):
     os.utime(old, (0, 0))
     growth_cache.cached_arrays("test", "z", lambda: {"x": np.zeros(3)})
     assert not old.exists() and fresh.exists()
+
+
+def _field(path, flip: bool) -> None:
+    from PIL import Image
+
+    ramp = np.tile(np.linspace(0, 255, 32).astype(np.uint8), (32, 1))
+    Image.fromarray(ramp.T if flip else ramp, "L").save(path)
+
+
+def test_a_grain_field_is_keyed_by_its_bytes_and_found_wherever_params_toml_is_read(cache, tmp_path, monkeypatch,
+                                                                                      capsys):
+    """A relative grain.field: by --set, relative to the current folder; in a config file, to the
+    file's folder. params.toml names it absolutely, and the cache keys on the image's bytes."""
+    from leather_warp.params import load_config
+
+    here, elsewhere = tmp_path / "here", tmp_path / "elsewhere"
+    here.mkdir()
+    elsewhere.mkdir()
+    _field(here / "field.png", flip=False)
+    argv = ["generate", "--quick", "--no-progress", "--set", "grain.amount=0.6", "--set", "grain.field=field.png"]
+    monkeypatch.chdir(here)
+    assert cli.main(argv + ["--out", str(tmp_path / "a")]) == 0
+    written = load_config(tmp_path / "a" / "params.toml").grain.field
+    assert written == str(here / "field.png")
+    _field(here / "field.png", flip=True)  # another image under the same name: grown anew
+    capsys.readouterr()
+    assert cli.main(argv + ["--out", str(tmp_path / "b")]) == 0
+    assert "from the growth cache" not in capsys.readouterr().out
+    assert (tmp_path / "a" / "height.exr").read_bytes() != (tmp_path / "b" / "height.exr").read_bytes()
+    monkeypatch.chdir(elsewhere)  # the folder's params.toml still finds its image, and remakes its bytes
+    assert cli.main(["generate", "--config", str(tmp_path / "b" / "params.toml"), "--no-progress",
+                     "--out", str(tmp_path / "b2")]) == 0
+    assert_same_files(tmp_path / "b", tmp_path / "b2", ["height.exr", "normal.png"])
+    (here / "cfg.toml").write_text('[grain]\namount = 0.6\nfield = "field.png"\n[mesh]\nside = 16\n[maps]\nsize = 128\n')
+    assert cli.main(["generate", "--config", str(here / "cfg.toml"), "--no-progress", "--out", str(tmp_path / "c")]) == 0
+    assert load_config(tmp_path / "c" / "params.toml").grain.field == str(here / "field.png")

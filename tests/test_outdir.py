@@ -325,6 +325,20 @@ def bad_config(tmp_path):
     (["render", "--maps", "MAPS", "--density", "0"], "--density = 0.0 is out of range"),
     (["render", "--maps", "MAPS", "--density", "50"], "--density = 50.0 is for --mode displace only"),
     (["render", "--maps", "MAPS", "--variant", "cuda_ad_rgb"], "needs an NVIDIA GPU"),
+    (["generate", "--quick", "--preset", ""], "--preset = '' is empty"),
+    (["render", "--maps", "MAPS", "--size", ""], "--size = '' is empty"),
+    (["sweep", "--seeds", "0", "--scheduler", ""], "--scheduler = '' is empty"),
+    (["studio", "--host", ""], "--host = '' is empty"),
+    (["generate", "--quick", "--config", "bad\udcffname.toml"], "is not UTF-8 text: allowed names"),
+    (["generate", "--quick", "--side", "24", "--set", "mesh.side=abc"], "--side and --set mesh.side are both given"),
+    (["generate", "--quick", "--size", "256", "--set", "maps.size=999999"], "--size and --set maps.size are both"),
+    (["generate", "--quick", "--seed", "3", "--set", "seed=-5"], "--seed and --set seed are both given"),
+    (["generate", "--quick", "--set", "grain.field=NOFILE"], "grain.field = 'NOFILE' is not a file"),
+    (["generate", "--quick", "--side", "24", "--set", "growth.gain=0.1"], "was still moving its cells by more than 0.1"),
+    (["render", "--maps", "MAPS", "--out", "MAPS/height.png"], "would replace the height.png of the output set"),
+    (["render", "--maps", "MAPS", "--out", "MAPS/normal.PNG"], "would replace"),
+    (["render", "--maps", "MAPS", "--exr", "--out", "MAPS/height.png"], "would replace"),
+    (["render", "--maps", "MAPS", "--exr", "--out", "MAPS/r.png"], None),
 ])
 def test_bad_input_matrix(argv, expect, two_sets, bad_config, tmp_path, capsys):
     import warp as wp
@@ -332,13 +346,22 @@ def test_bad_input_matrix(argv, expect, two_sets, bad_config, tmp_path, capsys):
     if "cuda_ad_rgb" in argv and wp.is_cuda_available():
         pytest.skip("this machine has a GPU")
     root, _ = two_sets
-    argv = [str(root / "s1") if a == "MAPS" else str(bad_config) if a == "LATIN1" else a for a in argv]
-    if argv[0] == "generate":
+    before = {p.name: p.read_bytes() for p in (root / "s1").iterdir() if p.is_file()}
+    argv = [a.replace("MAPS", str(root / "s1")) if a.startswith("MAPS") else str(bad_config) if a == "LATIN1"
+            else a for a in argv]
+    if expect is None:  # the same render under a name of its own: written, the set untouched
+        assert main(argv + ["--spp", "1", "--size", "32x18"]) == 0
+        (root / "s1" / "r.png").unlink()
+        (root / "s1" / "r.exr").unlink()
+        assert {p.name: p.read_bytes() for p in (root / "s1").iterdir() if p.is_file()} == before
+        return
+    if argv[0] in ("generate", "sweep"):
         argv += ["--out", str(tmp_path / "never")]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and expect in err[0], err
     assert not (tmp_path / "never").exists()  # --out is only made once the inputs are valid
+    assert {p.name: p.read_bytes() for p in (root / "s1").iterdir() if p.is_file()} == before
 
 
 def test_the_bare_command_prints_usage_and_version_prints_the_version(capsys):

@@ -17,6 +17,12 @@ Periodic domains use the minimum-image convention: ``period`` holds the domain s
 0 for an axis that does not wrap. Edges must stay shorter than half a period, and positions
 inside the domain (the integrators wrap them back each step).
 
+Positions are ``wp.vec2``; ``triangle_forces_to_slots``, ``gather_integrate_damped`` and
+``fire_integrate`` also take ``wp.vec2d`` positions (with a ``wp.vec2d`` period): corner
+differences and moves are then float64, everything else float32. On a large domain float32
+positions round the small moves of the last steps to a few of their spacings (6.1e-5 L beyond
+512 L) and a relaxation stalls short of a tight tolerance.
+
 Two ways to sum forces:
 
 * ``eval_*`` kernels scatter with ``wp.atomic_add`` into an array the caller zeroes each step:
@@ -53,6 +59,8 @@ kernel                         wrapper
 ``fire_integrate``             :func:`step_fire`
 =============================  ============================
 """
+
+from typing import Any
 
 import warp as wp
 
@@ -127,6 +135,23 @@ def periodic_delta(d: wp.vec2, period: wp.vec2):
 
 
 @wp.func
+def _wrap_half(d: wp.float64, p: wp.float64):
+    r = d
+    if p > wp.float64(0.0):
+        if r > wp.float64(0.5) * p:
+            r = r - p
+        elif r < wp.float64(-0.5) * p:
+            r = r + p
+    return r
+
+
+@wp.func
+def periodic_delta(d: wp.vec2d, period: wp.vec2d):
+    """:func:`periodic_delta` of a float64 difference (positions kept in float64)."""
+    return wp.vec2d(_wrap_half(d[0], period[0]), _wrap_half(d[1], period[1]))
+
+
+@wp.func
 def wrap_into(p: wp.vec2, period: wp.vec2):
     """``p`` moved by whole periods into ``[0, period)`` per wrapping axis (for ``|p| < 2·period``)."""
     r = p
@@ -141,6 +166,37 @@ def wrap_into(p: wp.vec2, period: wp.vec2):
         elif r[1] < 0.0:
             r = wp.vec2(r[0], r[1] + period[1])
     return r
+
+
+@wp.func
+def wrap_into(p: wp.vec2d, period: wp.vec2d):
+    """:func:`wrap_into` of a float64 position."""
+    r = p
+    zero = wp.float64(0.0)
+    if period[0] > zero:
+        if r[0] >= period[0]:
+            r = wp.vec2d(r[0] - period[0], r[1])
+        elif r[0] < zero:
+            r = wp.vec2d(r[0] + period[0], r[1])
+    if period[1] > zero:
+        if r[1] >= period[1]:
+            r = wp.vec2d(r[0], r[1] - period[1])
+        elif r[1] < zero:
+            r = wp.vec2d(r[0], r[1] + period[1])
+    return r
+
+
+@wp.func
+def moved(p: wp.vec2, d: wp.vec2):
+    """``p + d``: a position moved by a (float32) displacement."""
+    return p + d
+
+
+@wp.func
+def moved(p: wp.vec2d, d: wp.vec2):
+    """``p + d`` for a float64 position: the move is added in float64, so a small step is not
+    rounded away at large coordinates."""
+    return p + wp.vec2d(d)
 
 
 @wp.func
@@ -166,6 +222,22 @@ def triangle_edges_and_ratio(
     pa = x[triangles[t][0]]
     ab = periodic_delta(x[triangles[t][1]] - pa, period)
     ac = periodic_delta(x[triangles[t][2]] - pa, period)
+    return ab, ac, triangle_signed_area(ab, ac) / rest_area[t]
+
+
+@wp.func
+def triangle_edges_and_ratio(
+    x: wp.array(dtype=wp.vec2d),
+    triangles: wp.array(dtype=wp.vec3i),
+    rest_area: wp.array(dtype=float),
+    t: int,
+    period: wp.vec2d,
+):
+    """:func:`triangle_edges_and_ratio` of float64 positions: the differences are taken in
+    float64, the edge vectors returned in float32."""
+    pa = x[triangles[t][0]]
+    ab = wp.vec2(periodic_delta(x[triangles[t][1]] - pa, period))
+    ac = wp.vec2(periodic_delta(x[triangles[t][2]] - pa, period))
     return ab, ac, triangle_signed_area(ab, ac) / rest_area[t]
 
 
@@ -503,10 +575,10 @@ def _anisotropic(g: wp.vec2, r: wp.vec2):
 
 @wp.kernel
 def triangle_forces_to_slots(
-    x: wp.array(dtype=wp.vec2),
+    x: wp.array(dtype=Any),
     triangles: SpringTriangles,
     constants: GrowthConstants,
-    period: wp.vec2,
+    period: Any,
     slots: wp.array(dtype=wp.vec3i),
     slot_force: wp.array(dtype=wp.vec2),
     slot_stiffness: wp.array(dtype=float),
@@ -600,14 +672,14 @@ def _slot_sums(
 
 @wp.kernel
 def gather_integrate_damped(
-    x: wp.array(dtype=wp.vec2),
+    x: wp.array(dtype=Any),
     v: wp.array(dtype=wp.vec2),
     inv_mass: wp.array(dtype=float),
     slot_offsets: wp.array(dtype=int),
     slot_force: wp.array(dtype=wp.vec2),
     slot_stiffness: wp.array(dtype=float),
     step: DampedStep,
-    period: wp.vec2,
+    period: Any,
 ):
     """Sum each vertex's slots and take one damped semi-implicit Euler step, in place.
 
@@ -631,7 +703,7 @@ def gather_integrate_damped(
     f, k = _slot_sums(slot_offsets, slot_force, slot_stiffness, i)
     w = stable_inverse_mass(inv_mass[i], k, damping, dt)
     vn = (v[i] + dt * w * f) / (1.0 + dt * w * damping)
-    x[i] = wrap_into(x[i] + dt * vn, period)
+    x[i] = wrap_into(moved(x[i], dt * vn), period)
     v[i] = vn
 
 
@@ -775,13 +847,13 @@ def fire_control(
 
 @wp.kernel
 def fire_integrate(
-    x: wp.array(dtype=wp.vec2),
+    x: wp.array(dtype=Any),
     v: wp.array(dtype=wp.vec2),
     f: wp.array(dtype=wp.vec2),
     inv_mass: wp.array(dtype=float),
     state: wp.array(dtype=FireState),
     max_move: float,
-    period: wp.vec2,
+    period: Any,
 ):
     """One FIRE step, in place: ``v += dt f/m``, then the mixing ``v ← keep·v + mix·f`` from
     :func:`fire_control`'s ``state`` (after an uphill step: ``x -= dt v/2``, ``v = dt f/m``), then
@@ -804,7 +876,7 @@ def fire_integrate(
     xi = x[i]
     vi = v[i]
     if s.reset != 0:  # uphill: step back half a step and stop
-        xi = xi - 0.5 * dt * vi
+        xi = moved(xi, -0.5 * dt * vi)
         vi = wp.vec2(0.0, 0.0)
     vi = vi + dt * inv_mass[i] * f[i]
     vi = s.keep * vi + s.mix * f[i]
@@ -814,7 +886,7 @@ def fire_integrate(
     n = wp.length(dx)
     if n > max_move:
         dx = dx * (max_move / n)
-    x[i] = wrap_into(xi + dx, period)
+    x[i] = wrap_into(moved(xi, dx), period)
     v[i] = vi
 
 
@@ -827,6 +899,11 @@ def fire_integrate(
 
 def _vec2(p) -> wp.vec2:
     return wp.vec2(float(p[0]), float(p[1]))
+
+
+def _period_of(x, p):
+    """``p`` as the vector type of the positions ``x`` (float32 or float64)."""
+    return wp.vec2d(float(p[0]), float(p[1])) if x.dtype == wp.vec2d else _vec2(p)
 
 
 def eval_spring_forces(*, x, edges, rest_length, stiffness: float, period, f, device=None, record_cmd=False):
@@ -865,7 +942,7 @@ def eval_slot_forces(*, x, triangles: SpringTriangles, constants: GrowthConstant
     """Every triangle's forces and stiffness bounds into its corners' slots
     (:func:`triangle_forces_to_slots`, one thread per triangle of ``triangles``)."""
     return launch(triangle_forces_to_slots, triangles.indices.shape[0],
-                  [x, triangles, constants, _vec2(period), slots, slot_force, slot_stiffness], device, record_cmd)
+                  [x, triangles, constants, _period_of(x, period), slots, slot_force, slot_stiffness], device, record_cmd)
 
 
 def gather_step_damped(*, x, v, inv_mass, slot_offsets, slot_force, slot_stiffness, step: DampedStep, period,
@@ -873,7 +950,7 @@ def gather_step_damped(*, x, v, inv_mass, slot_offsets, slot_force, slot_stiffne
     """Sum each vertex's slots and step it in place (:func:`gather_integrate_damped`, one thread per
     vertex of ``x``; ``slot_offsets`` one longer)."""
     return launch(gather_integrate_damped, x.shape[0],
-                  [x, v, inv_mass, slot_offsets, slot_force, slot_stiffness, step, _vec2(period)], device, record_cmd)
+                  [x, v, inv_mass, slot_offsets, slot_force, slot_stiffness, step, _period_of(x, period)], device, record_cmd)
 
 
 def gather_slot_forces(*, inv_mass, slot_offsets, slot_force, slot_stiffness, dt: float, f_out, inv_mass_out,
@@ -899,5 +976,5 @@ def update_fire_state(*, sums, control: FireControl, state, device=None, record_
 
 def step_fire(*, x, v, f, inv_mass, state, max_move: float, period, device=None, record_cmd=False):
     """One FIRE step of every vertex of ``x``, in place (:func:`fire_integrate`)."""
-    return launch(fire_integrate, x.shape[0], [x, v, f, inv_mass, state, max_move, _vec2(period)], device,
+    return launch(fire_integrate, x.shape[0], [x, v, f, inv_mass, state, max_move, _period_of(x, period)], device,
                   record_cmd)
