@@ -56,10 +56,11 @@ def cpu_workers() -> int:
     4. Results never depend on it (the growth's ranges and the bands are summed in a fixed order)."""
     env = os.environ.get(THREADS_ENV, "").strip()
     if env:
-        try:
-            return max(1, int(env))
-        except ValueError:
-            pass
+        if not env.isdigit() or int(env) < 1:
+            from .params import ParamError
+
+            raise ParamError(f"{THREADS_ENV} = {env!r} is not a thread count: allowed a whole number of 1 or more")
+        return int(env)
     return max(1, min(4, available_cores()))
 
 

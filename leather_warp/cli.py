@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
+import shutil
 import signal
 import sys
 import threading
@@ -27,6 +29,11 @@ class _Parser(argparse.ArgumentParser):
         # "leather-warp: error: …" as every other error, the subcommand named in the message
         command = self.prog.split(maxsplit=1)
         where = f"{command[1]}: " if len(command) > 1 else ""
+        typed = re.fullmatch(r"argument (\S+?)(?:/\S+)?: invalid (int|float) value: (.*)", message)
+        if typed:  # argparse names the type, not what is allowed
+            option, kind, value = typed.groups()
+            allowed = "a whole number, e.g. 3" if kind == "int" else "a number, e.g. 1.5"
+            message = f"{option} = {value} is not {'an integer' if kind == 'int' else 'a number'}: allowed {allowed}"
         self.exit(2, f"{command[0]}: error: {where}{message}\n")
 
 
@@ -108,7 +115,7 @@ def _add_sweep(sub) -> None:
     swp.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
                      help="a running Dask scheduler instead (its workers need leather_warp and OUT at the same path)")
     swp.add_argument("--render", default=None, help="closeup | overview: one render per variant (default: none)")
-    swp.add_argument("--spp", type=int, default=32, help="samples per pixel of the renders (default: 32)")
+    swp.add_argument("--spp", type=int, default=None, help="samples per pixel of the renders (default: 32)")
     swp.add_argument("--max-variants", type=int, default=1000, help="refuse larger sweeps (default: 1000)")
     swp.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
 
@@ -136,6 +143,13 @@ def _check_out_dir(path: Path, *, create: bool = False) -> None:
         where = where.parent
     if not where.is_dir() or not os.access(where, os.W_OK | os.X_OK):
         raise ParamError(f"--out = {str(path)!r} is not a writable folder: {str(where)!r} cannot be written")
+    try:
+        virtual = shutil.disk_usage(where).total == 0
+    except OSError:
+        virtual = False
+    if virtual:  # /proc, /sys: a file system of the kernel's, with no disk behind it
+        raise ParamError(f"--out = {str(path)!r} is not a writable folder: {str(where)!r} is on a virtual file "
+                         "system with no disk (such as /proc or /sys)")
     if create:
         try:
             path.mkdir(parents=True, exist_ok=True)
@@ -360,13 +374,16 @@ def _sweep(args) -> int:
     overrides = dict(pairs)
     if args.size is not None:
         overrides["maps.size"] = args.size
-    if not 1 <= args.spp <= 65536:
-        raise ParamError(f"--spp = {args.spp} is out of range: allowed 1 <= spp <= 65536")
+    if args.spp is not None and args.render is None:
+        raise ParamError(f"--spp = {args.spp} is for --render only: without it no variant is rendered")
+    spp = 32 if args.spp is None else args.spp
+    if not 1 <= spp <= 65536:
+        raise ParamError(f"--spp = {spp} is out of range: allowed 1 <= spp <= 65536")
     out = Path(args.out)
     _check_out_dir(out)
     records = sweep(grid=args.grid, seeds=args.seeds, variants=args.variants, preset=args.preset or "default",
                     config=args.config, overrides=overrides, out=out, workers=args.workers, scheduler=args.scheduler,
-                    render=args.render, spp=args.spp, max_variants=args.max_variants,
+                    render=args.render, spp=spp, max_variants=args.max_variants,
                     progress=False if args.no_progress else True)
     failed = sum(r["status"] == "failed" for r in records)
     print(f"wrote {out / 'index.csv'} and {out / 'contact_sheet.png'}: {len(records)} variants, "

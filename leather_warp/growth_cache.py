@@ -57,6 +57,7 @@ __all__ = ["cache_dir", "cache_limit", "code_fingerprint", "growth_key", "load",
            "cached_arrays"]
 
 _OFF = {"off", "0", "false", "no"}
+_ON = {"", "on", "1", "true", "yes"}
 
 MAX_ENV = "LEATHER_WARP_CACHE_MAX"
 """Environment variable: the most bytes the cache folder may hold (see the module text)."""
@@ -74,8 +75,14 @@ _CODE = ("mesh.py", "growth.py", "grain.py", "generate.py", "kernels/mass_spring
 def cache_dir() -> Path | None:
     """The cache folder (see the module text), or None when ``LEATHER_WARP_CACHE`` turns it off.
     A bad ``$LEATHER_WARP_CACHE_MAX`` is refused here, at a run's first look at the cache."""
-    if os.environ.get("LEATHER_WARP_CACHE", "").strip().lower() in _OFF:
+    switch = os.environ.get("LEATHER_WARP_CACHE", "").strip().lower()
+    if switch in _OFF:
         return None
+    if switch not in _ON:
+        from .params import ParamError
+
+        raise ParamError(f"LEATHER_WARP_CACHE = {os.environ['LEATHER_WARP_CACHE']!r} is not on or off: allowed "
+                         f"{', '.join(sorted(_OFF))} (off) or {', '.join(sorted(_ON - {''}))} (on)")
     cache_limit()
     if os.environ.get("LEATHER_WARP_CACHE_DIR"):
         return Path(os.environ["LEATHER_WARP_CACHE_DIR"])

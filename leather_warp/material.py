@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Iterable
 from xml.sax.saxutils import quoteattr
 
-from .params import NormalConvention, ParamError
+from .params import LeatherParams, NormalConvention, ParamError
 
 __all__ = [
     "DEFAULT_TILE_CM",
@@ -148,8 +148,16 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
     needed = ["params.toml", *dict.fromkeys(m for f in formats for m in f.maps)]
     missing = [name for name in needed if not (folder / name).is_file()]
     if missing:
-        raise ParamError(f"--maps = {str(folder)!r} lacks {', '.join(missing)}: "
-                         "give a folder written by 'leather-warp generate'")
+        hint = "give a folder written by 'leather-warp generate'"
+        if "params.toml" not in missing:
+            try:
+                with open(folder / "params.toml", "rb") as f:
+                    if tomllib.load(f).get("maps", {}).get("material") is False:
+                        hint = ("its params.toml has maps.material = false: generate it again with "
+                                "--set maps.material=true")
+            except (OSError, tomllib.TOMLDecodeError, AttributeError):
+                pass
+        raise ParamError(f"--maps = {str(folder)!r} lacks {', '.join(missing)}: {hint}")
     from .io import png_size, png_text
 
     sizes = {}
@@ -166,14 +174,17 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
         params = tomllib.loads((folder / "params.toml").read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise ParamError(f"--maps = {str(folder)!r}: params.toml cannot be read: {exc}") from None
-    maps = params.get("maps", {})
-    side = params.get("mesh", {}).get("side", 1)
-    cells = (side, side) if isinstance(side, (int, float)) else tuple(side)
-    tile_cm = maps.get("tile_cm", DEFAULT_TILE_CM)
-    if (len(cells) != 2 or not all(isinstance(c, (int, float)) and c > 0 for c in cells)
-            or not isinstance(tile_cm, (int, float)) or not (math.isfinite(tile_cm) and tile_cm > 0)):
-        raise ParamError(f"--maps = {str(folder)!r}: params.toml has mesh.side = {side!r}, "
-                         f"maps.tile_cm = {tile_cm!r}: allowed positive numbers")
+    try:  # every value checked as generate checks it: a file no run could have written is refused
+        resolved = LeatherParams.from_dict(params)
+    except ParamError as exc:
+        raise ParamError(f"--maps = {str(folder)!r}: its params.toml: {exc}") from None
+    rows, cols = resolved.map_shape
+    if sizes and set(sizes.values()) != {(cols, rows)}:
+        (w, h), = set(sizes.values())
+        raise ParamError(f"--maps = {str(folder)!r}: its maps are {w}x{h}, its params.toml makes {cols}x{rows}: "
+                         "allowed the params.toml the maps were made with (run leather-warp generate again)")
+    cells = resolved.mesh.cells_uv
+    tile_cm = resolved.maps.tile_cm
     height_range = None
     if (folder / "height.png").is_file():
         text = png_text(folder / "height.png")
@@ -181,12 +192,8 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
             height_range = (float(text["height_min"]), float(text["height_max"]))
         except (KeyError, ValueError):
             height_range = None
-    convention = maps.get("normal_convention", "opengl")
-    if convention not in {c.value for c in NormalConvention}:
-        raise ParamError(f"--maps = {str(folder)!r}: params.toml has maps.normal_convention = {convention!r}: "
-                         f"allowed {' or '.join(repr(c.value) for c in NormalConvention)}")
     return MapsFolder(path=folder, tile_cm=float(tile_cm), cells=(int(cells[0]), int(cells[1])),
-                      normal_convention=convention, height_range=height_range)
+                      normal_convention=resolved.maps.normal_convention.value, height_range=height_range)
 
 
 def _num(x: float) -> str:

@@ -81,7 +81,7 @@ def test_presets_lists_names_and_descriptions(capsys):
         (["--set", "mesh.side=axb"], "mesh.side = 'axb' is not of the form N or WxH"),
         (["--set", "mesh.side=720x300x2"], "mesh.side = '720x300x2' is not of the form N or WxH"),
         (["--set", "mesh.side=720x"], "mesh.side = '720x' is not of the form N or WxH"),
-        (["--seed", "abc"], "leather-warp: error: generate: argument --seed: invalid int value: 'abc'"),
+        (["--seed", "abc"], "leather-warp: error: generate: --seed = 'abc' is not an integer: allowed a whole number, e.g. 3"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, message, tmp_path, capsys):
@@ -106,7 +106,7 @@ def test_a_size_beyond_the_free_memory_or_disk_is_refused(limit, shape, named, t
     if limit == "memory":
         monkeypatch.setattr(G, "available_memory", lambda: 64 * 2**20)
     else:
-        monkeypatch.setattr(G.shutil, "disk_usage", lambda path: types.SimpleNamespace(free=2**20))
+        monkeypatch.setattr(G.shutil, "disk_usage", lambda path: types.SimpleNamespace(free=2**20, total=2**40))
     out = tmp_path / "out"
     rc = main(["generate", "--quick", "--out", str(out), "--no-progress", "--size", "16384", *shape])
     err = capsys.readouterr().err.strip()
@@ -133,6 +133,15 @@ def test_unwritable_folder_is_a_clear_error(tmp_path, capsys):
     rc = main(["generate", "--quick", "--out", str(blocker / "sub"), "--no-progress"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "is not a writable folder" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="no /proc on this system")
+@pytest.mark.parametrize("argv", [["generate", "--quick"], ["sweep", "--seeds", "0"], ["render", "--maps", "QUICK"]])
+def test_a_virtual_file_system_is_no_output_folder(argv, quick_out, capsys):
+    argv = [str(quick_out) if a == "QUICK" else a for a in argv]
+    rc = main(argv + ["--out", "/proc/leather-warp-test" + (".png" if argv[0] == "render" else "")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "is on a virtual file system with no disk" in err and len(err.splitlines()) == 1, err
 
 
 @pytest.fixture(scope="module")

@@ -144,6 +144,19 @@ def test_a_bad_limit_is_one_line_and_exit_2_before_the_growth(value, cache, tmp_
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.parametrize("name, value, expect", [
+    ("LEATHER_WARP_CACHE", "maybe", "LEATHER_WARP_CACHE = 'maybe' is not on or off"),
+    ("LEATHER_WARP_THREADS", "abc", "LEATHER_WARP_THREADS = 'abc' is not a thread count"),
+    ("LEATHER_WARP_THREADS", "0", "LEATHER_WARP_THREADS = '0' is not a thread count"),
+])
+def test_a_bad_switch_in_the_environment_is_one_line(name, value, expect, cache, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv(name, value)
+    rc = cli.main(["generate", "--quick", "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and expect in err, err
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_file_that_cannot_be_removed_does_not_stop_the_eviction(cache, monkeypatch):
     import os
 

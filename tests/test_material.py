@@ -41,15 +41,19 @@ def maps_dir(tmp_path_factory, device):
     return out
 
 
+@pytest.fixture(scope="module")
+def rect_made(tmp_path_factory, device):
+    """A folder of a 24x12 domain (128x64 maps) with 10 cm tiles."""
+    out = tmp_path_factory.mktemp("rect")
+    assert main(["generate", "--quick", "--side", "24x12", "--size", "128x64", "--set", "maps.tile_cm=10",
+                 "--out", str(out), "--no-progress", "--device", device]) == 0
+    return out
+
+
 @pytest.fixture()
-def rect_dir(maps_dir, tmp_path):
-    """A copy of the folder whose params.toml says a 24x12 domain and 10 cm tiles."""
+def rect_dir(rect_made, tmp_path):
     out = tmp_path / "rect"
-    shutil.copytree(maps_dir, out)
-    text = (out / "params.toml").read_text()
-    lines = [("side = [24, 12]" if line.startswith("side =") else
-              "tile_cm = 10.0" if line.startswith("tile_cm =") else line) for line in text.splitlines()]
-    (out / "params.toml").write_text("\n".join(lines) + "\n")
+    shutil.copytree(rect_made, out)
     return out
 
 
@@ -210,8 +214,24 @@ def test_an_unknown_normal_convention_is_refused(maps_dir, tmp_path):
     shutil.copytree(maps_dir, bad)
     text = (bad / "params.toml").read_text().replace('normal_convention = "opengl"', 'normal_convention = "DirectX"')
     (bad / "params.toml").write_text(text)
-    with pytest.raises(ParamError, match="maps.normal_convention = 'DirectX': allowed 'opengl' or 'directx'"):
+    with pytest.raises(ParamError, match="maps.normal_convention = 'DirectX' is not allowed: one of 'opengl', 'directx'"):
         write_materials(bad)
+
+
+@pytest.mark.parametrize("edit, expect", [
+    (lambda s: "[crista]\nalpha = 9\n", "crista.alpha = 9.0 is out of range"),
+    (lambda s: s.replace("side = 16", "side = [30, 12]"), "its maps are 128x128, its params.toml makes 128x51"),
+])
+def test_export_refuses_a_params_toml_that_did_not_make_the_maps(maps_dir, tmp_path, capsys, edit, expect):
+    bad = tmp_path / "bad"
+    shutil.copytree(maps_dir, bad)
+    for name in ("material.mtlx", "material.usda", "material.gltf"):
+        (bad / name).unlink()
+    (bad / "params.toml").write_text(edit((bad / "params.toml").read_text()))
+    assert main(["export", "--maps", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expect in err[0], err
+    assert not any((bad / n).exists() for n in ("material.mtlx", "material.usda", "material.gltf"))
 
 
 def test_gltf_refuses_a_directx_folder(maps_dir, tmp_path):
@@ -375,3 +395,13 @@ def test_check_blender_without_bpy_is_one_line_and_exit_code_2(maps_dir):
         assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "no bpy module" in proc.stderr
     else:
         assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_export_of_a_folder_made_without_the_material_says_why(tmp_path, capsys, device):
+    out = tmp_path / "plain"
+    assert main(["generate", "--quick", "--set", "maps.material=false", "--out", str(out), "--no-progress",
+                 "--device", device]) == 0
+    capsys.readouterr()
+    assert main(["export", "--maps", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "its params.toml has maps.material = false" in err[0], err

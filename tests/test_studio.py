@@ -430,3 +430,64 @@ def test_the_studio_starts_from_a_params_toml(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "leather_warp", "studio", "--config", str(bad)],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "crista.alpha" in proc.stderr
+
+
+@pytest.fixture
+def api(engine):
+    """The studio's app over ``engine``, served by uvicorn in a thread; ``call(path, body)``
+    posts raw bytes or JSON and returns ``(status, decoded JSON)``."""
+    import json
+    import threading
+    import urllib.error
+    import urllib.request
+
+    import uvicorn
+
+    from leather_warp.studio.app import create_app
+
+    port = _free_port()
+    server = uvicorn.Server(uvicorn.Config(create_app(engine), host="127.0.0.1", port=port, log_level="critical"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not server.started:
+        assert time.monotonic() < deadline and thread.is_alive()
+        time.sleep(0.05)
+
+    def call(path, body=None, *, raw=None):
+        data = raw if raw is not None else None if body is None else json.dumps(body).encode()
+        req = urllib.request.Request(f"http://127.0.0.1:{port}{path}", data=data, method="POST" if data else "GET",
+                                     headers={"Content-Type": "application/json"})
+        try:
+            with urllib.request.urlopen(req, timeout=30) as r:
+                return r.status, json.loads(r.read())
+        except urllib.error.HTTPError as exc:
+            return exc.code, json.loads(exc.read())
+
+    yield call
+    server.should_exit = True
+    thread.join(timeout=20)
+
+
+@pytest.mark.parametrize("path, body, raw, key, expect", [
+    ("/api/preview", {"preview_size": "abc"}, None, "preview_size", "preview size = 'abc' is not allowed: one of"),
+    ("/api/preview", {"bogus": 1}, None, "bogus", "bogus is not a field of this request: allowed preset, values"),
+    ("/api/preview", {"values": {"crista.nope": 1}}, None, "crista.nope", "allowed alpha, cells"),
+    ("/api/preview", {"values": [1]}, None, "values", "is not an object"),
+    ("/api/preview", None, b"{not json", "", "the request body cannot be read"),
+    ("/api/preview", [1, 2], None, "", "the body is list: allowed a JSON object"),
+    ("/api/export", {"name": "x", "replace": "yes"}, None, "replace", "replace = 'yes' is not true or false"),
+    ("/api/export", {"name": 3}, None, "name", "name = 3 is not text"),
+])
+def test_the_http_api_answers_a_bad_body_with_its_errors(api, path, body, raw, key, expect):
+    status, answer = api(path, body, raw=raw)
+    assert status == 422 and set(answer) == {"errors"} and expect in answer["errors"][key], answer
+
+
+def test_without_render_the_render_says_it_never_comes(api, engine):
+    status, answer = api("/api/preview", {"values": SMALL, "preview_size": 256})
+    assert status == 200
+    _wait(engine, answer["job"])
+    variant = engine.status()["variant"]["id"]
+    status, answer = api(f"/api/variant/{variant}/render.png")
+    assert status == 404 and "--no-render" in answer["detail"]

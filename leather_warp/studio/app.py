@@ -47,21 +47,57 @@ def create_app(engine: Engine, *, start=None, start_name: str | None = None):
     static = Path(str(resources.files("leather_warp.studio") / "static"))
     app = FastAPI(title="leather-warp studio", docs_url=None, redoc_url=None, openapi_url=None)
     app.mount("/static", StaticFiles(directory=static), name="static")
+
+    from fastapi.exceptions import RequestValidationError
+    from fastapi.responses import JSONResponse
+
+    @app.exception_handler(BadRequest)
+    def bad_request(request, exc: BadRequest):
+        return JSONResponse({"errors": exc.errors}, status_code=422)
+
+    @app.exception_handler(RequestValidationError)
+    def unreadable(request, exc: RequestValidationError):  # not JSON, or no body: the studio's own shape
+        first = exc.errors()[0] if exc.errors() else {}
+        return JSONResponse({"errors": {"": f"the request body cannot be read: {first.get('msg', 'not JSON')}: "
+                                            "allowed a JSON object"}}, status_code=422)
     _page_routes(app, engine, static, start, start_name)
     _job_routes(app, engine)
     _variant_routes(app, engine)
     return app
 
 
-def _request_of(body: dict) -> Request:
-    from fastapi import HTTPException
+class BadRequest(Exception):
+    """A request body the studio cannot take: answered 422 with ``{"errors": {key: message}}``."""
 
+    def __init__(self, errors: dict[str, str]):
+        super().__init__(errors)
+        self.errors = errors
+
+
+def _request_of(body: Any, keys: tuple[str, ...] = ("preset", "values", "preview_size")) -> Request:
+    """The :class:`Request` of a JSON body; :class:`BadRequest` for a body that is not an object,
+    a key that is not one of ``keys``, or a value of the wrong type."""
+    if not isinstance(body, dict):
+        raise BadRequest({"": f"the body is {type(body).__name__}: allowed a JSON object with {', '.join(keys)}"})
+    errors = {k: f"{k} is not a field of this request: allowed {', '.join(keys)}" for k in body if k not in keys}
     values = body.get("values") or {}
     if not isinstance(values, dict):
-        raise HTTPException(422, "values must be an object of dotted names")
+        errors["values"] = f"values = {values!r} is not an object: allowed an object of dotted names"
     size = body.get("preview_size", 512)
-    return Request(preset=str(body.get("preset", "default")), values=values,
-                   preview_size=size if isinstance(size, int) else -1)
+    if not isinstance(size, int) or isinstance(size, bool):
+        errors["preview_size"] = (f"preview size = {size!r} is not allowed: one of "
+                                  f"{', '.join(map(str, PREVIEW_SIZES))}")
+    preset = body.get("preset", "default")
+    if not isinstance(preset, str):
+        errors["preset"] = f"preset = {preset!r} is not a name: allowed {', '.join(preset_descriptions())}"
+    for key in ("name", "replace"):
+        if key in keys and key in body:
+            value, kind = body[key], (str if key == "name" else bool)
+            if not isinstance(value, kind):
+                errors[key] = f"{key} = {value!r} is not {'text' if kind is str else 'true or false'}"
+    if errors:
+        raise BadRequest(errors)
+    return Request(preset=preset, values=values, preview_size=size)
 
 
 def _page_routes(app, engine: Engine, static: Path, start=None, start_name: str | None = None) -> None:
@@ -100,15 +136,16 @@ def _job_routes(app, engine: Engine) -> None:
     from fastapi.responses import JSONResponse
 
     @app.post("/api/preview")
-    def preview(body: dict = Body(...)):
+    def preview(body: Any = Body(...)):
         job, errors = engine.submit(_request_of(body))
         if errors:
             return JSONResponse({"errors": errors}, status_code=422)
         return {"job": job}
 
     @app.post("/api/export")
-    def export(body: dict = Body(...)):
-        job, errors = engine.export(_request_of(body), body.get("name", ""), replace=body.get("replace") is True)
+    def export(body: Any = Body(...)):
+        request = _request_of(body, ("preset", "values", "preview_size", "name", "replace"))
+        job, errors = engine.export(request, body.get("name", ""), replace=body.get("replace", False))
         if errors:
             return JSONResponse({"errors": errors}, status_code=422)
         return {"job": job}
@@ -146,7 +183,8 @@ def _variant_routes(app, engine: Engine) -> None:
             return PlainTextResponse(v.params.to_toml(), headers=headers)
         if name == "render.png":
             if v.render is None:
-                raise HTTPException(404, "not rendered yet")
+                raise HTTPException(404, "not rendered yet" if engine.do_render else
+                                    "the studio runs with --no-render: nothing is rendered")
             return Response(v.render, media_type="image/png", headers=headers)
         if name not in PREVIEW_FILES:
             raise HTTPException(404, f"{name} is not a map of the studio")

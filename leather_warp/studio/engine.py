@@ -117,10 +117,7 @@ def validate(request: Request) -> tuple[LeatherParams | None, dict[str, str]]:
         except ParamError:
             pass
     for key, value in request.values.items():
-        if key not in known:
-            errors[key] = f"{key} is not a parameter"
-            continue
-        try:
+        try:  # an unknown name too: the command line's line, with the names its section has
             base.replace({key: value})
         except ParamError as exc:
             errors[key] = str(exc)
