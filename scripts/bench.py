@@ -375,13 +375,14 @@ def main() -> int:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default="bench.json")
-    ap.add_argument("--only", choices=["growth", "render", "generate", "studio", "sweep"], default=None,
+    ap.add_argument("--only", choices=["growth", "big", "render", "generate", "studio", "sweep"], default=None,
                     help="only the rows of one section: growth (one step at side 140, Warp against NumPy, and "
                          "the growth to steady state of sides 64 and 140, FIRE and the dynamics, each run "
                          "--repeat times; a few minutes), render (its maps generated first; a minute), "
                          "generate (2048², 8192², 16384², with and without the material; a few minutes) or "
                          "studio (the studio served in a child process, driven over HTTP; a minute) or "
-                         "sweep (8 variants in one process against leather-warp sweep; two minutes)")
+                         "sweep (8 variants in one process against leather-warp sweep; two minutes) or big "
+                         "(the growth of sides 256 and 512 and the 720x300 panel end to end; half an hour)")
     args = ap.parse_args()
 
     import warp as wp
@@ -611,6 +612,33 @@ def main() -> int:
             label = side if isinstance(side, int) else "x".join(map(str, side))
             row(f"growth to steady state, side {label}, settle = {settle}", *t, note=note)
 
+    def seam_ratios(height: np.ndarray) -> tuple[float, float]:
+        """Mean |step| across the left/right and top/bottom seams over the mean interior step."""
+        h = height.astype(np.float64)
+        u = np.abs(h[:, 0] - h[:, -1]).mean() / np.abs(np.diff(h, axis=1)).mean()
+        v = np.abs(h[0] - h[-1]).mean() / np.abs(np.diff(h, axis=0)).mean()
+        return float(u), float(v)
+
+    def panel_row(tmp) -> None:
+        """A whole instrument panel, one grain that never repeats: 720x300 cells at 8192x3413."""
+        side, size = ("24x10", "256x107") if quick else ("720x300", "8192x3413")
+        panel = os.path.join(tmp, "panel")
+        t, rss, text = sub_rss([sys.executable, "-m", "leather_warp.cli", "generate", "--out", panel, "--no-progress",
+                                "--device", device, "--side", side, "--size", size], want_stdout=True)
+        from leather_warp import io as lw_io
+
+        su, sv = seam_ratios(lw_io.read_exr(os.path.join(panel, "height.exr")))
+        growth_line = next((line for line in text.splitlines() if line.startswith("growth:")), "growth: ?")
+        row(f"leather-warp generate --side {side} --size {size}", t, t, t, rss,
+            note=f"end to end; {growth_line[len('growth: '):]}; seam/interior step u {su:.2f}, v {sv:.2f}")
+        subprocess.run(["rm", "-rf", panel], check=True)
+
+    if args.only == "big":  # the large domains, whose positions are float64 beyond 256 cells
+        steady_state_rows([(32, "fire")] if quick else [(256, "fire"), (512, "fire")], 1)
+        with tempfile.TemporaryDirectory() as tmp:
+            panel_row(tmp)
+        return _write_json(args, device, quick, rows)
+
     # --- one growth step: Warp vs NumPy, same state --------------------------------------------
     mid = grow(mesh, dataclasses.replace(g, max_steps=200, tolerance=1e-12), device=device, progress=False)
     x = mid.mesh.points.astype(np.float64)
@@ -731,13 +759,6 @@ def main() -> int:
             note=f"{none_mb:.1f} MB, {100 * (none_mb / zip_mb - 1):+.1f} % size, {te[0] / ts[0]:.1f}× the speed")
 
     # --- compile time, whole command, render: in fresh processes ------------------------------
-    def seam_ratios(height: np.ndarray) -> tuple[float, float]:
-        """Mean |step| across the left/right and top/bottom seams over the mean interior step."""
-        h = height.astype(np.float64)
-        u = np.abs(h[:, 0] - h[:, -1]).mean() / np.abs(np.diff(h, axis=1)).mean()
-        v = np.abs(h[0] - h[-1]).mean() / np.abs(np.diff(h, axis=0)).mean()
-        return float(u), float(v)
-
     with tempfile.TemporaryDirectory() as tmp:
         cache = os.path.join(tmp, "kernels")
         probe = ("import warp as wp, time; wp.config.log_level = wp.LOG_ERROR; "
@@ -752,18 +773,7 @@ def main() -> int:
 
         kernel_rows(tmp, compile_row=False)
         out = generate_rows(tmp)
-        # a whole instrument panel, one grain that never repeats: 720x300 cells at 8192x3413
-        side, size = ("24x10", "256x107") if quick else ("720x300", "8192x3413")
-        panel = os.path.join(tmp, "panel")
-        t, rss, text = sub_rss([sys.executable, "-m", "leather_warp.cli", "generate", "--out", panel, "--no-progress",
-                                "--device", device, "--side", side, "--size", size], want_stdout=True)
-        from leather_warp import io as lw_io
-
-        su, sv = seam_ratios(lw_io.read_exr(os.path.join(panel, "height.exr")))
-        growth_line = next((line for line in text.splitlines() if line.startswith("growth:")), "growth: ?")
-        row(f"leather-warp generate --side {side} --size {size}", t, t, t, rss,
-            note=f"end to end; {growth_line[len('growth: '):]}; seam/interior step u {su:.2f}, v {sv:.2f}")
-        subprocess.run(["rm", "-rf", panel], check=True)
+        panel_row(tmp)
 
         render_rows(row, sub, tmp, out, quick=quick, repeat=repeat)
 
