@@ -56,7 +56,7 @@ def cpu_workers() -> int:
     4. Results never depend on it (the growth's ranges and the bands are summed in a fixed order)."""
     env = os.environ.get(THREADS_ENV, "").strip()
     if env:
-        if not env.isdigit() or int(env) < 1:
+        if not (env.isascii() and env.isdecimal()) or int(env) < 1:
             from .params import ParamError
 
             raise ParamError(f"{THREADS_ENV} = {env!r} is not a thread count: allowed a whole number of 1 or more")

@@ -141,8 +141,6 @@ def _check_out_dir(path: Path, *, create: bool = False) -> None:
     where = path.absolute()
     while not where.exists():  # the nearest folder that exists must take a new entry
         where = where.parent
-    if not where.is_dir() or not os.access(where, os.W_OK | os.X_OK):
-        raise ParamError(f"--out = {str(path)!r} is not a writable folder: {str(where)!r} cannot be written")
     try:
         virtual = shutil.disk_usage(where).total == 0
     except OSError:
@@ -150,6 +148,8 @@ def _check_out_dir(path: Path, *, create: bool = False) -> None:
     if virtual:  # /proc, /sys: a file system of the kernel's, with no disk behind it
         raise ParamError(f"--out = {str(path)!r} is not a writable folder: {str(where)!r} is on a virtual file "
                          "system with no disk (such as /proc or /sys)")
+    if not where.is_dir() or not os.access(where, os.W_OK | os.X_OK):
+        raise ParamError(f"--out = {str(path)!r} is not a writable folder: {str(where)!r} cannot be written")
     if create:
         try:
             path.mkdir(parents=True, exist_ok=True)
@@ -335,10 +335,9 @@ def _render(args) -> int:
 
 def _set_files() -> frozenset[str]:
     """The names of the files ``generate`` writes into an output folder."""
-    from .material import MaterialFormat
-    from .stream import MAP_FILES
+    from .outdir import OUTPUT_FILES  # not .generate: render does not import Warp
 
-    return frozenset((*MAP_FILES, "params.toml", *(f.file_name for f in MaterialFormat)))
+    return frozenset(OUTPUT_FILES)
 
 
 def _check_not_a_set_file(paths: list[Path]) -> None:
@@ -483,6 +482,9 @@ def _run(args) -> int:
 
     try:
         _check_text_options(args)
+        from .bands import cpu_workers
+
+        cpu_workers()  # a bad LEATHER_WARP_THREADS: refused before any work, not after a render
         if args.command == "presets":
             presets = preset_descriptions()
             width = max(map(len, presets))

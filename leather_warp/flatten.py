@@ -62,6 +62,7 @@ def flatten(
     floor: float = 0.5,
     tolerance: float = 1.0e-5,
     max_steps: int = 20000,
+    double: bool = False,
     device=None,
 ) -> Flattening:
     """Relax the chart ``guess`` of the surface ``(positions, faces)`` towards its 3D edge lengths
@@ -79,6 +80,10 @@ def flatten(
         floor: The barrier's floor: the smallest area a triangle may take, times its 3D area [1].
         tolerance: Steady state once the residual falls below this [length/step²].
         max_steps: Step limit.
+        double: Float64 positions (``GrowthSolver``'s ``double``). Off by default, unlike the
+            growth's choice by domain and tolerance: the dashboard's shipped chart
+            (``scenes/dashboard_flattening.npz``) was relaxed in float32, and
+            ``scripts/make_dashboard.py`` makes it again bit for bit.
         device: Warp device.
 
     Returns:
@@ -108,7 +113,7 @@ def flatten(
     params = GrowthParams(spring_stiffness=stiffness, gain=0.0, area_cap=4.0, area_floor=floor, barrier_stiffness=barrier,
                           damping=0.6, time_step=1.0, tolerance=tolerance, max_steps=max_steps, check_interval=50,
                           settle=Settle.FIRE, settle_after=0)
-    with GrowthSolver(mesh, params, device=device, rest=(lengths, area)) as solver:
+    with GrowthSolver(mesh, params, device=device, rest=(lengths, area), double=double) as solver:
         result = solver.solve(progress=False)
     uv = result.mesh.points.astype(np.float64) + origin
     uv[mesh.fixed] = guess[mesh.fixed]  # exactly, not through the solver's float32 round trip

@@ -16,7 +16,7 @@ from .growth_cache import cached_growth
 from .maps import normal_map
 from .memory import address_space_headroom, available_memory, cgroup_headroom  # noqa: F401 - patched in tests
 from .mesh import Mesh, build_mesh, triangle_areas
-from .outdir import output_set
+from .outdir import OUTPUT_FILES, output_set  # OUTPUT_FILES there: render reads it without Warp
 from .pbr import cell_sites
 from .params import Border, LeatherParams, NormalConvention, ParamError, format_pair, map_shape
 from .bands import band_rows, cpu_workers
@@ -26,11 +26,6 @@ from .synthesis import HeightSynthesizer, whole_height
 
 __all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "coarse_side", "write_outputs",
            "generate_outputs", "output_files", "memory_estimate", "address_space_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
-
-OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "basecolor.png",
-                "roughness.png", "ao.png", "orm.png", "params.toml", "material.mtlx", "material.usda", "material.gltf")
-"""The files :func:`write_outputs` writes into an output folder (``material.gltf`` only with
-``maps.normal_convention = "opengl"``: glTF has no way to say the other)."""
 
 
 def _write_materials(stage: Path, params: LeatherParams) -> None:

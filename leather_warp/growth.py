@@ -50,16 +50,28 @@ from .kernels import mass_spring as ms
 from .mesh import Mesh, edge_lengths, triangle_areas
 from .params import GrowthParams, Settle
 
-__all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "FLOAT32_EXTENT", "grow", "slot_layout", "triangle_springs"]
+__all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "FLOAT32_SPACING", "needs_float64", "grow", "slot_layout",
+           "triangle_springs"]
 
 
-FLOAT32_EXTENT = 256.0
-"""Widest domain [a] whose positions the solver keeps in float32. Beyond it the spacing of
-float32 numbers (3.05e-5 a from 256, 6.1e-5 from 512) is near the moves of the last steps (the
-tolerance, 1e-4 a/step, as a force of 6e-5 at damping 0.6): each move is rounded to a few of
-those spacings, and the residual stalls above the tolerance (the 512-side lattice at 3.4e-4 after
-30 000 steps; in float64 it settles in 19 350). Narrower domains keep float32 positions and the
-bytes they always had (docs/growth-solver.md)."""
+FLOAT32_SPACING = 0.25
+"""Largest spacing of float32 numbers at the domain's far edge, as a fraction of
+``growth.tolerance``, at which the solver keeps float32 positions (:func:`needs_float64`)."""
+
+
+def needs_float64(extent: tuple[float, float], tolerance: float) -> bool:
+    """Whether positions on a domain of ``extent`` [a] must be float64 to settle to ``tolerance``
+    [a/step]: float32 rounds a move to half the spacing of its numbers near the position (1.5e-5 a
+    up to 256, 3.05e-5 up to 512, 6.1e-5 up to 1 024), and the last steps move by about the
+    tolerance; from a spacing of :data:`FLOAT32_SPACING` times the tolerance the rounding stalls
+    the residual above it (the 512-side lattice at 3.4e-4 after 30 000 steps; in float64 it settles
+    in 19 350). At the default tolerance of 1e-4: float64 on domains wider than 256 a.
+
+    >>> needs_float64((256, 256), 1e-4), needs_float64((264, 8), 1e-4), needs_float64((140, 140), 1e-5)
+    (False, True, True)
+    """
+    edge = np.nextafter(np.float32(max(extent)), np.float32(0))  # the largest position inside
+    return bool(np.spacing(edge) > FLOAT32_SPACING * tolerance)
 
 
 @dataclass(frozen=True)
@@ -181,10 +193,10 @@ class GrowthSolver:
     """Grows a mesh to steady state: set up once, then :meth:`step` or :meth:`solve`.
 
     The state lives on the device: :attr:`x` (positions [a], ``vec2`` or, with :attr:`double`,
-    ``vec2d``) and :attr:`v` (velocities
-    [a/step]), Warp arrays updated in place, and on FIRE's part :attr:`fire` (a one-element
-    :class:`~.mass_spring.FireState` array). :attr:`steps`, :attr:`fire_steps`, :attr:`residual`
-    and :attr:`converged` describe where the run stands after the last :meth:`step`.
+    ``vec2d``) and :attr:`v` (velocities [a/step]), Warp arrays updated in place, and on FIRE's
+    part :attr:`fire` (a one-element :class:`~.mass_spring.FireState` array). :attr:`steps`,
+    :attr:`fire_steps`, :attr:`residual` and :attr:`converged` describe where the run stands
+    after the last :meth:`step`.
 
     Use it as a context manager (or call :meth:`close`) to stop its CPU worker threads.
 
@@ -201,9 +213,9 @@ class GrowthSolver:
             rest areas [L²]. With ``gain = 0`` the solver then relaxes the mesh towards those
             lengths and areas: a mass-spring flattening of a surface whose edges and areas these
             are (:func:`leather_warp.flatten.flatten`).
-        double: Keep the positions in float64 (the forces stay float32); default: only on a
-            domain wider than :data:`FLOAT32_EXTENT`, where float32 positions cannot reach the
-            tolerance.
+        double: Keep the positions in float64 (the forces stay float32); default: where
+            float32 positions could not reach ``params.tolerance`` (:func:`needs_float64`;
+            every preset stays float32).
     """
 
     def __init__(
@@ -218,7 +230,7 @@ class GrowthSolver:
         double: bool | None = None,
     ):
         self.mesh = mesh
-        self.double = bool(max(mesh.extent) > FLOAT32_EXTENT if double is None else double)
+        self.double = needs_float64(mesh.extent, params.tolerance) if double is None else bool(double)
         self.params = p = params
         self.constants = fire
         self.device = device = wp.get_device(device)

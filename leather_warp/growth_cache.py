@@ -173,7 +173,8 @@ def code_fingerprint() -> str:
 def _file_digest(path: str) -> str:
     """SHA-256 of a file's bytes; of its name if it cannot be read (the growth then fails on it)."""
     try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        with open(path, "rb") as f:
+            return hashlib.file_digest(f, "sha256").hexdigest()  # in blocks: an EXR may be large
     except OSError:
         return f"unreadable {path}"
 

@@ -39,6 +39,11 @@ from typing import Iterator
 
 __all__ = ["OutputBusy", "OutputHoldsCwd", "check_target", "output_set", "folder_lock", "exchange"]
 
+OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "basecolor.png",
+                "roughness.png", "ao.png", "orm.png", "params.toml", "material.mtlx", "material.usda", "material.gltf")
+"""The files :func:`leather_warp.generate.write_outputs` writes into an output folder (``material.gltf`` only with
+``maps.normal_convention = "opengl"``: glTF has no way to say the other)."""
+
 _STAGING = ".{name}.staging-"
 _ASIDE = ".{name}.previous-"
 _LOCK = ".{name}.lock"

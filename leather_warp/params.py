@@ -60,6 +60,7 @@ __all__ = [
     "load_preset",
     "load_config",
     "resolve",
+    "with_absolute_field",
     "map_shape",
     "map_dims",
     "parse_pair",
@@ -805,7 +806,11 @@ def load_config(path: str | Path, *, base: LeatherParams | None = None) -> Leath
 
 
 def _absolute(name: str, folder: Path) -> Path:
-    p = Path(name).expanduser()
+    try:
+        p = Path(name).expanduser()
+    except RuntimeError:  # ~someone who is not a user here
+        raise ParamError(f"grain.field = {name!r} names a home folder that does not exist: allowed a path to "
+                         "a PNG or EXR image") from None
     return p if p.is_absolute() else Path(os.path.abspath(folder / p))
 
 
@@ -843,19 +848,25 @@ def resolve(
 ) -> LeatherParams:
     """Preset → config file → overrides, each on top of the previous.
 
-    A relative ``grain.field`` is made absolute: in the config file, relative to the file's
-    folder; in ``overrides``, relative to the current folder. So the resolved parameters (an
-    output folder's ``params.toml``) name the image wherever they are read, and the image must
-    exist (one line if not), whether or not ``grain.amount`` uses it."""
+    A relative ``grain.field`` is made absolute (:func:`with_absolute_field`): in the config file,
+    relative to the file's folder; in ``overrides``, relative to the current folder."""
     params = load_preset(preset) if preset else LeatherParams()
     if config is not None:
         params = load_config(config, base=params)
     if overrides:
         params = params.replace(overrides)
-    if params.grain.field:
-        field = _absolute(params.grain.field, Path.cwd())
-        if not field.is_file():
-            raise ParamError(f"grain.field = {params.grain.field!r} is not a file: allowed a PNG or EXR image, "
-                             f"or \"\" for none")
-        params = params.replace({"grain.field": str(field)})
-    return params
+    return with_absolute_field(params)
+
+
+def with_absolute_field(params: LeatherParams, folder: str | Path | None = None) -> LeatherParams:
+    """``params`` with a relative ``grain.field`` made absolute against ``folder`` (default: the
+    current folder), so the resolved parameters (an output folder's ``params.toml``) name the
+    image wherever they are read. With ``grain.amount`` above 0 the image must exist (one line
+    if not)."""
+    if not params.grain.field:
+        return params
+    field = _absolute(params.grain.field, Path.cwd() if folder is None else Path(folder))
+    if params.grain.amount > 0 and not field.is_file():
+        raise ParamError(f"grain.field = {params.grain.field!r} is not a file: allowed a PNG or EXR image, "
+                         f"or \"\" for none")
+    return params.replace({"grain.field": str(field)})

@@ -45,7 +45,7 @@ import numpy as np
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from .bands import available_cores
-from .params import LeatherParams, ParamError, describe_fields, parse_assignment, resolve
+from .params import LeatherParams, ParamError, describe_fields, parse_assignment, resolve, with_absolute_field
 
 __all__ = ["SweepVariant", "parse_grid", "parse_seeds", "read_variants", "expand", "variant_id", "sweep",
            "run_variant", "is_whole_set", "contact_sheet", "MAX_VARIANTS", "RENDERS"]
@@ -202,6 +202,11 @@ class SweepVariant:
         return "invalid-" + hashlib.sha256(json.dumps(self.values, sort_keys=True, default=str).encode()).hexdigest()[:8]
 
 
+def _field_in(folder: Path, name: str) -> Path:
+    """``name`` against ``folder`` unless it is absolute (``~`` expanded by :func:`with_absolute_field`)."""
+    return Path(name) if Path(name).is_absolute() or name.startswith("~") else folder / name
+
+
 def variant_id(params: LeatherParams) -> str:
     """A short stable id of the fully resolved parameters: 12 hex digits of the SHA-256 of their TOML."""
     return hashlib.sha256(params.to_toml().encode()).hexdigest()[:12]
@@ -209,11 +214,16 @@ def variant_id(params: LeatherParams) -> str:
 
 def expand(base: LeatherParams, grid: Sequence[tuple[str, Sequence[Any]]] = (),
            rows: Sequence[Mapping[str, Any]] | None = None, seeds: Sequence[int] | None = None,
-           *, max_variants: int = MAX_VARIANTS) -> list[SweepVariant]:
+           *, max_variants: int = MAX_VARIANTS, rows_folder: str | Path | None = None) -> list[SweepVariant]:
     """Every combination of the file's ``rows`` (or one empty row), the ``grid`` and the
     ``seeds``, in that order of nesting (the last seed varies fastest). Refuses (one line) an
-    empty sweep or one of more than ``max_variants`` before building any of it."""
+    empty sweep or one of more than ``max_variants`` before building any of it. A relative
+    ``grain.field`` is made absolute: in a row, against ``rows_folder`` (the variants file's
+    folder), in the grid against the current one."""
     rows = list(rows) if rows else [{}]
+    if rows_folder is not None:
+        rows = [{**r, "grain.field": str(_field_in(Path(rows_folder), r["grain.field"]))}
+                if isinstance(r.get("grain.field"), str) and r["grain.field"] else r for r in rows]
     sizes = [len(v) for _, v in grid]
     count = len(rows) * (len(seeds) if seeds else 1)
     for n in sizes:
@@ -238,7 +248,8 @@ def expand(base: LeatherParams, grid: Sequence[tuple[str, Sequence[Any]]] = (),
                 if seed is not None:
                     values["seed"] = seed
                 try:
-                    out.append(SweepVariant(values=values, params=base.replace(values)))
+                    params = with_absolute_field(base.replace(values))
+                    out.append(SweepVariant(values=values, params=params))
                 except ParamError as exc:
                     out.append(SweepVariant(values=values, params=None, error=str(exc)))
     return out
@@ -485,7 +496,8 @@ def sweep(
         raise ParamError("the sweep is empty: give --grid key=v1,v2, a --variants file or --seeds")
     if seed_list and ("seed" in (k for k, _ in parsed) or any("seed" in r for r in rows or [])):
         raise ParamError("seed is given twice, by --seeds and by --grid/--variants: allowed one of them")
-    todo = expand(base, parsed, rows, seed_list, max_variants=max_variants)
+    todo = expand(base, parsed, rows, seed_list, max_variants=max_variants,
+                  rows_folder=None if variants is None else Path(variants).absolute().parent)
     keys = list(dict.fromkeys([*(k for r in rows or [] for k in r), *(k for k, _ in parsed)]))
     if seed_list:
         keys.append("seed")

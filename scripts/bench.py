@@ -634,7 +634,7 @@ def main() -> int:
         subprocess.run(["rm", "-rf", panel], check=True)
 
     if args.only == "big":  # the large domains, whose positions are float64 beyond 256 cells
-        steady_state_rows([(32, "fire")] if quick else [(256, "fire"), (512, "fire")], 1)
+        steady_state_rows([(32, "fire"), ((264, 8), "fire")] if quick else [(256, "fire"), (512, "fire")], 1)
         with tempfile.TemporaryDirectory() as tmp:
             panel_row(tmp)
         return _write_json(args, device, quick, rows)

@@ -55,6 +55,7 @@ To measure anew and regenerate this page:
 ```bash
 python3 scripts/bench.py --json docs/bench/full.json                    # everything, about an hour on 2 cores
 python3 scripts/bench.py --only growth --json docs/bench/growth.json    # the growth rows, repeated: a few minutes
+python3 scripts/bench.py --only big --json docs/bench/big.json          # sides 256 and 512, the 720x300 panel: half an hour
 python3 scripts/bench.py --only render --json docs/bench/render.json    # the render rows: a minute
 python3 scripts/bench.py --only generate --json docs/bench/generate.json  # generate, with and without the material
 python3 scripts/bench.py --only studio --json docs/bench/studio.json    # the studio over HTTP: a minute
@@ -66,7 +67,7 @@ python3 scripts/bench_report.py                                         # this p
 its rows measure nothing the targets speak of.
 """
 
-BENCH_SECTIONS = ("full", "growth", "render", "generate", "studio", "sweep")
+BENCH_SECTIONS = ("full", "growth", "big", "render", "generate", "studio", "sweep")
 """The sections ``scripts/bench.py`` writes: the full run and its ``--only`` choices."""
 
 SECTIONS: dict[str, dict[str, str]] = {
@@ -119,6 +120,16 @@ the paper's 140-side mesh (the NumPy reference, Warp's damped step and its FIRE 
 from the same state after 200), then the growth to steady state of sides 64 and 140 by FIRE and
 of side 140 by the dynamics, `--repeat` runs each (the median, and the spread of the runs). The
 growth is the same bits every run; only the time varies.
+""",
+    },
+    "big": {
+        "title": "The large domains",
+        "before": """\
+The growth rows of the full run that take longest, one run each, after the change that keeps the
+positions in float64 on domains wider than 256 lattice spacings ([growth-solver.md](growth-solver.md),
+*Float32 positions on large domains*): the growth to steady state of the 256-side lattice
+(float32) and of the 512-side lattice (float64), and `leather-warp generate --side 720x300 --size
+8192x3413` end to end (the default preset: the random mesh, float64, and the material).
 """,
     },
     "render": {
@@ -479,7 +490,7 @@ def render_file(name: str, label: str, data: dict) -> tuple[str, list[str]]:
 
 
 def _order(path: Path) -> tuple:
-    known = ["full", "growth", "render", "generate", "studio", "sweep", "bigmaps", "compression"]
+    known = ["full", "growth", "big", "render", "generate", "studio", "sweep", "bigmaps", "compression"]
     stem = path.stem.removeprefix("previous-")
     return (path.stem.startswith("previous-"), known.index(stem) if stem in known else len(known), path.stem)
 

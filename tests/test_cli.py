@@ -190,9 +190,10 @@ def test_a_map_too_small_for_its_cells_is_a_one_line_warning_and_still_made(tmp_
     assert (tmp_path / "a" / "height.exr").is_file()
     assert main(["generate", "--quick", "--no-progress", "--out", str(tmp_path / "b")]) == 0  # 8 px a cell
     assert "warning" not in capsys.readouterr().err
-    # bad input found only while generating (a grain field that does not exist) is still one line
+    # bad input found only while generating (a grain field that is no image) is still one line
+    (tmp_path / "not-an-image.png").write_text("text")
     assert main(["generate", "--side", "32", "--size", "128", "--no-progress", "--set", "grain.amount=0.3",
-                 "--set", "grain.field=/nonexistent.png", "--out", str(tmp_path / "c")]) == 2
+                 "--set", f"grain.field={tmp_path / 'not-an-image.png'}", "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "grain.field" in err[0], err
 

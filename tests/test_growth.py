@@ -231,14 +231,20 @@ def test_float64_positions_settle_where_float32_rounding_stalls():
     np.testing.assert_allclose(moved.mesh.points - 1000.0, near.mesh.points, atol=0.02)
 
 
-def test_wide_domains_keep_float64_positions():
-    from leather_warp.growth import FLOAT32_EXTENT, GrowthSolver
+def test_wide_domains_or_tight_tolerances_keep_float64_positions():
+    from leather_warp.growth import GrowthSolver
 
     p = load_preset("default").growth
-    for cells, double in (((256, 8), False), ((264, 8), True)):
+    for cells, tolerance, double in (((256, 8), 1e-4, False), ((264, 8), 1e-4, True), ((140, 8), 1e-4, False),
+                                     ((140, 8), 1e-5, True)):
         mesh = build_mesh(cells, jitter=0.1, rng=0)
         assert max(mesh.extent) == cells[0]
-        with GrowthSolver(mesh, p) as s:
-            assert s.double is double and (max(mesh.extent) > FLOAT32_EXTENT) is double
+        with GrowthSolver(mesh, dataclasses.replace(p, tolerance=tolerance)) as s:
+            assert s.double is double
             s.step(50)
             assert s.points().dtype == np.float32 and np.isfinite(s.points()).all()
+    from leather_warp.growth import needs_float64
+
+    for name in preset_names():  # every preset keeps the float32 positions it was made with
+        params = load_preset(name)
+        assert not needs_float64(params.mesh.cells_uv, params.growth.tolerance), name

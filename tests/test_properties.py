@@ -41,10 +41,10 @@ def test_random_valid_parameters_give_finite_maps(overrides):
     p = load_preset("default").replace({**overrides, "growth.max_steps": 3000})
     try:
         leather = generate(p, progress=False)
-    except ParamError as exc:  # cells folded over: bad input found after the growth, said in one line
+    except ParamError as exc:  # cells folded over or still racing: bad input found after the growth, one line
         message = str(exc)
         assert "\n" not in message and message.startswith("growth.gain = ")
-        assert "inside out" in message or "left the plane" in message
+        assert "inside out" in message or "left the plane" in message or "was still moving its cells" in message
         return
     rows, cols = leather.height.shape
     assert (rows, cols) == (p.maps.size, p.maps.size)

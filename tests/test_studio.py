@@ -54,6 +54,19 @@ def test_a_bad_value_gets_the_command_lines_message_beside_its_field():
     assert not errors and params.seed == 3
 
 
+def test_a_relative_grain_field_is_the_studios_folders(tmp_path, monkeypatch):
+    """As by --set: against the studio's current folder, so the export's child process, which reads
+    a params.toml in another folder, finds the same image."""
+    from PIL import Image
+
+    Image.new("L", (4, 4)).save(tmp_path / "f.png")
+    monkeypatch.chdir(tmp_path)
+    params, errors = validate(Request(values={"grain.amount": 0.3, "grain.field": "f.png"}))
+    assert not errors and params.grain.field == str(tmp_path / "f.png")
+    _, errors = validate(Request(values={"grain.amount": 0.3, "grain.field": "nope.png"}))
+    assert "is not a file" in errors["grain.field"]
+
+
 def test_export_names_cannot_leave_the_root(tmp_path):
     root = tmp_path / "root"
     root.mkdir()
@@ -240,9 +253,10 @@ def test_a_failing_job_is_reported_and_the_engine_goes_on(engine):
     (engine.root / "taken").write_text("x")
     job, errors = engine.export(Request(values=SMALL), "taken")
     assert job == 0 and "is a file" in errors["export"]
-    # a direction-field image that does not exist passes the form and fails in the job
-    job, errors = engine.submit(Request(values={**SMALL, "grain.amount": 0.3, "grain.field": "/nonexistent.png"},
-                                        preview_size=256))
+    # a direction-field "image" that is no image passes the form (the file is there) and fails in the job
+    (engine.root / "text.png").write_text("not an image")
+    field = str(engine.root / "text.png")
+    job, errors = engine.submit(Request(values={**SMALL, "grain.amount": 0.3, "grain.field": field}, preview_size=256))
     assert not errors
     s = _wait(engine, job)
     assert s["state"] == "failed" and "grain.field" in s["message"] and "\n" not in s["message"]
@@ -474,6 +488,8 @@ def api(engine):
     ("/api/preview", {"bogus": 1}, None, "bogus", "bogus is not a field of this request: allowed preset, values"),
     ("/api/preview", {"values": {"crista.nope": 1}}, None, "crista.nope", "allowed alpha, cells"),
     ("/api/preview", {"values": [1]}, None, "values", "is not an object"),
+    ("/api/preview", {"values": []}, None, "values", "values = [] is not an object"),
+    ("/api/preview", {"values": ""}, None, "values", "is not an object"),
     ("/api/preview", None, b"{not json", "", "the request body cannot be read"),
     ("/api/preview", [1, 2], None, "", "the body is list: allowed a JSON object"),
     ("/api/export", {"name": "x", "replace": "yes"}, None, "replace", "replace = 'yes' is not true or false"),
@@ -482,6 +498,11 @@ def api(engine):
 def test_the_http_api_answers_a_bad_body_with_its_errors(api, path, body, raw, key, expect):
     status, answer = api(path, body, raw=raw)
     assert status == 422 and set(answer) == {"errors"} and expect in answer["errors"][key], answer
+
+
+def test_a_bad_path_parameter_keeps_fastapis_answer(api):
+    status, answer = api("/api/variant/abc/stats")
+    assert status == 422 and "detail" in answer and "errors" not in answer
 
 
 def test_without_render_the_render_says_it_never_comes(api, engine):

@@ -27,6 +27,25 @@ def _index(out: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+def test_a_relative_grain_field_is_made_absolute_where_it_was_written(tmp_path, monkeypatch):
+    """--grid values against the current folder, --variants rows against the file's folder, so
+    every variant's params.toml finds its image from anywhere."""
+    from PIL import Image
+
+    here, rows_at = tmp_path / "here", tmp_path / "rows"
+    for folder in (here, rows_at):
+        folder.mkdir()
+        Image.new("L", (4, 4)).save(folder / "f.png")
+    monkeypatch.chdir(here)
+    base = LeatherParams().replace({"grain.amount": 0.3})
+    grid = expand(base, parse_grid(["grain.field=f.png"]))
+    rows = expand(base, rows=[{"grain.field": "f.png"}], rows_folder=rows_at)
+    assert grid[0].params.grain.field == str(here / "f.png")
+    assert rows[0].params.grain.field == str(rows_at / "f.png")
+    missing = expand(base, parse_grid(["grain.field=nope.png"]))
+    assert missing[0].params is None and "grain.field = 'nope.png' is not a file" in missing[0].error
+
+
 def test_the_grid_expands_as_stated():
     base = load_preset("default").replace(QUICK)
     grid = parse_grid(["crista.alpha=1.3,2,2.7", "sulcus.width=0.1,0.14"])

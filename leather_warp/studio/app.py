@@ -55,9 +55,13 @@ def create_app(engine: Engine, *, start=None, start_name: str | None = None):
     def bad_request(request, exc: BadRequest):
         return JSONResponse({"errors": exc.errors}, status_code=422)
 
+    from fastapi.exception_handlers import request_validation_exception_handler
+
     @app.exception_handler(RequestValidationError)
-    def unreadable(request, exc: RequestValidationError):  # not JSON, or no body: the studio's own shape
+    async def unreadable(request, exc: RequestValidationError):  # a body that is not JSON: the studio's shape
         first = exc.errors()[0] if exc.errors() else {}
+        if tuple(first.get("loc", ()))[:1] != ("body",):  # a path parameter (/api/pin/x): FastAPI's answer
+            return await request_validation_exception_handler(request, exc)
         return JSONResponse({"errors": {"": f"the request body cannot be read: {first.get('msg', 'not JSON')}: "
                                             "allowed a JSON object"}}, status_code=422)
     _page_routes(app, engine, static, start, start_name)
@@ -80,7 +84,8 @@ def _request_of(body: Any, keys: tuple[str, ...] = ("preset", "values", "preview
     if not isinstance(body, dict):
         raise BadRequest({"": f"the body is {type(body).__name__}: allowed a JSON object with {', '.join(keys)}"})
     errors = {k: f"{k} is not a field of this request: allowed {', '.join(keys)}" for k in body if k not in keys}
-    values = body.get("values") or {}
+    values = body.get("values", {})
+    values = {} if values is None else values
     if not isinstance(values, dict):
         errors["values"] = f"values = {values!r} is not an object: allowed an object of dotted names"
     size = body.get("preview_size", 512)

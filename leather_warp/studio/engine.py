@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from ..params import LeatherParams, ParamError, describe_fields, load_preset, preset_names
+from ..params import LeatherParams, ParamError, describe_fields, load_preset, preset_names, with_absolute_field
 
 __all__ = ["Cancelled", "Request", "Variant", "Engine", "check_export_name", "validate", "PREVIEW_SIZES"]
 
@@ -113,7 +113,7 @@ def validate(request: Request) -> tuple[LeatherParams | None, dict[str, str]]:
     known = {f.name for f in describe_fields()}
     if set(request.values) <= known:
         try:  # the common case, all valid: one construction instead of one per field
-            return base.replace(request.values), {}
+            return with_absolute_field(base.replace(request.values)), {}
         except ParamError:
             pass
     for key, value in request.values.items():
@@ -123,8 +123,8 @@ def validate(request: Request) -> tuple[LeatherParams | None, dict[str, str]]:
             errors[key] = str(exc)
     if errors:
         return None, errors
-    try:
-        params = base.replace(request.values)
+    try:  # a relative grain.field against the studio's folder, as a --set would be
+        params = with_absolute_field(base.replace(request.values))
     except ParamError as exc:  # a combination: the aspect of a size, a border with a mesh kind
         return None, {_field_of(str(exc), request.values): str(exc)}
     return params, {}
