@@ -640,7 +640,7 @@ def main() -> int:
         return _write_json(args, device, quick, rows)
 
     # --- one growth step: Warp vs NumPy, same state --------------------------------------------
-    mid = grow(mesh, dataclasses.replace(g, max_steps=200, tolerance=1e-12), device=device, progress=False)
+    mid = grow(mesh, dataclasses.replace(g, max_steps=200, check_interval=200), device=device, progress=False)
     x = mid.mesh.points.astype(np.float64)
     v = np.zeros_like(x)
     l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
@@ -650,7 +650,8 @@ def main() -> int:
               barrier=g.barrier_stiffness, damping=g.damping, dt=g.time_step)
     np_step = timed(lambda: reference_growth_step(x, v, mesh, l0, a0, w, **kw), repeat)
     steps = 2 if quick else 1000
-    one = dataclasses.replace(g, max_steps=steps, tolerance=1e-12, check_interval=steps)
+    # one check at the end, at the default tolerance: the float32 positions every preset steps with
+    one = dataclasses.replace(g, max_steps=steps, check_interval=steps)
     wp_run = timed(lambda: grow(mid.mesh, one, device=device, progress=False), repeat)
     wp_step = tuple(t / steps for t in wp_run[:3]) + (wp_run[3],)
     fire_run = timed(lambda: grow(mid.mesh, dataclasses.replace(one, settle_after=0), device=device,

@@ -131,6 +131,13 @@ positions in float64 on domains wider than 256 lattice spacings ([growth-solver.
 (float32) and of the 512-side lattice (float64), and `leather-warp generate --side 720x300 --size
 8192x3413` end to end (the default preset: the random mesh, float64, and the material).
 """,
+        "after": """\
+In float32 (`full.json`) the 512-side lattice stopped at the 30 000-step limit with a residual of
+3.4e-4 (14 minutes); with float64 positions it settles, in 19 350 steps. The 256-side lattice
+stays float32 and gives the steps it gave (8 250). The panel does not settle either way: the
+large random mesh's cascade of events needs more than 30 000 steps, and its time is that of the
+step limit.
+""",
     },
     "render": {
         "title": "Rendering",

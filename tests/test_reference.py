@@ -101,7 +101,8 @@ def _partly_grown(device, side, seed, steps):
     """A state where springs, growth, cap and barrier all act, with small random velocities."""
     p = load_preset("default").growth
     mesh = build_mesh(side, jitter=0.1, rng=seed)
-    mid = grow(mesh, dataclasses.replace(p, max_steps=steps, tolerance=1e-12), device=device, progress=False)
+    # exactly `steps` steps (one check, at the end), on the presets' float32 positions
+    mid = grow(mesh, dataclasses.replace(p, max_steps=steps, check_interval=steps), device=device, progress=False)
     x = mid.mesh.points.astype(np.float64)
     v = np.random.default_rng(seed + 1).normal(0, 1e-3, x.shape)
     l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
