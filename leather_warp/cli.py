@@ -385,7 +385,7 @@ def _sweep(args) -> int:
                     render=args.render, spp=spp, max_variants=args.max_variants,
                     progress=False if args.no_progress else True)
     failed = sum(r["status"] == "failed" for r in records)
-    print(f"wrote {out / 'index.csv'} and {out / 'contact_sheet.png'}: {len(records)} variants, "
+    print(f"wrote {out / 'index.csv'} and {out / 'contact_sheet.png'}: {len(records)} variant{'s' if len(records) != 1 else ''}, "
           f"{sum(r['status'] == 'done' for r in records)} made, {sum(r['status'] == 'skipped' for r in records)} "
           f"already there, {failed} failed")
     return 1 if failed else 0

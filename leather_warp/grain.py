@@ -35,7 +35,9 @@ def read_direction_field(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
     Grey images (PNG 8/16-bit, single-channel EXR) map 0…1 to 0…180°, strength 1; RGB(A)
     images are flow maps, direction ``(2R − 1, 2G − 1)`` with its length (clamped to 1) as the
-    strength.
+    strength. An RGB image whose three channels are equal in every pixel is a grey image saved
+    as colour (as many paint tools save one) and is read as grey: as a flow map it would point
+    every cell along the diagonal, with no strength at mid-grey.
     """
     from . import io
 
@@ -50,6 +52,9 @@ def read_direction_field(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
             img = raw.astype(np.float64) / (65535.0 if raw.dtype == np.uint16 else 255.0)
     except Exception as exc:  # unreadable or not an image
         raise ParamError(f"grain.field = {str(path)!r} could not be read as an image ({exc})") from None
+    if img.ndim == 3 and img.shape[-1] >= 3 and np.array_equal(img[..., 0], img[..., 1]) \
+            and np.array_equal(img[..., 0], img[..., 2]):
+        img = img[..., 0]  # grey saved as RGB
     if img.ndim == 2:
         return img * np.pi, np.ones_like(img)
     vx, vy = 2.0 * img[..., 0] - 1.0, 2.0 * img[..., 1] - 1.0

@@ -53,8 +53,8 @@ import numpy as np
 from .mesh import Mesh
 from .params import LeatherParams
 
-__all__ = ["cache_dir", "cache_limit", "code_fingerprint", "growth_key", "load", "store", "cached_growth",
-           "cached_arrays"]
+__all__ = ["cache_dir", "cache_limit", "code_fingerprint", "field_digest", "growth_key", "load", "store",
+           "cached_growth", "cached_arrays"]
 
 _OFF = {"off", "0", "false", "no"}
 _ON = {"", "on", "1", "true", "yes"}
@@ -170,6 +170,14 @@ def code_fingerprint() -> str:
     return h.hexdigest()
 
 
+def field_digest(params: LeatherParams) -> str | None:
+    """SHA-256 of the ``grain.field`` image the growth of ``params`` reads (None if it reads none):
+    the image's content, which its name in the parameters does not pin down."""
+    if not (params.grain.amount and params.grain.field):
+        return None
+    return _file_digest(params.grain.field)
+
+
 def _file_digest(path: str) -> str:
     """SHA-256 of a file's bytes; of its name if it cannot be read (the growth then fails on it)."""
     try:
@@ -185,8 +193,9 @@ def growth_key(params: LeatherParams, *, mesh: str, device) -> str:
     d = params.to_dict()
     what = {"seed": d["seed"], "mesh": d["mesh"], "growth": d["growth"], "grain": d["grain"], "which": mesh,
             "device": "cpu" if device.is_cpu else f"cuda {device.name}", "code": code_fingerprint()}
-    if params.grain.amount and params.grain.field:  # the image's content, not only its name
-        what["field"] = _file_digest(params.grain.field)
+    field = field_digest(params)
+    if field is not None:  # the image's content, not only its name
+        what["field"] = field
     return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:32]
 
 

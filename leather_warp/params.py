@@ -811,7 +811,7 @@ def _absolute(name: str, folder: Path) -> Path:
     except RuntimeError:  # ~someone who is not a user here
         raise ParamError(f"grain.field = {name!r} names a home folder that does not exist: allowed a path to "
                          "a PNG or EXR image") from None
-    return p if p.is_absolute() else Path(os.path.abspath(folder / p))
+    return Path(os.path.abspath(p if p.is_absolute() else folder / p))  # normalised: one name for one file
 
 
 def _pair_fields() -> set[str]:

@@ -257,8 +257,10 @@ def expand(base: LeatherParams, grid: Sequence[tuple[str, Sequence[Any]]] = (),
 
 def is_whole_set(folder: Path, params: LeatherParams, render: str | None = None, spp: int | None = None) -> bool:
     """``folder`` holds every file ``generate`` makes for ``params`` (and the ``render``, made at
-    ``spp`` samples when given, as its record says), made by exactly these parameters."""
+    ``spp`` samples when given, as its record says), made by exactly these parameters (and, with a
+    ``grain.field`` image, from the image as it is now: its digest is in the record)."""
     from .generate import output_files
+    from .growth_cache import field_digest
 
     try:
         if (folder / "params.toml").read_text(encoding="utf-8") != params.to_toml():
@@ -266,7 +268,10 @@ def is_whole_set(folder: Path, params: LeatherParams, render: str | None = None,
     except (OSError, UnicodeDecodeError):
         return False
     names = list(output_files(params)) + ([f"render_{render}.png"] if render else [])
-    if render and spp is not None and _read_record(folder).get("renders", {}).get(render) != spp:
+    record = _read_record(folder)
+    if render and spp is not None and record.get("renders", {}).get(render) != spp:
+        return False
+    if field_digest(params) not in (None, record.get("field")):  # the image changed under its name
         return False
     return all((folder / n).is_file() for n in names)
 
@@ -298,7 +303,12 @@ def run_variant(params_toml: str, folder: str, render: str | None = None, spp: i
         seconds = round(time.perf_counter() - t0, 3)
         from . import io
 
-        io.write_text(out / RECORD, json.dumps({"steps": steps, "seconds": seconds, "renders": renders}))
+        from .growth_cache import field_digest
+
+        kept = {"steps": steps, "seconds": seconds, "renders": renders}
+        if field_digest(params) is not None:
+            kept["field"] = field_digest(params)
+        io.write_text(out / RECORD, json.dumps(kept))
         return {"status": "done", "steps": steps, "seconds": seconds, "files": _files(out), "error": ""}
     except (ParamError, OSError, MemoryError, RuntimeError, ValueError) as exc:
         line = (str(exc).strip().splitlines() or [type(exc).__name__])[-1 if isinstance(exc, RuntimeError) else 0]

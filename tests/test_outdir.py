@@ -380,7 +380,7 @@ def test_the_bare_command_prints_usage_and_version_prints_the_version(capsys):
     assert capsys.readouterr().out.strip() == f"leather-warp {__version__}"
 
 
-@pytest.mark.parametrize("mode", ["P", "LA", "1"])
+@pytest.mark.parametrize("mode", ["P", "LA", "1", "RGB"])
 def test_grain_fields_are_read_as_what_they_show(tmp_path, mode):
     import numpy as np
     from PIL import Image
@@ -391,7 +391,7 @@ def test_grain_fields_are_read_as_what_they_show(tmp_path, mode):
     if mode == "1":
         grey = np.where(grey > 127, 255, 0).astype(np.uint8)
     img = Image.fromarray(grey, "L")
-    img = img.convert("LA") if mode == "LA" else img.convert("1") if mode == "1" else img.convert("P")
+    img = img.convert(mode)  # grey as palette, grey + alpha, 1 bit, or saved as RGB
     path = tmp_path / f"field_{mode}.png"
     img.save(path)
     angle, _ = read_direction_field(path)

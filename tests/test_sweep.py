@@ -46,6 +46,39 @@ def test_a_relative_grain_field_is_made_absolute_where_it_was_written(tmp_path, 
     assert missing[0].params is None and "grain.field = 'nope.png' is not a file" in missing[0].error
 
 
+def test_a_variant_whose_field_image_changed_is_not_whole(tmp_path):
+    """The skip test of a rerun: params.toml names the image, the record its bytes."""
+    from PIL import Image
+
+    from leather_warp.sweeps import run_variant
+
+    field = tmp_path / "f.png"
+    Image.fromarray(np.tile(np.linspace(0, 255, 16).astype(np.uint8), (16, 1)), "L").save(field)
+    params = LeatherParams().replace({"mesh.side": 16, "maps.size": 64, "grain.amount": 0.5,
+                                      "grain.field": str(field)})
+    folder = tmp_path / "v"
+    assert run_variant(params.to_toml(), str(folder))["status"] == "done"
+    assert is_whole_set(folder, params)
+    assert run_variant(params.to_toml(), str(folder))["status"] == "skipped"
+    Image.fromarray(np.zeros((16, 16), np.uint8), "L").save(field)  # another image, the same name
+    assert not is_whole_set(folder, params)
+    assert run_variant(params.to_toml(), str(folder))["status"] == "done"
+
+
+def test_a_field_path_has_one_spelling(tmp_path, monkeypatch):
+    from PIL import Image
+
+    (tmp_path / "cfg").mkdir()
+    (tmp_path / "b").mkdir()
+    Image.new("L", (4, 4)).save(tmp_path / "cfg" / "f.png")
+    monkeypatch.chdir(tmp_path / "b")
+    base = LeatherParams().replace({"grain.amount": 0.3})
+    by_row = expand(base, rows=[{"grain.field": "f.png"}], rows_folder=Path("../cfg"))
+    by_grid = expand(base, parse_grid(["grain.field=../cfg/f.png"]))
+    assert by_row[0].params.grain.field == by_grid[0].params.grain.field == str(tmp_path / "cfg" / "f.png")
+    assert variant_id(by_row[0].params) == variant_id(by_grid[0].params)
+
+
 def test_the_grid_expands_as_stated():
     base = load_preset("default").replace(QUICK)
     grid = parse_grid(["crista.alpha=1.3,2,2.7", "sulcus.width=0.1,0.14"])
