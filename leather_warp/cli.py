@@ -333,19 +333,13 @@ def _render(args) -> int:
     return 0
 
 
-def _set_files() -> frozenset[str]:
-    """The names of the files ``generate`` writes into an output folder."""
-    from .outdir import OUTPUT_FILES  # not .generate: render does not import Warp
-
-    return frozenset(OUTPUT_FILES)
-
-
 def _check_not_a_set_file(paths: list[Path]) -> None:
     """Refuse a render file that would replace a file of an output set (a folder with a
     ``params.toml``): the set would then no longer be what its parameters make."""
-    names = _set_files()
+    from .outdir import OUTPUT_FILES  # not .generate: render does not import Warp
+
     for i, path in enumerate(paths):
-        if path.name.lower() in names and (path.parent / "params.toml").is_file():  # any case: macOS, Windows
+        if path.name.lower() in OUTPUT_FILES and (path.parent / "params.toml").is_file():  # any case: macOS, Windows
             what = "--out" if i == 0 else "--out with --exr"
             raise ParamError(f"{what} = {str(path)!r} would replace the {path.name} of the output set in "
                              f"{str(path.parent)!r}: give the render a name of its own, e.g. "
@@ -385,7 +379,8 @@ def _sweep(args) -> int:
                     render=args.render, spp=spp, max_variants=args.max_variants,
                     progress=False if args.no_progress else True)
     failed = sum(r["status"] == "failed" for r in records)
-    print(f"wrote {out / 'index.csv'} and {out / 'contact_sheet.png'}: {len(records)} variant{'s' if len(records) != 1 else ''}, "
+    variants = f"{len(records)} variant" + ("" if len(records) == 1 else "s")
+    print(f"wrote {out / 'index.csv'} and {out / 'contact_sheet.png'}: {variants}, "
           f"{sum(r['status'] == 'done' for r in records)} made, {sum(r['status'] == 'skipped' for r in records)} "
           f"already there, {failed} failed")
     return 1 if failed else 0

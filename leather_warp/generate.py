@@ -16,7 +16,7 @@ from .growth_cache import cached_growth
 from .maps import normal_map
 from .memory import address_space_headroom, available_memory, cgroup_headroom  # noqa: F401 - patched in tests
 from .mesh import Mesh, build_mesh, triangle_areas
-from .outdir import OUTPUT_FILES, output_set  # OUTPUT_FILES there: render reads it without Warp
+from .outdir import OUTPUT_FILES, output_set
 from .pbr import cell_sites
 from .params import Border, LeatherParams, NormalConvention, ParamError, format_pair, map_shape
 from .bands import band_rows, cpu_workers

@@ -29,7 +29,6 @@ from __future__ import annotations
 import base64
 import enum
 import json
-import math
 import struct
 import tomllib
 from dataclasses import dataclass
@@ -37,7 +36,7 @@ from pathlib import Path
 from typing import Iterable
 from xml.sax.saxutils import quoteattr
 
-from .params import LeatherParams, NormalConvention, ParamError
+from .params import LeatherParams, ParamError
 
 __all__ = [
     "DEFAULT_TILE_CM",

@@ -41,8 +41,9 @@ __all__ = ["OutputBusy", "OutputHoldsCwd", "check_target", "output_set", "folder
 
 OUTPUT_FILES = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "basecolor.png",
                 "roughness.png", "ao.png", "orm.png", "params.toml", "material.mtlx", "material.usda", "material.gltf")
-"""The files :func:`leather_warp.generate.write_outputs` writes into an output folder (``material.gltf`` only with
-``maps.normal_convention = "opengl"``: glTF has no way to say the other)."""
+"""The files :func:`leather_warp.generate.write_outputs` writes into an output folder
+(``material.gltf`` only with ``maps.normal_convention = "opengl"``: glTF has no way to say the
+other). Here, not in :mod:`leather_warp.generate`, so that ``render`` reads it without Warp."""
 
 _STAGING = ".{name}.staging-"
 _ASIDE = ".{name}.previous-"

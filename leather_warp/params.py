@@ -61,6 +61,7 @@ __all__ = [
     "load_config",
     "resolve",
     "with_absolute_field",
+    "field_path",
     "map_shape",
     "map_dims",
     "parse_pair",
@@ -801,17 +802,19 @@ def load_config(path: str | Path, *, base: LeatherParams | None = None) -> Leath
     grain = data.get("grain")
     if isinstance(grain, dict) and isinstance(grain.get("field"), str) and grain["field"]:
         # a direction-field image named in a file is found beside the file, wherever it is read from
-        grain["field"] = str(_absolute(grain["field"], path.parent))
+        grain["field"] = str(field_path(grain["field"], path.parent))
     return LeatherParams.from_dict(data, base=base)
 
 
-def _absolute(name: str, folder: Path) -> Path:
+def field_path(name: str, folder: str | Path) -> Path:
+    """The image ``grain.field = name`` names, read from ``folder``: absolute and normalised
+    (``~`` expanded), so one image has one spelling."""
     try:
         p = Path(name).expanduser()
     except RuntimeError:  # ~someone who is not a user here
         raise ParamError(f"grain.field = {name!r} names a home folder that does not exist: allowed a path to "
                          "a PNG or EXR image") from None
-    return Path(os.path.abspath(p if p.is_absolute() else folder / p))  # normalised: one name for one file
+    return Path(os.path.abspath(p if p.is_absolute() else Path(folder) / p))
 
 
 def _pair_fields() -> set[str]:
@@ -865,7 +868,7 @@ def with_absolute_field(params: LeatherParams, folder: str | Path | None = None)
     if not)."""
     if not params.grain.field:
         return params
-    field = _absolute(params.grain.field, Path.cwd() if folder is None else Path(folder))
+    field = field_path(params.grain.field, Path.cwd() if folder is None else folder)
     if params.grain.amount > 0 and not field.is_file():
         raise ParamError(f"grain.field = {params.grain.field!r} is not a file: allowed a PNG or EXR image, "
                          f"or \"\" for none")

@@ -39,13 +39,14 @@ import time
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from .bands import available_cores
-from .params import LeatherParams, ParamError, describe_fields, parse_assignment, resolve, with_absolute_field
+from .params import (LeatherParams, ParamError, describe_fields, field_path, parse_assignment, resolve,
+                     with_absolute_field)
 
 __all__ = ["SweepVariant", "parse_grid", "parse_seeds", "read_variants", "expand", "variant_id", "sweep",
            "run_variant", "is_whole_set", "contact_sheet", "MAX_VARIANTS", "RENDERS"]
@@ -202,11 +203,6 @@ class SweepVariant:
         return "invalid-" + hashlib.sha256(json.dumps(self.values, sort_keys=True, default=str).encode()).hexdigest()[:8]
 
 
-def _field_in(folder: Path, name: str) -> Path:
-    """``name`` against ``folder`` unless it is absolute (``~`` expanded by :func:`with_absolute_field`)."""
-    return Path(name) if Path(name).is_absolute() or name.startswith("~") else folder / name
-
-
 def variant_id(params: LeatherParams) -> str:
     """A short stable id of the fully resolved parameters: 12 hex digits of the SHA-256 of their TOML."""
     return hashlib.sha256(params.to_toml().encode()).hexdigest()[:12]
@@ -222,7 +218,7 @@ def expand(base: LeatherParams, grid: Sequence[tuple[str, Sequence[Any]]] = (),
     folder), in the grid against the current one."""
     rows = list(rows) if rows else [{}]
     if rows_folder is not None:
-        rows = [{**r, "grain.field": str(_field_in(Path(rows_folder), r["grain.field"]))}
+        rows = [{**r, "grain.field": str(field_path(r["grain.field"], rows_folder))}
                 if isinstance(r.get("grain.field"), str) and r["grain.field"] else r for r in rows]
     sizes = [len(v) for _, v in grid]
     count = len(rows) * (len(seeds) if seeds else 1)
@@ -280,7 +276,7 @@ def run_variant(params_toml: str, folder: str, render: str | None = None, spp: i
     """One variant, as a Dask task: ``generate`` into ``folder`` (and the render), or nothing if
     it is already a whole set. Returns ``{status, steps, seconds, files, error}``; never raises
     for a failure of the variant itself (its one line is in ``error``)."""
-    from .generate import check_memory, generate_outputs, output_files
+    from .generate import check_memory, generate_outputs
     from .params import read_toml_text
 
     t0 = time.perf_counter()
@@ -306,8 +302,9 @@ def run_variant(params_toml: str, folder: str, render: str | None = None, spp: i
         from .growth_cache import field_digest
 
         kept = {"steps": steps, "seconds": seconds, "renders": renders}
-        if field_digest(params) is not None:
-            kept["field"] = field_digest(params)
+        digest = field_digest(params)
+        if digest is not None:
+            kept["field"] = digest
         io.write_text(out / RECORD, json.dumps(kept))
         return {"status": "done", "steps": steps, "seconds": seconds, "files": _files(out), "error": ""}
     except (ParamError, OSError, MemoryError, RuntimeError, ValueError) as exc:
@@ -598,8 +595,7 @@ def _start_client(workers: int | None, scheduler: str | None):
 
     from distributed import Client, LocalCluster
 
-    if scheduler:
-        _check_scheduler(scheduler)
+    if scheduler:  # an address sweep() has checked
         try:
             return Client(scheduler, timeout="20s"), None, 1
         except (OSError, TimeoutError) as exc:

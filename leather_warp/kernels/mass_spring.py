@@ -113,90 +113,53 @@ __all__ = [
 
 
 @wp.func
-def _wrap_half(d: float, p: float):
+def _wrap_half(d: Any, p: Any):
     r = d
-    if p > 0.0:
-        if r > 0.5 * p:
+    if p > type(p)(0.0):
+        if r > type(p)(0.5) * p:
             r = r - p
-        elif r < -0.5 * p:
+        elif r < type(p)(-0.5) * p:
             r = r + p
     return r
 
 
 @wp.func
-def periodic_delta(d: wp.vec2, period: wp.vec2):
-    """Shortest image of the difference vector ``d`` on a domain of size ``period`` (0: no wrap).
+def periodic_delta(d: Any, period: Any):
+    """Shortest image of the difference vector ``d`` on a domain of size ``period`` (0: no wrap),
+    both ``vec2`` or both ``vec2d``.
 
     For differences of two points inside the domain (``|d| < period``, which the integrator keeps
     true by wrapping positions), one conditional shift per axis: no division or rounding, which
     on a generic CPU target would be library calls.
     """
-    return wp.vec2(_wrap_half(d[0], period[0]), _wrap_half(d[1], period[1]))
+    return type(d)(_wrap_half(d[0], period[0]), _wrap_half(d[1], period[1]))
 
 
 @wp.func
-def _wrap_half(d: wp.float64, p: wp.float64):
-    r = d
-    if p > wp.float64(0.0):
-        if r > wp.float64(0.5) * p:
-            r = r - p
-        elif r < wp.float64(-0.5) * p:
-            r = r + p
-    return r
-
-
-@wp.func
-def periodic_delta(d: wp.vec2d, period: wp.vec2d):
-    """:func:`periodic_delta` of a float64 difference (positions kept in float64)."""
-    return wp.vec2d(_wrap_half(d[0], period[0]), _wrap_half(d[1], period[1]))
-
-
-@wp.func
-def wrap_into(p: wp.vec2, period: wp.vec2):
-    """``p`` moved by whole periods into ``[0, period)`` per wrapping axis (for ``|p| < 2·period``)."""
+def wrap_into(p: Any, period: Any):
+    """``p`` moved by whole periods into ``[0, period)`` per wrapping axis (for ``|p| < 2·period``;
+    both ``vec2`` or both ``vec2d``)."""
     r = p
-    if period[0] > 0.0:
-        if r[0] >= period[0]:
-            r = wp.vec2(r[0] - period[0], r[1])
-        elif r[0] < 0.0:
-            r = wp.vec2(r[0] + period[0], r[1])
-    if period[1] > 0.0:
-        if r[1] >= period[1]:
-            r = wp.vec2(r[0], r[1] - period[1])
-        elif r[1] < 0.0:
-            r = wp.vec2(r[0], r[1] + period[1])
-    return r
-
-
-@wp.func
-def wrap_into(p: wp.vec2d, period: wp.vec2d):
-    """:func:`wrap_into` of a float64 position."""
-    r = p
-    zero = wp.float64(0.0)
+    zero = type(period[0])(0.0)
     if period[0] > zero:
         if r[0] >= period[0]:
-            r = wp.vec2d(r[0] - period[0], r[1])
+            r = type(p)(r[0] - period[0], r[1])
         elif r[0] < zero:
-            r = wp.vec2d(r[0] + period[0], r[1])
+            r = type(p)(r[0] + period[0], r[1])
     if period[1] > zero:
         if r[1] >= period[1]:
-            r = wp.vec2d(r[0], r[1] - period[1])
+            r = type(p)(r[0], r[1] - period[1])
         elif r[1] < zero:
-            r = wp.vec2d(r[0], r[1] + period[1])
+            r = type(p)(r[0], r[1] + period[1])
     return r
 
 
 @wp.func
-def moved(p: wp.vec2, d: wp.vec2):
-    """``p + d``: a position moved by a (float32) displacement."""
-    return p + d
-
-
-@wp.func
-def moved(p: wp.vec2d, d: wp.vec2):
-    """``p + d`` for a float64 position: the move is added in float64, so a small step is not
-    rounded away at large coordinates."""
-    return p + wp.vec2d(d)
+def moved(p: Any, d: wp.vec2):
+    """``p + d``: a position (``vec2`` or ``vec2d``) moved by a float32 displacement, the sum taken
+    in the position's precision, so in float64 a small step is not rounded away at large
+    coordinates."""
+    return p + type(p)(d)
 
 
 @wp.func
@@ -212,29 +175,15 @@ def triangle_signed_area(ab: wp.vec2, ac: wp.vec2):
 
 @wp.func
 def triangle_edges_and_ratio(
-    x: wp.array(dtype=wp.vec2),
+    x: wp.array(dtype=Any),
     triangles: wp.array(dtype=wp.vec3i),
     rest_area: wp.array(dtype=float),
     t: int,
-    period: wp.vec2,
+    period: Any,
 ):
-    """Edge vectors ``ab``, ``ac`` of triangle ``t`` (minimum image) and its area ratio ``A/A0``."""
-    pa = x[triangles[t][0]]
-    ab = periodic_delta(x[triangles[t][1]] - pa, period)
-    ac = periodic_delta(x[triangles[t][2]] - pa, period)
-    return ab, ac, triangle_signed_area(ab, ac) / rest_area[t]
-
-
-@wp.func
-def triangle_edges_and_ratio(
-    x: wp.array(dtype=wp.vec2d),
-    triangles: wp.array(dtype=wp.vec3i),
-    rest_area: wp.array(dtype=float),
-    t: int,
-    period: wp.vec2d,
-):
-    """:func:`triangle_edges_and_ratio` of float64 positions: the differences are taken in
-    float64, the edge vectors returned in float32."""
+    """Edge vectors ``ab``, ``ac`` of triangle ``t`` (minimum image) and its area ratio ``A/A0``.
+    Positions ``x`` may be ``vec2`` or ``vec2d`` (``period`` of the same type): the differences
+    are taken in their precision, the edge vectors returned in float32."""
     pa = x[triangles[t][0]]
     ab = wp.vec2(periodic_delta(x[triangles[t][1]] - pa, period))
     ac = wp.vec2(periodic_delta(x[triangles[t][2]] - pa, period))
