@@ -126,7 +126,7 @@ def _add_studio(sub) -> None:
     stu.add_argument("--host", default="127.0.0.1",
                      help="address to listen on (default: 127.0.0.1, this machine only; anything else is said loudly)")
     stu.add_argument("--root", default="studio-exports",
-                     help="folder the exports go into; no export leaves it (default: ./studio-exports)")
+                     help="folder the exports go into, made by the first export; no export leaves it (default: ./studio-exports)")
     stu.add_argument("--device", default=None, help="Warp device of the previews: cpu (default) or cuda:0")
     stu.add_argument("--no-render", action="store_true", help="maps and statistics only, no Mitsuba close-up")
     stu.add_argument("--config", default=None, metavar="FILE",
@@ -386,16 +386,28 @@ def _sweep(args) -> int:
     return 1 if failed else 0
 
 
+def _check_root_can_be_made(root: Path, given: str) -> None:
+    """A one-line :class:`ParamError` (exit 2) now if the studio's ``--root`` could not be made at the
+    first export; nothing is created (the folder is made by the first export)."""
+    here = root.absolute()
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    reason = None
+    if not here.is_dir():
+        reason = f"{str(here)!r} is a file"
+    elif not os.access(here, os.W_OK | os.X_OK):
+        reason = f"{str(here)!r} is not writable"
+    if reason:
+        raise ParamError(f"--root = {given!r} is not a folder that can be made: {reason}")
+
+
 def _studio(args) -> int:
     if not 1 <= args.port <= 65535:
         raise ParamError(f"--port = {args.port} is out of range: allowed 1 <= port <= 65535")
     root = Path(args.root)
     if root.exists() and not root.is_dir():
         raise ParamError(f"--root = {args.root!r} is a file, not a folder")
-    try:  # made now, so a folder that cannot be is bad input (exit 2), not a failure later
-        root.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ParamError(f"--root = {args.root!r} is not a folder that can be made: {exc.strerror or exc}") from None
+    _check_root_can_be_made(root, args.root)
     start = resolve(preset="default", config=args.config) if args.config else None  # a bad file: one line, exit 2
     init_warp(args.verbose)
     device = str(_pick_device(args.device)) if args.device else None

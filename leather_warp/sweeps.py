@@ -127,9 +127,13 @@ def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def read_variants(path: str | Path) -> list[dict[str, Any]]:
-    """The variants of a file: TOML ``[[variant]]`` tables (``"crista.alpha" = 1.3`` or
-    ``crista.alpha = 1.3``), or a CSV whose header names the keys and each row a variant."""
+    """The variants of a file: a ``.toml`` of ``[[variant]]`` tables (``"crista.alpha" = 1.3`` or
+    ``crista.alpha = 1.3``), or a ``.csv`` whose header names the keys and each row a variant; the
+    name's ending says which (any other: a :class:`ParamError`)."""
     path = Path(path)
+    if path.suffix.lower() not in (".csv", ".toml"):
+        raise ParamError(f"--variants = {str(path)!r} is neither a .csv nor a .toml file: allowed a name ending "
+                         f"in .csv (a header of keys, a row per variant) or .toml ([[variant]] tables)")
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:

@@ -160,8 +160,9 @@ def test_the_command_line_refuses_a_bad_port_and_warns_of_a_public_host(tmp_path
                                 str(tmp_path)], capture_output=True, text=True)
     assert taken.returncode == 2 and "cannot be listened on" in taken.stderr and "Traceback" not in taken.stderr
     port = _free_port()
+    root = tmp_path / "exports" / "here"
     proc = subprocess.Popen([sys.executable, "-m", "leather_warp", "studio", "--host", "0.0.0.0", "--port", str(port),
-                             "--root", str(tmp_path), "--no-render"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             "--root", str(root), "--no-render"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     try:
         warning = [proc.stderr.readline() for _ in range(3)]
@@ -170,6 +171,7 @@ def test_the_command_line_refuses_a_bad_port_and_warns_of_a_public_host(tmp_path
     finally:
         proc.terminate()
         proc.wait(timeout=20)
+    assert not (tmp_path / "exports").exists()  # the folder is made by the first export, not on start
 
 
 def test_a_domain_too_large_to_preview_is_refused_at_once(engine):

@@ -130,6 +130,9 @@ def test_variants_from_toml_and_csv_files(tmp_path):
     (tmp_path / "bad.csv").write_text("crista.nope\n1\n")
     with pytest.raises(ParamError, match="column 'crista.nope' is not a parameter"):
         read_variants(tmp_path / "bad.csv")
+    (tmp_path / "v.txt").write_text("crista.alpha\n1.3\n")  # read as TOML, it said "not valid TOML"
+    with pytest.raises(ParamError, match=r"'.*v.txt' is neither a .csv nor a .toml file: allowed"):
+        read_variants(tmp_path / "v.txt")
     (tmp_path / "bom.csv").write_text("\ufeffcrista.alpha\n1.3\n", encoding="utf-8")  # Excel's "CSV UTF-8"
     assert read_variants(tmp_path / "bom.csv") == [{"crista.alpha": 1.3}]
     for text, message in [("crista.alpha,crista.alpha\n1.3,1.4\n", "named twice"),

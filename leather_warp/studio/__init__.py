@@ -34,7 +34,6 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, root: str | Path = "stud
     from .app import create_app
 
     root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
     engine = Engine(root, device=device, render=render)
     shown = f"[{host}]" if ":" in host else host
     if host not in LOCAL_HOSTS:

@@ -268,8 +268,7 @@ class Engine:
 
     def __init__(self, root: str | Path, *, device: str | None = None, render_size: int = 360,
                  render_passes: tuple[int, ...] = (4, 64), keep: int = 6, render: bool = True):
-        self.root = Path(root).resolve()
-        self.root.mkdir(parents=True, exist_ok=True)
+        self.root = Path(root).resolve()  # made by the first export
         self.device = device
         self.render_size = render_size
         self.render_passes = render_passes
