@@ -32,7 +32,7 @@ class Flattening:
     steps: int
     """Solver steps taken [1]."""
     residual: float
-    """Largest remaining force per unit mass at the end [length/step²] (the solver's residual)."""
+    """Largest remaining force at the end, as the speed ``|f|/d`` it would drive [length/step] (the solver's residual)."""
     converged: bool
     """Whether the residual fell below the tolerance."""
 
@@ -78,7 +78,7 @@ def flatten(
             are sized for it).
         barrier: Stiffness of the area barrier (:attr:`GrowthParams.barrier_stiffness`).
         floor: The barrier's floor: the smallest area a triangle may take, times its 3D area [1].
-        tolerance: Steady state once the residual falls below this [length/step²].
+        tolerance: Steady state once the residual falls below this [length/step].
         max_steps: Step limit.
         double: Float64 positions (``GrowthSolver``'s ``double``). Off by default, unlike the
             growth's choice by domain and tolerance: the dashboard's shipped chart

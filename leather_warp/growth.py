@@ -47,7 +47,7 @@ import warp as wp
 
 from .bands import cpu_workers
 from .kernels import mass_spring as ms
-from .mesh import Mesh, edge_lengths, triangle_areas
+from .mesh import Mesh, triangle_areas
 from .params import GrowthParams, Settle
 
 __all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "FLOAT32_SPACING", "needs_float64", "grow", "slot_layout",
@@ -117,32 +117,15 @@ class GrowthResult:
 
 
 def slot_layout(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
-    """Where each triangle corner writes its force, for :func:`~.mass_spring.triangle_forces_to_slots`.
-
-    Returns ``(slot_offsets[V+1], corner_slots[T, 3])``: the slots of vertex ``i`` are
-    ``slot_offsets[i] … slot_offsets[i+1]``, one per triangle it is a corner of.
-    """
-    corners = mesh.triangles.ravel()
-    order = np.argsort(corners, kind="stable")
-    slot = np.empty_like(order)
-    slot[order] = np.arange(len(order))
-    offsets = np.concatenate([[0], np.cumsum(np.bincount(corners, minlength=mesh.vertex_count))])
-    return offsets.astype(np.int32), slot.reshape(-1, 3).astype(np.int32)
+    """Where each triangle corner of ``mesh`` writes its force: :func:`~.mass_spring.slot_layout`."""
+    return ms.slot_layout(mesh.triangles, mesh.vertex_count)
 
 
 def triangle_springs(mesh: Mesh, stiffness: float) -> tuple[np.ndarray, np.ndarray]:
-    """Rest lengths and stiffness shares of each triangle's edges ``(bc, ca, ab)``.
-
-    An edge of two triangles gives each of them half of ``stiffness``; a border edge (one
-    triangle) gives it all, so the springs sum to one ``stiffness`` per edge.
-    """
-    t = mesh.triangles
-    pairs = np.stack([t[:, [1, 2]], t[:, [2, 0]], t[:, [0, 1]]], axis=1).reshape(-1, 2)
-    rest = edge_lengths(mesh.points, pairs, mesh.period).reshape(-1, 3)
-    key = np.sort(pairs, axis=1)
-    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    share = (stiffness / counts[inverse.ravel()]).reshape(-1, 3)
-    return rest.astype(np.float32), share.astype(np.float32)
+    """Rest lengths and stiffness shares of each triangle's edges ``(bc, ca, ab)`` of ``mesh``
+    (:func:`~.mass_spring.triangle_rest_state`)."""
+    rest, share, _ = ms.triangle_rest_state(mesh.points, mesh.triangles, mesh.period, stiffness)
+    return rest, share
 
 
 def _ranges(count: int, parts: int) -> list[tuple[int, int]]:
@@ -306,7 +289,8 @@ class GrowthSolver:
             inv_mass=w[a:b], slot_offsets=slot_offsets[a:b + 1], slot_force=slot_force, slot_stiffness=slot_k,
             dt=p.time_step, f_out=f[a:b], inv_mass_out=w_fire[a:b]))
         block_sums = split(sums.shape[0], ms.eval_fire_sums, lambda a, b: dict(
-            f=f[a * fire.block:], v=v[a * fire.block:], inv_mass=w_fire[a * fire.block:], state=state,
+            f=f[a * fire.block:min(b * fire.block, nv)], v=v[a * fire.block:min(b * fire.block, nv)],
+            inv_mass=w_fire[a * fire.block:min(b * fire.block, nv)], state=state,
             dynamics=dynamics, block_size=fire.block, sums=sums[a:b]))
         update = [ms.update_fire_state(sums=sums, control=control, state=state, record_cmd=True)]
         move = split(nv, ms.step_fire, lambda a, b: dict(

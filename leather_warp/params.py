@@ -359,7 +359,7 @@ class GrowthParams(_Validated):
     area_floor: float = _spec(0.4, 0.0, 1.0, hi_open=True)
     """Area ratio below which the compression barrier pushes back (docs/method.md) [1]."""
     barrier_stiffness: float = _spec(0.5, 0.0, 2.0)
-    """Stiffness of the area barrier at the floor and the cap [M/(a²·step²)]."""
+    """Stiffness of the area barrier at the floor and the cap [M/step²]."""
     time_step: float = _spec(1.0, 0.0, 1.5, lo_open=True)
     """Integration step dt [step]."""
     tolerance: float = _spec(1.0e-4, 0.0, 1.0, lo_open=True)

@@ -285,16 +285,101 @@ def test_structs_are_built_by_name_and_complete():
     with pytest.raises(TypeError, match="unknown \\['dampng'\\]"):
         make_struct(ms.DampedStep, dt=0.5, damping=0.3, dampng=0.3)
 
-    def arrays(areas=2, rest=wp.vec3):
-        return {name: wp.zeros(n, dtype=dtype, device="cpu") for name, n, dtype in [
+    def arrays(areas=2, rest=wp.vec3, area=1.0):
+        made = {name: wp.zeros(n, dtype=dtype, device="cpu") for name, n, dtype in [
             ("indices", 2, wp.vec3i), ("edge_rest", 2, rest), ("edge_stiffness", 2, wp.vec3),
-            ("rest_area", areas, float), ("growth_axis", 2, wp.vec2)]}
+            ("growth_axis", 2, wp.vec2)]}
+        return made | {"rest_area": wp.full(areas, area, dtype=float, device="cpu")}
 
     assert ms.spring_triangles(**arrays()).rest_area.shape == (2,)
     with pytest.raises(ValueError, match="different lengths"):
         ms.spring_triangles(**arrays(areas=3))
     with pytest.raises(TypeError, match="edge_rest"):  # an array of another dtype is refused
         ms.spring_triangles(**arrays(rest=float))
+    with pytest.raises(ValueError, match=r"rest_area\[0\] = -1: allowed > 0 \(counter-clockwise"):
+        ms.spring_triangles(**arrays(area=-1.0))  # a clockwise triangle's signed area
+
+
+def test_set_up_helpers_make_the_slot_path_from_plain_arrays():
+    """slot_layout and triangle_rest_state on a unit square cut in two, periodic and not."""
+    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    offsets, corners = ms.slot_layout(tris, 4)
+    assert offsets.tolist() == [0, 2, 3, 5, 6] and corners.tolist() == [[0, 2, 3], [1, 4, 5]]
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    rest, share, area = ms.triangle_rest_state(square, tris, (0.0, 0.0), 0.1)
+    assert np.allclose(rest, [[1, 2**0.5, 1], [1, 1, 2**0.5]]) and np.allclose(area, 0.5)
+    assert np.allclose(share, [[0.1, 0.05, 0.1], [0.1, 0.1, 0.05]])  # the diagonal is shared
+    moved = np.mod(square + [2.5, 2.5], 3.0)  # across the border of a 3-periodic domain
+    rest_p, _, area_p = ms.triangle_rest_state(moved, tris, (3.0, 3.0), 0.1)
+    assert np.allclose(rest_p, rest) and np.allclose(area_p, area)
+    with pytest.raises(ValueError, match=r"triangle 0 \[0, 2, 1\] has area -0.5: allowed counter-clockwise"):
+        ms.triangle_rest_state(square, tris[:, [0, 2, 1]], (0.0, 0.0), 0.1)
+
+
+def test_wrappers_refuse_arrays_of_the_wrong_length():
+    """A short array would be read or written past its end (Warp checks bounds only in debug
+    mode): each wrapper names the arrays and the rule instead."""
+    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    rest, share, area = ms.triangle_rest_state(square, tris, (0.0, 0.0), 0.1)
+    offsets, corners = ms.slot_layout(tris, 4)
+    x, v = wp.array(square, dtype=wp.vec2), wp.zeros(4, dtype=wp.vec2)
+    mesh = ms.spring_triangles(indices=wp.array(tris, dtype=wp.vec3i), edge_rest=wp.array(rest, dtype=wp.vec3),
+                               edge_stiffness=wp.array(share, dtype=wp.vec3), rest_area=wp.array(area),
+                               growth_axis=wp.zeros(2, dtype=wp.vec2))
+    law = ms.growth_constants(gain=0.0, cap=1.5, ramp=0.05, lower=0.4, barrier=0.5)
+    step = ms.damped_step(dt=1.0, damping=0.6)
+    slots, sf, sk = wp.array(corners, dtype=wp.vec3i), wp.zeros(6, dtype=wp.vec2), wp.zeros(6, dtype=float)
+    w, off = wp.ones(4, dtype=float), wp.array(offsets, dtype=int)
+    short = {"vec2": wp.zeros(3, dtype=wp.vec2), "float": wp.zeros(3, dtype=float)}
+    edges = wp.array([[0, 1], [1, 2]], dtype=wp.vec2i)
+    tri_w = wp.array(tris, dtype=wp.vec3i)
+    calls = {
+        "eval_spring_forces": lambda: ms.eval_spring_forces(x=x, edges=edges, rest_length=wp.ones(1, dtype=float),
+                                                            stiffness=0.1, period=(0, 0), f=wp.zeros(4, dtype=wp.vec2)),
+        "eval_spring_forces f": lambda: ms.eval_spring_forces(x=x, edges=edges, rest_length=wp.ones(2, dtype=float),
+                                                              stiffness=0.1, period=(0, 0), f=short["vec2"]),
+        "eval_growth_forces": lambda: ms.eval_growth_forces(x=x, triangles=tri_w, rest_area=wp.ones(1, dtype=float),
+                                                            gain=0.1, cap=1.5, ramp=0.05, period=(0, 0),
+                                                            f=wp.zeros(4, dtype=wp.vec2)),
+        "eval_area_limit_forces": lambda: ms.eval_area_limit_forces(
+            x=x, triangles=tri_w, rest_area=wp.ones(2, dtype=float), lower=0.4, upper=1.5, stiffness=0.5,
+            period=(0, 0), f=short["vec2"]),
+        "step_damped": lambda: ms.step_damped(x=x, v=v, f=wp.zeros(4, dtype=wp.vec2), inv_mass=short["float"],
+                                              step=step, period=(0, 0), x_out=wp.zeros_like(x), v_out=wp.zeros_like(v)),
+        "eval_max_speed": lambda: ms.eval_max_speed(v=v, out=wp.zeros(0, dtype=float)),
+        "eval_slot_forces": lambda: ms.eval_slot_forces(x=x, triangles=mesh, constants=law, period=(0, 0), slots=slots,
+                                                        slot_force=wp.zeros(2, dtype=wp.vec2),
+                                                        slot_stiffness=wp.zeros(2, dtype=float)),
+        "gather_step_damped": lambda: ms.gather_step_damped(x=x, v=v, inv_mass=w, slot_offsets=off[:4], slot_force=sf,
+                                                            slot_stiffness=sk, step=step, period=(0, 0)),
+        "gather_slot_forces": lambda: ms.gather_slot_forces(inv_mass=w, slot_offsets=off, slot_force=sf,
+                                                            slot_stiffness=short["float"], dt=1.0,
+                                                            f_out=wp.zeros(4, dtype=wp.vec2), inv_mass_out=w),
+        "eval_fire_sums": lambda: ms.eval_fire_sums(f=wp.zeros(4, dtype=wp.vec2), v=v, inv_mass=w,
+                                                    state=ms.fire_state(1.0, 0.1), dynamics=step, block_size=2,
+                                                    sums=wp.zeros((1, 4), dtype=float)),  # 2 blocks of 2
+        "update_fire_state": lambda: ms.update_fire_state(sums=wp.zeros((2, 3), dtype=float),
+                                                          control=ms.fire_control_constants(dt_max=1.0),
+                                                          state=ms.fire_state(1.0, 0.1)),
+        "step_fire": lambda: ms.step_fire(x=x, v=v, f=short["vec2"], inv_mass=w, state=ms.fire_state(1.0, 0.1),
+                                          max_move=0.1, period=(0, 0)),
+    }
+    for name, call in calls.items():
+        with pytest.raises(ValueError, match=rf"^{name.split()[0]}: shapes .*: allowed "):
+            call()
+    stencil = fields.normal_stencil(slope_x=1.0, slope_y=1.0, y_sign=1.0, periodic_cols=True, top_one_sided=False,
+                                    bottom_one_sided=False)
+    with pytest.raises(ValueError, match=r"^eval_normals: shapes height \(4, 5\), out \(6, 5\): allowed height"):
+        fields.eval_normals(height=wp.zeros((4, 5), dtype=float), stencil=stencil, out=wp.zeros((4, 5), dtype=wp.vec3))
+    fields.eval_normals(height=wp.zeros((6, 5), dtype=float), stencil=stencil, out=wp.zeros((4, 5), dtype=wp.vec3))
+    # the same calls with the right lengths run
+    ms.eval_slot_forces(x=x, triangles=mesh, constants=law, period=(0, 0), slots=slots, slot_force=sf,
+                        slot_stiffness=sk)
+    ms.gather_step_damped(x=x, v=v, inv_mass=w, slot_offsets=off, slot_force=sf, slot_stiffness=sk, step=step,
+                          period=(0, 0))
+    ms.eval_fire_sums(f=wp.zeros(4, dtype=wp.vec2), v=v, inv_mass=w, state=ms.fire_state(1.0, 0.1), dynamics=step,
+                      block_size=2, sums=wp.zeros((2, 4), dtype=float))
 
 
 def test_field_wrappers_encode_what_they_compute(device):

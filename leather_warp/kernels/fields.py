@@ -8,7 +8,7 @@ with every argument named.
 
 import warp as wp
 
-from ._options import DETERMINISTIC_CPU, launch, make_struct
+from ._options import DETERMINISTIC_CPU, check_shapes, launch, make_struct
 
 wp.set_module_options(DETERMINISTIC_CPU)
 
@@ -172,13 +172,19 @@ def relief_maps_from_padded_rows(
 
 def eval_normals(*, height, stencil: NormalStencil, out, device=None, record_cmd=False):
     """Unit normals of a padded band into ``out`` (:func:`normals_from_padded_rows`, one thread
-    per pixel of ``out``)."""
+    per pixel of ``out``; ``height`` has two rows more than ``out``)."""
+    check_shapes("eval_normals", "height with one row above and one below out's", height=height,
+                 out=(out.shape[0] + 2, out.shape[1]))
     return launch(normals_from_padded_rows, out.shape, [height, stencil, out], device, record_cmd)
 
 
 def eval_relief_maps(*, height, stencil: NormalStencil, top_code: float, shading: ReliefLight, normal_out, shade_out,
                      device=None, record_cmd=False):
     """Encoded normals and shaded relief of a padded band (:func:`relief_maps_from_padded_rows`,
-    one thread per pixel of ``shade_out``)."""
+    one thread per pixel of ``shade_out``; ``height`` has two rows more, ``normal_out`` 3 channels)."""
+    check_shapes("eval_relief_maps", "height with one row above and one below shade_out's", height=height,
+                 shade_out=(shade_out.shape[0] + 2, shade_out.shape[1]))
+    check_shapes("eval_relief_maps", "normal_out of shade_out's rows and columns, 3 channels", normal_out=normal_out,
+                 shade_out=(*shade_out.shape, 3))
     return launch(relief_maps_from_padded_rows, shade_out.shape,
                   [height, stencil, top_code, shading, normal_out, shade_out], device, record_cmd)

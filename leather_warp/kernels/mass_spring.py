@@ -62,13 +62,17 @@ kernel                         wrapper
 
 from typing import Any
 
+import numpy as np
 import warp as wp
 
-from ._options import DETERMINISTIC_CPU, launch, make_struct
+from ._options import DETERMINISTIC_CPU, check_shapes, launch, make_struct
 
 wp.set_module_options(DETERMINISTIC_CPU)
 
 __all__ = [
+    # set-up of the slot path from plain arrays (NumPy)
+    "slot_layout",
+    "triangle_rest_state",
     "periodic_delta",
     "wrap_into",
     "triangle_signed_area",
@@ -223,7 +227,7 @@ class GrowthConstants:
     upper: float
     """Largest area ratio the barrier leaves free [1]."""
     barrier: float
-    """Barrier stiffness kb [M/(L²·step²)]."""
+    """Barrier stiffness kb [M/step²]."""
 
 
 def growth_constants(*, gain: float, cap: float, ramp: float, lower: float, barrier: float,
@@ -253,12 +257,18 @@ class SpringTriangles:
 
 def spring_triangles(*, indices: wp.array, edge_rest: wp.array, edge_stiffness: wp.array, rest_area: wp.array,
                      growth_axis: wp.array) -> SpringTriangles:
-    """A :class:`SpringTriangles` of these arrays (``ValueError`` if their lengths differ)."""
+    """A :class:`SpringTriangles` of these arrays (``ValueError`` if their lengths differ or a rest
+    area is not positive; :func:`triangle_rest_state` makes them from rest positions)."""
     arrays = dict(indices=indices, edge_rest=edge_rest, edge_stiffness=edge_stiffness, rest_area=rest_area,
                   growth_axis=growth_axis)
     lengths = {k: a.shape[0] for k, a in arrays.items()}
     if len(set(lengths.values())) != 1:
         raise ValueError(f"SpringTriangles: arrays of different lengths {lengths}")
+    areas = rest_area.numpy()
+    if len(areas) and not areas.min() > 0.0:
+        k = int(np.argmin(areas))
+        raise ValueError(f"SpringTriangles: rest_area[{k}] = {areas[k]:.3g}: allowed > 0 (counter-clockwise "
+                         f"triangles; a clockwise one would be pushed inside out by the area barrier)")
     return make_struct(SpringTriangles, **arrays)
 
 
@@ -431,7 +441,7 @@ def eval_area_limits(
         rest_area: Initial area per triangle A0 [L²].
         lower: Smallest area ratio left free [1].
         upper: Largest area ratio left free [1].
-        stiffness: Barrier stiffness kb [M/(L²·step²)].
+        stiffness: Barrier stiffness kb [M/step²].
         period: Domain period per axis [L], 0 where it does not wrap.
         f: Force accumulator per vertex [M·L/step²] (output, added to).
     """
@@ -552,7 +562,7 @@ def triangle_forces_to_slots(
         triangles: Indices, edge rest lengths [L] and stiffness shares [M/step²], rest areas
             [L²] and growth anisotropy per triangle (:func:`spring_triangles`; slices of a range).
         constants: ``gain`` [M/step²], ``cap``, ``ramp``, the barrier's ``lower``/``upper`` band
-            [1] and stiffness ``barrier`` [M/(L²·step²)] (:func:`growth_constants`).
+            [1] and stiffness ``barrier`` [M/step²] (:func:`growth_constants`).
         period: Domain period per axis [L], 0 where it does not wrap.
         slots: Per triangle (as ``triangles``), the slot of each corner.
         slot_force: Force per slot [M·L/step²] (output).
@@ -839,6 +849,82 @@ def fire_integrate(
     v[i] = vi
 
 
+# -- set-up of the slot path (NumPy) ------------------------------------------------------------
+
+
+def slot_layout(triangles: np.ndarray, vertex_count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where each triangle corner writes its force, for :func:`triangle_forces_to_slots` and the
+    ``gather_*`` kernels: one slot per corner, the slots of a vertex one after another.
+
+    Args:
+        triangles: ``(T, 3)`` vertex indices, counter-clockwise.
+        vertex_count: Number of vertices ``V``.
+
+    Returns:
+        ``(slot_offsets, corner_slots)``, int32: ``(V + 1,)`` the slots of vertex ``i`` are
+        ``slot_offsets[i] … slot_offsets[i + 1] − 1`` (the ``slots`` of the gathers), and
+        ``(T, 3)`` the slot of each corner (the ``slots`` of :func:`eval_slot_forces`); there are
+        ``3 T`` slots, so ``slot_force`` and ``slot_stiffness`` have ``3 T`` entries.
+
+    >>> offsets, corners = slot_layout(np.array([[0, 1, 2], [0, 2, 3]]), 4)
+    >>> offsets.tolist(), corners.tolist()
+    ([0, 2, 3, 5, 6], [[0, 2, 3], [1, 4, 5]])
+    """
+    corners = np.asarray(triangles).ravel()
+    order = np.argsort(corners, kind="stable")
+    slot = np.empty_like(order)
+    slot[order] = np.arange(len(order))
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(corners, minlength=int(vertex_count)))])
+    return offsets.astype(np.int32), slot.reshape(-1, 3).astype(np.int32)
+
+
+def _min_image(d: np.ndarray, period) -> np.ndarray:
+    d = np.array(d, dtype=np.float64, copy=True)
+    for axis, p in enumerate(period):
+        if p > 0.0:
+            d[..., axis] -= p * np.round(d[..., axis] / p)
+    return d
+
+
+def triangle_rest_state(points: np.ndarray, triangles: np.ndarray, period, stiffness: float
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rest state of :class:`SpringTriangles` from positions taken as the rest positions.
+
+    Args:
+        points: ``(V, 2)`` rest positions [L].
+        triangles: ``(T, 3)`` vertex indices, counter-clockwise.
+        period: Domain size per axis [L], 0 where it does not wrap (minimum image).
+        stiffness: Spring constant ``k`` of every edge [M/step²].
+
+    Returns:
+        ``(edge_rest, edge_stiffness, rest_area)``, float32: ``(T, 3)`` rest lengths of each
+        triangle's edges ``(bc, ca, ab)`` [L]; ``(T, 3)`` their stiffness shares (an edge of two
+        triangles gives each half of ``k``, a border edge all of it, so every edge sums to one
+        ``k``) [M/step²]; ``(T,)`` rest areas ``A0`` [L²]. ``ValueError`` if a triangle is
+        clockwise or degenerate (rest area ≤ 0).
+
+    >>> rest, share, area = triangle_rest_state(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]),
+    ...                                         np.array([[0, 1, 2], [0, 2, 3]]), (0, 0), 0.1)
+    >>> np.float64(rest).round(3).tolist(), np.float64(share).round(3).tolist(), area.tolist()
+    ([[1.0, 1.414, 1.0], [1.0, 1.0, 1.414]], [[0.1, 0.05, 0.1], [0.1, 0.1, 0.05]], [0.5, 0.5])
+    """
+    p = np.asarray(points, dtype=np.float64)
+    t = np.asarray(triangles)
+    pairs = np.stack([t[:, [1, 2]], t[:, [2, 0]], t[:, [0, 1]]], axis=1).reshape(-1, 2)
+    d = _min_image(p[pairs[:, 1]] - p[pairs[:, 0]], period)
+    rest = np.sqrt((d * d).sum(axis=1)).reshape(-1, 3)
+    _, inverse, counts = np.unique(np.sort(pairs, axis=1), axis=0, return_inverse=True, return_counts=True)
+    share = (stiffness / counts[inverse.ravel()]).reshape(-1, 3)
+    ab = _min_image(p[t[:, 1]] - p[t[:, 0]], period)
+    ac = _min_image(p[t[:, 2]] - p[t[:, 0]], period)
+    area = 0.5 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
+    if len(area) and not area.min() > 0.0:
+        k = int(np.argmin(area))
+        raise ValueError(f"triangle_rest_state: triangle {k} {t[k].tolist()} has area {area[k]:.3g}: allowed "
+                         f"counter-clockwise triangles of positive area")
+    return rest.astype(np.float32), share.astype(np.float32), area.astype(np.float32)
+
+
 # -- launch wrappers ----------------------------------------------------------------------------
 # One per kernel, in the manner of Newton's ``eval_*`` functions: every argument by name, the
 # launch size taken from the arrays. ``device`` defaults to Warp's current device; with
@@ -857,6 +943,9 @@ def _period_of(x, p):
 
 def eval_spring_forces(*, x, edges, rest_length, stiffness: float, period, f, device=None, record_cmd=False):
     """Add the edge springs' forces to ``f`` (:func:`eval_springs`, one thread per edge)."""
+    check_shapes("eval_spring_forces", "one rest_length per edge", edges=(edges.shape[0],),
+                 rest_length=rest_length)
+    check_shapes("eval_spring_forces", "one force per vertex", x=x, f=f)
     return launch(eval_springs, edges.shape[0], [x, edges, rest_length, stiffness, _vec2(period), f],
                   device, record_cmd)
 
@@ -864,6 +953,8 @@ def eval_spring_forces(*, x, edges, rest_length, stiffness: float, period, f, de
 def eval_growth_forces(*, x, triangles, rest_area, gain: float, cap: float, ramp: float, period, f, device=None,
                        record_cmd=False):
     """Add the growth forces ``G`` to ``f`` (:func:`eval_triangle_growth`, one thread per triangle)."""
+    check_shapes("eval_growth_forces", "one rest_area per triangle", triangles=triangles, rest_area=rest_area)
+    check_shapes("eval_growth_forces", "one force per vertex", x=x, f=f)
     return launch(eval_triangle_growth, triangles.shape[0],
                   [x, triangles, rest_area, gain, cap, ramp, _vec2(period), f], device, record_cmd)
 
@@ -871,18 +962,23 @@ def eval_growth_forces(*, x, triangles, rest_area, gain: float, cap: float, ramp
 def eval_area_limit_forces(*, x, triangles, rest_area, lower: float, upper: float, stiffness: float, period, f,
                            device=None, record_cmd=False):
     """Add the area-limit penalty's forces to ``f`` (:func:`eval_area_limits`, one thread per triangle)."""
+    check_shapes("eval_area_limit_forces", "one rest_area per triangle", triangles=triangles, rest_area=rest_area)
+    check_shapes("eval_area_limit_forces", "one force per vertex", x=x, f=f)
     return launch(eval_area_limits, triangles.shape[0],
                   [x, triangles, rest_area, lower, upper, stiffness, _vec2(period), f], device, record_cmd)
 
 
 def step_damped(*, x, v, f, inv_mass, step: DampedStep, period, x_out, v_out, device=None, record_cmd=False):
     """One damped step of every vertex into ``x_out``, ``v_out`` (:func:`integrate_damped`)."""
+    check_shapes("step_damped", "one entry per vertex in each", x=x, v=v, f=f, inv_mass=(inv_mass.shape[0],),
+                 x_out=x_out, v_out=v_out)
     return launch(integrate_damped, x.shape[0], [x, v, f, inv_mass, step, _vec2(period), x_out, v_out],
                   device, record_cmd)
 
 
 def eval_max_speed(*, v, out, device=None, record_cmd=False):
     """``out[0] = max(out[0], max |v|)`` (:func:`reduce_max_speed`); zero ``out`` first."""
+    check_shapes("eval_max_speed", "a one-element out", out=out, one=(1,))
     return launch(reduce_max_speed, v.shape[0], [v, out], device, record_cmd)
 
 
@@ -890,6 +986,11 @@ def eval_slot_forces(*, x, triangles: SpringTriangles, constants: GrowthConstant
                      slot_stiffness, device=None, record_cmd=False):
     """Every triangle's forces and stiffness bounds into its corners' slots
     (:func:`triangle_forces_to_slots`, one thread per triangle of ``triangles``)."""
+    check_shapes("eval_slot_forces", "one slots entry (three slot indices) per triangle",
+                 triangles=(triangles.indices.shape[0],), slots=slots)
+    check_shapes("eval_slot_forces", "as many slot_stiffness as slot_force, at least three per triangle",
+                 slot_force=slot_force, slot_stiffness=slot_stiffness,
+                 at_least=(max(slot_force.shape[0], 3 * slots.shape[0]),))
     return launch(triangle_forces_to_slots, triangles.indices.shape[0],
                   [x, triangles, constants, _period_of(x, period), slots, slot_force, slot_stiffness], device, record_cmd)
 
@@ -898,6 +999,10 @@ def gather_step_damped(*, x, v, inv_mass, slot_offsets, slot_force, slot_stiffne
                        device=None, record_cmd=False):
     """Sum each vertex's slots and step it in place (:func:`gather_integrate_damped`, one thread per
     vertex of ``x``; ``slot_offsets`` one longer)."""
+    check_shapes("gather_step_damped", "one v and inv_mass per vertex and slot_offsets one longer", x=x, v=v,
+                 inv_mass=(inv_mass.shape[0],), slot_offsets=(slot_offsets.shape[0] - 1,))
+    check_shapes("gather_step_damped", "as many slot_stiffness as slot_force", slot_force=(slot_force.shape[0],),
+                 slot_stiffness=slot_stiffness)
     return launch(gather_integrate_damped, x.shape[0],
                   [x, v, inv_mass, slot_offsets, slot_force, slot_stiffness, step, _period_of(x, period)], device, record_cmd)
 
@@ -906,6 +1011,11 @@ def gather_slot_forces(*, inv_mass, slot_offsets, slot_force, slot_stiffness, dt
                        device=None, record_cmd=False):
     """Sum each vertex's slots into ``f_out`` and a stable ``inv_mass_out`` (:func:`gather_forces`,
     one thread per vertex of ``inv_mass``)."""
+    check_shapes("gather_slot_forces", "one f_out and inv_mass_out per vertex and slot_offsets one longer",
+                 inv_mass=inv_mass, inv_mass_out=inv_mass_out, f_out=(f_out.shape[0],),
+                 slot_offsets=(slot_offsets.shape[0] - 1,))
+    check_shapes("gather_slot_forces", "as many slot_stiffness as slot_force", slot_force=(slot_force.shape[0],),
+                 slot_stiffness=slot_stiffness)
     return launch(gather_forces, inv_mass.shape[0],
                   [inv_mass, slot_offsets, slot_force, slot_stiffness, dt, f_out, inv_mass_out], device, record_cmd)
 
@@ -913,17 +1023,25 @@ def gather_slot_forces(*, inv_mass, slot_offsets, slot_force, slot_stiffness, dt
 def eval_fire_sums(*, f, v, inv_mass, state, dynamics: DampedStep, block_size: int, sums, device=None,
                    record_cmd=False):
     """FIRE's block sums into ``sums`` (:func:`fire_block_sums`, one thread per row of ``sums``,
-    the first block starting at vertex 0 of ``f``)."""
+    the first block starting at vertex 0 of ``f``; ``sums`` has ``ceil(len(f) / block_size)`` rows)."""
+    if block_size < 1:
+        raise ValueError(f"eval_fire_sums: block_size = {block_size}: allowed an integer >= 1")
+    check_shapes("eval_fire_sums", "one v and inv_mass per vertex of f", f=f, v=v, inv_mass=(inv_mass.shape[0],))
+    check_shapes("eval_fire_sums", f"ceil(len(f) / block_size) rows of 4 in sums (block_size {block_size})",
+                 sums=sums, blocks=(-(-f.shape[0] // block_size), 4))
     return launch(fire_block_sums, sums.shape[0], [f, v, inv_mass, state, dynamics, block_size, sums],
                   device, record_cmd)
 
 
 def update_fire_state(*, sums, control: FireControl, state, device=None, record_cmd=False):
     """FIRE's step-size and mixing control, updating ``state`` in place (:func:`fire_control`, one thread)."""
+    check_shapes("update_fire_state", "rows of 4 in sums", sums=(sums.shape[1] if sums.ndim == 2 else -1,), four=(4,))
     return launch(fire_control, 1, [sums, control, state], device, record_cmd)
 
 
 def step_fire(*, x, v, f, inv_mass, state, max_move: float, period, device=None, record_cmd=False):
     """One FIRE step of every vertex of ``x``, in place (:func:`fire_integrate`)."""
+    check_shapes("step_fire", "one entry per vertex in each", x=(x.shape[0],), v=(v.shape[0],), f=(f.shape[0],),
+                 inv_mass=(inv_mass.shape[0],))
     return launch(fire_integrate, x.shape[0], [x, v, f, inv_mass, state, max_move, _period_of(x, period)], device,
                   record_cmd)
