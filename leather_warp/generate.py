@@ -330,7 +330,8 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     each), so the files are byte for byte those of :func:`generate_outputs` for the same
     parameters. The folder changes as one set (:func:`leather_warp.outdir.output_set`): staged
     beside it and swapped in whole, under its lock; files of the folder that are not part of the
-    set stay.
+    set stay, except files of the output set's names that this set does not make (the material's,
+    after ``maps.material = false``).
     """
     out = Path(out_dir)
     p = leather.params

@@ -176,11 +176,12 @@ def _recover(target: Path) -> None:
         shutil.rmtree(stale, ignore_errors=True)
 
 
-def _carry_over(target: Path, stage: Path) -> None:
-    """Hard-link into ``stage`` whatever ``target`` holds that the new set does not make."""
+def _carry_over(target: Path, stage: Path, owned: frozenset[str]) -> None:
+    """Hard-link into ``stage`` whatever ``target`` holds that the new set does not make, except
+    files named in ``owned`` (the old set's, which the new one replaces or leaves out)."""
     for entry in target.iterdir():
         dest = stage / entry.name
-        if dest.exists() or dest.is_symlink():
+        if dest.exists() or dest.is_symlink() or entry.name.lower() in owned:
             continue
         if entry.is_dir() and not entry.is_symlink():
             shutil.copytree(entry, dest, symlinks=True, copy_function=_link_or_copy)
@@ -216,8 +217,13 @@ def check_target(target: str | Path) -> Path:
 
 
 @contextlib.contextmanager
-def output_set(target: str | Path) -> Iterator[Path]:
+def output_set(target: str | Path, owned=OUTPUT_FILES) -> Iterator[Path]:
     """Yield an empty staging folder; when the block succeeds, it becomes ``target`` in one step.
+
+    Files of ``target`` that the new set does not make are kept (hard links into the staging
+    folder), except those named in ``owned`` (any case): files of the old set that the new one
+    leaves out (the material's, after ``maps.material = false``) go, so the folder never mixes
+    two sets. By default ``owned`` is :data:`OUTPUT_FILES`.
 
     ``target`` is created if needed (its parents too) and must be a folder if it exists. If the
     block raises (or the process is interrupted), the staging folder is removed and ``target``
@@ -232,7 +238,7 @@ def output_set(target: str | Path) -> Iterator[Path]:
         try:
             yield stage
             if target.exists():
-                _carry_over(target, stage)
+                _carry_over(target, stage, frozenset(n.lower() for n in owned))
                 if exchange(stage, target):
                     shutil.rmtree(stage)  # the old set, now under the staging name
                 else:

@@ -55,6 +55,38 @@ def test_a_new_set_replaces_the_files_it_makes_and_keeps_the_others(tmp_path):
     assert _leftovers(out) == []
 
 
+def test_files_of_the_old_set_that_the_new_one_leaves_out_go(tmp_path):
+    """A set without the material (maps.material = false) after one with it: the old set's
+    basecolor.png and material.gltf do not stay beside a params.toml that would not make them."""
+    out = tmp_path / "out"
+    with output_set(out) as stage:
+        for name in OUTPUT_FILES:
+            (stage / name).write_text(f"old {name}")
+    (out / "render.png").write_text("the user's render")
+    (out / "notes.txt").write_text("mine")
+    relief = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml")
+    with output_set(out) as stage:
+        for name in relief:
+            (stage / name).write_text(f"new {name}")
+    assert _set(out).keys() == {*relief, "render.png", "notes.txt"}
+    assert {(out / n).read_text() for n in relief} == {f"new {n}" for n in relief}
+    with output_set(out, owned=()) as stage:  # a caller whose set owns no names keeps everything
+        (stage / "x.txt").write_text("x")
+    assert _set(out).keys() == {*relief, "render.png", "notes.txt", "x.txt"}
+
+
+def test_generate_without_the_material_after_one_with_it_leaves_only_its_own_set(tmp_path):
+    out = tmp_path / "out"
+    assert main(["generate", "--quick", "--out", str(out), "--no-progress"]) == 0
+    assert (out / "basecolor.png").exists() and (out / "material.gltf").exists()
+    assert main(["generate", "--quick", "--out", str(out), "--no-progress", "--set",
+                 "maps.normal_convention=directx"]) == 0
+    assert not (out / "material.gltf").exists() and (out / "material.mtlx").exists()  # glTF cannot say DirectX
+    assert main(["generate", "--quick", "--out", str(out), "--no-progress", "--set", "maps.material=false"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml"])
+
+
 def test_a_failure_leaves_the_old_set_and_no_staging(tmp_path):
     out = tmp_path / "out"
     with output_set(out) as stage:
