@@ -55,37 +55,81 @@ class ImageDifference:
     """Per-pixel error, (H, W) float32."""
 
 
-def _load(image) -> np.ndarray:
+def _load(image, role: str = "image") -> np.ndarray:
+    """An array, or the PNG / EXR at a path; a file that cannot be read is a one-line ``ValueError``."""
     if isinstance(image, (str, Path)):
-        image = io.read_png(image) if str(image).lower().endswith(".png") else io.read_exr(image, channel=None)
+        try:
+            image = io.read_png(image) if str(image).lower().endswith(".png") else io.read_exr(image, channel=None)
+        except FileNotFoundError:
+            raise FileNotFoundError(f"{role}: {str(image)!r} does not exist") from None
+        except Exception as exc:  # Pillow's and OpenEXR's errors about a damaged or foreign file
+            raise ValueError(f"{role}: {str(image)!r} cannot be read as an image: {exc}") from None
     return np.asarray(image)
 
 
-def _load_heights(image) -> np.ndarray:
+def _load_heights(image, role: str = "height") -> np.ndarray:
     if isinstance(image, (str, Path)) and str(image).lower().endswith(".png"):
-        return io.read_height_png(image)
-    return _load(image)
+        try:
+            return io.read_height_png(image)
+        except FileNotFoundError:
+            raise FileNotFoundError(f"{role}: {str(image)!r} does not exist") from None
+    return _load(image, role)
 
 
-def _unit(image: np.ndarray) -> np.ndarray:
-    """Scale to float32 [0, 1]: uint8 / 255, uint16 / 65535, floats as they are; grey → RGB."""
+def _check_limit(label: str, value, *, upper: float | None = None) -> None:
+    """A one-line ``ValueError`` unless ``value`` is a finite number ≥ 0 (and ≤ ``upper``)."""
+    ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool) \
+        and np.isfinite(value) and value >= 0 and (upper is None or value <= upper)
+    if not ok:
+        allowed = f"0 <= {label} <= {upper:g}" if upper is not None else "a finite number >= 0"
+        raise ValueError(f"{label} = {value!r} is not allowed: {allowed}")
+
+
+def _finite(a: np.ndarray, role: str, name: str) -> None:
+    if np.issubdtype(a.dtype, np.floating):
+        bad = int(np.count_nonzero(~np.isfinite(a)))
+        if bad:
+            raise AssertionError(f"{name}: the {role} has {bad} NaN or infinite value{'s' * (bad != 1)}")
+
+
+def _unit(image: np.ndarray, role: str = "image", name: str = "image") -> np.ndarray:
+    """Scale to float32 [0, 1]: uint8 / 255, uint16 / 65535, floats as they are (they must lie in
+    [0, 1]: display-referred values); grey → RGB; a fourth (alpha) channel is ignored."""
     a = np.asarray(image)
+    if a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[2] not in (1, 3, 4)):
+        raise ValueError(f"{name}: the {role} has shape {a.shape}: allowed (H, W) grey, (H, W, 3) RGB or "
+                         f"(H, W, 4) RGBA")
     if a.dtype == np.uint8:
         a = a.astype(np.float32) / 255.0
     elif a.dtype == np.uint16:
         a = a.astype(np.float32) / 65535.0
-    else:
+    elif np.issubdtype(a.dtype, np.floating):
+        _finite(a, role, name)
         a = a.astype(np.float32)
+        lo, hi = float(a.min(initial=0.0)), float(a.max(initial=0.0))
+        if lo < -1e-6 or hi > 1.0 + 1e-6:
+            raise ValueError(f"{name}: the {role}'s float values span {lo:.4g} … {hi:.4g}: allowed display-referred "
+                             f"values in [0, 1] (uint8 or uint16 for integer codes; tone-map a linear render "
+                             f"with leather_warp.render.tonemap)")
+    else:
+        raise ValueError(f"{name}: the {role} is {a.dtype}: allowed uint8, uint16 or float in [0, 1]")
+    if a.ndim == 3 and a.shape[2] == 1:
+        a = a[..., 0]
     if a.ndim == 2:
         a = np.repeat(a[..., None], 3, axis=2)
     return np.clip(a[..., :3], 0.0, 1.0)
 
 
-def image_difference(test, reference, *, metric: str = "flip", q: float = 99.0) -> ImageDifference:
-    """Compare two images (arrays or PNG paths) with ``metric`` (``"flip"`` or ``"mae"``)."""
-    t, r = _unit(_load(test)), _unit(_load(reference))
+def image_difference(test, reference, *, metric: str = "flip", q: float = 99.0, name: str = "image"
+                     ) -> ImageDifference:
+    """Compare two images (arrays or PNG paths) with ``metric`` (``"flip"`` or ``"mae"``): uint8,
+    uint16 or float in [0, 1], grey, RGB or RGBA (the alpha is not compared)."""
+    if metric not in ("flip", "mae"):
+        raise ValueError(f"metric = {metric!r} is not one of 'flip', 'mae'")
+    _check_limit("percentile", q, upper=100.0)
+    t, r = _unit(_load(test, "test"), "test", name), _unit(_load(reference, "reference"), "reference", name)
     if t.shape != r.shape:
-        raise AssertionError(f"image shapes differ: test {t.shape}, reference {r.shape}")
+        raise AssertionError(f"{name}: image shapes differ: test {t.shape}, reference {r.shape}")
     if metric == "flip":
         import flip_evaluator as flip
 
@@ -93,10 +137,8 @@ def image_difference(test, reference, *, metric: str = "flip", q: float = 99.0) 
         err = np.asarray(err, dtype=np.float32)
         if err.ndim == 3:
             err = err[..., 0]
-    elif metric == "mae":
-        err = np.abs(t - r).mean(axis=2)
     else:
-        raise ValueError(f"metric = {metric!r} is not one of 'flip', 'mae'")
+        err = np.abs(t - r).mean(axis=2)
     return ImageDifference(
         metric=metric,
         mean=float(err.mean()),
@@ -116,18 +158,24 @@ def _artifacts(artifacts_dir) -> Path:
 def _magma(err: np.ndarray, top: float) -> np.ndarray:
     """A compact approximation of the magma colour map for error images (0 → black, 1 → cream)."""
     stops = np.array([[0, 0, 4], [59, 15, 112], [140, 41, 129], [222, 73, 104], [254, 159, 109], [252, 253, 191]], float)
-    x = np.clip(err / max(top, 1e-12), 0.0, 1.0) * (len(stops) - 1)
+    x = np.clip(np.nan_to_num(err / max(top, 1e-12), nan=1.0), 0.0, 1.0) * (len(stops) - 1)
     i = np.minimum(x.astype(int), len(stops) - 2)
     f = (x - i)[..., None]
     return np.rint(stops[i] * (1 - f) + stops[i + 1] * f).astype(np.uint8)
 
 
-def _write_artifacts(folder: Path, name: str, test_img, ref_img, err, top) -> list[Path]:
-    paths = [folder / f"{name}_test.png", folder / f"{name}_ref.png", folder / f"{name}_diff.png"]
-    io.write_png(paths[0], test_img)
-    io.write_png(paths[1], ref_img)
-    io.write_png(paths[2], _magma(err, top))
-    return paths
+def _write_artifacts(artifacts_dir, name: str, test_img, ref_img, err, top) -> str:
+    """Write the three artifacts; returns the end of the assertion message: what was written, or
+    why nothing could be (the comparison's own result is the message's point either way)."""
+    try:
+        folder = _artifacts(artifacts_dir)
+        paths = [folder / f"{name}_test.png", folder / f"{name}_ref.png", folder / f"{name}_diff.png"]
+        io.write_png(paths[0], test_img)
+        io.write_png(paths[1], ref_img)
+        io.write_png(paths[2], _magma(err, top))
+    except OSError as exc:
+        return f"artifacts not written: {exc.strerror or exc} ({exc.filename or artifacts_dir})"
+    return f"wrote {', '.join(str(p) for p in paths)}"
 
 
 def _to8(img: np.ndarray) -> np.ndarray:
@@ -146,19 +194,24 @@ def assert_images_close(
     name: str = "image",
 ) -> ImageDifference:
     """Assert that two images agree: mean error ≤ ``threshold`` (and the ``percentile``-th
-    percentile ≤ ``percentile_threshold`` if given). Returns the scores when they do."""
-    t, r = _load(test), _load(reference)
-    d = image_difference(t, r, metric=metric, q=percentile)
-    bad = d.mean > threshold or (percentile_threshold is not None and d.percentile > percentile_threshold)
+    percentile ≤ ``percentile_threshold`` if given). Returns the scores when they do.
+
+    Images: arrays or PNG paths, uint8, uint16 or float in [0, 1] (display-referred: tone-map a
+    linear render first), grey, RGB or RGBA (the alpha is not compared). Limits are finite and
+    ≥ 0; a NaN in either image fails the assertion."""
+    _check_limit("threshold", threshold)
+    if percentile_threshold is not None:
+        _check_limit("percentile_threshold", percentile_threshold)
+    t, r = _load(test, "test"), _load(reference, "reference")
+    d = image_difference(t, r, metric=metric, q=percentile, name=name)
+    bad = not d.mean <= threshold or (percentile_threshold is not None and not d.percentile <= percentile_threshold)
     if bad:
-        files = _write_artifacts(_artifacts(artifacts_dir), name, _to8(t), _to8(r), d.error_map,
+        files = _write_artifacts(artifacts_dir, name, _to8(t), _to8(r), d.error_map,
                                  1.0 if metric == "flip" else max(d.max, 1e-6))
         limits = f"mean {d.mean:.4f} (limit {threshold})"
         if percentile_threshold is not None:
             limits += f", p{percentile:g} {d.percentile:.4f} (limit {percentile_threshold})"
-        raise AssertionError(
-            f"{name}: {metric} {limits}; wrote {', '.join(str(p) for p in files)}"
-        )
+        raise AssertionError(f"{name}: {metric} {limits}; {files}")
     return d
 
 
@@ -178,27 +231,37 @@ def assert_heights_close(
     (arrays, EXR paths, or ``height.png`` paths, whose 16-bit values are mapped back to heights
     through their ``height_min`` / ``height_max`` text chunks: a PNG's quantisation step is then
     1/65535 of its range). Returns the relative error when it holds."""
-    t = np.asarray(_load_heights(test), dtype=np.float64)
-    r = np.asarray(_load_heights(reference), dtype=np.float64)
+    _check_limit("rtol", rtol)
+    t = np.asarray(_load_heights(test, "test"), dtype=np.float64)
+    r = np.asarray(_load_heights(reference, "reference"), dtype=np.float64)
     if t.shape != r.shape:
         raise AssertionError(f"{name}: shapes differ: test {t.shape}, reference {r.shape}")
+    _finite(t, "test", name)
+    _finite(r, "reference", name)
     span = float(r.max() - r.min()) or 1.0
     err = np.abs(t - r)
     rel = float(err.max() / span)
     if not rel <= rtol:
         lo, hi = float(r.min()), float(r.max())
-        files = _write_artifacts(_artifacts(artifacts_dir), name, _height_preview(t, lo, hi), _height_preview(r, lo, hi),
+        files = _write_artifacts(artifacts_dir, name, _height_preview(t, lo, hi), _height_preview(r, lo, hi),
                                  err / span, max(rel, 1e-12))
-        raise AssertionError(
-            f"{name}: max |Δh| = {rel:.3g} of the height range (limit {rtol:g}); wrote {', '.join(str(p) for p in files)}"
-        )
+        raise AssertionError(f"{name}: max |Δh| = {rel:.3g} of the height range (limit {rtol:g}); {files}")
     return rel
 
 
-def _decode_normals(img: np.ndarray) -> np.ndarray:
+def _decode_normals(img: np.ndarray, role: str, name: str) -> np.ndarray:
+    """Unit normals (H, W, 3) of an encoded map (uint8 / uint16: ``code / top · 2 − 1``) or of
+    float unit vectors (``Leather.normal``); a fourth (alpha) channel is ignored."""
     a = np.asarray(img)
-    scale = 65535.0 if a.dtype == np.uint16 else 255.0 if a.dtype == np.uint8 else 1.0
-    n = a[..., :3].astype(np.float64) / scale * 2.0 - 1.0
+    if a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise ValueError(f"{name}: the {role} has shape {a.shape}: allowed (H, W, 3) or (H, W, 4) normals")
+    if a.dtype in (np.uint8, np.uint16):
+        n = a[..., :3].astype(np.float64) / (65535.0 if a.dtype == np.uint16 else 255.0) * 2.0 - 1.0
+    elif np.issubdtype(a.dtype, np.floating):
+        _finite(a, role, name)
+        n = a[..., :3].astype(np.float64)
+    else:
+        raise ValueError(f"{name}: the {role} is {a.dtype}: allowed uint8 or uint16 codes, or float unit vectors")
     return n / np.maximum(np.linalg.norm(n, axis=2, keepdims=True), 1e-12)
 
 
@@ -210,17 +273,25 @@ def assert_normals_close(
     artifacts_dir: str | Path | None = None,
     name: str = "normal",
 ) -> float:
-    """Assert that encoded normal maps (uint8/uint16 RGB arrays or PNG paths) differ by at most
-    ``max_degrees`` anywhere. Returns the largest angle when they do."""
-    t, r = _load(test), _load(reference)
-    if t.shape != r.shape:
+    """Assert that two normal maps differ by at most ``max_degrees`` anywhere. Returns the largest
+    angle when they do (exactly 0 for equal maps).
+
+    Each map: an encoded one (uint8 / uint16 RGB array, or a PNG path: ``n = code / top · 2 − 1``)
+    or float unit vectors ``(x, y, z)`` (``Leather.normal``); RGBA's alpha is ignored. The two
+    may mix (a ``normal.png`` against ``Leather.normal``)."""
+    _check_limit("max_degrees", max_degrees)
+    t, r = _load(test, "test"), _load(reference, "reference")
+    nt, nr = _decode_normals(t, "test", name), _decode_normals(r, "reference", name)
+    if nt.shape != nr.shape:
         raise AssertionError(f"{name}: shapes differ: test {t.shape}, reference {r.shape}")
-    cos = np.clip(np.einsum("ijk,ijk->ij", _decode_normals(t), _decode_normals(r)), -1.0, 1.0)
-    angle = np.degrees(np.arccos(cos))
+    # atan2(|a × b|, a · b): exactly 0 for equal vectors, and accurate at small angles (arccos is not)
+    angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(nt, nr), axis=2), np.einsum("ijk,ijk->ij", nt, nr)))
     worst = float(angle.max())
     if not worst <= max_degrees:
-        files = _write_artifacts(_artifacts(artifacts_dir), name, _to8(t), _to8(r), angle, max(worst, 1e-9))
-        raise AssertionError(
-            f"{name}: normals differ by up to {worst:.2f}° (limit {max_degrees}°); wrote {', '.join(str(p) for p in files)}"
-        )
+        files = _write_artifacts(artifacts_dir, name, _to8_normals(nt), _to8_normals(nr), angle, max(worst, 1e-9))
+        raise AssertionError(f"{name}: normals differ by up to {worst:.2f}° (limit {max_degrees}°); {files}")
     return worst
+
+
+def _to8_normals(n: np.ndarray) -> np.ndarray:
+    return np.rint((np.clip(n, -1.0, 1.0) + 1.0) * 0.5 * 255.0).astype(np.uint8)

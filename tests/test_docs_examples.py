@@ -28,3 +28,16 @@ def test_kernels_page_example_runs(index, tmp_path):
                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.split("\n")[:-1] == PRINTED.findall(code), run.stdout
+
+
+def test_ci_page_makes_goldens_and_its_example_test_passes_against_them(tmp_path):
+    """docs/ci.md: the block that writes the goldens, then the example test against them, in a
+    process of its own (as a user's CI would run them)."""
+    example, make_goldens = _blocks("ci.md")
+    assert "def test_dashboard_leather_still_looks_the_same" in example
+    code = (make_goldens + "\n" + example + "\nimport pathlib\n"
+            "test_dashboard_leather_still_looks_the_same(pathlib.Path('run'))\nprint('passed')\n")
+    run = subprocess.run([sys.executable, "-c", "import warp as wp\nwp.config.log_level = wp.LOG_ERROR\n" + code],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert run.returncode == 0 and run.stdout.strip().endswith("passed"), run.stderr[-2000:]
+    assert not (tmp_path / "artifacts").exists()  # nothing failed, nothing written

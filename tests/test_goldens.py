@@ -138,6 +138,60 @@ def test_helpers_pass_identical_inputs_and_report_scores():
     assert assert_heights_close(np.ones((4, 4)), np.ones((4, 4))) == 0.0
 
 
+def test_helpers_refuse_what_they_cannot_compare_in_one_line(tmp_path):
+    """Bad limits and inputs are a one-line ValueError naming what is allowed; a NaN fails the
+    assertion (a NaN threshold or image used to pass, a NaN height crashed in the error map)."""
+    from leather_warp.testing import assert_normals_close
+
+    img = (np.random.default_rng(0).random((16, 16, 3)) * 255).astype(np.uint8)
+    h = np.random.default_rng(1).random((16, 16))
+    for call, message in [
+        (lambda: assert_images_close(img, img, threshold=float("nan")), r"threshold = nan is not allowed: a finite"),
+        (lambda: assert_images_close(img, img, threshold=-1), r"threshold = -1 is not allowed"),
+        (lambda: assert_images_close(img, img, percentile_threshold=0.1, percentile=150),
+         r"percentile = 150 is not allowed: 0 <= percentile <= 100"),
+        (lambda: assert_heights_close(h, h, rtol=-1), r"rtol = -1 is not allowed"),
+        (lambda: assert_normals_close(img, img, max_degrees=float("inf")), r"max_degrees = inf is not allowed"),
+        (lambda: assert_images_close(img * 1.0, img), r"image: the test's float values span 0 … 25\d: allowed "
+                                                      r"display-referred values in \[0, 1\]"),
+        (lambda: assert_normals_close(img[..., 0], img), r"normal: the test has shape \(16, 16\): allowed"),
+        (lambda: assert_images_close(tmp_path / "missing.png", img), r"test: '.*missing.png' does not exist"),
+        (lambda: assert_images_close(img, tmp_path / "empty.png"), r"reference: '.*empty.png' cannot be read"),
+    ]:
+        (tmp_path / "empty.png").write_bytes(b"")
+        with pytest.raises((ValueError, FileNotFoundError), match=message) as caught:
+            call()
+        assert "\n" not in str(caught.value)
+    nan_img = np.full((16, 16, 3), np.nan, np.float32)
+    for metric in ("mae", "flip"):
+        with pytest.raises(AssertionError, match="the test has 768 NaN or infinite values"):
+            assert_images_close(nan_img, img, metric=metric)
+    bad_h = h.copy()
+    bad_h[5, 5] = np.nan
+    with pytest.raises(AssertionError, match="the test has 1 NaN or infinite value$"):
+        assert_heights_close(bad_h, h, artifacts_dir=tmp_path / "art")
+    with pytest.raises(AssertionError, match="shapes differ|image shapes differ") as caught:
+        assert_images_close(img, img[:8], name="closeup")
+    assert str(caught.value).startswith("closeup: ")
+    (tmp_path / "a-file").write_text("x")  # artifacts cannot be written there: the result is still the message
+    with pytest.raises(AssertionError, match=r"^image: flip mean .*; artifacts not written: "):
+        assert_images_close(img, 255 - img, artifacts_dir=tmp_path / "a-file")
+
+
+def test_normal_helper_takes_float_unit_normals_and_encoded_maps_alike():
+    """Leather.normal (float unit vectors) against its encoded normal.png: within the 8-bit step,
+    not decoded as if 0–1 codes (which read it 60° off)."""
+    from leather_warp.testing import assert_normals_close
+
+    n = np.random.default_rng(2).normal(size=(16, 16, 3))
+    n[..., 2] = np.abs(n[..., 2]) + 1.0
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    enc = np.rint((n * 0.5 + 0.5) * 255).astype(np.uint8)
+    assert assert_normals_close(n.astype(np.float32), enc, max_degrees=0.5) < 0.5
+    rgba = np.concatenate([enc, np.zeros((16, 16, 1), np.uint8)], axis=2)
+    assert assert_normals_close(rgba, enc, max_degrees=0) == 0.0  # the alpha is ignored
+
+
 def test_a_height_png_compares_as_heights_through_its_range_chunks(tmp_path):
     """A height.png is read back to heights (its text chunks' range), so it compares with the EXR
     of the same map to its quantisation step, and a changed map is still caught."""

@@ -79,7 +79,7 @@ def test_normal_comparisons_are_exact_on_16_bit_files(tmp_path):
     enc = np.round((n * 0.5 + 0.5) * 65535).astype(np.uint16)
     path = tmp_path / "normal16.png"
     io.write_png(path, enc)
-    assert assert_normals_close(path, path, max_degrees=1e-4) <= 1e-4  # the file against itself (arccos rounding)
+    assert assert_normals_close(path, path, max_degrees=0) == 0.0  # the file against itself: exactly 0
     nudged = enc.copy()
     nudged[5, 7, 0] += 100  # 0.17° of one pixel: invisible at 8 bits, seen at 16
     with pytest.raises(AssertionError, match="differ by up to 0.1"):
