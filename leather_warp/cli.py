@@ -80,8 +80,9 @@ def _add_render(sub) -> None:
     ren.add_argument("--size", default=None, metavar="WxH", help="image size (default: 960x540 overview, 720x720 closeup)")
     ren.add_argument("--out", default=None, help="output PNG (default: <maps>/render_<camera>_<mode>.png, with _<forming> before .png unless --forming none)")
     ren.add_argument("--exr", action="store_true", help="also write the linear render as EXR beside the PNG")
-    ren.add_argument("--tile-cm", default="8", metavar="CM|WxH|whole",
-                     help="one texture tile's width in cm (default: 8; its height from the map's aspect), "
+    ren.add_argument("--tile-cm", default=None, metavar="CM|WxH|whole",
+                     help="one texture tile's width in cm (default: the maps' maps.tile_cm, 8 unless set; its height "
+                          "from the map's aspect), "
                           "WxH in cm, or 'whole': the maps once over the whole part (a grain that never repeats)")
     ren.add_argument("--exposure", type=float, default=1.0, help="linear exposure before the sRGB curve (default: 1)")
     ren.add_argument("--seed", type=int, default=0, help="sampler seed (default: 0)")
@@ -303,7 +304,7 @@ def _render(args) -> int:
     from .render.forming import check_forming
 
     check_forming(args.forming)
-    tile_cm = parse_tile_cm(args.tile_cm)
+    tile_cm = parse_tile_cm(args.tile_cm) if args.tile_cm is not None else None
     maps = read_maps(args.maps, args.mode)
     maps.tile_size(tile_cm)  # a tile that does not fit the maps' aspect: refused before anything is written
     forming = "" if args.forming == "none" else f"_{args.forming}"  # a formed render never overwrites an even one

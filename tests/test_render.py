@@ -8,6 +8,7 @@ mi = pytest.importorskip("mitsuba")
 from leather_warp import generate, io, write_outputs  # noqa: E402
 from leather_warp.render.panel import FLATTEN_PINNED, closeup_target, panel_grid, write_ply  # noqa: E402
 from leather_warp.maps import cavity_map, encode_normals, normal_map  # noqa: E402
+from leather_warp.cli import main  # noqa: E402
 from leather_warp.params import LeatherParams, ParamError  # noqa: E402
 from leather_warp.render import MODES, read_maps, render, select_variant, tonemap  # noqa: E402
 
@@ -567,6 +568,24 @@ def test_rectangular_maps_make_a_tile_of_their_aspect(tmp_path, variant, monkeyp
         assert len(to_uv) == 3  # base colour, roughness and the mode's own map
         for m in to_uv:
             assert m[0, 0] == pytest.approx(1 / 8) and m[1, 1] == pytest.approx(-1 / 4)
+
+
+def test_a_render_without_a_tile_size_takes_the_folders_maps_tile_cm(tmp_path, variant, monkeypatch):
+    """The preview shows the scale the material files declare: params.toml's maps.tile_cm (it took
+    the command's default of 8 cm whatever the folder said); --tile-cm still overrides it."""
+    folder = _write_maps(tmp_path / "t12", np.zeros((32, 32), np.float32))
+    io.write_text(folder / "params.toml",
+                  LeatherParams().replace({"mesh.side": 24, "maps.size": 32, "maps.tile_cm": 12.0}).to_toml())
+    maps = read_maps(folder)
+    assert maps.tile_cm == 12.0 and maps.tile_size(None) == (12.0, 12.0) and maps.tile_size(8.0) == (8.0, 8.0)
+    seen = []
+    real = mi.load_file
+    monkeypatch.setattr(mi, "load_file", lambda path, **kw: (seen.append(kw), real(path, **kw))[1])
+    out = tmp_path / "r.png"
+    for extra in ([], ["--tile-cm", "8"]):
+        assert main(["render", "--maps", str(folder), "--camera", "closeup", "--spp", "1", "--size", "16x16",
+                     "--out", str(out), *extra]) == 0
+    assert [float(kw["uv_scale"]) for kw in seen] == [1 / 12, 1 / 8]
 
 
 def test_displacement_lookup_wraps_a_rectangular_tile_both_ways():

@@ -171,6 +171,9 @@ class MapsFolder:
     """maps.normal_convention of its params.toml: ``"opengl"`` (+Y up) or ``"directx"`` (green
     flipped); ``normal`` mode gives Mitsuba an OpenGL copy of a DirectX map. None (a folder built
     by hand): read from its params.toml when a render needs it."""
+    tile_cm: float = DEFAULT_TILE_CM
+    """maps.tile_cm of its params.toml: the tile's width on the part when a render is not given
+    one [cm], so the preview shows the scale the material files declare."""
 
     def convention(self) -> str:
         """:attr:`normal_convention`, from params.toml where it is None (OpenGL without one)."""
@@ -193,11 +196,14 @@ class MapsFolder:
         """``(width, height)`` of one tile on the panel [cm].
 
         ``tile_cm``: the tile's width (its height follows the map's aspect), ``(width, height)``,
-        or ``"whole"`` for the part's UV extent (:func:`part_extent`). The last two must match the
+        ``"whole"`` for the part's UV extent (:func:`part_extent`), or None for
+        :attr:`tile_cm` (the folder's ``maps.tile_cm``). ``(width, height)`` and ``"whole"`` must match the
         map's aspect within :data:`TILE_ASPECT_TOLERANCE`; else a one-line :class:`ParamError`
         that says which ``--side``/``--size`` would match.
         """
         cells_u, cells_v = self.cells_uv
+        if tile_cm is None:
+            tile_cm = self.tile_cm
         if tile_cm == "whole":
             width, height = part_extent()
         elif isinstance(tile_cm, str):
@@ -217,7 +223,7 @@ class MapsFolder:
         cols = self.height.shape[1]
         # the cells these maps have on the default tile, over the tile asked for: the nearest
         # domain (mesh.side: 8 to 1024 a side) whose aspect matches well within the tolerance
-        per_cm = cells_u / DEFAULT_TILE_CM
+        per_cm = cells_u / self.tile_cm
         want = min(1024, max(8, round(width * per_cm)))
 
         def fits(u):
@@ -233,8 +239,8 @@ class MapsFolder:
                 f"--maps = {str(self.path)!r}, mesh.side = {cells_u}x{cells_v} (aspect {cells_u / cells_v:.3f}): "
                 f"allowed maps within {TILE_ASPECT_TOLERANCE:.0%} of the tile's aspect, e.g. leather-warp generate "
                 f"--side {match_u}x{match_v} --size {match_cols}x{round(match_cols * match_v / match_u)} "
-                f"({match_u / width:.3g} cells/cm; these maps have {per_cm:.3g} on the default "
-                f"{DEFAULT_TILE_CM:g} cm tile), "
+                f"({match_u / width:.3g} cells/cm; these maps have {per_cm:.3g} on their "
+                f"{self.tile_cm:g} cm tile, maps.tile_cm), "
                 f"or --tile-cm {width:g}x{width * cells_v / cells_u:.4g} for these maps")
 
 
@@ -311,7 +317,7 @@ def read_maps(path: str | Path, mode: str | None = None) -> MapsFolder:
             f"--maps = {str(path)!r}: height.exr is {cols}x{rows} pixels, which does not fit the aspect of "
             f"mesh.side = {format_pair(params.mesh.side)} in its params.toml") from None
     return MapsFolder(path=path, height=height, side=params.mesh.side,
-                      normal_convention=params.maps.normal_convention.value)
+                      normal_convention=params.maps.normal_convention.value, tile_cm=params.maps.tile_cm)
 
 
 def render(
@@ -321,7 +327,7 @@ def render(
     camera: str = "overview",
     spp: int = 64,
     size: tuple[int, int] = (960, 540),
-    tile_cm: float | tuple[float, float] | str = DEFAULT_TILE_CM,
+    tile_cm: float | tuple[float, float] | str | None = None,
     seed: int = 0,
     variant: str | None = None,
     displace_density: float | None = None,
@@ -339,7 +345,8 @@ def render(
         size: (width, height) [pixels].
         tile_cm: Physical width of one texture tile [cm]; a rectangular map's tile is
             ``tile_cm · cells_v / cells_u`` tall. Or ``(width, height)`` [cm], or ``"whole"``:
-            the maps once over the part's UV extent (:meth:`MapsFolder.tile_size`).
+            the maps once over the part's UV extent (:meth:`MapsFolder.tile_size`). Default: the
+            folder's ``maps.tile_cm`` (8 unless set), the scale its material files declare.
         seed: Sampler seed.
         variant: Mitsuba variant or ``"cuda"``/``"cpu"`` (see :func:`select_variant`).
         displace_density: Tessellation for ``displace`` [vertices/cm]; default 200 for the
