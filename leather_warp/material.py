@@ -117,7 +117,8 @@ class MapsFolder:
     normal_convention: str
     """``"opengl"`` (+Y up) or ``"directx"`` (green flipped)."""
     height_range: tuple[float, float] | None
-    """(min, max) of ``height.png`` from its text chunks [lattice spacings]; None without them."""
+    """(min, max) of ``height.png`` [lattice spacings]: from its text chunks, or where an editor dropped
+    them from ``height.exr`` (the same heights); None without either."""
 
     @property
     def tile_size_cm(self) -> tuple[float, float]:
@@ -189,10 +190,24 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
         text = png_text(folder / "height.png")
         try:
             height_range = (float(text["height_min"]), float(text["height_max"]))
-        except (KeyError, ValueError):
-            height_range = None
+        except (KeyError, ValueError):  # re-saved by an editor that drops text chunks: the EXR's range
+            height_range = _exr_range(folder / "height.exr")
     return MapsFolder(path=folder, tile_cm=float(tile_cm), cells=(int(cells[0]), int(cells[1])),
                       normal_convention=resolved.maps.normal_convention.value, height_range=height_range)
+
+
+def _exr_range(path: Path) -> tuple[float, float] | None:
+    """(min, max) of the heights in ``path``, the range ``height.png`` was quantised over (the two
+    are written from the same heights); None if there is no readable EXR."""
+    import numpy as np
+
+    from .io import read_exr
+
+    try:
+        h = read_exr(path)
+    except Exception:  # noqa: BLE001 - absent or damaged: no displacement then
+        return None
+    return (float(h.min()), float(h.max())) if h.size and np.isfinite(h).all() else None
 
 
 def _num(x: float) -> str:
@@ -561,7 +576,8 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
                     lock: bool = True, verify: bool = True) -> list[Path]:
     """Write the material descriptions of ``formats`` into the maps folder ``maps_dir``.
 
-    Each file is written atomically; with ``lock`` (the default) under the folder's lock
+    All or none: each file goes to a temporary beside it, and only when all are written are they
+    renamed into place; with ``lock`` (the default) under the folder's lock
     (:func:`leather_warp.outdir.folder_lock`), so that a ``generate`` into the same folder cannot
     swap it meanwhile. A caller that already holds the lock, or writes into a staging folder,
     passes ``lock=False``. Cheap: text only, no MaterialX, USD or glTF library.
@@ -582,15 +598,25 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
     """
     import contextlib
 
-    from .io import write_text
     from .outdir import folder_lock
+
+    from .io import atomic_path
 
     chosen = tuple(MaterialFormat(f) for f in formats)
     folder = read_maps_folder(maps_dir, chosen, verify=verify)
     texts = [(folder.path / f.file_name, _WRITERS[f](folder)) for f in chosen]  # all checks before any write
+    for path, _ in texts:
+        if path.is_dir():
+            raise ParamError(f"--maps = {str(folder.path)!r}: {path.name} is a folder, so it cannot be written")
     with folder_lock(folder.path, optional=True) if lock else contextlib.nullcontext():
-        for path, text in texts:
-            write_text(path, text)
+        # every file into a temporary beside it first, then all renamed: a failure while writing
+        # (a full disk, a read-only folder) leaves none of them changed
+        with contextlib.ExitStack() as stack:
+            for path, text in texts:
+                try:
+                    stack.enter_context(atomic_path(path)).write_text(text, encoding="utf-8")
+                except OSError as exc:
+                    raise OSError(exc.errno, exc.strerror, str(path)) from None
     return [path for path, _ in texts]
 
 

@@ -2,6 +2,7 @@
 ``leather-warp export``, and the PNG colour chunks."""
 
 import json
+import os
 import math
 import shutil
 import subprocess
@@ -274,6 +275,53 @@ def test_export_writes_the_chosen_formats(maps_dir, tmp_path, capsys):
     assert main(["export", "--maps", str(out)]) == 0
     assert json.loads((out / "material.gltf").read_text())["asset"]["version"] == "2.0"
     assert not list(out.glob(".*.tmp*"))
+
+
+def test_export_writes_all_of_its_files_or_none(maps_dir, tmp_path, capsys):
+    """A target that cannot be written: before, material.mtlx and material.usda were written and
+    the error said the output was unchanged, naming a hidden temporary file."""
+    out = tmp_path / "m"
+    shutil.copytree(maps_dir, out)
+    for f in MaterialFormat:
+        (out / f.file_name).unlink()
+    (out / "material.gltf").mkdir()
+    assert main(["export", "--maps", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "material.gltf is a folder" in err
+    assert not list(out.glob("material.*.*")) and not (out / "material.mtlx").exists()
+    (out / "material.gltf").rmdir()
+    # a folder no file can be made in: read-only, or for root (as CI runs) immutable where chattr works
+    os.chmod(out, 0o555)
+    immutable = os.access(out, os.W_OK) and subprocess.run(["chattr", "+i", str(out)], capture_output=True).returncode == 0
+    try:
+        if not os.access(out, os.W_OK) or immutable:
+            assert main(["export", "--maps", str(out)]) == 1
+            err = capsys.readouterr().err
+            assert err.count("\n") == 1 and "material.mtlx" in err and ".tmp" not in err
+            assert not list(out.glob("material.*"))
+    finally:
+        if immutable:
+            subprocess.run(["chattr", "-i", str(out)], check=True)
+        os.chmod(out, 0o755)
+    assert main(["export", "--maps", str(out)]) == 0 and len(list(out.glob("material.*"))) == 3
+
+
+def test_export_keeps_the_displacement_of_a_height_png_re_saved_without_its_range(maps_dir, tmp_path):
+    """An editor that re-saves height.png drops its text chunks: the range is then height.exr's
+    (the same heights), so the materials keep their displacement node, with the same numbers."""
+    from PIL import Image
+
+    out = tmp_path / "m"
+    shutil.copytree(maps_dir, out)
+    before = (out / "material.mtlx").read_text(), (out / "material.usda").read_text()
+    with Image.open(out / "height.png") as im:
+        im.load()
+        im.save(out / "height.png")  # Pillow writes no text chunks it was not given
+    assert "height_min" not in io.png_text(out / "height.png")
+    assert read_maps_folder(out).height_range == read_maps_folder(maps_dir).height_range
+    write_materials(out)
+    assert ((out / "material.mtlx").read_text(), (out / "material.usda").read_text()) == before
+    assert "displacement" in before[0]
 
 
 @pytest.mark.parametrize(("args", "message"), [
