@@ -123,7 +123,9 @@ class LeatherColor(str, enum.Enum):
     DARK_BROWN = "dark-brown"
     """A dark chocolate brown (the renders' leather before the material maps)."""
     BLACK = "black"
-    """Automotive black, slightly warm."""
+    """Automotive black, slightly warm: linear albedo about 0.03 on the cristae, as measured black
+    leathers are (the PBR-safe range of dark dielectrics starts at sRGB 30–50; (30, 28, 27), the
+    value before, put 98 % of the pixels under 30)."""
     COGNAC = "cognac"
     """A saturated orange-brown."""
     TAN = "tan"
@@ -140,7 +142,7 @@ class LeatherColor(str, enum.Enum):
 
 LEATHER_COLORS = {
     LeatherColor.DARK_BROWN: (69, 57, 50),
-    LeatherColor.BLACK: (30, 28, 27),
+    LeatherColor.BLACK: (52, 49, 47),
     LeatherColor.COGNAC: (150, 80, 40),
     LeatherColor.TAN: (190, 146, 104),
     LeatherColor.GREY: (118, 117, 115),
@@ -460,11 +462,12 @@ class SurfaceParams(_Validated):
 
     _section = "surface"
     roughness_crista: float = _spec(0.42, 0.0, 1.0)
-    """Roughness on the cristae (the renders' value before the material maps) [1]."""
+    """Roughness on the cristae before wear (``wear`` takes up to its value off the tops) [1]."""
     roughness_sulcus: float = _spec(0.75, 0.0, 1.0)
     """Roughness at the bottom of the sulci [1]."""
     wear: float = _spec(0.08, 0.0, 1.0)
-    """How much smoother the highest, most worn tops of the cristae are [1]."""
+    """Roughness taken off by wear: ``wear · t²``, ``t`` the height's place in the map's range (so
+    nearly all of each crista plateau: 0.34–0.39 on the default's cristae) [1]."""
     ao_radius: float = _spec(0.6, 0.0, 10.0)
     """How far the ambient occlusion looks for a horizon [a]; 0 writes an AO of 1 (none)."""
 

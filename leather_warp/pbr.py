@@ -12,7 +12,8 @@ has the height map's size, tiles as it does, and matches it pixel for pixel.
   bottom of the sulci, by the cavity map. The variations are applied in linear light.
 * ``roughness.png`` (8-bit, linear): ``surface.roughness_crista`` on the cristae blending to
   ``surface.roughness_sulcus`` at the bottom of the sulci by the cavity map, as the renderer's
-  blend of two BSDFs did, and ``surface.wear`` smoother on the highest tops.
+  blend of two BSDFs did, less ``surface.wear · t²`` (``t`` the height's place in the map's
+  range: nearly every crista plateau, which lie near its top).
 * ``ao.png`` (8-bit, linear): horizon-based ambient occlusion of the height field within
   ``surface.ao_radius`` (:func:`leather_warp.kernels.texture.horizon_occlusion` on a GPU, its
   NumPy twin :func:`~leather_warp.kernels.texture.horizon_occlusion_numpy`, the same bits and
