@@ -103,7 +103,7 @@ def memory_estimate(params: LeatherParams, *, in_memory: bool = False) -> int:
     is ``W × H`` pixels (:func:`leather_warp.params.map_shape`), the mesh ``cells_u × cells_v``.
     """
     rows, cols = map_shape(params)
-    f = params.maps.supersample
+    f = params.supersample_factor
     cells_u, cells_v = params.mesh.cells_uv
     mesh_bytes = 400 * cells_u * cells_v
     if in_memory:
@@ -304,8 +304,7 @@ def generate(
         creases = None
     elif creases is None:
         creases = crease_network(params, device=device)
-    synth = HeightSynthesizer(initial, grown.mesh, params, supersample=params.maps.supersample, creases=creases,
-                              device=device)
+    synth = HeightSynthesizer(initial, grown.mesh, params, creases=creases, device=device)
     height = whole_height(synth)
     normal = normal_map(
         height,
@@ -370,8 +369,7 @@ def generate_outputs(
     with output_set(out) as stage:  # the lock first: a second run into ``out`` stops at once
         initial, grown = grow_mesh(params, device=device, progress=progress)
         creases = crease_network(params, device=device) if params.crease.depth > 0.0 else None
-        source = HeightSynthesizer(initial, grown.mesh, params, supersample=params.maps.supersample,
-                                   creases=creases, device=device)
+        source = HeightSynthesizer(initial, grown.mesh, params, creases=creases, device=device)
         sites = cell_sites(initial, grown.mesh, params, cells=source.cells) if params.maps.material else None
         write_maps(source, stage, params, extent=initial.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", params.to_toml())

@@ -117,6 +117,14 @@ class Cells(str, enum.Enum):
     the lattice, 4 to 8 on the random mesh."""
 
 
+AUTO_SAMPLES_PER_SPACING = 40.0
+"""Samples per lattice spacing that ``maps.supersample = 0`` asks for. Measured on the default
+preset against its 8192² map box-downsampled (mean |Δh| of the height range, mean angle of the
+normals): 10.7 samples (512², no supersampling) 5.2 % and 6.2°, 21.3 samples 0.8 % and 1.0°,
+42.7 samples 0.14 % and 0.17° (512² at 4, 1024² at 2) and 0.6 % and 1.9° (2048² at 1: the
+grooves' own detail at that scale)."""
+
+
 class LeatherColor(str, enum.Enum):
     """Named leather colours of ``basecolor.png`` (sRGB values in :data:`LEATHER_COLORS`)."""
 
@@ -503,8 +511,11 @@ class MapParams(_Validated):
     """Green channel convention of normal.png: opengl (+Y) or directx (-Y)."""
     normal_bits: int = _spec(8, 8, 16)
     """Bits per channel of normal.png: 8 or 16."""
-    supersample: int = _spec(1, 1, 8)
-    """Samples per pixel along each axis, box-averaged (anti-aliasing of fine grooves) [1]."""
+    supersample: int = _spec(0, 0, 8)
+    """Samples per pixel along each axis, box-averaged (anti-aliasing of the fine grooves and
+    dents) [1]; 0 (the default): as many as give at least :data:`AUTO_SAMPLES_PER_SPACING` samples
+    per lattice spacing, up to 8 (:attr:`LeatherParams.supersample_factor`): 1 from 2048² on the
+    default's 48 cells, 4 at 512²."""
     material: bool = _spec(True)
     """Write the material: ``basecolor.png``, ``roughness.png``, ``ao.png``, ``orm.png`` and the
     MaterialX, USD and glTF files; false writes the relief maps only (about half the time of a
@@ -563,6 +574,13 @@ class LeatherParams:
     def map_shape(self) -> tuple[int, int]:
         """``(rows, cols)`` of the output maps, see :func:`map_shape`."""
         return map_shape(self)
+
+    @property
+    def supersample_factor(self) -> int:
+        """The samples per pixel along each axis the maps are made with: ``maps.supersample``, or
+        where that is 0 the fewest (up to 8) that give :data:`AUTO_SAMPLES_PER_SPACING` samples per
+        lattice spacing along both axes."""
+        return supersample_factor(self.maps.supersample, self.map_shape, self.mesh.cells_uv)
 
     # -- conversion -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -658,6 +676,21 @@ def map_dims(size: int | tuple[int, int], domain: tuple[int, int], *, where: str
         raise ParamError(f"{where} = {format_pair(size)} gives a {w}x{h}-pixel map on {dom}: "
                          f"allowed at least {lo} pixels per axis")
     return h, w
+
+
+def supersample_factor(supersample: int, shape: tuple[int, int], cells_uv: tuple[int, int]) -> int:
+    """Samples per pixel along each axis for ``maps.supersample`` on maps of ``shape`` =
+    ``(rows, cols)`` over ``cells_uv`` lattice spacings: the value itself if positive, else (0)
+    the fewest up to 8 that give :data:`AUTO_SAMPLES_PER_SPACING` samples per spacing on both axes.
+
+    >>> supersample_factor(0, (512, 512), (48, 48)), supersample_factor(0, (2048, 2048), (48, 48))
+    (4, 1)
+    """
+    if supersample > 0:
+        return int(supersample)
+    rows, cols = shape
+    per_spacing = min(cols / cells_uv[0], rows / cells_uv[1])
+    return max(1, min(8, math.ceil(AUTO_SAMPLES_PER_SPACING / per_spacing - 1e-9)))
 
 
 def map_shape(params: "LeatherParams") -> tuple[int, int]:

@@ -41,7 +41,7 @@ from .bands import band_layout, cpu_workers, ordered_map
 from .kernels import splat
 from .cells import PolygonCells, polygon_cells
 from .mesh import Mesh, edge_lengths
-from .params import Cells, LeatherParams, map_dims, map_shape
+from .params import Cells, LeatherParams, map_dims, map_shape, supersample_factor
 
 __all__ = ["synthesize_height", "whole_height", "iter_height_bands", "HeightSynthesizer", "sulcus_half_widths", "fading_cosine_norm",
            "blob_centres", "BLOB_SHRINK", "sector_blob_count", "sector_blob_centres", "sector_arrays",
@@ -256,7 +256,9 @@ class HeightSynthesizer:
         params: All parameters; ``maps.size`` unless ``size`` is given.
         size: Map size [pixels]: the width (the height follows the mesh's aspect, as for
             ``maps.size``) or ``(W, H)``; see :func:`leather_warp.params.map_dims`.
-        supersample: Evaluate ``supersample²`` samples per pixel and box-average them.
+        supersample: Evaluate ``supersample²`` samples per pixel and box-average them; None (the
+            default) or 0: ``maps.supersample``'s rule for this map's size
+            (:func:`leather_warp.params.supersample_factor`: 0 there is automatic).
         creases: ``(initial, grown)`` coarse mesh of the crease network (``crease`` section), on
             a domain of its own that is scaled onto this one (per axis); its sulci are splatted with depth
             ``crease.depth`` and half-width ``crease.width · l_after/l_before`` coarse spacings,
@@ -271,7 +273,7 @@ class HeightSynthesizer:
         params: LeatherParams,
         *,
         size: int | tuple[int, int] | None = None,
-        supersample: int = 1,
+        supersample: int | None = None,
         creases: tuple[Mesh, Mesh] | None = None,
         device: wp.context.Devicelike = None,
     ) -> None:
@@ -282,7 +284,10 @@ class HeightSynthesizer:
             rows, cols = map_dims(params.maps.size if size is None else size, domain, where="size", lo=1)
         self.shape = (rows, cols)
         """``(rows, cols)`` = ``(H, W)`` of the map [pixels]."""
+        if not supersample:
+            supersample = supersample_factor(params.maps.supersample, (rows, cols), domain)
         self.supersample = factor = int(supersample)
+        """Samples per pixel along each axis [1]."""
         self.periodic = grown.period[1] > 0.0
         """Whether the map's rows wrap (rows outside ``0 … rows − 1`` wrap in :meth:`rows_wrapped`;
         the columns wrap with them, a domain is periodic on both axes or on none)."""
@@ -363,7 +368,7 @@ def iter_height_bands(
     params: LeatherParams,
     *,
     size: int | tuple[int, int] | None = None,
-    supersample: int = 1,
+    supersample: int | None = None,
     creases: tuple[Mesh, Mesh] | None = None,
     device: wp.context.Devicelike = None,
     band: int | None = None,
@@ -395,7 +400,7 @@ def synthesize_height(
     params: LeatherParams,
     *,
     size: int | tuple[int, int] | None = None,
-    supersample: int = 1,
+    supersample: int | None = None,
     creases: tuple[Mesh, Mesh] | None = None,
     device: wp.context.Devicelike = None,
     band: int | None = None,

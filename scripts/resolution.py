@@ -20,8 +20,8 @@ def main() -> None:
     for side, size in ((24, 512), (48, 1024), (48, 512)):
         params = LeatherParams().replace({"mesh.side": side})
         initial, grown = generate.grow_mesh(params)
-        small = synthesize_height(initial, grown.mesh, params, size=size)
-        large = synthesize_height(initial, grown.mesh, params, size=4 * size)
+        small = synthesize_height(initial, grown.mesh, params, size=size, supersample=1)
+        large = synthesize_height(initial, grown.mesh, params, size=4 * size, supersample=1)
         down = large.reshape(size, 4, size, 4).mean(axis=(1, 3))
         span = float(down.max() - down.min())
         diff = np.abs(small - down).mean() / span

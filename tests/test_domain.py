@@ -195,7 +195,7 @@ def test_memory_and_disk_estimates_count_width_times_height():
 def test_check_memory_and_disk_name_the_size_and_the_pixels(monkeypatch, tmp_path):
     G = importlib.import_module("leather_warp.generate")  # the package's `generate` is the function
     monkeypatch.setattr(G, "available_memory", lambda: 2**30)
-    p = LeatherParams().replace({"mesh.side": "720x300", "maps.size": 8192})
+    p = LeatherParams().replace({"mesh.side": "720x300", "maps.size": 8192, "maps.supersample": 1})
     G.check_memory(p)  # streamed: a few bands, well under 1 GiB
     with pytest.raises(ParamError, match=r"^maps.size = 8192 \(8192x3413 pixels\) needs about 2\.\d GiB but 1\.0 GiB"):
         G.check_memory(p, in_memory=True)

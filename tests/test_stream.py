@@ -86,7 +86,7 @@ def test_height_png_carries_the_whole_maps_range(streamed):
     q = _png16(out / "height.png")
     assert q.min() == 0 and q.max() == 65535  # normalised to the range of all bands, not of one
     back = lo + (hi - lo) * q / 65535.0
-    assert np.abs(back - leather.height).max() <= 0.5 * (hi - lo) / 65535 * 1.01
+    assert np.abs(back - leather.height).max() <= 0.51 * (hi - lo) / 65535  # half a step, and float32 rounding
 
 
 def test_each_band_is_one_idat_chunk_of_one_valid_zlib_stream(streamed):

@@ -42,17 +42,19 @@ def test_seam_test_would_see_a_seam(height_512):
 def test_512_agrees_with_box_downsampled_2048(small_growth, small_params, height_512, device):
     """The same texture sampled at two rates. Point sampling at 512² aliases the thinnest features
     a little (measured: mean |Δ| 1.92 % of the height range, correlation 0.993, at 21 pixels per
-    cell; docs/outputs.md has the table by pixels per cell); the bounds leave room for that and
-    little more. Supersampling 4× at 512² equals the 2048² box filter."""
+    cell; docs/outputs.md has the table); the default supersampling (2 × 2 here, for 42.7 samples
+    per spacing) takes most of that away; supersampling 4× at 512² equals the 2048² box filter."""
     mesh, g = small_growth
-    h2k = synthesize_height(mesh, g.mesh, small_params, size=2048, device=device)
+    h2k = synthesize_height(mesh, g.mesh, small_params, size=2048, supersample=1, device=device)
     down = h2k.reshape(512, 4, 512, 4).mean(axis=(1, 3))
     span = float(h2k.max() - h2k.min())
-    diff = np.abs(height_512 - down)
-    print(f"512² vs 2048² box-downsampled: mean |Δ| {diff.mean() / span:.2%} of the range, "
-          f"correlation {np.corrcoef(height_512.ravel(), down.ravel())[0, 1]:.3f}")
-    assert diff.mean() < 0.025 * span
-    assert np.corrcoef(height_512.ravel(), down.ravel())[0, 1] > 0.99
+    point = synthesize_height(mesh, g.mesh, small_params, size=512, supersample=1, device=device)
+    for name, h, bound, corr in (("point-sampled", point, 0.025, 0.99), ("default", height_512, 0.006, 0.999)):
+        diff = np.abs(h - down)
+        c = np.corrcoef(h.ravel(), down.ravel())[0, 1]
+        print(f"512² {name} vs 2048² box-downsampled: mean |Δ| {diff.mean() / span:.2%} of the range, correlation {c:.4f}")
+        assert diff.mean() < bound * span and c > corr
+    assert np.abs(height_512 - down).mean() < 0.5 * np.abs(point - down).mean()
     ss = synthesize_height(mesh, g.mesh, small_params, size=512, supersample=4, device=device)
     assert np.abs(ss - down).max() < 1e-5 * span
 
