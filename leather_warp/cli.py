@@ -87,7 +87,8 @@ def _add_render(sub) -> None:
     ren.add_argument("--exposure", type=float, default=1.0, help="linear exposure before the sRGB curve (default: 1)")
     ren.add_argument("--seed", type=int, default=0, help="sampler seed (default: 0)")
     ren.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb; cuda for cuda_ad_rgb)")
-    ren.add_argument("--density", type=float, default=None, help="displace mode: vertices per cm")
+    ren.add_argument("--density", type=float, default=None,
+                     help="displace mode: vertices per cm (default: 200 on the close-up, 12 over the whole panel)")
 
 
 def _add_export(sub) -> None:
@@ -322,6 +323,14 @@ def _render(args) -> int:
     from .outdir import folder_lock
 
     if args.mode == "displace":  # the displaced mesh is built by Warp kernels
+        from .render.scene import tessellation_density
+
+        tile_u, _ = maps.tile_size(tile_cm)
+        density, per_cm = tessellation_density(args.camera, args.density), maps.cells_uv[0] / tile_u
+        if density < 4.0 * per_cm:  # fewer than 4 vertices across a cell: its relief is lost
+            print(f"leather-warp: warning: --mode displace at {density:g} vertices/cm has {density / per_cm:.1f} per "
+                  f"cell ({per_cm:.3g} cells/cm), too few to show the grain: --mode bump shows it, or --density "
+                  f"{math.ceil(4.0 * per_cm):d} or more (time and memory grow with its square)", file=sys.stderr)
         init_warp()
     image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=tile_cm,
                    seed=args.seed, variant=args.variant, displace_density=args.density, forming=args.forming)

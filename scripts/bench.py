@@ -532,11 +532,12 @@ def main() -> int:
         """``leather-warp generate`` end to end: 2048² (warm, median of ``repeat``), 8192² and 16384²
         (one run each, with the command's peak RSS), each with the material and without it
         (``maps.material = false``: the relief maps only)."""
-        out = os.path.join(tmp, "out")
+        out = os.path.join(tmp, "out")  # the folder with the material, which the render rows use
         for material in (True, False):
             extra = [] if material else ["--set", "maps.material=false"]
+            folder = out if material else os.path.join(tmp, "out-relief")
             what = "" if material else " (maps.material=false)"
-            cmd = [sys.executable, "-m", "leather_warp.cli", "generate", "--out", out, "--no-progress", "--device",
+            cmd = [sys.executable, "-m", "leather_warp.cli", "generate", "--out", folder, "--no-progress", "--device",
                    device, *extra]
             cmd += ["--quick"] if quick else ["--size", "2048"]
             sub(cmd)  # warm the caches

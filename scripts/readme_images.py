@@ -56,8 +56,10 @@ def main(names: list[str]) -> None:
                     img = tonemap(render(tmp, mode="bump", camera=camera, spp=64, size=res))
                     Image.fromarray(img).save(HERE / f"{name}_{camera}.png", optimize=True)
                 if name == "default":
+                    # the tile magnified 4x (32 cm): at 8 cm the cells are under a pixel at this
+                    # distance, and the stretched and the even grain look alike
                     pair = [tonemap(render(tmp, mode="bump", camera="binnacle", spp=64, size=(480, 360),
-                                           forming=forming)) for forming in ("none", "formed")]
+                                           tile_cm=32.0, forming=forming)) for forming in ("none", "formed")]
                     both = Image.new("RGB", (2 * 480 + 8, 360), (255, 255, 255))
                     for k, img in enumerate(pair):
                         both.paste(Image.fromarray(img), (k * (480 + 8), 0))

@@ -26,7 +26,7 @@ def test_warp_synthesis_matches_the_numpy_reference(preset, seed, device):
     p = load_preset(preset).replace({"mesh.side": SIDE, "seed": seed, "maps.size": 256, "crista.cells": "triangles"})
     mesh = build_mesh(SIDE, jitter=p.mesh.jitter, rng=np.random.default_rng(seed))
     g = grow(mesh, p.growth, device=device, progress=False)
-    warp_h = synthesize_height(mesh, g.mesh, p, size=256, device=device)
+    warp_h = synthesize_height(mesh, g.mesh, p, size=256, supersample=1, device=device)  # the reference point-samples
     ref_h = reference_height(
         mesh, g.mesh, size=256, alpha=p.crista.alpha, crista_height=p.crista.height, exponent=p.crista.exponent,
         blobs=blob_centres(g.mesh, p, device=device).astype(np.float64), blob_radius=p.dent.radius,
@@ -51,7 +51,7 @@ def test_warp_polygon_synthesis_matches_the_numpy_reference(preset, seed, device
     assert p.crista.cells.value == "polygons"
     mesh = build_mesh(SIDE, jitter=p.mesh.jitter, rng=np.random.default_rng(seed))
     g = grow(mesh, p.growth, device=device, progress=False)
-    warp_h = synthesize_height(mesh, g.mesh, p, size=256, device=device)
+    warp_h = synthesize_height(mesh, g.mesh, p, size=256, supersample=1, device=device)
     cells = polygon_cells(mesh, g.mesh, merge=p.crista.merge, sulcus_width=p.sulcus.width)
     ref_h = reference_polygon_height(
         cells, size=256, extent=g.mesh.extent[0], period=g.mesh.period, alpha=p.crista.alpha,
@@ -78,7 +78,7 @@ def test_warp_synthesis_matches_the_numpy_reference_on_a_rectangle(cells, device
     p = load_preset("default").replace({"mesh.side": "20x12", "maps.size": "256x154", "crista.cells": cells})
     mesh = build_mesh((20, 12), jitter=p.mesh.jitter, rng=np.random.default_rng(0))
     g = grow(mesh, p.growth, device=device, progress=False)
-    warp_h = synthesize_height(mesh, g.mesh, p, device=device)
+    warp_h = synthesize_height(mesh, g.mesh, p, supersample=1, device=device)
     assert warp_h.shape == (154, 256)
     shape = dict(alpha=p.crista.alpha, crista_height=p.crista.height, exponent=p.crista.exponent,
                  blob_radius=p.dent.radius, blob_depth=p.dent.depth, sulcus_depth=p.sulcus.depth,

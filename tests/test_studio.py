@@ -252,6 +252,7 @@ def test_an_export_from_beside_a_folder_named_leather_warp_runs_the_installed_pa
 
 
 def test_a_failing_job_is_reported_and_the_engine_goes_on(engine):
+    engine.root.mkdir(parents=True, exist_ok=True)  # made by the first export otherwise
     (engine.root / "taken").write_text("x")
     job, errors = engine.export(Request(values=SMALL), "taken")
     assert job == 0 and "is a file" in errors["export"]

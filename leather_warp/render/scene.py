@@ -38,6 +38,7 @@ from ..params import NormalConvention, ParamError, format_pair, load_config, map
 __all__ = [
     "MODES",
     "CAMERAS",
+    "tessellation_density",
     "MapsFolder",
     "read_maps",
     "select_variant",
@@ -235,14 +236,28 @@ class MapsFolder:
         match_cols = round(cols * match_u / cells_u)
         what = (f"the part's UV extent, {width:g}x{height:.2f} cm" if tile_cm == "whole"
                 else f"a {width:g}x{height:g} cm tile")
+        practical = ""
+        if match_u > PRACTICAL_SIDE:  # hours of growth on 2 cores: say what grows in minutes
+            small_u = min((u for u in range(8, PRACTICAL_SIDE + 1) if fits(u)), key=lambda u: abs(u - PRACTICAL_SIDE),
+                          default=None)
+            if small_u is not None:
+                small_v = round(small_u * height / width)
+                practical = (f" (a domain that large grows for hours; --side {small_u}x{small_v} --size "
+                             f"{4096}x{round(4096 * small_v / small_u)} grows in minutes, at {small_u / width:.3g} "
+                             f"cells/cm)")
         return (f"--tile-cm = {_format_tile(tile_cm)}: {what} (aspect {width / height:.3f}) does not match "
                 f"--maps = {str(self.path)!r}, mesh.side = {cells_u}x{cells_v} (aspect {cells_u / cells_v:.3f}): "
                 f"allowed maps within {TILE_ASPECT_TOLERANCE:.0%} of the tile's aspect, e.g. leather-warp generate "
                 f"--side {match_u}x{match_v} --size {match_cols}x{round(match_cols * match_v / match_u)} "
                 f"({match_u / width:.3g} cells/cm; these maps have {per_cm:.3g} on their "
-                f"{self.tile_cm:g} cm tile, maps.tile_cm), "
+                f"{self.tile_cm:g} cm tile, maps.tile_cm){practical}, "
                 f"or --tile-cm {width:g}x{width * cells_v / cells_u:.4g} for these maps")
 
+
+PRACTICAL_SIDE = 360
+"""The widest domain the aspect hint of :meth:`MapsFolder.tile_size` calls quick to grow: the
+360x303 whole-part domain reaches the step limit in 6–10 minutes on 2 cores
+(docs/rendering.md); 720x606 would take hours."""
 
 REQUIRED = ("height.exr", "normal.png", "basecolor.png", "roughness.png", "params.toml")
 
@@ -350,7 +365,8 @@ def render(
         seed: Sampler seed.
         variant: Mitsuba variant or ``"cuda"``/``"cpu"`` (see :func:`select_variant`).
         displace_density: Tessellation for ``displace`` [vertices/cm]; default 200 for the
-            close-up patch, 12 for the whole panel in the overview.
+            close-up patch, 12 for the whole panel in the overview and binnacle views
+            (:func:`tessellation_density`).
         max_depth: Longest light path: 3 (direct light and one indirect bounce) by default; 5
             changes the overview's mean by 0.1 % and costs about 10 % more time.
         light_elevation: Close-up only: the grazing light's angle above the surface [degrees]
@@ -453,6 +469,14 @@ def _scene_params(folder: "MapsFolder", scene_path: Path, *, mode: str, camera: 
     return params
 
 
+def tessellation_density(camera: str, density: float | None = None) -> float:
+    """The tessellation ``--mode displace`` uses [vertices/cm]: ``density``, or by default 200 on
+    the close-up's patch and 12 over the whole panel (the overview and binnacle cameras: 1.2 M
+    vertices), which is about two vertices per cell of the default leather on an 8 cm tile, too
+    few to show its relief (``leather-warp render`` says so)."""
+    return float(density) if density else (200.0 if camera == "closeup" else 12.0)
+
+
 def _panel_files(tmp: Path, folder: "MapsFolder", *, mode: str, camera: str, forming: str,
                  tile: tuple[float, float], bump_scale: float, density: float | None) -> dict:
     """The files a render writes for itself into ``tmp``, as scene parameters: the displaced
@@ -472,7 +496,7 @@ def _panel_files(tmp: Path, folder: "MapsFolder", *, mode: str, camera: str, for
         closeup = camera == "closeup"
         mesh = displaced_panel(folder.height, bump_scale=bump_scale, tile_cm=tile,
                                region=CLOSEUP_REGION if closeup else None,
-                               density=density or (200.0 if closeup else 12.0), forming=forming)
+                               density=tessellation_density(camera, density), forming=forming)
         write_ply(tmp / "displaced.ply", mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
         files["displaced"] = str(tmp / "displaced.ply")
     elif forming == "formed":
