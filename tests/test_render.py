@@ -719,7 +719,7 @@ def test_a_maps_folder_built_by_hand_takes_its_normal_convention_from_params_tom
 def test_displace_with_too_coarse_a_tessellation_says_so(maps_dir, variant, tmp_path, capsys):
     """--mode displace over the whole panel (12 vertices/cm) loses a grain of 6 cells/cm without a
     word (a look-dev helper found its renders nearly plain): one warning line, with a density
-    that shows it; the close-up's default (200/cm) says nothing."""
+    that shows it; 4 vertices per cell say nothing."""
     out = tmp_path / "d.png"
     args = ["render", "--maps", str(maps_dir), "--mode", "displace", "--camera", "closeup", "--spp", "1",
             "--size", "16x16", "--out", str(out)]
@@ -727,5 +727,8 @@ def test_displace_with_too_coarse_a_tessellation_says_so(maps_dir, variant, tmp_
     err = capsys.readouterr().err
     assert err.count("warning") == 1 and ("--mode displace at 10 vertices/cm has 3.3 per cell (3 cells/cm), too few "
                                           "to show the grain: --mode bump shows it, or --density 12 or more") in err
-    assert main(args) == 0
+    assert main([*args, "--density", "12"]) == 0  # 4 per cell: enough
     assert "warning" not in capsys.readouterr().err
+    from leather_warp.render.scene import tessellation_density
+
+    assert tessellation_density("closeup") == 200.0 and tessellation_density("binnacle") == 12.0  # the defaults
