@@ -292,6 +292,18 @@ bits (the same steps and residuals in both files).
 The baseline of `growth.json`: the same rows on the code before this stop's change (commit
 `b2c6322`, from a worktree, with this stop's bench script).
 """,
+    "studio": """\
+Since `maps.supersample = 0` the 512² preview is anti-aliased (4 × 4 samples a pixel on the
+default's 48 cells), what an export at any size would show; its maps cost more:
+`studio-a7ad1f2.json`, the same rows on the code before, measured right before, has a
+`crista.alpha` change at 0.30 s against 0.83 s here (still within the 1.5 s target). The draft
+preview stays point-sampled (it is replaced in a moment). The rows that simulate the growth
+again vary by ±0.5 s from run to run on this VM (a second run of the new code before the draft
+change gave 3.14 and 3.11 s, this one 2.26 and 2.52 s), more than the maps' share.
+""",
+    "studio-a7ad1f2": """\
+The baseline of `studio.json`: the same rows on the code before the default supersampling.
+""",
     "generate-98a9d94": """\
 The baseline of `generate.json`: the same rows on the code before this stop's change, the same
 hour. Its occlusion rows are of that code's bench (a 4096 × 256 band, the kernel against the

@@ -499,6 +499,8 @@ class Engine:
 
         def draft(initial, grown):  # the maps of the mesh as the damped phase leaves it, at half size
             half = preview.replace({"maps.size": max(min(PREVIEW_SIZES), _half(preview.maps.size))})
+            if half.maps.supersample == 0:  # a first look, replaced in a moment: not anti-aliased (0.2 s less)
+                half = half.replace({"maps.supersample": 1})
             self._maps(-job_id, params, half, initial, grown, t0, draft=True)
 
         initial, grown = self._grow(preview, on_draft=draft)
