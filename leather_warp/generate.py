@@ -334,7 +334,7 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     """
     out = Path(out_dir)
     p = leather.params
-    with output_set(out) as stage:
+    with output_set(out, OUTPUT_FILES) as stage:
         source = ArrayHeights(leather.height, periodic=p.mesh.border is Border.PERIODIC)
         sites = cell_sites(leather.initial_mesh, leather.mesh, p, cells=leather.cells) if p.maps.material else None
         write_maps(source, stage, p, extent=leather.initial_mesh.extent, sites=sites, device=device, band=band)
@@ -366,7 +366,7 @@ def generate_outputs(
     """
     params = params if params is not None else LeatherParams()
     out = Path(out_dir)
-    with output_set(out) as stage:  # the lock first: a second run into ``out`` stops at once
+    with output_set(out, OUTPUT_FILES) as stage:  # the lock first: a second run into ``out`` stops at once
         initial, grown = grow_mesh(params, device=device, progress=progress)
         creases = crease_network(params, device=device) if params.crease.depth > 0.0 else None
         source = HeightSynthesizer(initial, grown.mesh, params, creases=creases, device=device)

@@ -47,7 +47,7 @@ import warp as wp
 
 from .bands import cpu_workers
 from .kernels import mass_spring as ms
-from .mesh import Mesh, triangle_areas
+from .mesh import Mesh
 from .params import GrowthParams, Settle
 
 __all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "FLOAT32_SPACING", "needs_float64", "grow", "slot_layout",
@@ -246,9 +246,12 @@ class GrowthSolver:
         mesh, p, fire, x, v, state = self.mesh, self.params, self.constants, self.x, self.v, self.fire
         nv, nt, period = mesh.vertex_count, mesh.triangle_count, mesh.period
         offsets, corner_slots = slot_layout(mesh)
-        spring_rest, spring_share = triangle_springs(mesh, p.spring_stiffness)
-        rest_area = triangle_areas(mesh.points, mesh.triangles, mesh.period)
-        if rest is not None:
+        if rest is None:
+            spring_rest, spring_share, rest_area = ms.triangle_rest_state(mesh.points, mesh.triangles, mesh.period,
+                                                                          p.spring_stiffness)
+        else:  # the mesh's own lengths and areas are not the rest state (flatten's chart): not read
+            spring_share = ms.triangle_rest_state(np.zeros((nv, 2)), mesh.triangles, (0.0, 0.0), p.spring_stiffness,
+                                                  check=False)[1]
             spring_rest, rest_area = (np.asarray(a, dtype=np.float32) for a in rest)
             if spring_rest.shape != (nt, 3) or rest_area.shape != (nt,):
                 raise ValueError(f"rest: shapes {spring_rest.shape} and {rest_area.shape}: allowed ({nt}, 3) and ({nt},)")

@@ -576,8 +576,9 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
                     lock: bool = True, verify: bool = True) -> list[Path]:
     """Write the material descriptions of ``formats`` into the maps folder ``maps_dir``.
 
-    All or none: each file goes to a temporary beside it, and only when all are written are they
-    renamed into place; with ``lock`` (the default) under the folder's lock
+    All or none while writing: each file goes to a temporary beside it, and only when all are
+    written are they renamed into place (a rename that failed then, which is rare, would leave the
+    files renamed before it); with ``lock`` (the default) under the folder's lock
     (:func:`leather_warp.outdir.folder_lock`), so that a ``generate`` into the same folder cannot
     swap it meanwhile. A caller that already holds the lock, or writes into a staging folder,
     passes ``lock=False``. Cheap: text only, no MaterialX, USD or glTF library.
@@ -610,13 +611,15 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
             raise ParamError(f"--maps = {str(folder.path)!r}: {path.name} is a folder, so it cannot be written")
     with folder_lock(folder.path, optional=True) if lock else contextlib.nullcontext():
         # every file into a temporary beside it first, then all renamed: a failure while writing
-        # (a full disk, a read-only folder) leaves none of them changed
+        # (a full disk, a read-only folder) leaves none of them changed; the renames that follow
+        # are one system call each, on one file system
         with contextlib.ExitStack() as stack:
             for path, text in texts:
                 try:
                     stack.enter_context(atomic_path(path)).write_text(text, encoding="utf-8")
                 except OSError as exc:
                     raise OSError(exc.errno, exc.strerror, str(path)) from None
+            stack.pop_all().close()  # the renames, now that every temporary is written
     return [path for path, _ in texts]
 
 

@@ -5,7 +5,8 @@ beside the folder, held with ``flock`` so that the kernel releases it when the p
 removed when the run lets it go),
 removes what killed runs left behind, writes every file into a staging folder beside the target
 (same file system), carries over the files of the target that the run does not make (a render
-the user saved there, say) as hard links, and then exchanges the staging folder and the target
+the user saved there, say) as hard links, except files of the set's own names (``owned``: a file
+the old set had and the new one leaves out goes), and then exchanges the staging folder and the target
 in one ``renameat2(RENAME_EXCHANGE)`` call. After a kill at any instant the target is the whole
 old set or the whole new set; the old set, now under the staging name, is removed.
 
@@ -35,7 +36,7 @@ import fcntl
 import os
 import shutil
 from pathlib import Path
-from typing import Iterator
+from typing import Iterable, Iterator
 
 __all__ = ["OutputBusy", "OutputHoldsCwd", "check_target", "output_set", "folder_lock", "exchange"]
 
@@ -217,13 +218,13 @@ def check_target(target: str | Path) -> Path:
 
 
 @contextlib.contextmanager
-def output_set(target: str | Path, owned=OUTPUT_FILES) -> Iterator[Path]:
+def output_set(target: str | Path, owned: Iterable[str] = ()) -> Iterator[Path]:
     """Yield an empty staging folder; when the block succeeds, it becomes ``target`` in one step.
 
     Files of ``target`` that the new set does not make are kept (hard links into the staging
     folder), except those named in ``owned`` (any case): files of the old set that the new one
     leaves out (the material's, after ``maps.material = false``) go, so the folder never mixes
-    two sets. By default ``owned`` is :data:`OUTPUT_FILES`.
+    two sets. ``leather_warp.generate`` passes :data:`OUTPUT_FILES`; by default nothing is owned.
 
     ``target`` is created if needed (its parents too) and must be a folder if it exists. If the
     block raises (or the process is interrupted), the staging folder is removed and ``target``

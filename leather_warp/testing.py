@@ -69,10 +69,13 @@ def _load(image, role: str = "image") -> np.ndarray:
 
 def _load_heights(image, role: str = "height") -> np.ndarray:
     if isinstance(image, (str, Path)) and str(image).lower().endswith(".png"):
-        try:
-            return io.read_height_png(image)
+        try:  # a missing or damaged file says so, before its text chunks are looked for (no pixel decoded)
+            io.png_size(image)
         except FileNotFoundError:
             raise FileNotFoundError(f"{role}: {str(image)!r} does not exist") from None
+        except Exception as exc:  # Pillow's errors about a damaged or foreign file
+            raise ValueError(f"{role}: {str(image)!r} cannot be read as an image: {exc}") from None
+        return io.read_height_png(image)
     return _load(image, role)
 
 
@@ -260,6 +263,10 @@ def _decode_normals(img: np.ndarray, role: str, name: str) -> np.ndarray:
     elif np.issubdtype(a.dtype, np.floating):
         _finite(a, role, name)
         n = a[..., :3].astype(np.float64)
+        length = np.linalg.norm(n, axis=2)
+        if n.size and float(np.abs(length - 1.0).max()) > 1e-3:
+            raise ValueError(f"{name}: the {role}'s float normals have lengths {length.min():.3g} … {length.max():.3g}: "
+                             f"allowed unit vectors (Leather.normal); an encoded map as uint8 or uint16 codes")
     else:
         raise ValueError(f"{name}: the {role} is {a.dtype}: allowed uint8 or uint16 codes, or float unit vectors")
     return n / np.maximum(np.linalg.norm(n, axis=2, keepdims=True), 1e-12)

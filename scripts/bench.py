@@ -676,7 +676,8 @@ def main() -> int:
                   blobs=blobs, blob_radius=sp.dent.radius, blob_depth=sp.dent.depth, sulcus_depth=sp.sulcus.depth,
                   sulcus_frequency=sp.sulcus.frequency, sulcus_width=sp.sulcus.width)
     np_syn = timed(lambda: reference_height(mesh, full.mesh, **ref_kw), 1, warmup=False)
-    wp_syn = timed(lambda: synthesize_height(mesh, full.mesh, sp, size=size_ref, device=device), repeat)
+    # point-sampled, as the reference is (the default would supersample this 140-side map 8 × 8)
+    wp_syn = timed(lambda: synthesize_height(mesh, full.mesh, sp, size=size_ref, supersample=1, device=device), repeat)
     row(f"synthesis {size_ref}², NumPy reference, side {side_ref}", *np_syn)
     row(f"synthesis {size_ref}², Warp, side {side_ref}", *wp_syn, note=f"{np_syn[0] / wp_syn[0]:.1f}× the reference")
 
@@ -691,13 +692,16 @@ def main() -> int:
     grown48 = grow(build_mesh(base.mesh.side, jitter=0.1, rng=np.random.default_rng(0)), g, device=device,
                    progress=False)
     init48 = build_mesh(base.mesh.side, jitter=0.1, rng=np.random.default_rng(0))
+    # point-sampled at every size, so the rows compare the splat's cost per pixel across sizes and
+    # with the earlier runs (maps.supersample = 0 supersamples 512² 4 × 4 and 1024² 2 × 2)
     for size in ([64, 128] if quick else [512, 1024, 2048, 4096, 8192]):
-        t = timed(lambda: synthesize_height(init48, grown48.mesh, base, size=size, device=device),
+        t = timed(lambda: synthesize_height(init48, grown48.mesh, base, size=size, supersample=1, device=device),
                   1 if size >= 4096 else repeat)
         row(f"synthesis {size}², default preset (polygons)", *t)
         if size in (2048, 128):  # the paper's triangles at the same size, side by side
             tri = base.replace({"crista.cells": "triangles"})
-            t3 = timed(lambda: synthesize_height(init48, grown48.mesh, tri, size=size, device=device), repeat)
+            t3 = timed(lambda: synthesize_height(init48, grown48.mesh, tri, size=size, supersample=1, device=device),
+                       repeat)
             row(f"synthesis {size}², triangles (paper mode)", *t3, note=f"polygons take {t[0] / t3[0]:.2f}×")
 
     # --- compression of the output files: the old settings against the new ----------------------

@@ -157,6 +157,9 @@ def test_helpers_refuse_what_they_cannot_compare_in_one_line(tmp_path):
         (lambda: assert_normals_close(img[..., 0], img), r"normal: the test has shape \(16, 16\): allowed"),
         (lambda: assert_images_close(tmp_path / "missing.png", img), r"test: '.*missing.png' does not exist"),
         (lambda: assert_images_close(img, tmp_path / "empty.png"), r"reference: '.*empty.png' cannot be read"),
+        (lambda: assert_heights_close(tmp_path / "empty.png", h), r"test: '.*empty.png' cannot be read as an image"),
+        (lambda: assert_normals_close(img / 255.0, img), r"normal: the test's float normals have lengths .*: allowed "
+                                                         r"unit vectors"),
     ]:
         (tmp_path / "empty.png").write_bytes(b"")
         with pytest.raises((ValueError, FileNotFoundError), match=message) as caught:

@@ -366,13 +366,19 @@ def test_wrappers_refuse_arrays_of_the_wrong_length():
                                           max_move=0.1, period=(0, 0)),
     }
     for name, call in calls.items():
-        with pytest.raises(ValueError, match=rf"^{name.split()[0]}: shapes .*: allowed "):
+        with pytest.raises(ValueError, match=rf"^{name.split()[0]}: (shapes .*|\w+ has shape .*): allowed "):
             call()
     stencil = fields.normal_stencil(slope_x=1.0, slope_y=1.0, y_sign=1.0, periodic_cols=True, top_one_sided=False,
                                     bottom_one_sided=False)
     with pytest.raises(ValueError, match=r"^eval_normals: shapes height \(4, 5\), out \(6, 5\): allowed height"):
         fields.eval_normals(height=wp.zeros((4, 5), dtype=float), stencil=stencil, out=wp.zeros((4, 5), dtype=wp.vec3))
     fields.eval_normals(height=wp.zeros((6, 5), dtype=float), stencil=stencil, out=wp.zeros((4, 5), dtype=wp.vec3))
+    # NumPy arrays that Warp converts ((V, 2) to V vec2, (T, 3) to T vec3i) are counted by their length
+    f = wp.zeros(4, dtype=wp.vec2)
+    ms.eval_growth_forces(x=square.astype(np.float32), triangles=tris.astype(np.int32), rest_area=area, gain=0.1,
+                          cap=1.5, ramp=0.05, period=(0, 0), f=f)
+    with pytest.raises(ValueError, match=r"slot_layout: vertex index 5 in triangles: allowed 0 <= index < 4"):
+        ms.slot_layout(np.array([[0, 1, 5]]), 4)
     # the same calls with the right lengths run
     ms.eval_slot_forces(x=x, triangles=mesh, constants=law, period=(0, 0), slots=slots, slot_force=sf,
                         slot_stiffness=sk)

@@ -65,14 +65,14 @@ def test_files_of_the_old_set_that_the_new_one_leaves_out_go(tmp_path):
     (out / "render.png").write_text("the user's render")
     (out / "notes.txt").write_text("mine")
     relief = ("height.exr", "height.png", "normal.png", "cavity.png", "preview.png", "params.toml")
-    with output_set(out) as stage:
+    with output_set(out, OUTPUT_FILES) as stage:
         for name in relief:
             (stage / name).write_text(f"new {name}")
     assert _set(out).keys() == {*relief, "render.png", "notes.txt"}
     assert {(out / n).read_text() for n in relief} == {f"new {n}" for n in relief}
-    with output_set(out, owned=()) as stage:  # a caller whose set owns no names keeps everything
-        (stage / "x.txt").write_text("x")
-    assert _set(out).keys() == {*relief, "render.png", "notes.txt", "x.txt"}
+    with output_set(out) as stage:  # a caller whose set owns no names (the default) keeps everything
+        (stage / "height.png").write_text("x")
+    assert _set(out).keys() == {*relief, "render.png", "notes.txt"} and (out / "params.toml").exists()
 
 
 def test_generate_without_the_material_after_one_with_it_leaves_only_its_own_set(tmp_path):

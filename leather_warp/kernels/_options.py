@@ -36,15 +36,16 @@ def make_struct(struct, **fields):
 
 
 def check_shapes(where: str, rule: str, **arrays) -> None:
-    """``ValueError`` naming ``where``, the arrays and the ``rule`` unless every array has the same
-    shape (``shape=...`` entries in ``arrays`` are tuples to compare instead).
+    """``ValueError`` naming ``where``, the arrays and the ``rule`` unless they agree: an array by
+    its length (first axis; a NumPy ``(V, 2)`` array that Warp takes as ``V`` ``vec2`` has ``V``),
+    a tuple as the whole shape it stands for.
 
     The launch wrappers check the lengths of the arrays they pass: a kernel indexes its arrays by
     the launch's thread index and by the indices it reads, and Warp checks neither outside debug
     mode (``wp.config.mode = "debug"``), so a short array would be read or written past its end.
     What the arrays hold (indices in range, counter-clockwise triangles) is not checked.
     """
-    shapes = {name: tuple(a) if isinstance(a, tuple) else tuple(a.shape) for name, a in arrays.items()}
+    shapes = {name: tuple(a) if isinstance(a, tuple) else (a.shape[0],) for name, a in arrays.items()}
     if len(set(shapes.values())) > 1:
         given = ", ".join(f"{name} {shape}" for name, shape in shapes.items())
         raise ValueError(f"{where}: shapes {given}: allowed {rule}")

@@ -173,7 +173,7 @@ def relief_maps_from_padded_rows(
 def eval_normals(*, height, stencil: NormalStencil, out, device=None, record_cmd=False):
     """Unit normals of a padded band into ``out`` (:func:`normals_from_padded_rows`, one thread
     per pixel of ``out``; ``height`` has two rows more than ``out``)."""
-    check_shapes("eval_normals", "height with one row above and one below out's", height=height,
+    check_shapes("eval_normals", "height with one row above and one below out's", height=tuple(height.shape),
                  out=(out.shape[0] + 2, out.shape[1]))
     return launch(normals_from_padded_rows, out.shape, [height, stencil, out], device, record_cmd)
 
@@ -182,9 +182,9 @@ def eval_relief_maps(*, height, stencil: NormalStencil, top_code: float, shading
                      device=None, record_cmd=False):
     """Encoded normals and shaded relief of a padded band (:func:`relief_maps_from_padded_rows`,
     one thread per pixel of ``shade_out``; ``height`` has two rows more, ``normal_out`` 3 channels)."""
-    check_shapes("eval_relief_maps", "height with one row above and one below shade_out's", height=height,
-                 shade_out=(shade_out.shape[0] + 2, shade_out.shape[1]))
-    check_shapes("eval_relief_maps", "normal_out of shade_out's rows and columns, 3 channels", normal_out=normal_out,
-                 shade_out=(*shade_out.shape, 3))
+    check_shapes("eval_relief_maps", "height with one row above and one below shade_out's",
+                 height=tuple(height.shape), shade_out=(shade_out.shape[0] + 2, shade_out.shape[1]))
+    check_shapes("eval_relief_maps", "normal_out of shade_out's rows and columns, 3 channels",
+                 normal_out=tuple(normal_out.shape), shade_out=(*shade_out.shape, 3))
     return launch(relief_maps_from_padded_rows, shade_out.shape,
                   [height, stencil, top_code, shading, normal_out, shade_out], device, record_cmd)

@@ -871,6 +871,9 @@ def slot_layout(triangles: np.ndarray, vertex_count: int) -> tuple[np.ndarray, n
     ([0, 2, 3, 5, 6], [[0, 2, 3], [1, 4, 5]])
     """
     corners = np.asarray(triangles).ravel()
+    if corners.size and not (0 <= corners.min() and corners.max() < vertex_count):
+        bad = corners[(corners < 0) | (corners >= vertex_count)][0]
+        raise ValueError(f"slot_layout: vertex index {int(bad)} in triangles: allowed 0 <= index < {int(vertex_count)}")
     order = np.argsort(corners, kind="stable")
     slot = np.empty_like(order)
     slot[order] = np.arange(len(order))
@@ -886,7 +889,7 @@ def _min_image(d: np.ndarray, period) -> np.ndarray:
     return d
 
 
-def triangle_rest_state(points: np.ndarray, triangles: np.ndarray, period, stiffness: float
+def triangle_rest_state(points: np.ndarray, triangles: np.ndarray, period, stiffness: float, *, check: bool = True
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The rest state of :class:`SpringTriangles` from positions taken as the rest positions.
 
@@ -901,7 +904,8 @@ def triangle_rest_state(points: np.ndarray, triangles: np.ndarray, period, stiff
         triangle's edges ``(bc, ca, ab)`` [L]; ``(T, 3)`` their stiffness shares (an edge of two
         triangles gives each half of ``k``, a border edge all of it, so every edge sums to one
         ``k``) [M/step²]; ``(T,)`` rest areas ``A0`` [L²]. ``ValueError`` if a triangle is
-        clockwise or degenerate (rest area ≤ 0).
+        clockwise or degenerate (rest area ≤ 0), unless ``check`` is False (only the stiffness
+        shares are then meaningful for degenerate points).
 
     >>> rest, share, area = triangle_rest_state(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]),
     ...                                         np.array([[0, 1, 2], [0, 2, 3]]), (0, 0), 0.1)
@@ -918,7 +922,7 @@ def triangle_rest_state(points: np.ndarray, triangles: np.ndarray, period, stiff
     ab = _min_image(p[t[:, 1]] - p[t[:, 0]], period)
     ac = _min_image(p[t[:, 2]] - p[t[:, 0]], period)
     area = 0.5 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
-    if len(area) and not area.min() > 0.0:
+    if check and len(area) and not area.min() > 0.0:
         k = int(np.argmin(area))
         raise ValueError(f"triangle_rest_state: triangle {k} {t[k].tolist()} has area {area[k]:.3g}: allowed "
                          f"counter-clockwise triangles of positive area")
@@ -978,7 +982,8 @@ def step_damped(*, x, v, f, inv_mass, step: DampedStep, period, x_out, v_out, de
 
 def eval_max_speed(*, v, out, device=None, record_cmd=False):
     """``out[0] = max(out[0], max |v|)`` (:func:`reduce_max_speed`); zero ``out`` first."""
-    check_shapes("eval_max_speed", "a one-element out", out=out, one=(1,))
+    if out.shape[0] < 1:
+        raise ValueError(f"eval_max_speed: out has shape {tuple(out.shape)}: allowed at least one element")
     return launch(reduce_max_speed, v.shape[0], [v, out], device, record_cmd)
 
 
@@ -1028,14 +1033,15 @@ def eval_fire_sums(*, f, v, inv_mass, state, dynamics: DampedStep, block_size: i
         raise ValueError(f"eval_fire_sums: block_size = {block_size}: allowed an integer >= 1")
     check_shapes("eval_fire_sums", "one v and inv_mass per vertex of f", f=f, v=v, inv_mass=(inv_mass.shape[0],))
     check_shapes("eval_fire_sums", f"ceil(len(f) / block_size) rows of 4 in sums (block_size {block_size})",
-                 sums=sums, blocks=(-(-f.shape[0] // block_size), 4))
+                 sums=tuple(sums.shape), blocks=(-(-f.shape[0] // block_size), 4))
     return launch(fire_block_sums, sums.shape[0], [f, v, inv_mass, state, dynamics, block_size, sums],
                   device, record_cmd)
 
 
 def update_fire_state(*, sums, control: FireControl, state, device=None, record_cmd=False):
     """FIRE's step-size and mixing control, updating ``state`` in place (:func:`fire_control`, one thread)."""
-    check_shapes("update_fire_state", "rows of 4 in sums", sums=(sums.shape[1] if sums.ndim == 2 else -1,), four=(4,))
+    if sums.ndim != 2 or sums.shape[1] != 4:
+        raise ValueError(f"update_fire_state: sums has shape {tuple(sums.shape)}: allowed rows of 4 (blocks, 4)")
     return launch(fire_control, 1, [sums, control, state], device, record_cmd)
 
 
