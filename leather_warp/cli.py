@@ -370,7 +370,7 @@ def _export(args) -> int:
 
 
 def _sweep(args) -> int:
-    from .sweeps import sweep
+    from .sweeps import ClusterLost, sweep
 
     pairs = [parse_assignment(s) for s in args.sets]
     _check_not_set_twice([k for k, _ in pairs], size=args.size)
@@ -384,10 +384,14 @@ def _sweep(args) -> int:
         raise ParamError(f"--spp = {spp} is out of range: allowed 1 <= spp <= 65536")
     out = Path(args.out)
     _check_out_dir(out)
-    records = sweep(grid=args.grid, seeds=args.seeds, variants=args.variants, preset=args.preset or "default",
-                    config=args.config, overrides=overrides, out=out, workers=args.workers, scheduler=args.scheduler,
-                    render=args.render, spp=spp, max_variants=args.max_variants,
-                    progress=False if args.no_progress else True)
+    try:
+        records = sweep(grid=args.grid, seeds=args.seeds, variants=args.variants, preset=args.preset or "default",
+                        config=args.config, overrides=overrides, out=out, workers=args.workers,
+                        scheduler=args.scheduler, render=args.render, spp=spp, max_variants=args.max_variants,
+                        progress=False if args.no_progress else True)
+    except ClusterLost as exc:  # the index is written: one line, exit 1
+        print(f"leather-warp: error: {exc}", file=sys.stderr)
+        return 1
     failed = sum(r["status"] == "failed" for r in records)
     variants = f"{len(records)} variant" + ("" if len(records) == 1 else "s")
     print(f"wrote {out / 'index.csv'} and {out / 'contact_sheet.png'}: {variants}, "

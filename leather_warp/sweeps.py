@@ -541,7 +541,7 @@ def _sweep_into(out_dir: Path, todo, keys, rows, parsed, *, render, spp, workers
         try:
             _run_on_dask(runnable, records, out_dir, render=render, spp=spp, workers=workers, scheduler=scheduler,
                          show=show, log=log)
-        except KeyboardInterrupt:  # the cluster is closed: say in the index what is done, then stop
+        except (KeyboardInterrupt, ClusterLost) as stop:  # say in the index what is done, then stop
             params_of = {v.id: v.params for v in runnable}
             for rec in records.values():
                 if rec["status"] != "pending":
@@ -552,9 +552,10 @@ def _sweep_into(out_dir: Path, todo, keys, rows, parsed, *, render, spp, workers
                     rec["status"] = "interrupted"
             done = sum(rec["status"] in ("done", "skipped") for rec in records.values())
             _index(list(records.values()), keys, out_dir / "index.csv")
-            if show is not False:
-                print(f"sweep: interrupted; {out_dir / 'index.csv'} lists {done} of {_count(len(records))} done; "
-                      "the same command again makes the rest", file=log, flush=True)
+            # said even with progress off: it is the run's result, as the last line of a finished one is
+            how = "interrupted" if isinstance(stop, KeyboardInterrupt) else "stopped, the scheduler went away"
+            print(f"sweep: {how}; {out_dir / 'index.csv'} lists {done} of {_count(len(records))} done; "
+                  "the same command again makes the rest", file=log, flush=True)
             raise
     result = list(records.values())
     _index(result, keys, out_dir / "index.csv")
@@ -592,6 +593,50 @@ def _check_scheduler(scheduler: str) -> None:
                          "e.g. tcp://scheduler:8786")
 
 
+PROBE_SECONDS = 5.0
+"""How long the scheduler probe waits for the connection and for the scheduler's first bytes [s]."""
+
+
+def _probe_scheduler(scheduler: str) -> None:
+    """A one-line :class:`ParamError` unless a ``tcp://`` address answers as a Dask scheduler does:
+    it accepts the connection and speaks first (its handshake), within :data:`PROBE_SECONDS`. So a
+    refused port says so at once (Dask's client retries for its whole timeout), and a port of
+    another service (the dashboard's HTTP port, a proxy) is named as such instead of a hang or an
+    error from deep inside Dask. ``tls://`` is left to Dask."""
+    import socket
+
+    if not scheduler.startswith("tcp://"):
+        return
+    host, _, port = scheduler.removeprefix("tcp://").rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=PROBE_SECONDS) as probe:
+            probe.settimeout(PROBE_SECONDS)
+            first = probe.recv(8)
+    except socket.timeout:
+        raise ParamError(f"--scheduler = {scheduler!r} is not a Dask scheduler: it accepted the connection but sent "
+                         f"nothing in {PROBE_SECONDS:g} s (a Dask scheduler speaks first; the dashboard's HTTP port, "
+                         "8787 by default, does not): allowed the scheduler's own port, 8786 by default") from None
+    except OSError as exc:
+        raise ParamError(f"--scheduler = {scheduler!r} cannot be reached: {exc.strerror or exc}") from None
+    if not first or first.startswith(b"HTTP") or first[:1] == b"<":
+        what = "an HTTP server" if first else "a service that closed the connection"
+        raise ParamError(f"--scheduler = {scheduler!r} is not a Dask scheduler: {what} answers there: allowed the "
+                         "scheduler's own port, 8786 by default")
+
+
+class ClusterLost(RuntimeError):
+    """The scheduler of ``--scheduler`` went away during a sweep (one line; the index says what
+    was done)."""
+
+
+def _workers_of(client) -> int:
+    """Workers the scheduler knows of, 0 where it no longer answers."""
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # noqa: BLE001 - the scheduler is gone: none
+        return 0
+
+
 def _start_client(workers: int | None, scheduler: str | None):
     """``(client, cluster or None, package threads per worker)``: a running cluster's, or a new
     LocalCluster of ``workers`` processes (default: the cores, up to 4)."""
@@ -600,6 +645,10 @@ def _start_client(workers: int | None, scheduler: str | None):
     from distributed import Client, LocalCluster
 
     if scheduler:  # an address sweep() has checked
+        _probe_scheduler(scheduler)
+        # a scheduler that goes away makes the client log a traceback for each reconnect it tries;
+        # the sweep says so itself in one line (ClusterLost) and writes its index
+        logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
         try:
             return Client(scheduler, timeout="20s"), None, 1
         except (OSError, TimeoutError) as exc:
@@ -672,10 +721,14 @@ def _run_on_dask(runnable: Sequence[SweepVariant], records: dict[str, dict[str, 
             try:
                 result = fut.result()
             except Exception as exc:  # the worker died (memory), or the cluster went away
+                if scheduler and client.status != "running":
+                    raise ClusterLost(f"--scheduler = {scheduler!r} went away during the sweep") from None
                 first = str(exc).splitlines()[0] if str(exc) else ""
                 result = {"status": "failed", "error": f"{type(exc).__name__}: {first}"}
             records[futures[fut]].update(result)
-            report.update(result["status"], min(len(futures) - report.done - 1, len(client.scheduler_info()["workers"])))
+            report.update(result["status"], min(len(futures) - report.done - 1, _workers_of(client)))
+        if scheduler and client.status != "running" and any(r["status"] == "pending" for r in records.values()):
+            raise ClusterLost(f"--scheduler = {scheduler!r} went away during the sweep")
     finally:
         if report is not None:
             report.close()

@@ -308,3 +308,108 @@ def test_an_interrupt_lists_a_variant_that_finished_but_was_not_collected_as_don
     rows = _index(tmp_path / "s")
     assert [r["status"] for r in rows] == ["done", "interrupted"]
     assert rows[0]["files"] and rows[0]["steps"]
+
+
+def _sweep_cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "leather_warp", "sweep", *args], capture_output=True, text=True, **kw)
+
+
+def test_a_scheduler_address_that_is_not_a_scheduler_is_one_line_at_once(tmp_path):
+    """A refused port (Dask's client retried for 20 s first), a port that accepts and stays silent
+    (the dashboard's HTTP port: the sweep hung) and an HTTP server that answers (an error from
+    inside Dask): one line each, exit 2, no folder."""
+    import http.server
+    import socket
+    import threading
+    import time
+
+    with socket.socket() as free:
+        free.bind(("127.0.0.1", 0))
+        refused = free.getsockname()[1]  # closed again before the sweep tries it
+    silent = socket.socket()
+    silent.bind(("127.0.0.1", 0))
+    silent.listen()
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+
+    class Talker(threading.Thread):  # an HTTP-speaking service that answers first, as some proxies do
+        def __init__(self):
+            super().__init__(daemon=True)
+            self.sock = socket.socket()
+            self.sock.bind(("127.0.0.1", 0))
+            self.sock.listen()
+
+        def run(self):
+            while True:
+                conn, _ = self.sock.accept()
+                conn.sendall(b"HTTP/1.1 400 Bad Request\r\n\r\n")
+                conn.close()
+
+    talker = Talker()
+    talker.start()
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        for port, message in [(refused, "cannot be reached: Connection refused"),
+                              (silent.getsockname()[1], "is not a Dask scheduler: it accepted the connection but sent "
+                                                        "nothing in 5 s"),
+                              (server.server_address[1], "is not a Dask scheduler: it accepted the connection but sent "
+                                                         "nothing"),  # HTTP waits for a request
+                              (talker.sock.getsockname()[1], "is not a Dask scheduler: an HTTP server answers there")]:
+            t = time.monotonic()
+            proc = _sweep_cli("--grid", "crista.alpha=1", "--set", "mesh.side=16", "--size", "64", "--scheduler",
+                              f"tcp://127.0.0.1:{port}", "--out", str(tmp_path / "s"), timeout=60)
+            assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+            assert len(proc.stderr.strip().splitlines()) == 1 and time.monotonic() - t < 15
+            assert not (tmp_path / "s").exists()
+    finally:
+        server.shutdown()
+        silent.close()
+
+
+def test_a_scheduler_that_goes_away_mid_sweep_leaves_an_index_and_one_line(tmp_path):
+    """A real scheduler and worker started with the dask command, the scheduler killed while the
+    sweep runs: before, a traceback (KeyError 'workers') and no index.csv."""
+    import signal
+    import socket
+    import time
+
+    with socket.socket() as free:
+        free.bind(("127.0.0.1", 0))
+        port = free.getsockname()[1]
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]), LEATHER_WARP_CACHE="off")
+    scheduler = subprocess.Popen(["dask", "scheduler", "--port", str(port), "--dashboard-address", ":0"],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=tmp_path)
+    worker = None
+    try:
+        address = f"tcp://127.0.0.1:{port}"
+        for _ in range(100):  # until it listens
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        worker = subprocess.Popen(["dask", "worker", address, "--nthreads", "1"], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL, env=env, cwd=tmp_path)
+        out = tmp_path / "s"
+        sweep_proc = subprocess.Popen([sys.executable, "-m", "leather_warp", "sweep", "--grid", "crista.alpha=1.5",
+                                       "--seeds", "0-11", "--set", "mesh.side=24", "--size", "64", "--scheduler",
+                                       address, "--out", str(out), "--no-progress"], stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, text=True, env=env)
+        for _ in range(600):  # the first variant made
+            if len([p for p in out.glob("*/params.toml")]) >= 1 or sweep_proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        scheduler.send_signal(signal.SIGKILL)
+        stdout, stderr = sweep_proc.communicate(timeout=120)
+        if sweep_proc.returncode == 0:
+            pytest.skip("the sweep finished before the scheduler was killed")
+        assert sweep_proc.returncode == 1 and "Traceback" not in stderr, stderr
+        lines = stderr.strip().splitlines()
+        assert lines[-1] == f"leather-warp: error: --scheduler = '{address}' went away during the sweep", stderr
+        assert "sweep: stopped, the scheduler went away; " in lines[-2]
+        rows = (out / "index.csv").read_text().splitlines()
+        assert len(rows) == 13 and any(",done," in r for r in rows) and any(",interrupted," in r for r in rows)
+    finally:
+        for p in (worker, scheduler):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait(timeout=20)
