@@ -276,7 +276,9 @@ def generate(
         device: Warp device, e.g. ``"cpu"`` or ``"cuda:0"``; default: Warp's current device.
         progress: Show a growth progress bar (default: when stderr is a terminal).
         growth: A growth already computed for the same ``mesh``, ``growth`` parameters and seed
-            (e.g. to synthesise one grown mesh at several sizes); skips the simulation.
+            (e.g. to synthesise one grown mesh at several sizes); skips the simulation. Only its
+            topology is checked against ``params.mesh``: a growth of other growth parameters or
+            another seed gives maps that ``params`` would not make.
         creases: The crease network :func:`crease_network` gives for the same parameters (a
             cache of it); computed when ``None`` and ``crease.depth > 0``.
         initial: With ``growth``: the initial mesh :func:`initial_mesh` gives for these
@@ -293,6 +295,10 @@ def generate(
         ((64, 64), (64, 64, 3))
     """
     params = params if params is not None else LeatherParams()
+    if not isinstance(params, LeatherParams):
+        raise TypeError(f"params = {params!r:.60} is a {type(params).__name__}: allowed a LeatherParams, e.g. "
+                        "load_preset('default').replace({'crista.alpha': 2.0})")
+    check_memory(params, in_memory=True)  # as the command does: one line before the growth, not a MemoryError after
     if growth is not None:
         initial = initial if initial is not None else initial_mesh(params)
         if growth.mesh.triangles.shape != initial.triangles.shape:

@@ -212,6 +212,12 @@ class GrowthSolver:
         rest: tuple[np.ndarray, np.ndarray] | None = None,
         double: bool | None = None,
     ):
+        if not isinstance(params, GrowthParams):
+            raise TypeError(f"params is a {type(params).__name__}: allowed the growth section, GrowthParams "
+                            "(leather_params.growth)")
+        if growth_axis is not None and np.shape(growth_axis) != (mesh.triangle_count, 2):
+            raise ValueError(f"growth_axis has shape {np.shape(growth_axis)}: allowed ({mesh.triangle_count}, 2), one "
+                             "a·(cos 2θ, sin 2θ) per triangle")
         self.mesh = mesh
         self.double = needs_float64(mesh.extent, params.tolerance) if double is None else bool(double)
         self.params = p = params
@@ -353,7 +359,9 @@ class GrowthSolver:
     def step(self, n: int | None = None) -> float:
         """Take ``n`` steps (default ``check_interval``; never past the phase change or the step
         limit), then read the residual back and update :attr:`converged`. Returns the residual."""
-        n = min(self.interval if n is None else max(1, int(n)), self.remaining)
+        if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
+            raise ValueError(f"n = {n!r} is not allowed: a whole number of steps >= 1 (or None: check_interval)")
+        n = min(self.interval if n is None else int(n), self.remaining)
         if n <= 0:
             return self.residual
         phase = self.phase

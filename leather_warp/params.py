@@ -563,6 +563,8 @@ class LeatherParams:
     maps: MapParams = field(default_factory=MapParams)
 
     def __post_init__(self):
+        if isinstance(self.seed, float) and self.seed.is_integer():  # 7.0 as 7, as every integer field takes it
+            object.__setattr__(self, "seed", int(self.seed))
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
             what = "is out of range" if isinstance(self.seed, int) and not isinstance(self.seed, bool) else "is not an integer"
             raise ParamError(f"seed = {_short(self.seed)} {what}: allowed an integer 0 <= seed < 4294967296")

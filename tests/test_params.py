@@ -126,3 +126,38 @@ def test_huge_numbers_are_shown_short(overrides, shown):
 def test_a_description_must_be_text():
     with pytest.raises(ParamError, match="description = .* must be a line of text"):
         LeatherParams.from_dict({"description": {"unknown": 1}})
+
+
+def test_the_python_api_refuses_plausible_mistakes_in_one_line(monkeypatch):
+    """A dict or a preset name for generate(), the whole LeatherParams for GrowthSolver, a bad step
+    count, a growth_axis of the wrong shape, a map too big for memory (before: a MemoryError from
+    NumPy after the growth, or AttributeErrors from deep inside); seed 7.0 as 7, as every integer
+    field takes it."""
+    import importlib
+
+    import numpy as np
+
+    from leather_warp import generate
+    from leather_warp.growth import GrowthSolver
+    from leather_warp.mesh import build_mesh
+
+    G = importlib.import_module("leather_warp.generate")
+    for bad in ({"crista.alpha": 2}, "default"):
+        with pytest.raises(TypeError, match=r"is a (dict|str): allowed a LeatherParams"):
+            generate(bad)
+    monkeypatch.setattr(G, "available_memory", lambda: 2**30)
+    with pytest.raises(ParamError, match=r"^maps.size = 65536 needs about .* GiB but 1.0 GiB"):
+        generate(LeatherParams().replace({"maps.size": 65536}))
+    p = LeatherParams().replace({"mesh.side": 8})
+    mesh = build_mesh(8, rng=0)
+    with pytest.raises(TypeError, match="params is a LeatherParams: allowed the growth section, GrowthParams"):
+        GrowthSolver(mesh, p)
+    with pytest.raises(ValueError, match=rf"growth_axis has shape \(3, 2\): allowed \({mesh.triangle_count}, 2\)"):
+        GrowthSolver(mesh, p.growth, growth_axis=np.zeros((3, 2)))
+    with GrowthSolver(mesh, p.growth) as solver:
+        for n in (0, -5, 1.5, "10", True):
+            with pytest.raises(ValueError, match=r"n = .* is not allowed: a whole number of steps >= 1"):
+                solver.step(n)
+        solver.step(3)
+        assert solver.steps == 3
+    assert LeatherParams().replace({"seed": 7.0}).seed == 7

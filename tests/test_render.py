@@ -732,3 +732,14 @@ def test_displace_with_too_coarse_a_tessellation_says_so(maps_dir, variant, tmp_
     from leather_warp.render.scene import tessellation_density
 
     assert tessellation_density("closeup") == 200.0 and tessellation_density("binnacle") == 12.0  # the defaults
+
+
+def test_render_arguments_from_python_are_one_line(maps_dir):
+    """seed -1 went to Mitsuba (a nanobind TypeError), a size string or 1-tuple to a bare unpack
+    error, spp 2.5 was called out of range."""
+    for kw, message in [({"seed": -1}, r"--seed = -1 is not allowed: a whole number 0 <= seed"),
+                        ({"size": "240x135"}, r"--size = '240x135' is not allowed: \(width, height\)"),
+                        ({"size": (240,)}, r"--size = \(240,\) is not allowed"),
+                        ({"spp": 2.5}, r"--spp = 2.5 is not a whole number")]:
+        with pytest.raises(ParamError, match=message):
+            render(maps_dir, **kw)

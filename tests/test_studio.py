@@ -515,3 +515,17 @@ def test_without_render_the_render_says_it_never_comes(api, engine):
     variant = engine.status()["variant"]["id"]
     status, answer = api(f"/api/variant/{variant}/render.png")
     assert status == 404 and "--no-render" in answer["detail"]
+
+
+def test_a_finished_jobs_elapsed_is_its_duration(engine):
+    """/api/status's elapsed kept counting after the job ended; a script could not read a job's
+    duration from it (and the raw clock value it came from is not shown)."""
+    import time
+
+    job, errors = engine.submit(Request(values=SMALL))
+    assert not errors
+    s = _wait(engine, job, timeout=60)
+    assert s["state"] == "done" and "started" not in s and "ended" not in s
+    first = s["elapsed"]
+    time.sleep(0.3)
+    assert engine.status()["elapsed"] == first > 0

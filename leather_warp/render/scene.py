@@ -378,7 +378,7 @@ def render(
     from .forming import check_forming
 
     check_forming(forming)
-    _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm)
+    _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm, seed=seed)
     folder = maps if isinstance(maps, MapsFolder) else read_maps(maps, mode)
     if isinstance(maps, MapsFolder) and mode == "normal" and not (folder.path / "normal.png").is_file():
         # a folder read for another mode (read_maps checks the one it reads here)
@@ -434,14 +434,22 @@ def pass_seed(seed: int, index: int) -> int:
     return seed if index == 0 else (seed + index * 0x9E3779B9) & 0xFFFFFFFF
 
 
-def _check_render_args(*, mode: str, camera: str, spp, size: tuple[int, int], tile_cm) -> None:
-    """One-line errors for a render's settings, before anything is read."""
+def _check_render_args(*, mode: str, camera: str, spp, size: tuple[int, int], tile_cm, seed=0) -> None:
+    """One-line errors for a render's settings, before anything is read (named as the command's
+    options, which are the function's arguments)."""
     if mode not in MODES:
         raise ParamError(f"--mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
     if camera not in CAMERAS:
         raise ParamError(f"--camera = {camera!r} is not allowed: one of {', '.join(CAMERAS)}")
-    if not (isinstance(spp, int) and 1 <= spp <= 65536):
+    if isinstance(spp, bool) or not isinstance(spp, (int, np.integer)):
+        raise ParamError(f"--spp = {spp!r} is not a whole number: allowed 1 <= spp <= 65536")
+    if not 1 <= spp <= 65536:
         raise ParamError(f"--spp = {spp!r} is out of range: allowed 1 <= spp <= 65536")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**32:
+        raise ParamError(f"--seed = {seed!r} is not allowed: a whole number 0 <= seed < 4294967296")
+    if (not isinstance(size, (tuple, list)) or len(size) != 2
+            or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in size)):
+        raise ParamError(f"--size = {size!r} is not allowed: (width, height) in whole pixels, e.g. (960, 540)")
     width, height = size
     if not (16 <= width <= 16384 and 16 <= height <= 16384):
         raise ParamError(f"--size = {width}x{height} is out of range: allowed 16..16384 on each side")

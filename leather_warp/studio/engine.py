@@ -184,6 +184,7 @@ class JobState:
     progress: float = 0.0
     message: str = ""
     started: float = 0.0
+    ended: float = 0.0
     result: dict[str, Any] = field(default_factory=dict)
 
 
@@ -359,7 +360,8 @@ class Engine:
         newest variant's id and render pass."""
         with self._lock:
             job = dataclasses.asdict(self._job)
-            job["elapsed"] = time.monotonic() - self._job.started if self._job.started else 0.0
+            started, ended = job.pop("started"), job.pop("ended")  # clock readings: only their difference means anything
+            job["elapsed"] = ((ended or time.monotonic()) - started) if started else 0.0  # fixed once the job ends
             latest = next(reversed(self._variants.values()), None)
             job["variant"] = None if latest is None else {
                 "id": latest.id, "render_spp": latest.render_spp, "seconds": latest.seconds, "draft": latest.draft}
@@ -399,6 +401,8 @@ class Engine:
         with self._lock:
             for k, v in changes.items():
                 setattr(self._job, k, v)
+            if changes.get("state") in ("done", "failed", "cancelled") and not self._job.ended:
+                self._job.ended = time.monotonic()
 
     def check(self) -> None:
         """Raise :class:`Cancelled` if a newer request or the cancel button asked to stop."""
