@@ -275,6 +275,9 @@ def test_a_growth_that_folds_cells_fails_its_preview_with_one_line(engine):
     s = _wait(engine, job)
     assert s["state"] == "failed" and "inside out" in s["message"] and "growth.gain = 0.2" in s["message"]
     assert "\n" not in s["message"]
+    # its draft (made after the damped phase, before the fold was found) is not the newest leather
+    assert s["variant"] is None or not s["variant"]["draft"], s["variant"]
+    assert engine.variant(-job) is None
     job, _ = engine.submit(Request(values=SMALL, preview_size=256))
     assert _wait(engine, job)["state"] == "done"
 

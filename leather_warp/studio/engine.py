@@ -434,6 +434,11 @@ class Engine:
                 self._set(state="failed", message=str(exc))
             except Exception as exc:  # never crash the server: the job fails with its one line
                 self._set(state="failed", message=f"{type(exc).__name__}: {exc}".splitlines()[0])
+            if kind == "preview" and self._job.state != "done":  # its draft is not the newest leather
+                with self._lock:
+                    gone = self._variants.pop(-job_id, None)
+                if gone is not None:
+                    shutil.rmtree(gone.folder, ignore_errors=True)
             if kind == "export":
                 with self._lock:
                     self._last_export = {"id": job_id, "state": self._job.state, "message": self._job.message,
