@@ -318,7 +318,6 @@ def test_a_scheduler_address_that_is_not_a_scheduler_is_one_line_at_once(tmp_pat
     """A refused port (Dask's client retried for 20 s first), a port that accepts and stays silent
     (the dashboard's HTTP port: the sweep hung) and an HTTP server that answers (an error from
     inside Dask): one line each, exit 2, no folder."""
-    import http.server
     import socket
     import threading
     import time
@@ -326,10 +325,9 @@ def test_a_scheduler_address_that_is_not_a_scheduler_is_one_line_at_once(tmp_pat
     with socket.socket() as free:
         free.bind(("127.0.0.1", 0))
         refused = free.getsockname()[1]  # closed again before the sweep tries it
-    silent = socket.socket()
+    silent = socket.socket()  # as an HTTP server (the dashboard's port) is: it waits for a request
     silent.bind(("127.0.0.1", 0))
     silent.listen()
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
 
     class Talker(threading.Thread):  # an HTTP-speaking service that answers first, as some proxies do
         def __init__(self):
@@ -346,13 +344,10 @@ def test_a_scheduler_address_that_is_not_a_scheduler_is_one_line_at_once(tmp_pat
 
     talker = Talker()
     talker.start()
-    threading.Thread(target=server.serve_forever, daemon=True).start()
     try:
         for port, message in [(refused, "cannot be reached: Connection refused"),
                               (silent.getsockname()[1], "is not a Dask scheduler: it accepted the connection but sent "
                                                         "nothing in 5 s"),
-                              (server.server_address[1], "is not a Dask scheduler: it accepted the connection but sent "
-                                                         "nothing"),  # HTTP waits for a request
                               (talker.sock.getsockname()[1], "is not a Dask scheduler: an HTTP server answers there")]:
             t = time.monotonic()
             proc = _sweep_cli("--grid", "crista.alpha=1", "--set", "mesh.side=16", "--size", "64", "--scheduler",
@@ -361,7 +356,6 @@ def test_a_scheduler_address_that_is_not_a_scheduler_is_one_line_at_once(tmp_pat
             assert len(proc.stderr.strip().splitlines()) == 1 and time.monotonic() - t < 15
             assert not (tmp_path / "s").exists()
     finally:
-        server.shutdown()
         silent.close()
 
 
