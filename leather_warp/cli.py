@@ -136,10 +136,12 @@ def _add_studio(sub) -> None:
     stu.add_argument("--verbose", action="store_true", help="show Warp's start-up and compile messages")
 
 
-def _check_out_dir(path: Path, *, create: bool = False) -> None:
-    """``path`` is, or can become, a writable folder: nothing is created unless ``create``."""
+def _check_out_dir(path: Path, *, create: bool = False, option: str = "--out",
+                   problem: str = "is not a writable folder") -> None:
+    """``path`` is, or can become, a writable folder: nothing is created unless ``create``; one
+    line naming ``option`` (and ``problem``) if not."""
     if path.exists() and not path.is_dir():
-        raise ParamError(f"--out = {str(path)!r} is a file, not a folder")
+        raise ParamError(f"{option} = {str(path)!r} is a file, not a folder")
     where = path.absolute()
     while not where.exists():  # the nearest folder that exists must take a new entry
         where = where.parent
@@ -148,15 +150,15 @@ def _check_out_dir(path: Path, *, create: bool = False) -> None:
     except OSError:
         virtual = False
     if virtual:  # /proc, /sys: a file system of the kernel's, with no disk behind it
-        raise ParamError(f"--out = {str(path)!r} is not a writable folder: {str(where)!r} is on a virtual file "
+        raise ParamError(f"{option} = {str(path)!r} {problem}: {str(where)!r} is on a virtual file "
                          "system with no disk (such as /proc or /sys)")
     if not where.is_dir() or not os.access(where, os.W_OK | os.X_OK):
-        raise ParamError(f"--out = {str(path)!r} is not a writable folder: {str(where)!r} cannot be written")
+        raise ParamError(f"{option} = {str(path)!r} {problem}: {str(where)!r} cannot be written")
     if create:
         try:
             path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise ParamError(f"--out = {str(path)!r} is not a writable folder: {exc.strerror or exc}") from None
+            raise ParamError(f"{option} = {str(path)!r} {problem}: {exc.strerror or exc}") from None
 
 
 def init_warp(verbose: bool = False) -> None:
@@ -400,28 +402,11 @@ def _sweep(args) -> int:
     return 1 if failed else 0
 
 
-def _check_root_can_be_made(root: Path, given: str) -> None:
-    """A one-line :class:`ParamError` (exit 2) now if the studio's ``--root`` could not be made at the
-    first export; nothing is created (the folder is made by the first export)."""
-    here = root.absolute()
-    while not here.exists() and here != here.parent:
-        here = here.parent
-    reason = None
-    if not here.is_dir():
-        reason = f"{str(here)!r} is a file"
-    elif not os.access(here, os.W_OK | os.X_OK):
-        reason = f"{str(here)!r} is not writable"
-    if reason:
-        raise ParamError(f"--root = {given!r} is not a folder that can be made: {reason}")
-
-
 def _studio(args) -> int:
     if not 1 <= args.port <= 65535:
         raise ParamError(f"--port = {args.port} is out of range: allowed 1 <= port <= 65535")
     root = Path(args.root)
-    if root.exists() and not root.is_dir():
-        raise ParamError(f"--root = {args.root!r} is a file, not a folder")
-    _check_root_can_be_made(root, args.root)
+    _check_out_dir(root, option="--root", problem="is not a folder that can be made")  # made by the first export
     start = resolve(preset="default", config=args.config) if args.config else None  # a bad file: one line, exit 2
     init_warp(args.verbose)
     device = str(_pick_device(args.device)) if args.device else None

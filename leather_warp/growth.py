@@ -256,8 +256,7 @@ class GrowthSolver:
             spring_rest, spring_share, rest_area = ms.triangle_rest_state(mesh.points, mesh.triangles, mesh.period,
                                                                           p.spring_stiffness)
         else:  # the mesh's own lengths and areas are not the rest state (flatten's chart): not read
-            spring_share = ms.triangle_rest_state(np.zeros((nv, 2)), mesh.triangles, (0.0, 0.0), p.spring_stiffness,
-                                                  check=False)[1]
+            spring_share = ms.edge_stiffness_shares(mesh.triangles, p.spring_stiffness)
             spring_rest, rest_area = (np.asarray(a, dtype=np.float32) for a in rest)
             if spring_rest.shape != (nt, 3) or rest_area.shape != (nt,):
                 raise ValueError(f"rest: shapes {spring_rest.shape} and {rest_area.shape}: allowed ({nt}, 3) and ({nt},)")

@@ -599,9 +599,8 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
     """
     import contextlib
 
-    from .outdir import folder_lock
-
     from .io import atomic_path
+    from .outdir import folder_lock
 
     chosen = tuple(MaterialFormat(f) for f in formats)
     folder = read_maps_folder(maps_dir, chosen, verify=verify)
@@ -610,16 +609,15 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
         if path.is_dir():
             raise ParamError(f"--maps = {str(folder.path)!r}: {path.name} is a folder, so it cannot be written")
     with folder_lock(folder.path, optional=True) if lock else contextlib.nullcontext():
-        # every file into a temporary beside it first, then all renamed: a failure while writing
-        # (a full disk, a read-only folder) leaves none of them changed; the renames that follow
-        # are one system call each, on one file system
+        # every file into a temporary beside it first; the stack renames them all when it closes
+        # without an error, and removes them all otherwise: a failure while writing (a full disk,
+        # a read-only folder) leaves none of them changed
         with contextlib.ExitStack() as stack:
             for path, text in texts:
                 try:
                     stack.enter_context(atomic_path(path)).write_text(text, encoding="utf-8")
                 except OSError as exc:
                     raise OSError(exc.errno, exc.strerror, str(path)) from None
-            stack.pop_all().close()  # the renames, now that every temporary is written
     return [path for path, _ in texts]
 
 

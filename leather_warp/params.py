@@ -120,10 +120,10 @@ class Cells(str, enum.Enum):
 AUTO_SAMPLES_PER_SPACING = 40.0
 """Samples per lattice spacing that ``maps.supersample = 0`` asks for. Measured on the default
 preset against its 8192² map box-downsampled (mean |Δh| of the height range, mean angle of the
-normals): 512² without supersampling (10.7 samples per spacing) 5.2 % and 6.2°; 512² at 4 × 4
+normals; ``python3 scripts/resolution.py``): 512² without supersampling (10.7 samples per spacing) 5.2 % and 6.2°; 512² at 4 × 4
 (42.7) 0.14 % and 0.17°; 1024² at 2 × 2 (42.7) 0.36 % and 0.71°; 2048² without (42.7, point
 samples) 0.6 % and 1.9°. The rule stops at 2048² on 48 cells, where a pixel is fine enough and
-supersampling would multiply the cost of the big maps (2048² at 2 × 2: 1.63 s against 0.53 s)."""
+supersampling would multiply the cost of the big maps (2048² at 2 × 2: 1.51 s against 0.58 s)."""
 
 
 class LeatherColor(str, enum.Enum):

@@ -55,26 +55,27 @@ class ImageDifference:
     """Per-pixel error, (H, W) float32."""
 
 
+def _read(path, role: str, reader):
+    """``reader(path)``, with a missing or unreadable file said in one line naming ``role``."""
+    try:
+        return reader(path)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{role}: {str(path)!r} does not exist") from None
+    except Exception as exc:  # Pillow's and OpenEXR's errors about a damaged or foreign file
+        raise ValueError(f"{role}: {str(path)!r} cannot be read as an image: {exc}") from None
+
+
 def _load(image, role: str = "image") -> np.ndarray:
-    """An array, or the PNG / EXR at a path; a file that cannot be read is a one-line ``ValueError``."""
+    """An array, or the PNG / EXR at a path."""
     if isinstance(image, (str, Path)):
-        try:
-            image = io.read_png(image) if str(image).lower().endswith(".png") else io.read_exr(image, channel=None)
-        except FileNotFoundError:
-            raise FileNotFoundError(f"{role}: {str(image)!r} does not exist") from None
-        except Exception as exc:  # Pillow's and OpenEXR's errors about a damaged or foreign file
-            raise ValueError(f"{role}: {str(image)!r} cannot be read as an image: {exc}") from None
+        png = str(image).lower().endswith(".png")
+        image = _read(image, role, io.read_png if png else lambda p: io.read_exr(p, channel=None))
     return np.asarray(image)
 
 
 def _load_heights(image, role: str = "height") -> np.ndarray:
     if isinstance(image, (str, Path)) and str(image).lower().endswith(".png"):
-        try:  # a missing or damaged file says so, before its text chunks are looked for (no pixel decoded)
-            io.png_size(image)
-        except FileNotFoundError:
-            raise FileNotFoundError(f"{role}: {str(image)!r} does not exist") from None
-        except Exception as exc:  # Pillow's errors about a damaged or foreign file
-            raise ValueError(f"{role}: {str(image)!r} cannot be read as an image: {exc}") from None
+        _read(image, role, io.png_size)  # a damaged file says so before its text chunks are looked for
         return io.read_height_png(image)
     return _load(image, role)
 

@@ -1,22 +1,31 @@
-"""How closely a map matches one four times larger, box-downsampled to its size (docs/outputs.md).
+"""How closely a map matches a larger one box-downsampled to its size (docs/outputs.md).
 
-    python3 scripts/resolution.py
+    python3 scripts/resolution.py               # both tables, about a minute on 2 cores
+    python3 scripts/resolution.py --point       # the first only
 
-For the default preset's parameters at mesh.side 24 and 48, prints the mean absolute difference
-as a share of the height range and the correlation, with the pixels per cell of the smaller map.
+First, point-sampled (``maps.supersample = 1``): for the default preset's parameters at mesh.side
+24 and 48, each map against one four times larger, the mean absolute difference as a share of
+the height range and the correlation, with the pixels per cell of the smaller map. Second, the
+default preset at 512² to 2048² with 1, 2, 4 and 8 samples a pixel (as ``maps.supersample = 0``
+picks them: 4 at 512², 2 at 1024², 1 at 2048²) against its 8192² map box-downsampled: the mean
+|Δh| of the range, the mean angle between the normal maps, and the height map's time (one run).
 """
 
+import argparse
 import importlib
+import time
 
 import numpy as np
+import warp as wp
 
+from leather_warp.maps import normal_map
 from leather_warp.params import LeatherParams
 from leather_warp.synthesis import synthesize_height
 
 generate = importlib.import_module("leather_warp.generate")  # the module, not the function of that name
 
 
-def main() -> None:
+def point_sampled() -> None:
     for side, size in ((24, 512), (48, 1024), (48, 512)):
         params = LeatherParams().replace({"mesh.side": side})
         initial, grown = generate.grow_mesh(params)
@@ -28,6 +37,41 @@ def main() -> None:
         corr = np.corrcoef(small.ravel(), down.ravel())[0, 1]
         print(f"mesh.side {side}, {size}² against {4 * size}² downsampled ({size / side:.1f} pixels per cell): "
               f"mean |d| {diff:.1%} of the range, correlation {corr:.3f}")
+
+
+def supersampled(reference: int = 8192) -> None:
+    params = LeatherParams()
+    initial, grown = generate.grow_mesh(params)
+    extent = initial.extent
+    ref = synthesize_height(initial, grown.mesh, params, size=reference, supersample=1)
+    for size in (512, 1024, 2048):
+        k = reference // size
+        down = ref.reshape(size, k, size, k).mean(axis=(1, 3))
+        span = float(down.max() - down.min())
+        n_ref = normal_map(down, extent=extent, periodic=True)
+        auto = params.replace({"maps.size": size}).supersample_factor
+        for f in (1, 2, 4, 8):
+            if size * f > reference:
+                continue
+            t = time.perf_counter()
+            h = synthesize_height(initial, grown.mesh, params, size=size, supersample=f)
+            seconds = time.perf_counter() - t
+            n = normal_map(h, extent=extent, periodic=True)
+            angle = np.degrees(np.arccos(np.clip((n * n_ref).sum(-1), -1.0, 1.0)))
+            mark = "  (the default)" if f == auto else ""
+            print(f"{size}², {f}x{f} samples ({size * f / params.mesh.cells_uv[0]:.1f} per spacing) against "
+                  f"{reference}² downsampled: mean |dh| {np.abs(h - down).mean() / span:.2%} of the range, "
+                  f"normals {angle.mean():.2f}° on average; the splat {seconds:.2f} s{mark}")
+
+
+def main() -> None:
+    wp.config.log_level = wp.LOG_ERROR  # not Warp's start-up and module lines between the rows
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--point", action="store_true", help="the point-sampled table only")
+    args = ap.parse_args()
+    point_sampled()
+    if not args.point:
+        supersampled()
 
 
 if __name__ == "__main__":

@@ -72,6 +72,7 @@ wp.set_module_options(DETERMINISTIC_CPU)
 __all__ = [
     # set-up of the slot path from plain arrays (NumPy)
     "slot_layout",
+    "edge_stiffness_shares",
     "triangle_rest_state",
     "periodic_delta",
     "wrap_into",
@@ -881,7 +882,19 @@ def slot_layout(triangles: np.ndarray, vertex_count: int) -> tuple[np.ndarray, n
     return offsets.astype(np.int32), slot.reshape(-1, 3).astype(np.int32)
 
 
+def edge_stiffness_shares(triangles: np.ndarray, stiffness: float) -> np.ndarray:
+    """``(T, 3)`` float32 stiffness shares of each triangle's edges ``(bc, ca, ab)`` [M/step²]: an
+    edge of two triangles gives each half of ``stiffness``, a border edge all of it, so every edge
+    sums to one ``stiffness``. From the topology alone."""
+    t = np.asarray(triangles)
+    pairs = np.stack([t[:, [1, 2]], t[:, [2, 0]], t[:, [0, 1]]], axis=1).reshape(-1, 2)
+    _, inverse, counts = np.unique(np.sort(pairs, axis=1), axis=0, return_inverse=True, return_counts=True)
+    return (stiffness / counts[inverse.ravel()]).reshape(-1, 3).astype(np.float32)
+
+
 def _min_image(d: np.ndarray, period) -> np.ndarray:
+    # leather_warp.mesh.min_image's formula: this module must not import the package's mesh (it
+    # knows nothing of leather), and mesh must not import Warp (render runs without it)
     d = np.array(d, dtype=np.float64, copy=True)
     for axis, p in enumerate(period):
         if p > 0.0:
@@ -889,7 +902,7 @@ def _min_image(d: np.ndarray, period) -> np.ndarray:
     return d
 
 
-def triangle_rest_state(points: np.ndarray, triangles: np.ndarray, period, stiffness: float, *, check: bool = True
+def triangle_rest_state(points: np.ndarray, triangles: np.ndarray, period, stiffness: float
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The rest state of :class:`SpringTriangles` from positions taken as the rest positions.
 
@@ -903,9 +916,8 @@ def triangle_rest_state(points: np.ndarray, triangles: np.ndarray, period, stiff
         ``(edge_rest, edge_stiffness, rest_area)``, float32: ``(T, 3)`` rest lengths of each
         triangle's edges ``(bc, ca, ab)`` [L]; ``(T, 3)`` their stiffness shares (an edge of two
         triangles gives each half of ``k``, a border edge all of it, so every edge sums to one
-        ``k``) [M/step²]; ``(T,)`` rest areas ``A0`` [L²]. ``ValueError`` if a triangle is
-        clockwise or degenerate (rest area ≤ 0), unless ``check`` is False (only the stiffness
-        shares are then meaningful for degenerate points).
+        ``k``: :func:`edge_stiffness_shares`) [M/step²]; ``(T,)`` rest areas ``A0`` [L²].
+        ``ValueError`` if a triangle is clockwise or degenerate (rest area ≤ 0).
 
     >>> rest, share, area = triangle_rest_state(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]),
     ...                                         np.array([[0, 1, 2], [0, 2, 3]]), (0, 0), 0.1)
@@ -917,16 +929,14 @@ def triangle_rest_state(points: np.ndarray, triangles: np.ndarray, period, stiff
     pairs = np.stack([t[:, [1, 2]], t[:, [2, 0]], t[:, [0, 1]]], axis=1).reshape(-1, 2)
     d = _min_image(p[pairs[:, 1]] - p[pairs[:, 0]], period)
     rest = np.sqrt((d * d).sum(axis=1)).reshape(-1, 3)
-    _, inverse, counts = np.unique(np.sort(pairs, axis=1), axis=0, return_inverse=True, return_counts=True)
-    share = (stiffness / counts[inverse.ravel()]).reshape(-1, 3)
     ab = _min_image(p[t[:, 1]] - p[t[:, 0]], period)
     ac = _min_image(p[t[:, 2]] - p[t[:, 0]], period)
     area = 0.5 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
-    if check and len(area) and not area.min() > 0.0:
+    if len(area) and not area.min() > 0.0:
         k = int(np.argmin(area))
         raise ValueError(f"triangle_rest_state: triangle {k} {t[k].tolist()} has area {area[k]:.3g}: allowed "
                          f"counter-clockwise triangles of positive area")
-    return rest.astype(np.float32), share.astype(np.float32), area.astype(np.float32)
+    return rest.astype(np.float32), edge_stiffness_shares(t, stiffness), area.astype(np.float32)
 
 
 # -- launch wrappers ----------------------------------------------------------------------------
@@ -993,9 +1003,11 @@ def eval_slot_forces(*, x, triangles: SpringTriangles, constants: GrowthConstant
     (:func:`triangle_forces_to_slots`, one thread per triangle of ``triangles``)."""
     check_shapes("eval_slot_forces", "one slots entry (three slot indices) per triangle",
                  triangles=(triangles.indices.shape[0],), slots=slots)
-    check_shapes("eval_slot_forces", "as many slot_stiffness as slot_force, at least three per triangle",
-                 slot_force=slot_force, slot_stiffness=slot_stiffness,
-                 at_least=(max(slot_force.shape[0], 3 * slots.shape[0]),))
+    check_shapes("eval_slot_forces", "as many slot_stiffness as slot_force", slot_force=slot_force,
+                 slot_stiffness=slot_stiffness)
+    if slot_force.shape[0] < 3 * slots.shape[0]:
+        raise ValueError(f"eval_slot_forces: shapes slot_force ({slot_force.shape[0]},), triangles "
+                         f"({slots.shape[0]},): allowed at least three slots per triangle")
     return launch(triangle_forces_to_slots, triangles.indices.shape[0],
                   [x, triangles, constants, _period_of(x, period), slots, slot_force, slot_stiffness], device, record_cmd)
 
