@@ -32,9 +32,32 @@ class _Parser(argparse.ArgumentParser):
         typed = re.fullmatch(r"argument (\S+?)(?:/\S+)?: invalid (int|float) value: (.*)", message)
         if typed:  # argparse names the type, not what is allowed
             option, kind, value = typed.groups()
+            if len(value) > 42:  # a value of thousands of digits: its start and its length
+                value = f"{value[:40]}…' ({len(value) - 2} characters)"
             allowed = "a whole number, e.g. 3" if kind == "int" else "a number, e.g. 1.5"
-            message = f"{option} = {value} is not {'an integer' if kind == 'int' else 'a number'}: allowed {allowed}"
+            what = f"is not {'an integer' if kind == 'int' else 'a number'}"
+            if kind == "int" and re.fullmatch(r"'\s*[+-]?[0-9]+\s*'", typed.group(3)):
+                what, allowed = "is too large", "a whole number of at most 18 digits"
+            message = f"{option} = {value} {what}: allowed {allowed}"
         self.exit(2, f"{command[0]}: error: {where}{message}\n")
+
+
+def _ascii_int(text: str) -> int:
+    """An option's whole number: ASCII digits with an optional sign, at most 18 of them (``int``
+    also reads other scripts' digits, and fails on more than 4300 of them with its own error)."""
+    if not re.fullmatch(r"\s*[+-]?[0-9]{1,18}\s*", text):
+        raise ValueError(text)
+    return int(text)
+
+
+def _ascii_float(text: str) -> float:
+    """An option's number in ASCII (``float`` also reads other scripts' digits)."""
+    if not text.isascii() or len(text) > 64:
+        raise ValueError(text)
+    return float(text)
+
+
+_ascii_int.__name__, _ascii_float.__name__ = "int", "float"  # argparse names the type in its message
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -59,7 +82,7 @@ def _add_generate(sub) -> None:
                      help="map size in pixels (maps.size): the width N (height from the domain's aspect) or WxH")
     gen.add_argument("--side", default=None, metavar="N|WxH",
                      help="domain size in lattice spacings (mesh.side): N for a square or WxH, e.g. 720x300")
-    gen.add_argument("--seed", type=int, default=None, help="random seed")
+    gen.add_argument("--seed", type=_ascii_int, default=None, help="random seed")
     gen.add_argument("--out", default="out", help="output folder (default: ./out)")
     gen.add_argument("--device", default=None, help="Warp device: cpu (default) or cuda:0")
     gen.add_argument("--quick", action="store_true", help="tiny mesh and map, for smoke tests")
@@ -76,7 +99,7 @@ def _add_render(sub) -> None:
     ren.add_argument("--forming", default="none",
                      help="none | formed | compensated: the grain as designed, an even grain stretched by "
                           "forming the skin onto the part, or a pre-distorted one that comes out even (default: none)")
-    ren.add_argument("--spp", type=int, default=64, help="samples per pixel (default: 64)")
+    ren.add_argument("--spp", type=_ascii_int, default=64, help="samples per pixel (default: 64)")
     ren.add_argument("--size", default=None, metavar="WxH", help="image size (default: 960x540 overview, 720x720 closeup)")
     ren.add_argument("--out", default=None, help="output PNG (default: <maps>/render_<camera>_<mode>.png, with _<forming> before .png unless --forming none)")
     ren.add_argument("--exr", action="store_true", help="also write the linear render as EXR beside the PNG")
@@ -84,10 +107,10 @@ def _add_render(sub) -> None:
                      help="one texture tile's width in cm (default: the maps' maps.tile_cm, 8 unless set; its height "
                           "from the map's aspect), "
                           "WxH in cm, or 'whole': the maps once over the whole part (a grain that never repeats)")
-    ren.add_argument("--exposure", type=float, default=1.0, help="linear exposure before the sRGB curve (default: 1)")
-    ren.add_argument("--seed", type=int, default=0, help="sampler seed (default: 0)")
+    ren.add_argument("--exposure", type=_ascii_float, default=1.0, help="linear exposure before the sRGB curve (default: 1)")
+    ren.add_argument("--seed", type=_ascii_int, default=0, help="sampler seed (default: 0)")
     ren.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb; cuda for cuda_ad_rgb)")
-    ren.add_argument("--density", type=float, default=None,
+    ren.add_argument("--density", type=_ascii_float, default=None,
                      help="displace mode: vertices per cm (default: 200 on the close-up, 12 over the whole panel)")
 
 
@@ -112,19 +135,19 @@ def _add_sweep(sub) -> None:
     swp.add_argument("--size", default=None, metavar="N|WxH", help="map size of every variant (maps.size)")
     swp.add_argument("--out", default="sweep",
                      help="sweep folder: OUT/<id>/, OUT/index.csv, OUT/contact_sheet.png (default: ./sweep)")
-    swp.add_argument("--workers", type=int, default=None,
+    swp.add_argument("--workers", type=_ascii_int, default=None,
                      help="worker processes of the embedded LocalCluster (default: the cores, up to 4)")
     swp.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
                      help="a running Dask scheduler instead (its workers need leather_warp and OUT at the same path)")
     swp.add_argument("--render", default=None, help="closeup | overview: one render per variant (default: none)")
-    swp.add_argument("--spp", type=int, default=None, help="samples per pixel of the renders (default: 32)")
-    swp.add_argument("--max-variants", type=int, default=1000, help="refuse larger sweeps (default: 1000)")
+    swp.add_argument("--spp", type=_ascii_int, default=None, help="samples per pixel of the renders (default: 32)")
+    swp.add_argument("--max-variants", type=_ascii_int, default=1000, help="refuse larger sweeps (default: 1000)")
     swp.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
 
 
 def _add_studio(sub) -> None:
     stu = sub.add_parser("studio", help="tune a leather in the browser: live preview, close-up render, A/B, export")
-    stu.add_argument("--port", type=int, default=8000, help="port to listen on (default: 8000)")
+    stu.add_argument("--port", type=_ascii_int, default=8000, help="port to listen on (default: 8000)")
     stu.add_argument("--host", default="127.0.0.1",
                      help="address to listen on (default: 127.0.0.1, this machine only; anything else is said loudly)")
     stu.add_argument("--root", default="studio-exports",
@@ -219,14 +242,16 @@ def _generate(args) -> int:
     preset = args.preset if args.preset is not None else (None if args.config else "default")
     params = resolve(preset=preset, config=args.config, overrides=overrides)
 
+    out = Path(args.out)
+    _check_out_dir(out)
+    from .outdir import check_not_busy, check_target
+
+    resolved = check_target(out)  # not the folder the shell stands in, nor a mount point: before the growth
+    _check_stage_place(out, resolved)
+    check_not_busy(resolved)  # before Warp's import: a second run into the folder stops at once
     from .generate import check_disk, check_memory, generate_outputs
 
     check_memory(params)
-    out = Path(args.out)
-    _check_out_dir(out)
-    from .outdir import check_target
-
-    check_target(out)  # not the folder the shell stands in: refused before the growth
     check_disk(params, out)
 
     init_warp(args.verbose)
@@ -235,12 +260,41 @@ def _generate(args) -> int:
     _warn_if_cells_unresolved(params)  # once made: bad input (found up to the end) stays one line
     state = "steady state" if g.converged else "step limit reached"
     source = " (from the growth cache: LEATHER_WARP_CACHE=off to simulate)" if g.cached else ""
-    print(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state}){source}")
     skipped = ""
     if params.maps.material and params.maps.normal_convention is NormalConvention.DIRECTX:
         skipped = f" ({GLTF_SKIPPED})"
-    print(f"wrote {', '.join(p.name for p in paths.values())} to {out}/{skipped}")
+    _report(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state}){source}",
+            f"wrote {', '.join(p.name for p in paths.values())} to {out}/{skipped}")
     return 0
+
+
+def _report(*lines: str) -> None:
+    """Print a finished command's lines on stdout. A closed stdout (``| head``, a log pipe that
+    died) loses them but fails nothing: the work is done, so the exit code stays 0."""
+    try:
+        for line in lines:
+            print(line)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # Python's flush at exit would fail again
+        os.close(devnull)
+
+
+def _check_stage_place(out: Path, resolved: Path) -> None:
+    """The folder beside ``--out`` takes new entries (the lock and the staging folder go there):
+    tried by making and removing a folder in the nearest one that exists, which also finds what
+    permissions alone do not show (an immutable folder, a read-only mount)."""
+    import tempfile
+
+    where = resolved.parent
+    while not where.exists() and where != where.parent:
+        where = where.parent
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=f".{resolved.name}.probe-", dir=where))
+    except OSError as exc:
+        raise ParamError(f"--out = {str(out)!r} cannot be written: the folder beside it, {str(where)!r}, takes "
+                         f"no new entries ({exc.strerror or exc}), and the new set is staged there") from None
 
 
 def _check_not_set_twice(keys: list[str], **options) -> None:
@@ -274,9 +328,14 @@ def _warn_if_cells_unresolved(params) -> None:
 
 
 def _parse_size(text: str) -> tuple[int, int]:
-    w, sep, h = text.lower().partition("x")
-    if not sep or not w.isdigit() or not h.isdigit():
-        raise ParamError(f"--size = {text!r} is not of the form WIDTHxHEIGHT, e.g. 960x540")
+    match = re.fullmatch(r"\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*", text)
+    if not match:
+        shown = repr(text) if len(text) <= 40 else f"{text[:40]!r}… ({len(text)} characters)"
+        raise ParamError(f"--size = {shown} is not of the form WIDTHxHEIGHT, e.g. 960x540")
+    w, h = match.groups()
+    if len(w) > 6 or len(h) > 6:
+        short = [v if len(v) <= 8 else f"{v[:8]}…" for v in (w, h)]
+        raise ParamError(f"--size = {short[0]}x{short[1]} is out of range: allowed 16..16384 on each side")
     return int(w), int(h)
 
 
@@ -334,14 +393,15 @@ def _render(args) -> int:
                   f"cell ({per_cm:.3g} cells/cm), too few to show the grain: --mode bump shows it, or --density "
                   f"{math.ceil(4.0 * per_cm):d} or more (time and memory grow with its square)", file=sys.stderr)
         init_warp()
-    image = render(maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=tile_cm,
+    del maps  # its height map: render reads the folder again, under its readers' lock, with the scene
+    image = render(args.maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=tile_cm,
                    seed=args.seed, variant=args.variant, displace_density=args.density, forming=args.forming)
     # under the folder's lock (a generate into that folder swaps it whole), each file atomic
     with folder_lock(out.parent if str(out.parent) else Path("."), optional=True):
         io.write_png(out, tonemap(image, args.exposure))
         if args.exr:
             io.write_exr_rgb(written[1], image)
-    print(f"wrote {', '.join(str(p) for p in written)}")
+    _report(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 
 
@@ -367,7 +427,7 @@ def _export(args) -> int:
         formats = writable_formats(asked, read_maps_folder(args.maps, ()).normal_convention)
     paths = write_materials(args.maps, formats)
     skipped = f" ({GLTF_SKIPPED})" if formats != asked else ""
-    print(f"wrote {', '.join(p.name for p in paths)} to {args.maps.rstrip('/')}/{skipped}")
+    _report(f"wrote {', '.join(p.name for p in paths)} to {args.maps.rstrip('/')}/{skipped}")
     return 0
 
 
@@ -396,9 +456,9 @@ def _sweep(args) -> int:
         return 1
     failed = sum(r["status"] == "failed" for r in records)
     variants = f"{len(records)} variant" + ("" if len(records) == 1 else "s")
-    print(f"wrote {out / 'index.csv'} and {out / 'contact_sheet.png'}: {variants}, "
-          f"{sum(r['status'] == 'done' for r in records)} made, {sum(r['status'] == 'skipped' for r in records)} "
-          f"already there, {failed} failed")
+    _report(f"wrote {out / 'index.csv'} and {out / 'contact_sheet.png'}: {variants}, "
+            f"{sum(r['status'] == 'done' for r in records)} made, {sum(r['status'] == 'skipped' for r in records)} "
+            f"already there, {failed} failed")
     return 1 if failed else 0
 
 
@@ -484,7 +544,7 @@ def _check_text_options(args) -> None:
 
 
 def _run(args) -> int:
-    from .outdir import OutputBusy, OutputHoldsCwd
+    from .outdir import OutputBusy, OutputRefused
 
     try:
         _check_text_options(args)
@@ -494,8 +554,7 @@ def _run(args) -> int:
         if args.command == "presets":
             presets = preset_descriptions()
             width = max(map(len, presets))
-            for name, text in presets.items():
-                print(f"{name:{width}s}  {text}")
+            _report(*(f"{name:{width}s}  {text}" for name, text in presets.items()))
             return 0
         if args.command == "render":
             return _render(args)
@@ -506,7 +565,7 @@ def _run(args) -> int:
         if args.command == "sweep":
             return _sweep(args)
         return _generate(args)
-    except (ParamError, OutputHoldsCwd) as exc:
+    except (ParamError, OutputRefused) as exc:
         print(f"leather-warp: error: {exc}", file=sys.stderr)
         return 2
     except OutputBusy as exc:

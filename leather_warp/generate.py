@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,11 +15,11 @@ from .grain import growth_axis
 from .growth import GrowthResult, grow
 from .growth_cache import cached_growth
 from .maps import normal_map
-from .memory import address_space_headroom, available_memory, cgroup_headroom  # noqa: F401 - patched in tests
+from .memory import address_space_headroom, available_memory, bytes_text, cgroup_headroom  # noqa: F401 - patched in tests
 from .mesh import Mesh, build_mesh, triangle_areas
 from .outdir import OUTPUT_FILES, output_set
 from .pbr import cell_sites
-from .params import Border, LeatherParams, NormalConvention, ParamError, format_pair, map_shape
+from .params import Border, GrowthParams, LeatherParams, NormalConvention, ParamError, format_pair, map_shape
 from .bands import band_rows, cpu_workers
 from .stream import ArrayHeights, band_memory, write_maps
 from .cells import PolygonCells
@@ -147,7 +148,7 @@ def check_memory(params: LeatherParams, *, in_memory: bool = False) -> None:
     )
     for need, have, what, advice in checks:
         if have is not None and need > have:
-            text = what.format(need=f"about {need / 2**30:.1f} GiB", have=f"{have / 2**30:.1f} GiB")
+            text = what.format(need=f"about {bytes_text(need)}", have=bytes_text(have))
             raise ParamError(f"{_size_text(params)} needs {text}: {advice}")
 
 
@@ -163,8 +164,8 @@ def check_disk(params: LeatherParams, out_dir: str | Path) -> None:
         return
     if need > have:
         raise ParamError(
-            f"{_size_text(params)} needs about {need / 2**30:.1f} GiB of disk in {str(out_dir)!r} but "
-            f"{have / 2**30:.1f} GiB are free: choose a smaller size or another --out"
+            f"{_size_text(params)} needs about {bytes_text(need)} of disk in {str(out_dir)!r} but "
+            f"{bytes_text(have)} are free: choose a smaller size or another --out"
         )
 
 
@@ -207,11 +208,22 @@ def check_growth(params: LeatherParams, initial: Mesh, result: GrowthResult, *, 
     damage = "left the plane (positions that are not finite)" if not finite else (
         f"folded {folded} of its {initial.triangle_count} triangles inside out" if folded else
         f"was still moving its cells by more than {RUNAWAY_RESIDUAL:g} a/step")
+    defaults = GrowthParams()
+    changed = [(f.name, getattr(g, f.name), getattr(defaults, f.name)) for f in dataclasses.fields(g)
+               if f.name != "gain" and isinstance(getattr(g, f.name), (int, float))
+               and getattr(g, f.name) != getattr(defaults, f.name)]
+    head = f"growth.gain = {g.gain:g}" + (f" (default {defaults.gain:g})" if g.gain != defaults.gain else "")
+    if changed:  # the fields set away from the defaults: the likely cause, named with their defaults
+        head += " with " + ", ".join(f"growth.{n} = {v:g} (default {d:g})" for n, v, d in changed)
+    if params.grain.amount:
+        head += f", grain.amount = {params.grain.amount:g}"
+    advice = (", ".join(f"growth.{n}" for n, _, _ in changed)
+              + (" nearer its default" if len(changed) == 1 else " nearer their defaults") + ", or a lower growth.gain"
+              if changed else f"a lower growth.gain (the presets use {defaults.gain:g}) or a stiffer "
+              "growth.barrier_stiffness")
     raise ParamError(
-        f"growth.gain = {g.gain:g} (growth.barrier_stiffness = {g.barrier_stiffness:g}, growth.spring_stiffness = "
-        f"{g.spring_stiffness:g}): {what} {damage} after {result.steps} steps (residual {result.residual:.1e} a/step): "
-        f"allowed are growth parameters under which every cell settles and stays whole, e.g. a lower growth.gain "
-        f"(the presets use 0.04) or a stiffer growth.barrier_stiffness")
+        f"{head}: {what} {damage} after {result.steps} steps (residual {result.residual:.1e} a/step): "
+        f"allowed are growth parameters under which every cell settles and stays whole, e.g. {advice}")
 
 
 def grow_mesh(params: LeatherParams, *, device: wp.context.Devicelike = None,

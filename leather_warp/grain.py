@@ -52,6 +52,10 @@ def read_direction_field(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
             img = raw.astype(np.float64) / (65535.0 if raw.dtype == np.uint16 else 255.0)
     except Exception as exc:  # unreadable or not an image
         raise ParamError(f"grain.field = {str(path)!r} could not be read as an image ({exc})") from None
+    bad = int(np.count_nonzero(~np.isfinite(img)))
+    if bad:  # an EXR with NaN or inf pixels: no direction there (the growth would leave the plane)
+        raise ParamError(f"grain.field = {str(path)!r} has {bad} pixel values that are not finite (NaN or "
+                         "infinite): allowed finite values, 0..1 (grey) or a flow map's 0..1 per channel")
     if img.ndim == 3 and img.shape[-1] >= 3 and np.array_equal(img[..., 0], img[..., 1]) \
             and np.array_equal(img[..., 0], img[..., 2]):
         img = img[..., 0]  # grey saved as RGB

@@ -266,7 +266,8 @@ class GrowthSolver:
         a0 = wp.array(np.ascontiguousarray(rest_area, dtype=np.float32), dtype=float)
         axis = (wp.zeros(nt, dtype=wp.vec2) if growth_axis is None
                 else wp.array(np.ascontiguousarray(growth_axis, dtype=np.float32), dtype=wp.vec2))
-        w = wp.array(np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32), dtype=float)
+        with np.errstate(over="ignore"):  # a mass such as 1e-40: an infinite inverse, which the stable step bounds
+            w = wp.array(np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32), dtype=float)
         slot_offsets = wp.array(offsets, dtype=int)
         cslots = wp.array(corner_slots, dtype=wp.vec3i)
         slot_force = wp.zeros(3 * nt, dtype=wp.vec2)

@@ -231,6 +231,10 @@ def store(key: str, initial: Mesh, result) -> None:
            times=np.array([result.residual, result.seconds], np.float64))
 
 
+_NAME = "cache_name"
+"""The array in every cache file that holds its own name (its key), checked on reading."""
+
+
 def _read(name: str) -> dict[str, np.ndarray] | None:
     """The arrays of ``<name>.npz`` in the cache folder, or None when the cache is off or the file
     is absent or cannot be read (damaged, cut short)."""
@@ -242,6 +246,8 @@ def _read(name: str) -> dict[str, np.ndarray] | None:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except Exception:  # noqa: BLE001 - whatever a damaged file raises (BadZipFile, EOFError, …) means: absent
+        return None
+    if str(arrays.pop(_NAME, "")) != name:  # a file copied or renamed onto another key's name: not this key's
         return None
     try:
         os.utime(path)  # a use: the eviction removes the files used longest ago first
@@ -261,7 +267,7 @@ def _write(name: str, **arrays: np.ndarray) -> None:
         fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".npz", dir=folder)
         try:
             with os.fdopen(fd, "wb") as out:
-                np.savez(out, **arrays)
+                np.savez(out, **arrays, **{_NAME: np.array(name)})
             os.replace(tmp, folder / f"{name}.npz")
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

@@ -30,13 +30,12 @@ import base64
 import enum
 import json
 import struct
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 from xml.sax.saxutils import quoteattr
 
-from .params import LeatherParams, ParamError
+from .params import LeatherParams, ParamError, read_toml_text
 
 __all__ = [
     "DEFAULT_TILE_CM",
@@ -151,11 +150,11 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
         hint = "give a folder written by 'leather-warp generate'"
         if "params.toml" not in missing:
             try:
-                with open(folder / "params.toml", "rb") as f:
-                    if tomllib.load(f).get("maps", {}).get("material") is False:
-                        hint = ("its params.toml has maps.material = false: generate it again with "
-                                "--set maps.material=true")
-            except (OSError, tomllib.TOMLDecodeError, AttributeError):
+                text = (folder / "params.toml").read_text(encoding="utf-8")
+                if read_toml_text(text, "params.toml").get("maps", {}).get("material") is False:
+                    hint = ("its params.toml has maps.material = false: generate it again with "
+                            "--set maps.material=true")
+            except (OSError, UnicodeDecodeError, ParamError, AttributeError):
                 pass
         raise ParamError(f"--maps = {str(folder)!r} lacks {', '.join(missing)}: {hint}")
     from .io import png_size, png_text
@@ -170,9 +169,9 @@ def read_maps_folder(path: str | Path, formats: Iterable[MaterialFormat] = tuple
     if len(set(sizes.values())) > 1:
         raise ParamError(f"--maps = {str(folder)!r}: its maps differ in size ("
                          + ", ".join(f"{n} {w}x{h}" for n, (w, h) in sizes.items()) + "): allowed one size for all")
-    try:
-        params = tomllib.loads((folder / "params.toml").read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+    try:  # read_toml_text: a byte-order mark as the other readers take it, a huge number one line
+        params = read_toml_text((folder / "params.toml").read_text(encoding="utf-8"), "params.toml")
+    except (OSError, UnicodeDecodeError, ParamError) as exc:
         raise ParamError(f"--maps = {str(folder)!r}: params.toml cannot be read: {exc}") from None
     try:  # every value checked as generate checks it: a file no run could have written is refused
         resolved = LeatherParams.from_dict(params)
@@ -578,9 +577,9 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
 
     All or none while writing: each file goes to a temporary beside it, and only when all are
     written are they renamed into place (a rename that failed then, which is rare, would leave the
-    files renamed before it); with ``lock`` (the default) under the folder's lock
-    (:func:`leather_warp.outdir.folder_lock`), so that a ``generate`` into the same folder cannot
-    swap it meanwhile. A caller that already holds the lock, or writes into a staging folder,
+    files renamed before it); with ``lock`` (the default) the folder is read and written under its
+    lock (:func:`leather_warp.outdir.folder_lock`), so that a ``generate`` into the same folder
+    cannot swap it meanwhile. A caller that already holds the lock, or writes into a staging folder,
     passes ``lock=False``. Cheap: text only, no MaterialX, USD or glTF library.
 
     Args:
@@ -603,12 +602,14 @@ def write_materials(maps_dir: str | Path, formats: Iterable[MaterialFormat | str
     from .outdir import folder_lock
 
     chosen = tuple(MaterialFormat(f) for f in formats)
-    folder = read_maps_folder(maps_dir, chosen, verify=verify)
-    texts = [(folder.path / f.file_name, _WRITERS[f](folder)) for f in chosen]  # all checks before any write
-    for path, _ in texts:
-        if path.is_dir():
-            raise ParamError(f"--maps = {str(folder.path)!r}: {path.name} is a folder, so it cannot be written")
-    with folder_lock(folder.path, optional=True) if lock else contextlib.nullcontext():
+    # the folder's lock from before the read: a generate cannot swap in a new set between the
+    # parameters read here and the files written from them
+    with folder_lock(maps_dir, optional=True) if lock and Path(maps_dir).is_dir() else contextlib.nullcontext():
+        folder = read_maps_folder(maps_dir, chosen, verify=verify)
+        texts = [(folder.path / f.file_name, _WRITERS[f](folder)) for f in chosen]  # all checks before any write
+        for path, _ in texts:
+            if path.is_dir():
+                raise ParamError(f"--maps = {str(folder.path)!r}: {path.name} is a folder, so it cannot be written")
         # every file into a temporary beside it first; the stack renames them all when it closes
         # without an error, and removes them all otherwise: a failure while writing (a full disk,
         # a read-only folder) leaves none of them changed

@@ -8,7 +8,16 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["cgroup_headroom", "available_memory", "address_space_headroom"]
+__all__ = ["cgroup_headroom", "available_memory", "address_space_headroom", "bytes_text"]
+
+
+def bytes_text(n: float) -> str:
+    """``n`` bytes for a message: GiB from 1 GiB, MiB below (so a small disk is not "0.0 GiB").
+
+    >>> bytes_text(3 * 2**30), bytes_text(2.5 * 2**20)
+    ('3.0 GiB', '2.5 MiB')
+    """
+    return f"{n / 2**30:.1f} GiB" if n >= 2**30 else f"{n / 2**20:.1f} MiB"
 
 
 def cgroup_headroom(root: str | Path = "/sys/fs/cgroup") -> int | None:

@@ -198,33 +198,36 @@ def parse_pair(value: Any, where: str, lo: int, hi: int, example: str, *,
     name = where.rpartition(".")[2]
     w_ex, _, h_ex = example.partition("x")
     allowed = f"allowed {lo} <= {name} <= {hi} per axis, as N or WxH, e.g. {example} (TOML [{w_ex}, {h_ex}])"
+    value = _plain(value)
     shown = value
     if isinstance(value, str):
         parts = value.strip().lower().split("x")
-        if len(parts) > 2 or not all(re.fullmatch(r"\s*[+-]?\d+\s*", part) for part in parts):
+        if len(parts) > 2 or not all(re.fullmatch(r"\s*[+-]?[0-9]+\s*", part) for part in parts):
             raise ParamError(f"{where} = {value!r} is not of the form N or WxH: {allowed}")
+        if any(len(part.strip().lstrip("+-")) > 18 for part in parts):
+            raise ParamError(f"{where} = {value[:40]!r}{'…' if len(value) > 40 else ''} is out of range: {allowed}")
         value = [int(part) for part in parts]
         if len(value) == 1:
             value = value[0]
     if isinstance(value, (list, tuple)):
         if len(value) not in (1, 2):
-            raise ParamError(f"{where} = {shown!r} is not one number or two: {allowed}")
+            raise ParamError(f"{where} = {short_repr(shown)} is not one number or two: {allowed}")
         items = []
         for item in value:
             if isinstance(item, float) and item.is_integer():
                 item = int(item)
             if isinstance(item, bool) or not isinstance(item, int):
-                raise ParamError(f"{where} = {shown!r} is not an integer pair: {allowed}")
+                raise ParamError(f"{where} = {short_repr(shown)} is not an integer pair: {allowed}")
             items.append(item)
         numbers = items
     else:
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ParamError(f"{where} = {shown!r} is not an integer: {allowed}")
+            raise ParamError(f"{where} = {short_repr(shown)} is not an integer: {allowed}")
         numbers = [value]
     if any(not lo <= n <= hi for n in numbers):
-        raise ParamError(f"{where} = {shown!r} is out of range: {allowed}")
+        raise ParamError(f"{where} = {short_repr(shown)} is out of range: {allowed}")
     if len(numbers) == 1 or (collapse and numbers[0] == numbers[1]):
         return numbers[0]
     return (numbers[0], numbers[1])
@@ -249,14 +252,26 @@ def _allowed(f: dataclasses.Field) -> str:
     return "any value"
 
 
-def _short(value) -> str:
+def short_repr(value) -> str:
     """``repr`` of a value, huge integers in the short form of a float (``1e+308``, not 309 digits)."""
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**15:
         try:
             return f"{float(value):.3g}"
-        except OverflowError:
-            return f"an integer of {len(str(abs(value)))} digits"
+        except OverflowError:  # str() of it may exceed Python's 4300 digits: count them from its bits
+            digits = int(abs(value).bit_length() * math.log10(2))
+            return f"an integer of {digits + (10**digits <= abs(value))} digits"
+    if isinstance(value, (list, tuple)):
+        inner = ", ".join(short_repr(v) for v in value)
+        return f"[{inner}]" if isinstance(value, list) else f"({inner}{',' if len(value) == 1 else ''})"
     return repr(value)
+
+
+def _plain(value):
+    """A NumPy scalar or array as the Python value it holds (``np.int64(5)`` → 5), else ``value``."""
+    if type(value).__module__ == "numpy":
+        if hasattr(value, "tolist"):
+            return value.tolist()
+    return value
 
 
 class _Validated:
@@ -267,7 +282,9 @@ class _Validated:
     def __post_init__(self):
         hints = {f.name: f for f in dataclasses.fields(self)}
         for name, f in hints.items():
-            value = getattr(self, name)
+            value = _plain(getattr(self, name))
+            if value is not getattr(self, name):
+                object.__setattr__(self, name, value)
             where = f"{self._section}.{name}" if self._section else name
             default = f.default
             if f.metadata.get("pair"):
@@ -283,16 +300,16 @@ class _Validated:
                 try:
                     value = enum_type(value)
                 except (ValueError, TypeError):
-                    raise ParamError(f"{where} = {value!r} is not allowed: {_allowed(f)}") from None
+                    raise ParamError(f"{where} = {short_repr(value)} is not allowed: {_allowed(f)}") from None
                 object.__setattr__(self, name, value)
                 continue
             if isinstance(default, str):
                 if not isinstance(value, str):
-                    raise ParamError(f"{where} = {value!r} is not a string: allowed a file path, or \"\" for none")
+                    raise ParamError(f"{where} = {short_repr(value)} is not a string: allowed a file path, or \"\" for none")
                 continue
             if isinstance(default, bool):
                 if not isinstance(value, bool):
-                    raise ParamError(f"{where} = {value!r} is not a boolean: allowed true or false")
+                    raise ParamError(f"{where} = {short_repr(value)} is not a boolean: allowed true or false")
                 continue
             if isinstance(default, int):
                 if isinstance(value, bool) or not isinstance(value, int):
@@ -300,11 +317,14 @@ class _Validated:
                         value = int(value)
                         object.__setattr__(self, name, value)
                     else:
-                        raise ParamError(f"{where} = {_short(value)} is not an integer: allowed {_allowed(f)}")
+                        raise ParamError(f"{where} = {short_repr(value)} is not an integer: allowed {_allowed(f)}")
             elif isinstance(default, float):
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise ParamError(f"{where} = {value!r} is not a number: allowed {_allowed(f)}")
-                value = float(value)
+                    raise ParamError(f"{where} = {short_repr(value)} is not a number: allowed {_allowed(f)}")
+                try:
+                    value = float(value) + 0.0  # + 0.0: -0.0 is 0.0, in params.toml too
+                except OverflowError:  # an integer beyond any float
+                    raise ParamError(f"{where} = {short_repr(value)} is out of range: allowed {_allowed(f)}") from None
                 if not math.isfinite(value):
                     raise ParamError(f"{where} = {value!r} is not finite: allowed {_allowed(f)}")
                 object.__setattr__(self, name, value)
@@ -315,7 +335,7 @@ class _Validated:
                 or (hi is not None and (value > hi or (m.get("hi_open") and value == hi)))
             )
             if bad:
-                raise ParamError(f"{where} = {_short(value)} is out of range: allowed {_allowed(f)}")
+                raise ParamError(f"{where} = {short_repr(value)} is out of range: allowed {_allowed(f)}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -478,7 +498,8 @@ class SurfaceParams(_Validated):
     """Roughness taken off by wear: ``wear · t²``, ``t`` the height's place in the map's range (so
     nearly all of each crista plateau: 0.34–0.39 on the default's cristae) [1]."""
     ao_radius: float = _spec(0.6, 0.0, 10.0)
-    """How far the ambient occlusion looks for a horizon [a]; 0 writes an AO of 1 (none)."""
+    """How far the ambient occlusion looks for a horizon [a]; 0, or a radius under half a pixel
+    (which reaches no other pixel), writes an AO of 1 (none)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -563,11 +584,12 @@ class LeatherParams:
     maps: MapParams = field(default_factory=MapParams)
 
     def __post_init__(self):
+        object.__setattr__(self, "seed", _plain(self.seed))  # np.uint32(7) as 7
         if isinstance(self.seed, float) and self.seed.is_integer():  # 7.0 as 7, as every integer field takes it
             object.__setattr__(self, "seed", int(self.seed))
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
             what = "is out of range" if isinstance(self.seed, int) and not isinstance(self.seed, bool) else "is not an integer"
-            raise ParamError(f"seed = {_short(self.seed)} {what}: allowed an integer 0 <= seed < 4294967296")
+            raise ParamError(f"seed = {short_repr(self.seed)} {what}: allowed an integer 0 <= seed < 4294967296")
         for name, cls in _SECTIONS.items():
             if not isinstance(getattr(self, name), cls):
                 raise ParamError(f"{name} = {getattr(self, name)!r} is not a {cls.__name__}")
@@ -793,10 +815,14 @@ def preset_names() -> list[str]:
 
 
 def read_toml_text(text: str, where: str) -> dict[str, Any]:
+    if text.startswith("\ufeff"):  # a byte-order mark, as some Windows editors save UTF-8
+        text = text[1:]
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParamError(f"{where} is not valid TOML: {exc}") from None
+    except ValueError as exc:  # an integer of more digits than Python converts (4300)
+        raise ParamError(f"{where} holds a number that cannot be read: {exc}") from None
 
 
 def preset_descriptions() -> dict[str, str]:
@@ -856,6 +882,18 @@ def field_path(name: str, folder: str | Path) -> Path:
     return Path(os.path.abspath(p if p.is_absolute() else Path(folder) / p))
 
 
+def _field_allowed(key: str) -> str | None:
+    """What the field of dotted name ``key`` allows (as its errors say it), or None if no field."""
+    if key == "seed":
+        return "an integer 0 <= seed < 4294967296"
+    section, _, name = key.partition(".")
+    cls = _SECTIONS.get(section)
+    for f in dataclasses.fields(cls) if cls else ():
+        if f.name == name:
+            return _allowed(f)
+    return None
+
+
 def _pair_fields() -> set[str]:
     """Dotted names of the fields that take one number or two (``mesh.side``, ``maps.size``)."""
     return {f"{name}.{f.name}" for name, cls in _SECTIONS.items() for f in dataclasses.fields(cls)
@@ -873,12 +911,16 @@ def parse_assignment(text: str) -> tuple[str, Any]:
         raise ParamError(f"--set {text!r} is not of the form section.name=value")
     if any(c in text for c in "\n\r\0"):
         raise ParamError(f"--set {text!r} holds a line break or NUL: allowed one section.name=value")
-    if key in _pair_fields() and re.fullmatch(r"[+-]?\d+\s*[xX].*", raw):
-        return key, raw  # WxH, checked by the field; TOML would read 0x300 as a hex number
+    if key in _pair_fields() and (re.fullmatch(r"[+-]?\d+\s*[xX].*", raw) or re.fullmatch(r"[+-]?[0-9]{19,}", raw)):
+        return key, raw  # WxH (TOML would read 0x300 as a hex number), or a huge N: checked by the field
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw  # bare words such as directx or free
+    except ValueError:  # an integer of more digits than Python converts (4300)
+        allowed = _field_allowed(key)
+        raise ParamError(f"{key} = a number of {len(raw)} characters is out of range"
+                         + (f": allowed {allowed}" if allowed else "")) from None
     return key, value
 
 

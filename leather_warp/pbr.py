@@ -317,8 +317,11 @@ class SurfaceMaps:
         self._period = wp.vec2(float(period[0]), float(period[1]))
         texel = (self.extent[0] / cols, self.extent[1] / rows)
         s = params.surface
+        # a radius under half a texel reaches no other pixel: no occlusion, as with 0 (and 1/distance
+        # of a radius such as 1e-40 is no float32)
+        self._occlusion = s.ao_radius >= 0.5 * min(texel)
         offsets, inv_distance, halo = horizon_offsets(s.ao_radius, texel, directions=AO_DIRECTIONS, steps=AO_STEPS) \
-            if s.ao_radius > 0.0 else (np.zeros((1, 0, 2), np.int32), np.zeros(0, np.float32), 0)
+            if self._occlusion else (np.zeros((1, 0, 2), np.int32), np.zeros(0, np.float32), 0)
         self.halo = halo
         """Rows of heights :meth:`band` needs above and below the band (and uses beside it)."""
         sites = np.asarray(sites, dtype=np.float64).reshape(-1, 2)
@@ -375,7 +378,7 @@ class SurfaceMaps:
             texture.launch_label_nearest_site_by_walk(grid=self._grid, neighbour_start=self._nb_start,
                                                       neighbours=self._nb, clearance2=self._clearance2,
                                                       raster=self._raster(r0), labels=labels)
-            if s.ao_radius <= 0.0:
+            if not self._occlusion:
                 ao = wp.ones((rows, cols), dtype=float)
             elif self.device.is_cpu:  # NumPy's vector loops, the same bits (horizon_occlusion_numpy)
                 ao = wp.array(texture.horizon_occlusion_numpy(padded, halo, self._offsets_np, self._inv_distance_np),

@@ -36,7 +36,6 @@ import sys
 import textwrap
 import threading
 import time
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -45,8 +44,8 @@ import numpy as np
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from .bands import available_cores
-from .params import (LeatherParams, ParamError, describe_fields, field_path, parse_assignment, resolve,
-                     with_absolute_field)
+from .params import (LeatherParams, ParamError, describe_fields, field_path, parse_assignment, read_toml_text,
+                     resolve, short_repr, with_absolute_field)
 
 __all__ = ["SweepVariant", "parse_grid", "parse_seeds", "read_variants", "expand", "variant_id", "sweep",
            "run_variant", "is_whole_set", "contact_sheet", "MAX_VARIANTS", "RENDERS"]
@@ -103,9 +102,12 @@ def parse_seeds(text: str | None) -> list[int] | None:
         return None
     seeds: list[int] = []
     for part in text.split(","):
-        m = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", part)
+        m = re.fullmatch(r"\s*([0-9]+)\s*(?:-\s*([0-9]+)\s*)?", part)
         if not m:
-            raise ParamError(f"--seeds = {text!r} is not of the form A-B or A,B,C: allowed e.g. 0-3 or 0,5,7")
+            raise ParamError(f"--seeds = {_shown(text)!r} is not of the form A-B or A,B,C: allowed e.g. 0-3 or 0,5,7")
+        if any(g and len(g) > 18 for g in m.groups()):
+            raise ParamError(f"--seeds = {_shown(text)!r}: {_shown(part.strip())} is out of range: allowed seeds "
+                             "below 4294967296")
         a, b = int(m.group(1)), int(m.group(2) or m.group(1))
         if b < a or b >= 2**32:
             raise ParamError(f"--seeds = {text!r}: {part.strip()} is not a rising range of seeds below 4294967296")
@@ -158,10 +160,7 @@ def read_variants(path: str | Path) -> list[dict[str, Any]]:
                                  f"value in every column")
             rows.append({k: _value(k, c.strip()) for k, c in zip(header, cells)})
     else:
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ParamError(f"--variants = {str(path)!r} is not valid TOML: {exc}") from None
+        data = read_toml_text(text, f"--variants = {str(path)!r}")
         tables = data.get("variant")
         if not isinstance(tables, list) or set(data) - {"variant"}:
             raise ParamError(f"--variants = {str(path)!r}: allowed a list of [[variant]] tables and nothing else")
@@ -177,6 +176,14 @@ def read_variants(path: str | Path) -> list[dict[str, Any]]:
 
 _OWN_FIELD = re.compile(r"is out of range|is not allowed: one of|is not an? (number|integer|boolean|string|integer pair)"
                         r"|is not finite|is not of the form|is not one number or two")
+
+
+def _shown(value: Any) -> str:
+    """A grid value for a message: huge integers by their digit count, long text cut at 40."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return short_repr(value) if abs(value) >= 10**15 else str(value)
+    text = str(value)
+    return text if len(text) <= 40 else f"{text[:40]}…"
 
 
 def _check_value(base: LeatherParams, key: str, value: Any, where: str) -> None:
@@ -235,7 +242,7 @@ def expand(base: LeatherParams, grid: Sequence[tuple[str, Sequence[Any]]] = (),
                          "allowed a smaller grid, or raise --max-variants")
     for key, values in grid:  # a value its own field refuses is bad input, not a failed variant
         for value in values:
-            _check_value(base, key, value, f"--grid {key}={value}")
+            _check_value(base, key, value, f"--grid {key}={_shown(value)}")
     for n, row in enumerate(rows, start=1):
         for key, value in row.items():
             _check_value(base, key, value, f"--variants row {n}")
@@ -281,7 +288,6 @@ def run_variant(params_toml: str, folder: str, render: str | None = None, spp: i
     it is already a whole set. Returns ``{status, steps, seconds, files, error}``; never raises
     for a failure of the variant itself (its one line is in ``error``)."""
     from .generate import check_memory, generate_outputs
-    from .params import read_toml_text
 
     t0 = time.perf_counter()
     out = Path(folder)

@@ -82,6 +82,12 @@ def test_presets_lists_names_and_descriptions(capsys):
         (["--set", "mesh.side=720x300x2"], "mesh.side = '720x300x2' is not of the form N or WxH"),
         (["--set", "mesh.side=720x"], "mesh.side = '720x' is not of the form N or WxH"),
         (["--seed", "abc"], "leather-warp: error: generate: --seed = 'abc' is not an integer: allowed a whole number, e.g. 3"),
+        # a fuzzer's finds: Python's int() limit, other scripts' digits, an integer beyond any float
+        (["--seed", "9" * 5000], "(5000 characters) is too large: allowed a whole number of at most 18 digits"),
+        (["--seed", "٣"], "--seed = '٣' is not an integer"),
+        (["--size", "9" * 5000], "maps.size = '" + "9" * 40 + "'… is out of range"),
+        (["--set", "seed=" + "9" * 5000], "seed = a number of 5000 characters is out of range: allowed an integer 0 <="),
+        (["--set", "crista.alpha=" + "9" * 400], "crista.alpha = an integer of 400 digits is out of range"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, message, tmp_path, capsys):
@@ -203,3 +209,47 @@ def test_a_bad_render_mode_is_one_line_and_makes_no_folder(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["leather-warp: error: --mode = 'bogus' is not allowed: one of plain, normal, bump, displace"], err
     assert not (tmp_path / "new").exists()
+
+
+def test_render_arguments_in_odd_forms_are_one_line(quick_out, tmp_path, capsys, monkeypatch):
+    from leather_warp import memory
+
+    monkeypatch.setattr(memory, "available_memory", lambda: 16 * 2**30)  # the same on every machine
+    for size, message in (("٣٢x٣٢", "is not of the form WIDTHxHEIGHT"), ("9" * 5000 + "x16", "99999999…x16 is out of range"),
+                          ("16384x16384", "needs about 40.0 GiB to render but 16.0 GiB are available")):
+        rc = main(["render", "--maps", str(quick_out), "--size", size, "--spp", "1", "--out", str(tmp_path / "r.png")])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and message in err and len(err.splitlines()) == 1 and len(err) < 300, err
+    assert main(["render", "--maps", str(quick_out), "--size", " 16X16", "--spp", "1", "--mode", "plain",
+                 "--out", str(tmp_path / "r.png")]) == 0  # spaces and X as generate's --size takes them
+
+
+def test_a_grain_field_with_nan_pixels_is_refused_naming_it(tmp_path, capsys):
+    """It was accepted, the growth then left the plane and the refusal blamed growth.gain."""
+    field = tmp_path / "nan.exr"
+    img = np.full((8, 8), 0.25, np.float32)
+    img[2, 3] = np.nan
+    io.write_exr(field, img)
+    rc = main(["generate", "--quick", "--set", "grain.amount=0.5", "--set", f"grain.field={field}",
+               "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "grain.field" in err and "1 pixel values that are not finite" in err and "gain" not in err
+
+
+def test_the_growth_refusal_names_the_fields_set_away_from_the_defaults(tmp_path, capsys):
+    """It always blamed growth.gain and advised the presets' 0.04, which it already was."""
+    rc = main(["generate", "--size", "64", "--side", "8", "--set", "growth.damping=0", "--out", str(tmp_path / "o"),
+               "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "with growth.damping = 0 (default 0.6)" in err and "growth.damping nearer its default" in err, err
+
+
+def test_extreme_but_allowed_values_print_no_numpy_warnings_and_give_sensible_maps(tmp_path, capfd):
+    """A vertex mass of 1e-40 printed NumPy's overflow warnings; an AO radius of 1e-300 (under a
+    pixel) gave an AO of 0, fully occluded, where 0 gives 1."""
+    out = tmp_path / "o"
+    assert main(["generate", "--size", "32", "--side", "8", "--set", "growth.vertex_mass=1e-40", "--set",
+                 "surface.ao_radius=1e-300", "--out", str(out), "--no-progress"]) == 0
+    err = capfd.readouterr().err
+    assert "Warning" not in err, err
+    assert io.read_png(out / "ao.png").min() == 255

@@ -202,7 +202,7 @@ def test_check_memory_and_disk_name_the_size_and_the_pixels(monkeypatch, tmp_pat
     with pytest.raises(ParamError, match=r"^maps.size = 8192x3414 needs about"):
         G.check_memory(p.replace({"maps.size": "8192x3414"}), in_memory=True)
     monkeypatch.setattr(G.shutil, "disk_usage", lambda path: type("Usage", (), {"free": 2**28})())
-    with pytest.raises(ParamError, match=r"^maps.size = 8192 \(8192x3413 pixels\) needs about 0\.6 GiB of disk"):
+    with pytest.raises(ParamError, match=r"^maps.size = 8192 \(8192x3413 pixels\) needs about 613\.\d MiB of disk"):
         G.check_disk(p, tmp_path)
 
 

@@ -52,6 +52,21 @@ def test_the_key_follows_what_decides_the_growth(cache, monkeypatch):
     assert growth_key(P, mesh="fine", device=cpu) != key
 
 
+def test_a_file_under_another_keys_name_is_not_taken_for_it(cache, tmp_path):
+    """A cache file copied onto another key's name (seed 21's growth as seed 20's) was read as
+    that key's: maps of seed 21 beside a params.toml of seed 20. Each file holds its own name."""
+    from leather_warp.growth_cache import growth_key
+    import warp as wp
+
+    cpu = wp.get_device("cpu")
+    a, b = P.replace({"seed": 20}), P.replace({"seed": 21})
+    generate_outputs(b, tmp_path / "b", progress=False)
+    key_a, key_b = (growth_key(p, mesh="fine", device=cpu) for p in (a, b))
+    (cache / f"{key_a}.npz").write_bytes((cache / f"{key_b}.npz").read_bytes())
+    got, _ = generate_outputs(a, tmp_path / "a", progress=False)
+    assert not got.cached
+
+
 def test_a_damaged_file_is_simulated_again_and_replaced(cache, tmp_path):
     first, _ = generate_outputs(P, tmp_path / "a", progress=False)
     for f in cache.glob("*.npz"):

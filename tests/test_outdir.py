@@ -1,6 +1,7 @@
 """The output folder changes as one set: staged, swapped in whole, locked; failures, kills and
 interrupts leave the previous set as it was (leather_warp.outdir, the CLI's exit codes)."""
 
+import contextlib
 import errno
 import os
 import shutil
@@ -189,6 +190,261 @@ def test_what_killed_runs_left_behind_is_cleared_or_put_back(tmp_path):
     with output_set(out):
         assert (out / "a.txt").read_text() == "old"  # put back before anything else
     assert _leftovers(out) == [] and (out / "a.txt").read_text() == "old"
+
+
+@contextlib.contextmanager
+def _tmpfs(path: Path, *options: str):
+    """A small tmpfs mounted at ``path`` (made if needed) while the block runs; the test is
+    skipped where this process may not mount (not root, a container without the capability)."""
+    path.mkdir(parents=True, exist_ok=True)
+    opts = ",".join(("size=4m", *options))
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(path)], capture_output=True)
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.decode(errors='replace').strip()}")
+    try:
+        yield path
+    finally:
+        subprocess.run(["umount", "-l", str(path)], check=False)
+
+
+def test_a_folder_with_a_mount_inside_is_refused_and_the_mount_keeps_its_files(tmp_path):
+    """A mounted share inside the output folder was copied into the new set and emptied with the
+    old one (the exit line even said 'the output is unchanged'); it is refused before any work."""
+    out = tmp_path / "out"
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("old")
+    with _tmpfs(out / "share"):
+        (out / "share" / "asset.txt").write_text("the share's file")
+        with pytest.raises(outdir.OutputRefused, match=r"holds a mount point \(share\)"):
+            with output_set(out) as stage:
+                (stage / "a.txt").write_text("new")
+        assert (out / "share" / "asset.txt").read_text() == "the share's file"
+        assert (out / "a.txt").read_text() == "old" and _leftovers(out) == []
+        code = main(["generate", "--quick", "--out", str(out), "--no-progress"])
+        assert code == 2 and (out / "share" / "asset.txt").is_file()
+
+
+def test_a_bind_mount_of_the_same_disk_inside_the_folder_is_refused(tmp_path):
+    """A bind mount has the st_dev of its disk: only the mount table shows it."""
+    out, src = tmp_path / "out", tmp_path / "src"
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("old")
+    src.mkdir()
+    (src / "asset.txt").write_text("the share's file")
+    (out / "share").mkdir()
+    if subprocess.run(["mount", "--bind", str(src), str(out / "share")], capture_output=True).returncode != 0:
+        pytest.skip("cannot bind-mount here")
+    try:
+        with pytest.raises(outdir.OutputRefused, match=r"holds a mount point \(share\)"):
+            with output_set(out):
+                pass
+    finally:
+        subprocess.run(["umount", "-l", str(out / "share")], check=False)
+    assert (src / "asset.txt").read_text() == "the share's file" and _leftovers(out) == []
+
+
+def test_a_folder_above_the_home_folder_is_refused(tmp_path, monkeypatch):
+    home = tmp_path / "users" / "me"
+    home.mkdir(parents=True)
+    monkeypatch.setenv("HOME", str(home))
+    with pytest.raises(outdir.OutputRefused, match="is a folder above your home folder"):
+        outdir.check_target(tmp_path / "users")
+
+
+def test_a_fallback_swap_that_fails_between_its_renames_puts_the_old_set_back(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("old")
+    monkeypatch.setattr(outdir, "exchange", lambda a, b: False)
+    real, calls = os.rename, []
+
+    def failing_second(src, dst):
+        calls.append(src)
+        if len(calls) == 2:
+            raise OSError(errno.EIO, "I/O error")
+        return real(src, dst)
+
+    monkeypatch.setattr(outdir.os, "rename", failing_second)
+    with pytest.raises(OSError):
+        with output_set(out) as stage:
+            (stage / "a.txt").write_text("new")
+    monkeypatch.setattr(outdir.os, "rename", real)
+    assert (out / "a.txt").read_text() == "old" and _leftovers(out) == []
+
+
+def test_a_mount_point_is_refused_as_the_output_folder_before_any_work(tmp_path, capsys):
+    with _tmpfs(tmp_path / "mp") as mp:
+        assert main(["generate", "--quick", "--out", str(mp), "--no-progress"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "is a mount point" in err and "--out" in err and list(mp.iterdir()) == []
+
+
+def test_a_folder_beside_which_nothing_can_be_made_is_refused_before_any_work(tmp_path, capsys):
+    """The lock and the staging folder go beside --out: an immutable parent (which root's
+    permission checks do not show) was found only after the growth, exit 1."""
+    parent = tmp_path / "parent"
+    (parent / "out").mkdir(parents=True)
+    if subprocess.run(["chattr", "+i", str(parent)], capture_output=True).returncode != 0:
+        pytest.skip("chattr +i is not available here")
+    try:
+        assert main(["generate", "--quick", "--out", str(parent / "out"), "--no-progress"]) == 2
+    finally:
+        subprocess.run(["chattr", "-i", str(parent)], check=True)
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "takes no new entries" in err and "--out" in err, err
+
+
+def test_the_new_set_keeps_the_folders_mode_group_and_extended_attributes(tmp_path):
+    """A shared folder's set-group-ID bit, group and ACL (an extended attribute) were reset to a
+    fresh folder's on every run."""
+    out = tmp_path / "out"
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("old")
+    gid = 1 if os.geteuid() == 0 else os.getgid()  # root: another group (daemon)
+    os.chown(out, -1, gid)
+    os.chmod(out, 0o2770)
+    try:
+        os.setxattr(out, "user.leather_warp_test", b"kept")
+        xattr = True
+    except OSError:  # a file system without user attributes
+        xattr = False
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("new")
+        assert os.stat(stage / "a.txt").st_gid == gid  # set-group-ID: new files get the folder's group
+    st = os.stat(out)
+    assert (out / "a.txt").read_text() == "new"
+    assert st.st_mode & 0o7777 == 0o2770 and st.st_gid == gid
+    if xattr:
+        assert os.getxattr(out, "user.leather_warp_test") == b"kept"
+
+
+def test_the_home_folder_is_refused_as_an_output_folder(tmp_path, monkeypatch, capsys):
+    """``--out ~`` replaced the whole home folder with a hard-linked copy."""
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / ".profile").write_text("x")
+    monkeypatch.setenv("HOME", str(home))
+    assert main(["generate", "--quick", "--out", str(home), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "is your home folder" in err and f"{home}/leather" in err and sorted(os.listdir(home)) == [".profile"]
+
+
+def test_a_loop_of_symbolic_links_is_bad_input(tmp_path, capsys):
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    assert main(["generate", "--quick", "--out", str(tmp_path / "a"), "--no-progress"]) == 2
+    assert "cannot be resolved" in capsys.readouterr().err
+
+
+def test_temporaries_a_killed_render_or_export_left_are_not_carried_into_the_new_set(tmp_path):
+    out = tmp_path / "out"
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("old")
+    (out / ".material.mtlx.k2j4_x9q.tmp.mtlx").write_text("half a file")  # atomic_path's name for it
+    (out / ".render.png.ab12cd34.tmp.png").write_text("half a render")
+    (out / ".notes.txt").write_text("the user's hidden file")
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("new")
+    assert sorted(os.listdir(out)) == [".notes.txt", "a.txt"]
+
+
+def test_the_swap_waits_for_a_reader_of_the_set(tmp_path, capfd):
+    """A render reads params.toml, then Mitsuba opens the maps by name: a swap in between gave an
+    image of the new maps at the old parameters. The swap now waits for readers."""
+    import threading
+
+    out = tmp_path / "out"
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text("old")
+    reading, release, seen = threading.Event(), threading.Event(), []
+
+    def reader():
+        with outdir.reading_set(out):
+            seen.append((out / "a.txt").read_text())
+            reading.set()
+            release.wait(10)
+            seen.append((out / "a.txt").read_text())
+
+    t = threading.Thread(target=reader)
+    t.start()
+    reading.wait(10)
+    writer = threading.Thread(target=lambda: output_set_write(out, "new"))
+    writer.start()
+    time.sleep(0.5)
+    assert writer.is_alive() and (out / "a.txt").read_text() == "old"  # waiting at the swap
+    (out / "saved-meanwhile.png").write_text("a render saved while the swap waited")
+    release.set()
+    t.join(10)
+    writer.join(10)
+    assert seen == ["old", "old"] and (out / "a.txt").read_text() == "new"
+    assert (out / "saved-meanwhile.png").is_file()  # carried over after the wait, not before
+    assert "waiting for a reader" in capfd.readouterr().err
+
+
+def output_set_write(out: Path, text: str) -> None:
+    with output_set(out) as stage:
+        (stage / "a.txt").write_text(text)
+
+
+def test_render_reads_the_folder_and_loads_its_maps_under_the_readers_lock(two_sets, monkeypatch):
+    import fcntl
+
+    from leather_warp.render import scene
+
+    root, _ = two_sets
+    folder = root / "s1"
+    held = []
+
+    import mitsuba as mi
+    load = mi.load_file
+
+    def checking_load(*a, **k):
+        fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            held.append(False)
+        except BlockingIOError:
+            held.append(True)
+        finally:
+            os.close(fd)
+        return load(*a, **k)
+
+    monkeypatch.setattr(mi, "load_file", checking_load)
+    scene.render(folder, mode="plain", camera="closeup", spp=1, size=(16, 16))
+    assert held == [True]
+
+
+def test_export_reads_the_folder_under_its_lock(two_sets, tmp_path, monkeypatch):
+    """export read params.toml before taking the folder's lock, so a generate could swap in a new
+    set between the read and the write (material files of the old set beside the new one)."""
+    from leather_warp import material
+
+    out = tmp_path / "m"
+    shutil.copytree(two_sets[0] / "s1", out)
+    read, locked = material.read_maps_folder, []
+
+    def checking_read(*a, **k):
+        try:
+            outdir.check_not_busy(out)
+            locked.append(False)
+        except OutputBusy:
+            locked.append(True)
+        return read(*a, **k)
+
+    monkeypatch.setattr(material, "read_maps_folder", checking_read)
+    material.write_materials(out)
+    assert locked == [True]
+
+
+def test_a_closed_stdout_does_not_fail_a_finished_run(tmp_path):
+    """``generate ... | head -0``: the last lines could not be printed, and the run said it failed
+    and that the output was unchanged, though the new set was in place."""
+    out = tmp_path / "out"
+    p = subprocess.Popen(_generate(out, 1), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    p.stdout.close()  # nobody reads: the first print gets EPIPE
+    err = p.stderr.read().decode()
+    assert p.wait(120) == 0, err
+    assert err == "" and _set(out).keys() == set(OUTPUT_FILES)
 
 
 def test_the_exchange_swaps_two_folders_in_one_step(tmp_path):

@@ -161,3 +161,50 @@ def test_the_python_api_refuses_plausible_mistakes_in_one_line(monkeypatch):
         solver.step(3)
         assert solver.steps == 3
     assert LeatherParams().replace({"seed": 7.0}).seed == 7
+
+
+@pytest.mark.parametrize("overrides, expect", [
+    ({"crista.alpha": 10**400}, "crista.alpha = an integer of 401 digits is out of range: allowed 0.5 <= alpha <= 3.0"),
+    ({"seed": 10**5000}, "seed = an integer of 5001 digits is out of range"),
+    ({"mesh.side": [10**5000, 3]}, "mesh.side = [an integer of 5001 digits, 3] is out of range"),
+    ({"mesh.side": "9" * 5000}, "is out of range"),
+    ({"maps.normal_convention": 10**5000}, "maps.normal_convention = an integer of 5001 digits is not allowed"),
+    ({"maps.material": 10**5000}, "is not a boolean"),
+    ({"maps.size": "٣٢"}, "is not of the form N or WxH"),  # other scripts' digits: int() reads them, we do not
+])
+def test_numbers_beyond_any_float_or_python_s_digit_limit_are_one_short_line(overrides, expect):
+    """A float field given an integer beyond any float was an OverflowError traceback; more than
+    4300 digits anywhere a ValueError (Python's limit for int ↔ str)."""
+    with pytest.raises(ParamError) as info:
+        load_preset("default").replace(overrides)
+    assert expect in str(info.value) and len(str(info.value)) < 240, str(info.value)
+
+
+def test_huge_integers_in_toml_text_are_one_line(tmp_path):
+    config = tmp_path / "p.toml"
+    config.write_text(f"seed = {'9' * 5000}\n")
+    with pytest.raises(ParamError, match="holds a number that cannot be read"):
+        load_config(config)
+    with pytest.raises(ParamError, match=r"^seed = a number of 5000 characters is out of range: allowed an integer"):
+        parse_assignment("seed=" + "9" * 5000)
+
+
+def test_numpy_scalars_and_arrays_are_the_values_they_hold():
+    np = pytest.importorskip("numpy")
+    p = load_preset("default").replace({"dent.count": np.int64(5), "crista.alpha": np.float32(1.5),
+                                        "maps.material": np.bool_(False), "maps.size": np.array([64, 64]),
+                                        "seed": np.uint32(7)})
+    assert (p.dent.count, p.crista.alpha, p.maps.material, p.maps.size, p.seed) == (5, 1.5, False, (64, 64), 7)
+    assert type(p.dent.count) is int and type(p.maps.material) is bool and type(p.crista.alpha) is float
+
+
+def test_minus_zero_is_zero_in_the_parameters_and_their_file(tmp_path):
+    p = load_preset("default").replace({"dent.depth": -0.0})
+    assert str(p.dent.depth) == "0.0" and "-0.0" not in p.to_toml()
+    assert p.to_toml() == load_preset("default").replace({"dent.depth": 0.0}).to_toml()
+
+
+def test_a_config_file_with_a_byte_order_mark_is_read(tmp_path):
+    config = tmp_path / "bom.toml"
+    config.write_bytes("\ufeffseed = 3\n".encode("utf-8"))
+    assert load_config(config).seed == 3

@@ -23,6 +23,7 @@ call on the same variant gives the same image.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import tempfile
@@ -267,9 +268,26 @@ RENDER_BYTES_PER_PIXEL = 80
 base colour and roughness maps as read, and Mitsuba's float textures and bump of them."""
 
 
+IMAGE_BYTES_PER_PIXEL = 160
+"""Upper estimate of the memory ``render`` needs per image pixel [bytes], whatever the samples
+per pixel: every pixel's path state and film (measured: about 135 bytes a pixel, a 2048² render's
+peak RSS 780 MB against 512²'s 250 MB, at 1 spp and at 4)."""
+
+
+def _check_image_memory(size: tuple[int, int]) -> None:
+    """Refuse an image too large for what this process may use, before anything is loaded."""
+    from ..memory import address_space_headroom, available_memory, bytes_text
+
+    need = size[0] * size[1] * IMAGE_BYTES_PER_PIXEL
+    rooms = [r for r in (available_memory(), address_space_headroom()) if r is not None]
+    if rooms and need > min(rooms):
+        raise ParamError(f"--size = {size[0]}x{size[1]} needs about {bytes_text(need)} to render but "
+                         f"{bytes_text(min(rooms))} are available: render a smaller size")
+
+
 def _check_map_memory(path: Path) -> None:
     """Refuse, before reading them, maps that would not fit in what this process may use."""
-    from ..memory import address_space_headroom, available_memory
+    from ..memory import address_space_headroom, available_memory, bytes_text
 
     try:
         import OpenImageIO as oiio
@@ -286,8 +304,8 @@ def _check_map_memory(path: Path) -> None:
     rooms = [r for r in (available_memory(), address_space_headroom()) if r is not None]
     have = min(rooms) if rooms else None
     if have is not None and need > have:
-        raise ParamError(f"--maps = {str(path)!r}: maps of {width}x{rows} pixels need about {need / 2**30:.1f} GiB "
-                         f"to render but {have / 2**30:.1f} GiB are available: render a smaller size")
+        raise ParamError(f"--maps = {str(path)!r}: maps of {width}x{rows} pixels need about {bytes_text(need)} "
+                         f"to render but {bytes_text(have)} are available: render a smaller size")
 
 
 def read_maps(path: str | Path, mode: str | None = None) -> MapsFolder:
@@ -379,44 +397,68 @@ def render(
 
     check_forming(forming)
     _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm, seed=seed)
-    folder = maps if isinstance(maps, MapsFolder) else read_maps(maps, mode)
-    if isinstance(maps, MapsFolder) and mode == "normal" and not (folder.path / "normal.png").is_file():
-        # a folder read for another mode (read_maps checks the one it reads here)
-        raise ParamError(f"--maps = {str(folder.path)!r} lacks normal.png, which --mode normal renders: run "
-                         f"leather-warp generate --out {folder.path} first")
-    tile_u, tile_v = folder.tile_size(tile_cm)
-    scene_path = scene_file()
-    select_variant(variant)
-    import mitsuba as mi
-
-    bump_scale = tile_u / folder.cells_uv[0]  # cm per lattice spacing
-    params = _scene_params(folder, scene_path, mode=mode, camera=camera, spp=spp, size=size, tile=(tile_u, tile_v),
-                           bump_scale=bump_scale, max_depth=max_depth, light_elevation=light_elevation)
+    _check_image_memory(size)
     with tempfile.TemporaryDirectory(prefix="leather-warp-") as tmp:
-        params.update(_panel_files(Path(tmp), folder, mode=mode, camera=camera, forming=forming,
+        scene = _load_scene(Path(tmp), maps, mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm,
+                            variant=variant, displace_density=displace_density, max_depth=max_depth,
+                            light_elevation=light_elevation, forming=forming)
+        import mitsuba as mi
+
+        return _render_passes(mi, scene, size=size, spp=spp, seed=seed)
+
+
+def _load_scene(tmp: Path, maps, *, mode, camera, spp, size, tile_cm, variant, displace_density, max_depth,
+                light_elevation, forming):
+    """The Mitsuba scene of :func:`render`, its files in ``tmp``.
+    A folder given by its path is read, and its maps loaded, under its readers' lock
+    (:func:`leather_warp.outdir.reading_set`): a generate into it swaps the new set in before
+    or after, never in between."""
+    from ..outdir import reading_set
+
+    with reading_set(maps) if not isinstance(maps, MapsFolder) else contextlib.nullcontext():
+        folder = maps if isinstance(maps, MapsFolder) else read_maps(maps, mode)
+        if isinstance(maps, MapsFolder) and mode == "normal" and not (folder.path / "normal.png").is_file():
+            # a folder read for another mode (read_maps checks the one it reads here)
+            raise ParamError(f"--maps = {str(folder.path)!r} lacks normal.png, which --mode normal renders: run "
+                             f"leather-warp generate --out {folder.path} first")
+        tile_u, tile_v = folder.tile_size(tile_cm)
+        scene_path = scene_file()
+        select_variant(variant)
+        import mitsuba as mi
+
+        bump_scale = tile_u / folder.cells_uv[0]  # cm per lattice spacing
+        params = _scene_params(folder, scene_path, mode=mode, camera=camera, spp=spp, size=size,
+                               tile=(tile_u, tile_v), bump_scale=bump_scale, max_depth=max_depth,
+                               light_elevation=light_elevation)
+        params.update(_panel_files(tmp, folder, mode=mode, camera=camera, forming=forming,
                                    tile=(tile_u, tile_v), bump_scale=bump_scale, density=displace_density))
         try:
             scene = mi.load_file(str(scene_path), **{k: str(v) for k, v in params.items()})
         except RuntimeError as exc:  # a map whose header read but whose pixels do not decode
             last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
             raise ParamError(f"--maps = {str(folder.path)!r}: Mitsuba could not load the scene: {last}") from None
-        total = None
-        passes = sample_passes(size, spp)
-        start = time.perf_counter()
-        for i, n in enumerate(passes):
-            image = np.array(mi.render(scene, seed=pass_seed(seed, i), spp=n), dtype=np.float32)[..., :3]
-            if n == spp:
-                return image
-            image *= np.float32(n / spp)  # each pass is the mean of its n samples
-            if total is None:
-                total = np.ascontiguousarray(image)
-            else:
-                total += image  # in place: the sum and one pass in memory
-            # a render of several passes takes minutes each: a line a pass, so it never looks hung
-            elapsed = time.perf_counter() - start
-            print(f"render: pass {i + 1} of {len(passes)} ({n} spp) done after {elapsed:.0f} s, about "
-                  f"{elapsed / (i + 1) * (len(passes) - i - 1):.0f} s to go", file=sys.stderr, flush=True)
-        return total
+    return scene
+
+
+def _render_passes(mi, scene, *, size, spp, seed) -> np.ndarray:
+    """:func:`render`'s passes of ``scene`` (:func:`sample_passes`), their mean."""
+    total = None
+    passes = sample_passes(size, spp)
+    start = time.perf_counter()
+    for i, n in enumerate(passes):
+        image = np.array(mi.render(scene, seed=pass_seed(seed, i), spp=n), dtype=np.float32)[..., :3]
+        if n == spp:
+            return image
+        image *= np.float32(n / spp)  # each pass is the mean of its n samples
+        if total is None:
+            total = np.ascontiguousarray(image)
+        else:
+            total += image  # in place: the sum and one pass in memory
+        # a render of several passes takes minutes each: a line a pass, so it never looks hung
+        elapsed = time.perf_counter() - start
+        print(f"render: pass {i + 1} of {len(passes)} ({n} spp) done after {elapsed:.0f} s, about "
+              f"{elapsed / (i + 1) * (len(passes) - i - 1):.0f} s to go", file=sys.stderr, flush=True)
+    return total
 
 
 def sample_passes(size: tuple[int, int], spp: int) -> list[int]:
