@@ -177,8 +177,17 @@ def main(argv: list[str] | None = None) -> int:
     maps = Path(args.maps)
     missing = [n for n in ("material.gltf", "height.png", "params.toml") if not (maps / n).is_file()]
     if missing:
-        print(f"check_blender: error: --maps = {str(maps)!r} lacks {', '.join(missing)}: run "
-              "'leather-warp generate' and 'leather-warp export --format gltf' first", file=sys.stderr)
+        directx = False
+        if (maps / "params.toml").is_file():
+            try:
+                maps_table = tomllib.loads((maps / "params.toml").read_text(encoding="utf-8")).get("maps", {})
+                directx = maps_table.get("normal_convention") == "directx"
+            except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, AttributeError):
+                pass
+        hint = ("it is a DirectX folder, which gets no glTF (glTF's normals are OpenGL): check a folder of the "
+                "default maps.normal_convention = \"opengl\"" if directx and missing == ["material.gltf"] else
+                "run 'leather-warp generate' and 'leather-warp export --format gltf' first")
+        print(f"check_blender: error: --maps = {str(maps)!r} lacks {', '.join(missing)}: {hint}", file=sys.stderr)
         return 2
     try:
         import bpy

@@ -445,6 +445,15 @@ def test_check_blender_without_bpy_is_one_line_and_exit_code_2(maps_dir):
         assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
+def test_check_blender_on_a_directx_folder_says_it_has_no_gltf(tmp_path, device):
+    """It advised running ``export --format gltf``, which a DirectX folder refuses."""
+    out = tmp_path / "dx"
+    assert main(["generate", "--quick", "--set", "maps.normal_convention=directx", "--out", str(out),
+                 "--no-progress", "--device", device]) == 0
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--maps", str(out)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "DirectX folder, which gets no glTF" in proc.stderr, proc.stderr
+
+
 def test_export_of_a_folder_made_without_the_material_says_why(tmp_path, capsys, device):
     out = tmp_path / "plain"
     assert main(["generate", "--quick", "--set", "maps.material=false", "--out", str(out), "--no-progress",
