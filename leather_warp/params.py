@@ -240,6 +240,8 @@ def _allowed(f: dataclasses.Field) -> str:
         return f"{m['lo']} <= {f.name} <= {m['hi']} per axis, as N or WxH, e.g. {m['pair']} (TOML [{w_ex}, {h_ex}])"
     if m.get("choices"):
         return "one of " + ", ".join(repr(c.value if isinstance(c, enum.Enum) else c) for c in m["choices"])
+    if isinstance(f.default, str):
+        return 'a file path, or "" for none'
     lo, hi = m.get("lo"), m.get("hi")
     lo_op = "<" if m.get("lo_open") else "<="
     hi_op = "<" if m.get("hi_open") else "<="
@@ -531,7 +533,7 @@ class MapParams(_Validated):
     """Multiplier on the height slopes before the normal map is built [1]."""
     normal_convention: NormalConvention = _spec(NormalConvention.OPENGL, choices=list(NormalConvention))
     """Green channel convention of normal.png: opengl (+Y) or directx (-Y)."""
-    normal_bits: int = _spec(8, 8, 16)
+    normal_bits: int = _spec(8, 8, 16, choices=[8, 16])
     """Bits per channel of normal.png: 8 or 16."""
     supersample: int = _spec(0, 0, 8)
     """Samples per pixel along each axis, box-averaged (anti-aliasing of the fine grooves and
@@ -799,7 +801,8 @@ def _describe_fields() -> tuple[FieldInfo, ...]:
             rows.append(FieldInfo(
                 name=f"{section}.{f.name}", section=section, kind=kind, default=default, lo=m.get("lo"),
                 hi=m.get("hi"), lo_open=bool(m.get("lo_open")), hi_open=bool(m.get("hi_open")),
-                choices=tuple(c.value for c in m.get("choices") or ()), unit=unit.group(1) if unit else "",
+                choices=tuple(c.value if isinstance(c, enum.Enum) else c for c in m.get("choices") or ()),
+                unit=unit.group(1) if unit else "",
                 help=text, allowed=_allowed(f)))
     return tuple(rows)
 

@@ -56,7 +56,7 @@ To measure anew and regenerate this page:
 python3 scripts/bench.py --json docs/bench/full.json                    # everything, about an hour on 2 cores
 python3 scripts/bench.py --only growth --json docs/bench/growth.json    # the growth rows, repeated: a few minutes
 python3 scripts/bench.py --only big --json docs/bench/big.json          # sides 256 and 512, the 720x300 panel: half an hour
-python3 scripts/bench.py --only render --json docs/bench/render.json    # the render rows: a minute
+python3 scripts/bench.py --only render --json docs/bench/render.json    # the render rows: about five minutes
 python3 scripts/bench.py --only generate --json docs/bench/generate.json  # generate, with and without the material
 python3 scripts/bench.py --only studio --json docs/bench/studio.json    # the studio over HTTP: a minute
 python3 scripts/bench.py --only sweep --json docs/bench/sweep.json      # 8 variants against leather-warp sweep
@@ -91,7 +91,8 @@ grows on the random mesh and writes the material's maps and files.
 damped, 3.4 ms FIRE at side 140 in `full.json`), and every faster method tried
 needed as many force evaluations or did not converge at all: the force field is not a gradient,
 has kinks at the cap and the floor, and settles through a long cascade of local events, which
-grows with the mesh (the 512-side mesh and the panel do not settle within 30 000 steps).
+grows with the mesh (in float32 the 512-side mesh and the panel do not settle within 30 000
+steps, `full.json`; in float64 the 512-side mesh settles in 19 350, `big.json`).
 [growth-solver.md](growth-solver.md) has the measurements and what is left to try. On the map
 side, the maps are written band by band (*Big maps* in [outputs.md](outputs.md)), so the memory
 no longer grows with the map; the time of big maps goes to the cristae's splat and the
@@ -222,8 +223,9 @@ index and the contact sheet included). Then the scheduler's own cost: the cluste
 notes means the sweep was the faster.
 """,
         "after": """\
-On a 2-core machine one process already keeps both cores busy (the growth and the bands run on
-2 threads), so a sweep cannot be faster there. What it buys is the same command on more cores or
+On a 2-core machine one process already keeps both cores busy for part of its work (the growth
+and the bands run on 2 threads), so 2 workers gain little there (× 1.28 in the table above: the
+variants' single-threaded parts overlap). What it buys is the same command on more cores or
 on a cluster, resuming after a kill, and failure isolation: [sweep.md](sweep.md).
 """,
     },

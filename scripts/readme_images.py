@@ -2,6 +2,7 @@
 
     python3 scripts/readme_images.py            # all presets, about a minute on 2 cores
     python3 scripts/readme_images.py default    # just one
+    python3 scripts/readme_images.py rectangle  # the 120x50 domain of docs/development.md
 
 Each picture is the preset's shaded-relief preview: the whole tile scaled to 512² and a
 256² crop of its top-left corner shown at 2× (nearest neighbour, so pixels stay honest).
@@ -28,10 +29,30 @@ from leather_warp.params import map_shape
 HERE = Path(__file__).resolve().parent / "readme"
 
 
+def rectangle() -> None:
+    """``rectangle_120x50.png`` (docs/development.md): the top-left 960×400 pixels of the
+    ``preview.png`` of ``leather-warp generate --side 120x50 --size 1440x600`` at 1:1."""
+    import tempfile
+
+    from leather_warp import write_outputs
+
+    leather = generate(load_preset("default").replace({"mesh.side": "120x50", "maps.size": "1440x600"}),
+                       progress=False)
+    with tempfile.TemporaryDirectory() as tmp:
+        write_outputs(leather, tmp)
+        Image.open(Path(tmp) / "preview.png").crop((0, 0, 960, 400)).save(HERE / "rectangle_120x50.png",
+                                                                          optimize=True)
+    g = leather.growth
+    print(f"rectangle 120x50: growth {g.steps} steps, residual {g.residual:.1e} -> {HERE / 'rectangle_120x50.png'}")
+
+
 def main(names: list[str]) -> None:
     wp.config.log_level = wp.LOG_ERROR
     HERE.mkdir(exist_ok=True)
-    for name in names or preset_names():
+    for name in names or [*preset_names(), "rectangle"]:
+        if name == "rectangle":
+            rectangle()
+            continue
         p = load_preset(name)
         size = min(map_shape(p)[1], 1024)  # the width; a rectangle's height follows its aspect
         leather = generate(p.replace({"maps.size": size}), progress=False)

@@ -39,12 +39,16 @@ def test_no_preset_keeps_a_lattice_direction(name, preset_growth):
     """Every preset but the paper's grows on blue noise: its sulci have no 6-fold preference."""
     params = load_preset(name)
     assert params.mesh.kind.value == "random"
-    assert _harmonic(params, preset_growth(name)[1]) <= LATTICE_HARMONIC
+    harmonic = _harmonic(params, preset_growth(name)[1])
+    print(f"6-fold harmonic, {name}, random mesh, 512²: {harmonic:.4f}")  # docs/method.md quotes these (-s)
+    assert harmonic <= LATTICE_HARMONIC
 
 
 def test_the_lattice_shows_in_the_measure():
     """The same preset on the paper's lattice keeps the lattice's directions (so the test
-    above can fail): pebble, two seeds, 0.05–0.06 measured."""
+    above can fail): pebble, two seeds, 0.046–0.059 measured over the stops (printed with -s)."""
     for seed in (0, 1):
         params = load_preset("pebble").replace({"mesh.kind": "lattice", "seed": seed})
-        assert _harmonic(params, grow_mesh(params)[1]) > 0.035
+        harmonic = _harmonic(params, grow_mesh(params)[1])
+        print(f"6-fold harmonic, pebble, lattice, seed {seed}, 512²: {harmonic:.4f}")
+        assert harmonic > 0.035

@@ -140,7 +140,8 @@ def _flip(a, b):
 
 def test_bump_normal_and_displace_agree_in_the_closeup(maps_dir, variant):
     """FLIP mean errors at 128², 128 spp, max_depth 3. Measured when written: bump–plain 0.111,
-    bump–displace 0.050, bump–normal 0.049, and 0.044 between two seeds of the same bump render:
+    bump–displace 0.050, bump–normal 0.049, and 0.044 between two seeds of the same bump render
+    (with the maps' default supersampling since: 0.122, 0.071, 0.036):
     the three ways of applying the maps differ from each other by little more than the sampling
     noise, less than half of what separates them from the flat surface."""
     kw = dict(camera="closeup", spp=128, size=(128, 128), max_depth=3)

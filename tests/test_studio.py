@@ -282,6 +282,52 @@ def test_a_growth_that_folds_cells_fails_its_preview_with_one_line(engine):
     assert _wait(engine, job)["state"] == "done"
 
 
+def test_a_reloaded_page_gets_every_field_of_the_form_last_sent(engine):
+    """The API's partial form (the docs' example) left 47 fields empty on a reload, and a change of
+    maps.size alone (which the preview does not show) was lost."""
+    job, errors = engine.submit(Request(values={**SMALL, "crista.alpha": 2.4}, preview_size=256))
+    assert not errors and _wait(engine, job)["state"] == "done"
+    form = engine.last_form
+    assert set(form.values) == {f.name for f in describe_fields()}  # every field, from the preset
+    assert form.values["crista.alpha"] == 2.4 and form.values["crista.cells"] == "polygons"
+    same, _ = engine.submit(Request(values={**SMALL, "crista.alpha": 2.4, "maps.size": 2048}, preview_size=256))
+    assert same == job and engine.last_form.values["maps.size"] == 2048  # kept, though nothing regenerates
+
+
+def test_the_same_values_after_a_failed_or_cancelled_preview_run_again(engine):
+    """After Cancel (or a failure) the same form answered with the stopped job: nothing ran."""
+    form = Request(values={**SMALL, "mesh.side": 64}, preview_size=256)
+    job, _ = engine.submit(form)
+    while "growth" not in engine.status()["stage"]:
+        time.sleep(0.005)
+    engine.cancel()
+    assert _wait(engine, job, timeout=10)["state"] == "cancelled"
+    again, _ = engine.submit(Request(values=SMALL, preview_size=256))  # another form, then the first again
+    _wait(engine, again)
+    fold = Request(values={**SMALL, "growth.gain": 0.2}, preview_size=256)
+    failed, _ = engine.submit(fold)
+    assert _wait(engine, failed)["state"] == "failed"
+    retry, _ = engine.submit(fold)
+    assert retry != failed  # a new job, not the failed one's answer
+    _wait(engine, retry)
+
+
+def test_a_second_export_into_the_folder_being_written_is_refused(engine):
+    first, errors = engine.export(Request(values=SMALL), "twice")
+    assert not errors
+    second, errors = engine.export(Request(values=SMALL), "twice")
+    assert second == 0 and "being written by the export already running" in errors["export"]
+    assert _wait(engine, first)["state"] == "done"
+
+
+def test_a_number_of_a_few_allowed_values_is_a_choice():
+    """maps.normal_bits had a slider over 8..16 whose 9..15 were refused."""
+    bits = next(f for f in describe_fields() if f.name == "maps.normal_bits")
+    assert bits.choices == (8, 16) and bits.allowed == "one of 8, 16"
+    field = next(f for f in describe_fields() if f.name == "grain.field")
+    assert field.allowed == 'a file path, or "" for none'
+
+
 # -- the real browser ----------------------------------------------------------------------------
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMEDRIVER = shutil.which("chromedriver")
@@ -293,6 +339,20 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _chrome(width: int, height: int):
+    """Headless Chromium with a window of ``width`` × ``height``, and a 90 s wait on it."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    options = webdriver.ChromeOptions()
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", f"--window-size={width},{height}"):
+        options.add_argument(arg)
+    options.binary_location = CHROMIUM
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    return driver, WebDriverWait(driver, 90, poll_frequency=0.05)
+
+
 @pytest.fixture
 def studio(tmp_path):
     port = _free_port()
@@ -301,6 +361,14 @@ def studio(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     line = proc.stdout.readline()
     assert f"http://127.0.0.1:{port}/" in line, line
+    deadline = time.monotonic() + 60  # the line comes as uvicorn starts, before it listens
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            break
+        except OSError:
+            assert time.monotonic() < deadline and proc.poll() is None, "the studio did not start listening"
+            time.sleep(0.05)
     yield f"http://127.0.0.1:{port}/", root, proc
     proc.terminate()
     proc.wait(timeout=20)
@@ -309,19 +377,11 @@ def studio(tmp_path):
 @pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVER), reason="needs Debian's chromium and chromium-driver "
                     "(apt-get install chromium chromium-driver, as .ci/run does)")
 def test_the_studio_in_a_real_browser(studio, tmp_path):
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
-    from selenium.webdriver.support.ui import WebDriverWait
 
     url, root, proc = studio
-    options = webdriver.ChromeOptions()
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1500,1000"):
-        options.add_argument(arg)
-    options.binary_location = CHROMIUM
-    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
-    wait = WebDriverWait(driver, 90, poll_frequency=0.05)
+    driver, wait = _chrome(1500, 1000)
     try:
         driver.get(url)
         tile = driver.find_element(By.ID, "preview-tile")
@@ -398,6 +458,58 @@ def test_the_studio_in_a_real_browser(studio, tmp_path):
                     "--out", str(again)], check=True, capture_output=True)
     assert_same_files(again, folder, output_files(params))
     assert proc.poll() is None  # the server survived the bad value and the bad path
+
+
+@pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVER), reason="needs Debian's chromium and chromium-driver "
+                    "(apt-get install chromium chromium-driver)")
+def test_the_page_marks_a_failed_preview_and_fits_a_narrow_window(studio):
+    """An artist's trial: a failed preview left the earlier variant's maps looking current, its
+    message cut off and the same values unable to run again; at 800 px the header hid the top of
+    the controls and the tile overflowed; normal_bits was a slider of refused values; Infinity
+    was sent as null."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    url, _, _ = studio
+    driver, wait = _chrome(800, 900)
+    try:
+        driver.get(url)
+        tile = driver.find_element(By.ID, "preview-tile")
+        wait.until(lambda d: int(tile.get_attribute("data-variant")) > 0)
+        header = driver.find_element(By.TAG_NAME, "header").rect
+        aside = driver.find_element(By.ID, "controls").rect
+        assert aside["y"] >= header["y"] + header["height"] - 1  # not under the header
+        width = driver.execute_script("return document.documentElement.scrollWidth")
+        assert width <= 800, width  # nothing wider than the window
+        assert driver.find_element(By.ID, "f-maps.normal_bits").tag_name == "select"
+        driver.execute_script("document.querySelectorAll('details.section').forEach((d) => (d.open = true))")
+        side = driver.find_element(By.ID, "f-mesh.side")
+        driver.execute_script("arguments[0].scrollIntoView()", side)
+        side.clear()
+        side.send_keys("16")
+        wait.until(lambda d: int(tile.get_attribute("data-variant")) > 1)
+        shown = tile.get_attribute("data-variant")
+        gain = driver.find_element(By.ID, "f-growth.gain")
+        driver.execute_script("arguments[0].scrollIntoView()", gain)
+        gain.clear()
+        gain.send_keys("0.2")
+        maps = driver.find_element(By.ID, "maps")
+        wait.until(lambda d: "stale" in maps.get_attribute("class"))
+        error = driver.find_element(By.CSS_SELECTOR, '.field-error[data-for="growth.gain"]')
+        assert "inside out" in error.text and gain.get_attribute("aria-invalid") == "true"
+        assert "inside out" in driver.find_element(By.ID, "job-stage").get_attribute("title")
+        assert tile.get_attribute("data-variant") == shown
+        gain.clear()
+        gain.send_keys("0.04")  # back to a good value: a new variant, not stale
+        wait.until(lambda d: tile.get_attribute("data-variant") != shown and "stale" not in maps.get_attribute("class"))
+        alpha = driver.find_element(By.ID, "f-crista.alpha")
+        alpha.clear()
+        alpha.send_keys("Infinity")
+        alpha_error = driver.find_element(By.CSS_SELECTOR, '.field-error[data-for="crista.alpha"]')
+        wait.until(lambda d: "Infinity" in alpha_error.text)
+        Select(driver.find_element(By.ID, "f-maps.normal_bits")).select_by_value("16")
+    finally:
+        driver.quit()
 
 
 def test_a_new_session_reads_the_growth_that_an_earlier_one_simulated(tmp_path, monkeypatch):

@@ -24,18 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from ..params import describe_fields, load_preset, preset_descriptions
-from .engine import PREVIEW_FILES, PREVIEW_SIZES, Engine, Request
+from .engine import PREVIEW_FILES, PREVIEW_SIZES, Engine, Request, form_values
 
 __all__ = ["create_app"]
-
-
-def _flat(params) -> dict[str, Any]:
-    d = params.to_dict()
-    out: dict[str, Any] = {"seed": d.pop("seed")}
-    for section, values in d.items():
-        for k, v in values.items():
-            out[f"{section}.{k}"] = "x".join(map(str, v)) if isinstance(v, list) else v
-    return out
 
 
 def create_app(engine: Engine, *, start=None, start_name: str | None = None):
@@ -123,7 +114,7 @@ def _page_routes(app, engine: Engine, static: Path, start=None, start_name: str 
             rows.append(row)
         return {"fields": rows, "presets": preset_descriptions(), "preview_sizes": list(PREVIEW_SIZES),
                 "root": str(engine.root), "render": engine.do_render,
-                "start": None if start is None else {"name": str(start_name), "values": _flat(start)},
+                "start": None if start is None else {"name": str(start_name), "values": form_values(start)},
                 "current": None if engine.last_form is None else {
                     "preset": engine.last_form.preset, "values": engine.last_form.values,
                     "preview_size": engine.last_form.preview_size}}
@@ -132,7 +123,7 @@ def _page_routes(app, engine: Engine, static: Path, start=None, start_name: str 
     def preset(name: str):
         if name not in preset_descriptions():
             raise HTTPException(404, f"preset {name!r} is not known")
-        return _flat(load_preset(name))
+        return form_values(load_preset(name))
 
 
 def _job_routes(app, engine: Engine) -> None:

@@ -100,6 +100,18 @@ def check_preview_domain(params: LeatherParams) -> None:
                          f"{PREVIEW_MAX_CELLS} cells (256x256); export makes any size")
 
 
+def form_values(params: LeatherParams) -> dict[str, Any]:
+    """Every field of ``params`` by its dotted name, as the form shows it (a pair as ``WxH``)."""
+    d = params.to_dict()
+    out: dict[str, Any] = {"seed": d.pop("seed")}
+    for section, values in d.items():
+        if not isinstance(values, dict):
+            continue
+        for k, v in values.items():
+            out[f"{section}.{k}"] = "x".join(map(str, v)) if isinstance(v, list) else v
+    return out
+
+
 def validate(request: Request) -> tuple[LeatherParams | None, dict[str, str]]:
     """``(params, errors)``: the parameters the request makes, or ``None`` and one message per
     field (``""`` for one that belongs to no single field), each the command line's own line."""
@@ -290,6 +302,7 @@ class Engine:
         self._export_proc: subprocess.Popen | None = None
         self._last_export: dict[str, Any] | None = None
         self._shown: tuple | None = None  # what the newest preview request shows
+        self._export_dest: Path | None = None  # the folder the running export writes
         self._last_preview = 0
         self.last_form: Request | None = None
         """The newest form that became a preview (a page loaded later starts from it)."""
@@ -310,15 +323,18 @@ class Engine:
             check_preview_domain(params)
         except ParamError as exc:
             return 0, {"mesh.side": str(exc)}
+        # a reloaded page takes the form up from here: every field, so a form that sent some of
+        # them (the API) reloads whole, and a change the preview does not show (maps.size) stays
+        form = Request(preset=request.preset, values=form_values(params), preview_size=request.preview_size)
         # maps.size is the export's size: a change of it alone changes nothing the preview shows
         shown = (params.replace({"maps.size": request.preview_size}).to_toml(), request.preview_size)
         with self._lock:
+            self.last_form = form
             if shown == self._shown and self._last_preview:
                 return self._last_preview, {}
         job = self._queue("preview", (params, request.preview_size))
         with self._lock:
             self._shown, self._last_preview = shown, job
-            self.last_form = request  # a reloaded page takes the form up from here
         return job, {}
 
     def export(self, request: Request, name: str, *, replace: bool = False) -> tuple[int, dict[str, str]]:
@@ -332,6 +348,12 @@ class Engine:
             dest = check_export_name(self.root, name)
         except ParamError as exc:
             return 0, {"export": str(exc)}
+        with self._lock:  # a second click on Export: the first is still writing that folder
+            busy = any(k == "export" and payload[1] == dest for k, payload, _ in self._pending) or (
+                self._job.kind == "export" and self._job.state == "running" and self._export_dest == dest)
+        if busy:
+            return 0, {"export": f"export folder = {name!r} is being written by the export already running: "
+                                 "wait for it, or cancel it"}
         if not replace and dest.is_dir() and any(dest.iterdir()):
             return 0, {"export": f"export folder = {name!r} already holds files: allowed a new name, or tick "
                                  "'replace' to write the new set in their place"}
@@ -437,6 +459,8 @@ class Engine:
             if kind == "preview" and self._job.state != "done":  # its draft is not the newest leather
                 with self._lock:
                     gone = self._variants.pop(-job_id, None)
+                    if self._last_preview == job_id:  # the same form again tries again
+                        self._shown = None
                 if gone is not None:
                     shutil.rmtree(gone.folder, ignore_errors=True)
             if kind == "export":
@@ -571,6 +595,7 @@ class Engine:
     def _export(self, params: LeatherParams, dest: Path, name: str) -> None:
         from ..generate import output_files
 
+        self._export_dest = dest
         self._set(stage=f"export to {name}", progress=0.0)
         self.root.mkdir(parents=True, exist_ok=True)
         dest.parent.mkdir(parents=True, exist_ok=True)

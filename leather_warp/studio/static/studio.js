@@ -5,8 +5,8 @@
 
 const $ = (id) => document.getElementById(id);
 const state = {
-  fields: [], controls: new Map(), variant: 0, renderSpp: 0, pinned: 0,
-  exportJob: 0, timer: null, lastSent: "",
+  fields: [], controls: new Map(), variant: 0, renderSpp: 0, pinned: 0, pinnedSpp: 0,
+  exportJob: 0, timer: null, lastSent: "", lastJob: "",
 };
 const DEBOUNCE_MS = 150;
 
@@ -22,13 +22,14 @@ function makeControl(f) {
   wrap.dataset.field = f.name;
   const label = document.createElement("label");
   label.htmlFor = "f-" + f.name;
+  const human = f.name.replace(".", " ").replace(/_/g, " ");  // "crista alpha": what a screen reader says
   label.innerHTML = `${f.name.split(".").pop()} ` + (f.unit && f.unit !== "1" ? `<span class="unit">[${f.unit}]</span>` : "");
   label.title = f.help + "\nallowed: " + f.allowed;
   wrap.appendChild(label);
   let input, slider = null;
-  if (f.kind === "enum") {
+  if (f.kind === "enum" || (f.choices && f.choices.length)) {  // an enum, or a number of a few values (normal_bits)
     input = document.createElement("select");
-    for (const c of f.choices) input.add(new Option(c, c));
+    for (const c of f.choices) input.add(new Option(String(c), String(c)));
     wrap.classList.add("wide");
   } else if (f.kind === "bool") {
     input = document.createElement("input");
@@ -53,7 +54,7 @@ function makeControl(f) {
       // an open end is not allowed: the slider stops one step inside it
       slider.min = f.lo_open ? f.lo + step : f.lo; slider.max = f.hi_open ? f.hi - step : f.hi; slider.step = step;
       slider.name = f.name;
-      slider.setAttribute("aria-label", f.name);
+      slider.setAttribute("aria-label", human + " slider");
       wrap.appendChild(slider);
       slider.addEventListener("input", () => { input.value = slider.value; changed(); });
     } else {
@@ -63,6 +64,7 @@ function makeControl(f) {
   input.id = "f-" + f.name;
   input.name = f.name;
   input.title = f.help;
+  input.setAttribute("aria-describedby", "e-" + f.name);
   wrap.appendChild(input);
   input.addEventListener(f.kind === "enum" || f.kind === "bool" ? "change" : "input", () => {
     const n = readValue(state.controls.get(f.name));
@@ -75,6 +77,7 @@ function makeControl(f) {
   wrap.appendChild(help);
   const err = document.createElement("div");
   err.className = "field-error";
+  err.id = "e-" + f.name;
   err.dataset.for = f.name;
   wrap.appendChild(err);
   state.controls.set(f.name, { f, input, slider, wrap, err });
@@ -95,7 +98,9 @@ function readValue(c) {
   if (c.f.kind === "int" || c.f.kind === "float") {
     const t = v.trim();
     const n = /^[-+]?\d*,\d+$/.test(t) ? t.replace(",", ".") : t;  // 2,5: a decimal comma
-    if (n === "" || isNaN(Number(n))) return v;  // as typed: the server names it
+    // decimal numbers only (Number() also reads 0x1, Infinity, and 1e999 as Infinity, which JSON
+    // sends as null): anything else goes as typed, and the server names it
+    if (!/^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$/.test(n) || !isFinite(Number(n))) return v;
     return Number(n);
   }
   return v;
@@ -107,16 +112,27 @@ function formState() {
   return { preset: $("preset").value, values, preview_size: Number($("preview-size").value) };
 }
 
-function showErrors(errors) {
-  for (const c of state.controls.values()) { c.err.textContent = ""; c.wrap.classList.remove("invalid"); }
+function showErrors(errors, where) {
+  for (const c of state.controls.values()) {
+    c.err.textContent = ""; c.wrap.classList.remove("invalid"); c.input.removeAttribute("aria-invalid");
+  }
   document.querySelectorAll('.field-error[data-for="export"]').forEach((e) => (e.textContent = ""));
+  const fields = [];
   for (const [name, msg] of Object.entries(errors || {})) {
     const c = state.controls.get(name);
-    if (c) { c.err.textContent = msg; c.wrap.classList.add("invalid"); }
-    else {
+    if (c) {
+      c.err.textContent = msg; c.wrap.classList.add("invalid"); c.input.setAttribute("aria-invalid", "true");
+      const section = c.wrap.closest("details");
+      if (section) section.open = true;  // a mistake in a closed section shows
+      fields.push(name);
+    } else {
       const e = document.querySelector(`.field-error[data-for="${name}"]`) || document.querySelector('.field-error[data-for="export"]');
       e.textContent = msg;
     }
+  }
+  if (where === "export" && fields.length) {  // the button's own line says why nothing was exported
+    document.querySelector('.field-error[data-for="export"]').textContent =
+      `not exported: ${fields.join(", ")} ${fields.length === 1 ? "is" : "are"} not allowed (marked in the form)`;
   }
 }
 
@@ -155,8 +171,11 @@ async function showVariant(v) {
   state.renderSpp = 0;  // the last render stays until this variant's first pass is there
   const before = $("render").dataset.variant;
   if (before && before !== String(v.id)) {  // say so: the caption would name the old render's samples
-    $("render-caption").textContent = `close-up of variant ${before} (variant ${v.id} is being rendered)`;
+    $("render-caption").textContent = v.id < 0
+      ? `close-up of variant ${before} (a draft of variant ${-v.id} is shown; its close-up comes once it settles)`
+      : `close-up of variant ${before} (variant ${v.id} is being rendered)`;
   }
+
   const tile = $("preview-tile");
   tile.style.backgroundImage = `url(${url(v.id, "preview.png")})`;
   tile.dataset.variant = v.id;
@@ -200,10 +219,12 @@ function updateAB() {
   if (!state.pinned) return;
   const map = $("compare-map").value;
   const bust = map === "render.png" ? `?spp=${state.renderSpp}` : "";
-  $("ab-a").src = url(state.pinned, map) + (map === "render.png" ? "?pinned" : "");
   $("ab-b").src = url(state.variant, map) + bust;
-  $("ab-a-label").textContent = `A: variant ${state.pinned}`;
-  $("ab-b-label").textContent = on ? `B: variant ${state.variant}` : "B: change a control";
+  const render = map === "render.png";  // the sample counts: a noisier side is not another material
+  const spp = (n) => (render ? (n ? `, ${n} spp` : ", not rendered yet") : "");
+  $("ab-a-label").textContent = `A: variant ${state.pinned}${spp(state.pinnedSpp)}`;
+  $("ab-b-label").textContent = on ? `B: variant ${state.variant}${spp(state.renderSpp)}` : "B: change a control";
+  $("ab-a").src = url(state.pinned, map) + (render ? `?pinned=${state.pinnedSpp}` : "");
 }
 
 async function poll() {
@@ -212,20 +233,36 @@ async function poll() {
     $("job-state").textContent = s.state === "idle" ? "idle" : `${s.kind} ${s.state}`;
     $("job-state").dataset.state = s.state;
     $("job-stage").textContent = s.state === "failed" ? s.message : s.stage;
+    $("job-stage").title = s.state === "failed" ? s.message : "";  // the whole line, where it is cut
+    const jobKey = `${s.id}:${s.state}`;
+    if (s.kind === "preview" && (s.state === "failed" || s.state === "cancelled") && jobKey !== state.lastJob) {
+      state.lastSent = "";  // the same values again run again
+      const named = s.state === "failed" && /^([a-z_]+\.[a-z_]+|seed) = /.exec(s.message || "");
+      if (named && state.controls.has(named[1])) showErrors({ [named[1]]: s.message });
+    }
+    state.lastJob = jobKey;
+    fitHeader();
     $("job-progress").value = s.state === "running" ? s.progress : (s.state === "done" ? 1 : 0);
     if (s.state === "running" && s.kind === "export") $("job-progress").removeAttribute("value");
     if (s.variant && s.variant.id !== state.variant) await showVariant(s.variant);
     if (s.variant && s.variant.id === state.variant && s.variant.render_spp > 0 && s.variant.render_spp !== state.renderSpp) {
       state.renderSpp = s.variant.render_spp;
+      if (state.pinned === state.variant) state.pinnedSpp = state.renderSpp;  // A's render as it improves
       $("render").src = url(state.variant, "render.png") + `?spp=${state.renderSpp}`;
       $("render").dataset.spp = state.renderSpp;
       $("render").dataset.variant = state.variant;
       $("render-caption").textContent = `close-up on the instrument panel, variant ${state.variant}, ${state.renderSpp} spp`;
       updateAB();
     }
+    // after a failed or cancelled preview the maps shown are an earlier variant's, not the form's
+    const stale = s.kind === "preview" && (s.state === "failed" || s.state === "cancelled");
+    $("maps").classList.toggle("stale", stale);
+    if (stale) $("maps").title = `these maps are variant ${state.variant}'s: the preview of the form's values ${s.state}`;
+    else $("maps").removeAttribute("title");
     const ex = s.last_export;
     if (state.exportJob && ex && ex.id === state.exportJob) {
       state.exportJob = 0;
+      $("export-button").disabled = false;
       if (ex.state === "done") {
         const r = ex.result;
         $("export-folder").textContent = r.folder;
@@ -242,7 +279,13 @@ async function poll() {
   setTimeout(poll, 150);
 }
 
+function fitHeader() {  // the panel below a header that wraps on a narrow window starts under it
+  document.documentElement.style.setProperty("--header", document.querySelector("header").offsetHeight + "px");
+}
+
 async function init() {
+  fitHeader();
+  window.addEventListener("resize", fitHeader);
   const meta = await (await fetch("/api/fields")).json();
   state.presets = meta.presets;
   if (!meta.render) {  // --no-render: no close-up to show or compare
@@ -272,7 +315,9 @@ async function init() {
   $("pin").addEventListener("click", async () => {
     if (!state.variant) return;
     const { status } = await post(`/api/pin/${state.variant}`);
-    if (status === 200) { state.pinned = state.variant; $("unpin").hidden = false; updateAB(); }
+    if (status === 200) {
+      state.pinned = state.variant; state.pinnedSpp = state.renderSpp; $("unpin").hidden = false; updateAB();
+    }
   });
   $("unpin").addEventListener("click", () => { state.pinned = 0; $("unpin").hidden = true; updateAB(); });
   $("compare-map").addEventListener("change", updateAB);
@@ -282,12 +327,18 @@ async function init() {
     $("ab-line").style.left = p + "%";
   });
   $("export-button").addEventListener("click", async () => {
+    if (state.exportJob) return;  // one export at a time from this page (a double click)
+    $("export-button").disabled = true;
     $("export-result").hidden = true;
     const body = { ...formState(), name: $("export-name").value, replace: $("export-replace").checked };
     const { status, data } = await post("/api/export", body);
-    if (status === 422) { showErrors(data.errors); return; }
+    if (status === 422) { showErrors(data.errors, "export"); $("export-button").disabled = false; return; }
     showErrors({});
     state.exportJob = data.job;
+  });
+  $("export-name").addEventListener("keydown", (e) => { if (e.key === "Enter") $("export-button").click(); });
+  document.addEventListener("keydown", (e) => {  // Escape stops the running job, as the Cancel button
+    if (e.key === "Escape" && $("job-state").dataset.state === "running") post("/api/cancel");
   });
   if (meta.current) {  // a reloaded page: the form this session shows, not the preset's defaults
     $("preset").value = meta.current.preset;
