@@ -63,7 +63,10 @@ def main() -> int:
                 box.send_keys(value)
             tile = driver.find_element(By.ID, "preview-tile")
             wait.until(lambda d: tile.get_attribute("data-variant") not in ("0", "1"))
-            wait.until(lambda d: render.get_attribute("data-spp") == "64")
+            # B's own close-up, refined: the old one keeps data-spp 64 until B's first pass
+            wait.until(lambda d: render.get_attribute("data-variant") == tile.get_attribute("data-variant")
+                       and render.get_attribute("data-spp") == "64"
+                       and d.find_element(By.ID, "job-state").get_attribute("data-state") != "running")
             Select(driver.find_element(By.ID, "compare-map")).select_by_value("render.png")
             driver.execute_script("document.getElementById('views').scrollIntoView()")
             driver.implicitly_wait(1)

@@ -41,9 +41,17 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, root: str | Path = "stud
         print(f"{bar}\nleather-warp studio: listening on {host}, NOT only on this machine: anyone who can reach "
               f"port {port}\nof this host can use the studio and write exports under {root.resolve()}\n{bar}",
               file=sys.stderr, flush=True)
-    print(f"leather-warp studio: open http://{shown}:{port}/  (exports go to {root.resolve()}; Ctrl-C stops)",
-          flush=True)
+    line = f"leather-warp studio: open http://{shown}:{port}/  (exports go to {root.resolve()}; Ctrl-C stops)"
+
+    class _Server(uvicorn.Server):
+        async def startup(self, sockets=None):
+            await super().startup(sockets=sockets)
+            if not self.should_exit:  # listening: the address printed can be opened at once
+                print(line, flush=True)
+
+    config = uvicorn.Config(create_app(engine, start=start, start_name=start_name), host=host, port=port,
+                            log_level="warning")
     try:
-        uvicorn.run(create_app(engine, start=start, start_name=start_name), host=host, port=port, log_level="warning")
+        _Server(config).run()
     finally:
         engine.close()
