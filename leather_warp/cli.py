@@ -24,6 +24,10 @@ QUICK = {"mesh.side": 16, "maps.size": 128}
 """What ``--quick`` sets: a small mesh and map, for tests and smoke runs."""
 
 
+_ARGV: list[str] = []
+"""The arguments :func:`main` parses (for :class:`_Parser`'s messages; ``main(argv)`` runs in-process)."""
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse's default also prints usage)
         # "leather-warp: error: …" as every other error, the subcommand named in the message
@@ -39,6 +43,10 @@ class _Parser(argparse.ArgumentParser):
             if kind == "int" and re.fullmatch(r"'\s*[+-]?[0-9]+\s*'", typed.group(3)):
                 what, allowed = "is too large", "a whole number of at most 18 digits"
             message = f"{option} = {value} {what}: allowed {allowed}"
+        missing = re.fullmatch(r"argument (--[a-z-]+)(?:/\S+)?: expected one argument", message)
+        if missing and any(a.startswith("-") and a[1:2].isdigit() for a in _ARGV):
+            # "--size -16x16": argparse takes a value that starts with "-" for an option
+            message += f" (a value that starts with '-' reads as an option: write {missing.group(1)}=VALUE)"
         self.exit(2, f"{command[0]}: error: {where}{message}\n")
 
 
@@ -499,6 +507,7 @@ def main(argv: list[str] | None = None) -> int:
     error, a full disk, the output folder busy), 2 bad input, 130 interrupted (Ctrl-C), 143
     terminated (SIGTERM). Each failure is one line on stderr; the output folder is unchanged."""
     parser = _build_parser()
+    _ARGV[:] = sys.argv[1:] if argv is None else [str(a) for a in argv]
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2)

@@ -88,6 +88,7 @@ def test_presets_lists_names_and_descriptions(capsys):
         (["--size", "9" * 5000], "maps.size = '" + "9" * 40 + "'… is out of range"),
         (["--set", "seed=" + "9" * 5000], "seed = a number of 5000 characters is out of range: allowed an integer 0 <="),
         (["--set", "crista.alpha=" + "9" * 400], "crista.alpha = an integer of 400 digits is out of range"),
+        (["--size", "-16x16"], "a value that starts with '-' reads as an option: write --size=VALUE"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, message, tmp_path, capsys):

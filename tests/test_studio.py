@@ -270,10 +270,18 @@ def test_a_failing_job_is_reported_and_the_engine_goes_on(engine):
 def test_a_growth_that_folds_cells_fails_its_preview_with_one_line(engine):
     """A gain the springs and the barrier cannot hold folds cells over: the preview fails with the
     command line's message instead of showing folds as leather, and the engine goes on."""
+    made, maps = [], engine._maps
+
+    def recording(*a, **k):
+        made.append(k.get("draft", False))
+        return maps(*a, **k)
+
+    engine._maps = recording
     job, errors = engine.submit(Request(values={**SMALL, "growth.gain": 0.2}, preview_size=256))
     assert not errors
     s = _wait(engine, job)
     assert s["state"] == "failed" and "inside out" in s["message"] and "growth.gain = 0.2" in s["message"]
+    assert made == []  # no draft either: its cells had folded already after the damped phase
     assert "\n" not in s["message"]
     # its draft (made after the damped phase, before the fold was found) is not the newest leather
     assert s["variant"] is None or not s["variant"]["draft"], s["variant"]

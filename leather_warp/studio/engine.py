@@ -531,6 +531,11 @@ class Engine:
         preview = params.replace({"maps.size": size})
 
         def draft(initial, grown):  # the maps of the mesh as the damped phase leaves it, at half size
+            from ..mesh import triangle_areas
+
+            points = grown.mesh.points
+            if not np.isfinite(points).all() or (triangle_areas(points, initial.triangles, initial.period) <= 0).any():
+                return  # cells already folded over: no draft that shows folds as leather (the job fails later)
             half = preview.replace({"maps.size": max(min(PREVIEW_SIZES), _half(preview.maps.size))})
             if half.maps.supersample == 0:  # a first look, replaced in a moment: not anti-aliased (0.2 s less)
                 half = half.replace({"maps.supersample": 1})
