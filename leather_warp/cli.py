@@ -167,15 +167,20 @@ def _add_studio(sub) -> None:
     stu.add_argument("--verbose", action="store_true", help="show Warp's start-up and compile messages")
 
 
+def _nearest_existing(path: Path) -> Path:
+    """``path``, or the nearest folder above it that exists."""
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
 def _check_out_dir(path: Path, *, create: bool = False, option: str = "--out",
                    problem: str = "is not a writable folder") -> None:
     """``path`` is, or can become, a writable folder: nothing is created unless ``create``; one
     line naming ``option`` (and ``problem``) if not."""
     if path.exists() and not path.is_dir():
         raise ParamError(f"{option} = {str(path)!r} is a file, not a folder")
-    where = path.absolute()
-    while not where.exists():  # the nearest folder that exists must take a new entry
-        where = where.parent
+    where = _nearest_existing(path.absolute())  # it must take a new entry
     try:
         virtual = shutil.disk_usage(where).total == 0
     except OSError:
@@ -295,9 +300,7 @@ def _check_stage_place(out: Path, resolved: Path) -> None:
     permissions alone do not show (an immutable folder, a read-only mount)."""
     import tempfile
 
-    where = resolved.parent
-    while not where.exists() and where != where.parent:
-        where = where.parent
+    where = _nearest_existing(resolved.parent)
     try:
         os.rmdir(tempfile.mkdtemp(prefix=f".{resolved.name}.probe-", dir=where))
     except OSError as exc:

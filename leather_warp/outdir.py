@@ -293,7 +293,8 @@ def _mount_points() -> list[Path] | None:
     except OSError:
         return None
     unescape = lambda m: chr(int(m.group(1), 8))  # noqa: E731 - "\040" for a space, and so on
-    return [Path(re.sub(r"\\([0-7]{3})", unescape, line.split()[4])) for line in lines if len(line.split()) > 4]
+    fields = [line.split() for line in lines]
+    return [Path(re.sub(r"\\([0-7]{3})", unescape, f[4])) for f in fields if len(f) > 4]
 
 
 def _is_mount(folder: Path) -> bool:
@@ -317,9 +318,10 @@ def _mount_inside(folder: Path) -> Path | None:
     return None
 
 
-def _copy_folder_attributes(src: Path, dst: Path) -> None:
-    """Give ``dst`` the mode (with the set-group-ID bit), owner, group and extended attributes
-    (ACLs among them) of ``src``, as far as this process may (an owner it may not give is kept)."""
+def _copy_folder_attributes(src: Path, dst: Path) -> int:
+    """Give ``dst`` the owner, group and extended attributes (ACLs among them) of ``src``, and its
+    mode (with the set-group-ID bit) plus the owner's rwx, as far as this process may (an owner it
+    may not give is kept). Returns ``src``'s mode, for the swap to set exactly."""
     st = os.stat(src)
     with contextlib.suppress(OSError):
         os.chown(dst, st.st_uid, st.st_gid)
@@ -332,12 +334,14 @@ def _copy_folder_attributes(src: Path, dst: Path) -> None:
             for name in os.listxattr(src):
                 with contextlib.suppress(OSError):
                     os.setxattr(dst, name, os.getxattr(src, name))
+    return st.st_mode & 0o7777
 
 
 def _remove_tree(path: Path) -> None:
     """``shutil.rmtree`` that never goes into a mounted file system (a mount appearing in the old
     set meanwhile keeps its files; its mount point stays)."""
-    mounts = {m for m in (_mount_points() or ()) if path in m.parents}
+    points = _mount_points()
+    mounts = {m for m in points or () if path in m.parents}
     device = os.lstat(path).st_dev
 
     def mounted(p: str) -> bool:
@@ -347,7 +351,7 @@ def _remove_tree(path: Path) -> None:
             return os.lstat(p).st_dev != device
         return False
 
-    if not mounts and _mount_inside(path) is None:
+    if not mounts and (points is not None or _mount_inside(path) is None):  # no table: look by st_dev
         shutil.rmtree(path, ignore_errors=True)
         return
     for root, dirs, files in os.walk(path, topdown=True):
@@ -443,8 +447,7 @@ def output_set(target: str | Path, owned: Iterable[str] = ()) -> Iterator[Path]:
         mode = None
         try:
             if target.is_dir():
-                _copy_folder_attributes(target, stage)  # before any file: a set-group-ID folder's group goes to them
-                mode = os.stat(target).st_mode & 0o7777
+                mode = _copy_folder_attributes(target, stage)  # before any file: a set-group-ID folder's group goes to them
             yield stage
             if target.exists():
                 readers = _swap_lock(target)  # first: nothing saved into the folder from here on is lost
