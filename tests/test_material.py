@@ -454,6 +454,36 @@ def test_check_blender_on_a_directx_folder_says_it_has_no_gltf(tmp_path, device)
     assert proc.returncode == 2 and "DirectX folder, which gets no glTF" in proc.stderr, proc.stderr
 
 
+IMPORT_SCRIPT = SCRIPT.parent / "blender_import.py"
+
+
+def test_blender_import_reports_the_scales_docs_materials_quotes(maps_dir, tmp_path):
+    """The Blender numbers of docs/materials.md come from this script; with bpy (the variable
+    below) it runs for real, without it the script says so in one line."""
+    import os
+
+    python = os.environ.get("LEATHER_WARP_BPY_PYTHON")
+    proc = subprocess.run([python or sys.executable, str(IMPORT_SCRIPT), "--maps", str(maps_dir)],
+                          capture_output=True, text=True, timeout=300)
+    if not python:
+        try:
+            import bpy  # noqa: F401
+        except ImportError:
+            assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "no bpy module" in proc.stderr
+            empty = subprocess.run([sys.executable, str(IMPORT_SCRIPT), "--maps", str(tmp_path)],
+                                   capture_output=True, text=True, timeout=60)
+            assert empty.returncode == 2 and "neither material.gltf nor material.usda" in empty.stderr
+            return
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    tile = tomllib.loads((maps_dir / "params.toml").read_text())["maps"]["tile_cm"]
+    gltf, usd = proc.stdout.split("material.usda:")
+    assert f"texture repeat on this object: every {tile:g} cm" in gltf
+    assert "whose UVs are in metres: every 100 cm" in gltf  # no Mapping node: docs/materials.md says add one
+    assert "in the world (0.01, 0.01, 0.01)" in usd and "reads 'st'" in usd
+    assert f"texture repeat on this object: every {tile:g} cm" in usd
+    assert f"whose UVs are in metres: every {100 * tile:g} cm" in usd  # the stage's cm read as m
+
+
 def test_export_of_a_folder_made_without_the_material_says_why(tmp_path, capsys, device):
     out = tmp_path / "plain"
     assert main(["generate", "--quick", "--set", "maps.material=false", "--out", str(out), "--no-progress",
