@@ -295,9 +295,10 @@ def test_export_writes_all_of_its_files_or_none(maps_dir, tmp_path, capsys):
     immutable = os.access(out, os.W_OK) and subprocess.run(["chattr", "+i", str(out)], capture_output=True).returncode == 0
     try:
         if not os.access(out, os.W_OK) or immutable:
-            assert main(["export", "--maps", str(out)]) == 1
+            # refused before anything is written, exit 2 as generate's --out (it was exit 1 at the first file)
+            assert main(["export", "--maps", str(out)]) == 2
             err = capsys.readouterr().err
-            assert err.count("\n") == 1 and "material.mtlx" in err and ".tmp" not in err
+            assert err.count("\n") == 1 and "cannot take the material files" in err and ".tmp" not in err
             assert not list(out.glob("material.*"))
     finally:
         if immutable:
