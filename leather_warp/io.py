@@ -34,6 +34,7 @@ __all__ = [
     "write_height_png",
     "quantize_height",
     "height_png_text",
+    "height_exr_attributes",
     "encode_png_band",
     "filter_png_rows",
     "PngBand",
@@ -346,6 +347,16 @@ def write_height_png(path: str | Path, height: np.ndarray) -> tuple[float, float
     return lo, hi
 
 
+def height_exr_attributes(spacing_cm: float, tile_cm: tuple[float, float]) -> dict[str, str | float]:
+    """The header attributes that give ``height.exr``'s values a unit, for tools that read no
+    ``params.toml``: ``leather_warp:unit`` (lattice spacings), ``leather_warp:spacing_cm`` (one
+    lattice spacing in cm: multiply the values by it for cm) and ``leather_warp:tile_cm``
+    (the tile's width and height in cm, ``"8 x 8"``)."""
+    w, h = (float(v) for v in tile_cm)
+    return {"leather_warp:unit": "lattice spacing", "leather_warp:spacing_cm": float(spacing_cm),
+            "leather_warp:tile_cm": f"{w:g} x {h:g}"}
+
+
 EXR_TILED_FROM = 4096
 """Height EXRs with a side of this many pixels or more are tiled (:data:`EXR_TILE`² tiles), so
 renderers can page them; smaller ones are scanline files."""
@@ -371,10 +382,12 @@ class ExrStream:
         width, height: Image size [pixels].
         channel: Channel name.
         tiled: Force tiles on or off (default: from the size).
+        attributes: Extra header attributes (str, int or float values), e.g.
+            :func:`height_exr_attributes`.
     """
 
     def __init__(self, path: str | Path, *, width: int, height: int, channel: str = "Y",
-                 tiled: bool | None = None) -> None:
+                 tiled: bool | None = None, attributes: dict[str, str | int | float] | None = None) -> None:
         import OpenImageIO as oiio
 
         self._width, self._height = width, height
@@ -383,6 +396,8 @@ class ExrStream:
         spec.channelnames = (channel,)
         spec.attribute("compression", EXR_COMPRESSION)
         spec.attribute("DateTime", "")  # else OpenImageIO stamps the current time (capDate)
+        for name, value in (attributes or {}).items():
+            spec.attribute(name, value)
         if self.tiled:
             spec.tile_width = spec.tile_height = EXR_TILE
         self._out = oiio.ImageOutput.create(str(path))

@@ -220,11 +220,14 @@ def _num(x: float) -> str:
 def materialx_text(folder: MapsFolder) -> str:
     """``material.mtlx``: a MaterialX 1.38 ``standard_surface`` material over the folder's maps.
 
-    Base colour ``basecolor.png`` (``srgb_texture``) times ``ao.png`` (standard_surface has no
-    occlusion input); ``roughness.png`` → ``specular_roughness``; ``normal.png`` (no colour
+    Base colour ``basecolor.png`` (``srgb_texture``), as in the USD and glTF files;
+    ``ao.png`` is the nodegraph's output ``occlusion_out``, connected to nothing
+    (standard_surface has no occlusion input, and a path tracer computes its own: multiplied
+    into the base colour it would darken the sulci twice); ``roughness.png`` → ``specular_roughness``; ``normal.png`` (no colour
     space: vectors are never converted) through a ``normalmap`` node, MaterialX's convention
     being OpenGL's (a DirectX folder's green is flipped first); ``height.png`` → a
-    ``displacement`` shader in cm. Every image reads the UVs times the nodegraph input
+    ``displacement`` shader in cm (its values carry ``unit="centimeter"``, so a unit-aware
+    tool converts them to its scene's unit). Every image reads the UVs times the nodegraph input
     ``tile_scale`` = 1 / tile size [1/cm], documented in the file.
     """
     w, h = folder.tile_size_cm
@@ -245,7 +248,9 @@ def materialx_text(folder: MapsFolder) -> str:
     if has_height:
         lines += _mtlx_height_nodes(folder)
     lines += [
-        '    <output name="base_color_out" type="color3" nodename="basecolor_ao" />',
+        '    <output name="base_color_out" type="color3" nodename="basecolor_image" />',
+        '    <output name="occlusion_out" type="float" nodename="ao_image" doc="Ambient occlusion (ao.png), for a '
+        'renderer that takes one; standard_surface has no such input, and the base colour does not include it." />',
         '    <output name="roughness_out" type="float" nodename="roughness_image" />',
         '    <output name="normal_out" type="vector3" nodename="normal_map" />',
     ]
@@ -268,13 +273,9 @@ def _mtlx_image(name: str, kind: str, file: str, colorspace: str | None = None) 
 
 
 def _mtlx_colour_nodes() -> list[str]:
-    """Base colour times AO, and the roughness."""
+    """Base colour, ambient occlusion (an output of its own) and the roughness."""
     return (_mtlx_image("basecolor_image", "color3", "basecolor.png", "srgb_texture")
             + _mtlx_image("ao_image", "float", "ao.png")
-            + ['    <multiply name="basecolor_ao" type="color3">',
-               '      <input name="in1" type="color3" nodename="basecolor_image" />',
-               '      <input name="in2" type="float" nodename="ao_image" />',
-               '    </multiply>']
             + _mtlx_image("roughness_image", "float", "roughness.png"))
 
 
@@ -307,11 +308,11 @@ def _mtlx_height_nodes(folder: MapsFolder) -> list[str]:
     return _mtlx_image("height_image", "float", "height.png") + [
         '    <multiply name="height_span" type="float">',
         '      <input name="in1" type="float" nodename="height_image" />',
-        f'      <input name="in2" type="float" value="{_num(hi - lo)}" />',
+        f'      <input name="in2" type="float" value="{_num(hi - lo)}" unittype="distance" unit="centimeter" />',
         '    </multiply>',
         f'    <add name="height_cm" type="float" doc="Height above the surface [cm]: height.png spans {_num(lo)} to {_num(hi)} cm.">',
         '      <input name="in1" type="float" nodename="height_span" />',
-        f'      <input name="in2" type="float" value="{_num(lo)}" />',
+        f'      <input name="in2" type="float" value="{_num(lo)}" unittype="distance" unit="centimeter" />',
         '    </add>',
     ]
 

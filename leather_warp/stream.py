@@ -168,6 +168,8 @@ class _MapWriter:
         self.names = MAP_FILES if m.material else tuple(n for n in MAP_FILES if n not in PBR_FILES)
         ext = ((float(extent[0]), float(extent[1])) if isinstance(extent, tuple)
                else (float(extent), float(extent) * h_rows / h_cols))
+        spacing_cm = m.tile_cm / ext[0]
+        self.exr_attributes = io.height_exr_attributes(spacing_cm, (m.tile_cm, spacing_cm * ext[1]))
         self.surface = SurfaceMaps(params, np.zeros((1, 2)) if sites is None else sites, extent=ext,
                                    period=ext if periodic else (0.0, 0.0), shape=(h_rows, h_cols),
                                    device=device) if m.material else None
@@ -194,7 +196,7 @@ class _MapWriter:
         normal_bits = 16 if self.m.normal_bits > 8 else 8
         lo, hi = np.inf, -np.inf
         with open(tmp["normal.png"], "wb") as fn, open(tmp["preview.png"], "wb") as fp:
-            exr = io.ExrStream(tmp["height.exr"], width=h_cols, height=h_rows)
+            exr = io.ExrStream(tmp["height.exr"], width=h_cols, height=h_rows, attributes=self.exr_attributes)
             try:
                 normal = io.PngStream(fn, width=h_cols, height=h_rows, bits=normal_bits, channels=3, encoding="linear")
                 preview = io.PngStream(fp, width=h_cols, height=h_rows, bits=8, channels=1, encoding="srgb")

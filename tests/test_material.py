@@ -102,6 +102,15 @@ def test_materialx_document_validates_and_every_node_has_its_definition(maps_dir
     material = doc.getNode("M_leather")
     assert material.getInput("surfaceshader").getNodeName() == "SR_leather"
     assert material.getInput("displacementshader").getNodeName() == "D_leather"
+    # the base colour is basecolor.png alone, as in the USD and glTF files (it was times ao.png,
+    # which a path tracer darkens the sulci by a second time); AO is an output of its own
+    assert graph.getOutput("base_color_out").getNodeName() == "basecolor_image"
+    assert graph.getOutput("occlusion_out").getNodeName() == "ao_image"
+    assert not graph.getNodes("multiply") or all(n.getName() != "basecolor_ao" for n in graph.getNodes("multiply"))
+    # the displacement's cm values say so, for a unit-aware tool
+    cm = [i for n in graph.getNodes() for i in n.getInputs() if i.getUnit()]
+    assert {(i.getParent().getName(), i.getUnit(), i.getUnitType()) for i in cm} == {
+        ("height_span", "centimeter", "distance"), ("height_cm", "centimeter", "distance")}
 
 
 def test_materialx_rectangular_tile_and_directx_flip(rect_dir, tmp_path):

@@ -171,6 +171,20 @@ def test_exr_written_band_by_band_reads_back_exactly(tiled, tmp_path):
     assert "capDate" not in header  # no time stamp: same bytes every run
 
 
+def test_height_exr_says_its_unit_in_the_header(tmp_path, device):
+    """A tool that reads no params.toml finds the heights' unit, the spacing in cm and the tile."""
+    from leather_warp.cli import main
+
+    out = tmp_path / "r"
+    assert main(["generate", "--quick", "--side", "24x12", "--size", "128x64", "--set", "maps.tile_cm=10",
+                 "--out", str(out), "--no-progress", "--device", device]) == 0
+    with OpenEXR.File(str(out / "height.exr")) as f:
+        header = dict(f.header())
+    assert header["leather_warp:unit"] == "lattice spacing"
+    assert header["leather_warp:spacing_cm"] == pytest.approx(10 / 24)  # tile_cm / cells_u
+    assert header["leather_warp:tile_cm"] == "10 x 5"
+
+
 @pytest.mark.parametrize("width, tiled", [(1024, False), (io.EXR_TILED_FROM, True)])
 def test_big_height_maps_are_tiled(width, tiled, tmp_path):
     assert 1024 < io.EXR_TILED_FROM <= 8192
