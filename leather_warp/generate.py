@@ -23,7 +23,7 @@ from .params import Border, GrowthParams, LeatherParams, NormalConvention, Param
 from .bands import band_rows, cpu_workers
 from .stream import ArrayHeights, band_memory, write_maps
 from .cells import PolygonCells
-from .synthesis import HeightSynthesizer, whole_height
+from .synthesis import HeightSynthesizer, whole_height_and_samples
 
 __all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "coarse_side", "write_outputs",
            "generate_outputs", "output_files", "memory_estimate", "address_space_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
@@ -87,6 +87,11 @@ class Leather:
     """The grown mesh (``growth.mesh``), steps and residual."""
     cells: PolygonCells | None = None
     """The polygonal cells of the cristae (``crista.cells = "polygons"``), as the synthesis built them."""
+    samples: np.ndarray | None = None
+    """``(H·f, W·f)`` float32 height samples [a] whose ``f × f`` blocks ``height`` averages
+    (``f`` = :attr:`leather_warp.params.LeatherParams.supersample_factor`), or None when ``f``
+    is 1. :func:`write_outputs` shades the cavity and the material from them, as
+    :func:`generate_outputs` does; a Leather without them gets the material of its pixels."""
 
     @property
     def mesh(self) -> Mesh:
@@ -108,7 +113,7 @@ def memory_estimate(params: LeatherParams, *, in_memory: bool = False) -> int:
     cells_u, cells_v = params.mesh.cells_uv
     mesh_bytes = 400 * cells_u * cells_v
     if in_memory:
-        return _BASE_BYTES + _BYTES_PER_PIXEL * rows * cols + 8 * (rows * f) * (cols * f) + mesh_bytes
+        return _BASE_BYTES + _BYTES_PER_PIXEL * rows * cols + (8 + 4 * (f > 1)) * (rows * f) * (cols * f) + mesh_bytes
     workers = cpu_workers()
     band = band_memory(rows, cols, f, params.maps.normal_bits)
     waiting = band_rows(rows, cols, f) * cols * (4 + 2 * (1 + 3 * params.maps.normal_bits // 8))
@@ -118,7 +123,9 @@ def memory_estimate(params: LeatherParams, *, in_memory: bool = False) -> int:
 def disk_estimate(params: LeatherParams) -> int:
     """Upper estimate of the disk :func:`generate_outputs` needs in the output folder [bytes]."""
     rows, cols = map_shape(params)
-    return rows * cols * (_DISK_BYTES_PER_PIXEL + 3 * params.maps.normal_bits // 8)
+    f = params.supersample_factor
+    samples = 4 * f * f if f > 1 else 0  # the samples' scratch file
+    return rows * cols * (_DISK_BYTES_PER_PIXEL + 3 * params.maps.normal_bits // 8 + samples)
 
 
 def _size_text(params: LeatherParams) -> str:
@@ -323,7 +330,7 @@ def generate(
     elif creases is None:
         creases = crease_network(params, device=device)
     synth = HeightSynthesizer(initial, grown.mesh, params, creases=creases, device=device)
-    height = whole_height(synth)
+    height, samples = whole_height_and_samples(synth)
     normal = normal_map(
         height,
         extent=initial.extent,
@@ -332,7 +339,8 @@ def generate(
         periodic=params.mesh.border is Border.PERIODIC,
         device=device,
     )
-    return Leather(params=params, height=height, normal=normal, initial_mesh=initial, growth=grown, cells=synth.cells)
+    return Leather(params=params, height=height, normal=normal, initial_mesh=initial, growth=grown, cells=synth.cells,
+                   samples=samples)
 
 
 def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.Devicelike = None,
@@ -353,7 +361,7 @@ def write_outputs(leather: Leather, out_dir: str | Path, *, device: wp.context.D
     out = Path(out_dir)
     p = leather.params
     with output_set(out, OUTPUT_FILES) as stage:
-        source = ArrayHeights(leather.height, periodic=p.mesh.border is Border.PERIODIC)
+        source = ArrayHeights(leather.height, periodic=p.mesh.border is Border.PERIODIC, samples=leather.samples)
         sites = cell_sites(leather.initial_mesh, leather.mesh, p, cells=leather.cells) if p.maps.material else None
         write_maps(source, stage, p, extent=leather.initial_mesh.extent, sites=sites, device=device, band=band)
         io.write_text(stage / "params.toml", p.to_toml())

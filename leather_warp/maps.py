@@ -224,6 +224,14 @@ def cavity_map(height: np.ndarray, *, h_min: float | None = None, h_max: float |
     return (t * t * (3.0 - 2.0 * t)).astype(np.float32)
 
 
-def encode_cavity(height: np.ndarray, *, h_min: float | None = None, h_max: float | None = None) -> np.ndarray:
-    """:func:`cavity_map` as the 8-bit grey of ``cavity.png``."""
-    return np.rint(cavity_map(height, h_min=h_min, h_max=h_max) * 255.0).astype(np.uint8)
+def encode_cavity(height: np.ndarray, *, h_min: float | None = None, h_max: float | None = None,
+                  factor: int = 1) -> np.ndarray:
+    """:func:`cavity_map` as the 8-bit grey of ``cavity.png``. With ``factor > 1`` ``height``
+    holds ``factor × factor`` samples a pixel (``h_min``/``h_max``: the samples' range): each
+    pixel is the mean of its samples' cavity, so a supersampled small map has the cavity of
+    the big one, box-downsampled (``(H·factor, W·factor)`` in, ``(H, W)`` out)."""
+    c = cavity_map(height, h_min=h_min, h_max=h_max)
+    if factor > 1:
+        rows, cols = c.shape[0] // factor, c.shape[1] // factor
+        c = c.reshape(rows, factor, cols, factor).mean(axis=(1, 3))
+    return np.rint(c * 255.0).astype(np.uint8)

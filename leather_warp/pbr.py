@@ -21,6 +21,10 @@ has the height map's size, tiles as it does, and matches it pixel for pixel.
   occlusion is that of the real relief.
 * ``orm.png`` (8-bit RGB, linear): R = AO, G = roughness, B = metallic (0), the glTF and Unreal
   packing.
+
+Where the synthesis takes several samples a pixel (``maps.supersample``), the base colour and
+roughness are shaded at each sample and averaged (colour in linear light), so a small map's are
+those of the big map, box-downsampled; the occlusion is computed on the pixels.
 """
 
 from __future__ import annotations
@@ -172,14 +176,15 @@ def _unorm8(x: float):
 
 @wp.struct
 class ShadeBand:
-    """The band being shaded: its heights, cells and occlusion, and where it lies in the map."""
+    """The band being shaded: its height samples, their cells, its occlusion, and where it lies
+    in the map. Each pixel averages ``factor × factor`` samples."""
 
-    height: wp.array2d(dtype=float)
-    """``(rows + 2·halo, cols + 2·halo)`` heights [a], padded by ``halo`` on every side."""
-    halo: int
-    """Padding of ``height`` [pixels]."""
+    samples: wp.array2d(dtype=float)
+    """``(rows·factor, cols·factor)`` heights [a] at the samples (the pixels when ``factor`` is 1)."""
+    factor: int
+    """Samples per pixel along each axis."""
     labels: wp.array2d(dtype=int)
-    """``(rows, cols)`` the cell of each pixel (:func:`leather_warp.kernels.texture.label_nearest_site`)."""
+    """The cell of each sample, as ``samples`` (:func:`leather_warp.kernels.texture.label_nearest_site`)."""
     ao: wp.array2d(dtype=float)
     """``(rows, cols)`` ambient occlusion in [0, 1]."""
     row_begin: int
@@ -244,39 +249,56 @@ def _shade_material(
     ao8: wp.array2d(dtype=wp.uint8),
     orm: wp.array3d(dtype=wp.uint8),
 ):
-    """Base colour, roughness, AO and ORM of one pixel (see the module text)."""
+    """Base colour, roughness, AO and ORM of one pixel (see the module text): the colour (in
+    linear light) and the roughness of each of its samples, averaged, then encoded."""
     r, c = wp.tid()
+    f = band.factor
     cols = band.labels.shape[1]
-    h = band.height[r + band.halo, c + band.halo]
-    # the cavity of leather_warp.maps.cavity_map: smoothstep from a quarter of the highest crest
-    # down to half the deepest groove
-    cavity = float(0.0)
-    if shading.top - shading.bottom > 0.0:
-        t = wp.clamp((shading.top - h) / (shading.top - shading.bottom), 0.0, 1.0)
-        cavity = t * t * (3.0 - 2.0 * t)
-    cell = band.labels[r, c]
-    u = (float(c) + 0.5) / float(cols)
-    v = (float(band.row_begin + r) + 0.5) / float(band.rows)
+    rows = band.rows * f
     noise0 = colour.noise0
     noise1 = colour.noise1
-    n = (2.0 / 3.0) * _noise_at(noise0, u * float(noise0.shape[1]), v * float(noise0.shape[0])) + (
-        1.0 / 3.0) * _noise_at(noise1, u * float(noise1.shape[1]), v * float(noise1.shape[0]))
-    value = colour.value[cell] * (1.0 + colour.mottle * n)
-    warmth = colour.warmth[cell]
     base = colour.base
-    rgb = wp.vec3(base[0] * value * (1.0 + warmth), base[1] * value, base[2] * value * (1.0 - warmth))
-    luma = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
-    k = shading.desaturate * cavity
-    rgb = rgb + (wp.vec3(luma, luma, luma) - rgb) * k
-    rgb = rgb * (1.0 - shading.darken * cavity)
+    lo = shading.lo
+    hi = shading.hi
+    acc = wp.vec3(0.0, 0.0, 0.0)
+    acc_rough = float(0.0)
+    for i in range(f):
+        for j in range(f):
+            rs = r * f + i
+            cs = c * f + j
+            h = band.samples[rs, cs]
+            # the cavity of leather_warp.maps.cavity_map: smoothstep from a quarter of the highest
+            # crest down to half the deepest groove
+            cavity = float(0.0)
+            if shading.top - shading.bottom > 0.0:
+                t = wp.clamp((shading.top - h) / (shading.top - shading.bottom), 0.0, 1.0)
+                cavity = t * t * (3.0 - 2.0 * t)
+            cell = band.labels[rs, cs]
+            u = (float(cs) + 0.5) / float(cols)
+            v = (float(band.row_begin * f + rs) + 0.5) / float(rows)
+            n = (2.0 / 3.0) * _noise_at(noise0, u * float(noise0.shape[1]), v * float(noise0.shape[0])) + (
+                1.0 / 3.0) * _noise_at(noise1, u * float(noise1.shape[1]), v * float(noise1.shape[0]))
+            value = colour.value[cell] * (1.0 + colour.mottle * n)
+            warmth = colour.warmth[cell]
+            rgb = wp.vec3(base[0] * value * (1.0 + warmth), base[1] * value, base[2] * value * (1.0 - warmth))
+            luma = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
+            k = shading.desaturate * cavity
+            rgb = rgb + (wp.vec3(luma, luma, luma) - rgb) * k
+            rgb = rgb * (1.0 - shading.darken * cavity)
+            top = wp.clamp((h - lo) / wp.max(hi - lo, 1.0e-12), 0.0, 1.0)
+            rough = shading.rough_crista + (shading.rough_sulcus - shading.rough_crista) * cavity - (
+                shading.wear * top * top * (1.0 - cavity))
+            acc = acc + rgb
+            acc_rough = acc_rough + rough
+    if f > 1:
+        inv = 1.0 / float(f * f)
+        acc = acc * inv
+        acc_rough = acc_rough * inv
+    rgb = acc
+    rough = acc_rough
     basecolor[r, c, 0] = _srgb8(rgb[0], colour.srgb_bins, colour.srgb_edges)
     basecolor[r, c, 1] = _srgb8(rgb[1], colour.srgb_bins, colour.srgb_edges)
     basecolor[r, c, 2] = _srgb8(rgb[2], colour.srgb_bins, colour.srgb_edges)
-    lo = shading.lo
-    hi = shading.hi
-    top = wp.clamp((h - lo) / wp.max(hi - lo, 1.0e-12), 0.0, 1.0)
-    rough = shading.rough_crista + (shading.rough_sulcus - shading.rough_crista) * cavity - (
-        shading.wear * top * top * (1.0 - cavity))
     r8 = _unorm8(rough)
     a8 = _unorm8(band.ao[r, c])
     roughness[r, c] = r8
@@ -289,7 +311,7 @@ def _shade_material(
 def _launch_shade_material(*, band: ShadeBand, colour: CellColour, shading: CavityShading, basecolor: wp.array,
                            roughness: wp.array, ao8: wp.array, orm: wp.array, device=None) -> None:
     """:func:`_shade_material`, one thread per pixel of the band."""
-    wp.launch(_shade_material, band.labels.shape, inputs=[band, colour, shading],
+    wp.launch(_shade_material, band.ao.shape, inputs=[band, colour, shading],
               outputs=[basecolor, roughness, ao8, orm], device=device)
 
 
@@ -303,13 +325,22 @@ class SurfaceMaps:
         extent: ``(W, H)`` of the domain [a].
         period: Per axis, the period [a] or 0 where the map does not wrap.
         shape: ``(rows, cols)`` of the map [pixels].
+        supersample: Height samples per pixel along each axis that :meth:`band` is given and
+            shades (the synthesis's, :meth:`leather_warp.synthesis.HeightSynthesizer.rows_with_samples`):
+            each pixel's colour and roughness are its samples', averaged, so the maps of a
+            supersampled small map are those of the big one, box-downsampled. The ambient
+            occlusion is the pixels' own.
         device: Warp device for the labels and the occlusion.
     """
 
     def __init__(self, params: LeatherParams, sites: np.ndarray, *, extent: tuple[float, float],
-                 period: tuple[float, float], shape: tuple[int, int], device: wp.context.Devicelike = None) -> None:
+                 period: tuple[float, float], shape: tuple[int, int], supersample: int = 1,
+                 device: wp.context.Devicelike = None) -> None:
         self.params = params
         self.shape = rows, cols = int(shape[0]), int(shape[1])
+        self.supersample = f = int(supersample)
+        if f < 1:
+            raise ValueError(f"supersample = {supersample}: allowed 1 or more")
         self.extent = (float(extent[0]), float(extent[1]))
         self.periodic = period[0] > 0.0
         self.device = wp.get_device(device)
@@ -354,27 +385,42 @@ class SurfaceMaps:
         wp.load_module(__name__, device=self.device)
 
     def _raster(self, r0: int) -> Raster:
-        """The map's pixels from row ``r0`` on, for the labelling kernels."""
-        return struct_of(Raster, scale=self._scale, period=self._period, rows=self.shape[0], row_begin=r0)
+        """The map's samples from pixel row ``r0`` on, for the labelling kernels."""
+        f = self.supersample
+        return struct_of(Raster, scale=wp.vec2(self._scale[0] * f, self._scale[1] * f), period=self._period,
+                         rows=self.shape[0] * f, row_begin=r0 * f)
 
-    def band(self, heights: np.ndarray, r0: int, lo: float, hi: float) -> SurfaceBand:
+    def band(self, heights: np.ndarray, r0: int, lo: float, hi: float, *,
+             samples: np.ndarray | None = None) -> SurfaceBand:
         """The maps of rows ``r0 … r0 + len(heights) − 2·halo − 1``.
 
         Args:
             heights: The band's heights [a] with :attr:`halo` rows above and below (wrapped on
-                a periodic map, the border row repeated otherwise).
+                a periodic map, the border row repeated otherwise), for the occlusion (and
+                the shading when :attr:`supersample` is 1 and ``samples`` is not given).
             r0: The map row of the band's first row.
-            lo, hi: The whole map's height range (for the cavity).
+            lo, hi: The whole map's range of the shaded heights (of the samples with
+                ``samples``), for the cavity.
+            samples: ``(rows·f, cols·f)`` the band's height samples [a], ``f`` = :attr:`supersample`;
+                required when ``f > 1``.
         """
         halo = self.halo
         h = np.asarray(heights, dtype=np.float32)
         rows, cols = h.shape[0] - 2 * halo, h.shape[1]
+        f = self.supersample
+        if samples is None:
+            if f != 1:
+                raise ValueError(f"SurfaceMaps.band: samples are required with supersample = {f}")
+            samples = h[halo:halo + rows]
+        samples = np.ascontiguousarray(samples, dtype=np.float32)
+        if samples.shape != (rows * f, cols * f):
+            raise ValueError(f"SurfaceMaps.band: samples of shape {samples.shape}: allowed {(rows * f, cols * f)}")
         padded = np.pad(h, ((0, 0), (halo, halo)), mode="wrap" if self.periodic else "edge") if halo else h
         p = self.params
         s, c = p.surface, p.color
         with wp.ScopedDevice(self.device):
             height = wp.array(np.ascontiguousarray(padded), dtype=float)
-            labels = wp.empty((rows, cols), dtype=int)
+            labels = wp.empty((rows * f, cols * f), dtype=int)
             texture.launch_label_nearest_site_by_walk(grid=self._grid, neighbour_start=self._nb_start,
                                                       neighbours=self._nb, clearance2=self._clearance2,
                                                       raster=self._raster(r0), labels=labels)
@@ -389,8 +435,8 @@ class SurfaceMaps:
                                                  inv_distance=self._inv_distance, ao=ao)
             out = [wp.empty((rows, cols, 3), dtype=wp.uint8), wp.empty((rows, cols), dtype=wp.uint8),
                    wp.empty((rows, cols), dtype=wp.uint8), wp.empty((rows, cols, 3), dtype=wp.uint8)]
-            band = struct_of(ShadeBand, height=height, halo=halo, labels=labels, ao=ao, row_begin=r0,
-                             rows=self.shape[0])
+            band = struct_of(ShadeBand, samples=wp.array(samples, dtype=float), factor=f, labels=labels, ao=ao,
+                             row_begin=r0, rows=self.shape[0])
             shading = struct_of(CavityShading, top=0.25 * max(hi, 0.0), bottom=0.5 * min(lo, 0.0), lo=lo, hi=hi,
                                 darken=c.sulcus_darken, desaturate=c.sulcus_desaturate,
                                 rough_crista=s.roughness_crista, rough_sulcus=s.roughness_sulcus, wear=s.wear)

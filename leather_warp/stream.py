@@ -56,26 +56,42 @@ class HeightSource(Protocol):
     periodic: bool
     supersample: int
 
-    def rows_wrapped(self, r0: int, r1: int) -> np.ndarray:
-        """Rows ``r0 … r1 − 1``, wrapping (periodic) or repeating the border row beyond the map."""
+    def rows_wrapped(self, r0: int, r1: int, *, samples: bool = False):
+        """Rows ``r0 … r1 − 1``, wrapping (periodic) or repeating the border row beyond the map;
+        with ``samples``, ``(rows, fine)``: also the ``supersample²`` height samples each pixel
+        of the rows inside the map averages (``fine`` is ``rows`` itself when ``supersample`` is 1)."""
 
 
 class ArrayHeights:
-    """A height map already in memory, as a :class:`HeightSource`."""
+    """A height map already in memory, as a :class:`HeightSource`; ``samples`` the
+    ``(H·f, W·f)`` height samples its pixels average (:attr:`leather_warp.generate.Leather.samples`),
+    which the material is shaded from, or None (``f`` = 1: the pixels are the samples)."""
 
-    supersample = 1
-
-    def __init__(self, height: np.ndarray, *, periodic: bool) -> None:
+    def __init__(self, height: np.ndarray, *, periodic: bool, samples: np.ndarray | None = None) -> None:
         self.height = np.asarray(height, dtype=np.float32)
         self.shape = self.height.shape
         self.periodic = bool(periodic)
+        self.samples = None if samples is None else np.asarray(samples, dtype=np.float32)
+        self.supersample = 1
+        if self.samples is not None:
+            f = self.samples.shape[0] // max(1, self.shape[0])
+            if f < 1 or self.samples.shape != (self.shape[0] * f, self.shape[1] * f):
+                raise ValueError(f"ArrayHeights: samples of shape {self.samples.shape} for heights of shape "
+                                 f"{self.shape}: allowed a whole multiple of it on both axes")
+            self.supersample = f
 
-    def rows_wrapped(self, r0: int, r1: int) -> np.ndarray:
+    def rows_wrapped(self, r0: int, r1: int, *, samples: bool = False):
         n = self.shape[0]
         if r0 >= 0 and r1 <= n:
-            return self.height[r0:r1]
-        idx = np.arange(r0, r1)
-        return self.height[idx % n if self.periodic else np.clip(idx, 0, n - 1)]
+            rows = self.height[r0:r1]
+        else:
+            idx = np.arange(r0, r1)
+            rows = self.height[idx % n if self.periodic else np.clip(idx, 0, n - 1)]
+        if not samples:
+            return rows
+        lo, hi = max(r0, 0), min(r1, n)
+        f = self.supersample
+        return rows, (self.height[lo:hi] if self.samples is None else self.samples[lo * f:hi * f])
 
 
 @dataclass(frozen=True)
@@ -86,6 +102,9 @@ class _Pass1:
     hi: float
     normal: io.PngBand
     preview: io.PngBand
+    samples: np.ndarray | None  # the rows' height samples, when there are several a pixel
+    samples_lo: float
+    samples_hi: float
 
 
 def band_memory(rows: int, cols: int, supersample: int = 1, normal_bits: int = 8) -> int:
@@ -135,13 +154,21 @@ def write_maps(
     wp.load_module(fields, device=device)  # once, before the threads (each would compile it)
     with contextlib.ExitStack() as stack:
         tmp = {name: stack.enter_context(io.atomic_path(path)) for name, path in paths.items()}
-        fd, scratch_name = tempfile.mkstemp(prefix=".height-scratch.", suffix=".f32", dir=out)
-        scratch = Path(scratch_name)
-        stack.callback(lambda: scratch.unlink(missing_ok=True))
-        with os.fdopen(fd, "wb") as raw:
-            lo, hi = writer.write_pass1(tmp, raw)
-        writer.write_pass2(tmp, scratch, lo, hi)
+        scratch = _scratch_file(stack, out, ".height-scratch.")
+        fine = _scratch_file(stack, out, ".samples-scratch.") if writer.factor > 1 else None
+        with open(scratch, "wb") as raw, (open(fine, "wb") if fine else contextlib.nullcontext()) as raw_fine:
+            ranges = writer.write_pass1(tmp, raw, raw_fine)
+        writer.write_pass2(tmp, scratch, fine, *ranges)
     return paths
+
+
+def _scratch_file(stack: contextlib.ExitStack, folder: Path, prefix: str) -> Path:
+    """An empty scratch file in ``folder``, removed when ``stack`` closes."""
+    fd, name = tempfile.mkstemp(prefix=prefix, suffix=".f32", dir=folder)
+    os.close(fd)
+    path = Path(name)
+    stack.callback(lambda: path.unlink(missing_ok=True))
+    return path
 
 
 _PASS2_LAYOUTS = {"height.png": (16, 1, "linear"), "cavity.png": (8, 1, "linear"), "basecolor.png": (8, 3, "srgb"),
@@ -151,13 +178,17 @@ _PASS2_LAYOUTS = {"height.png": (16, 1, "linear"), "cavity.png": (8, 1, "linear"
 
 class _MapWriter:
     """The two passes of :func:`write_maps` over one source: pass 1 writes the heights (EXR and
-    a scratch file), the normals and the preview; pass 2 the maps that need the whole map's
-    height range (height PNG, cavity, the material), from the scratch file."""
+    a scratch file, and the height samples to a second one when a pixel averages several), the
+    normals and the preview; pass 2 the maps that need the whole map's height range (height PNG,
+    cavity, the material), from the scratch files. The cavity and the material are shaded from
+    the samples (their range sets the cavity's levels) and averaged, so a small supersampled map
+    has the cavity and material of a big one, box-downsampled."""
 
     def __init__(self, source: HeightSource, params: LeatherParams, *, extent, sites, device, band, threads):
         self.source, self.device = source, device
         self.rows, self.cols = h_rows, h_cols = source.shape
         self.layout = band_layout(h_rows, h_cols, source.supersample, band=band)
+        self.factor = int(source.supersample)
         self.workers = int(threads) if threads is not None else cpu_workers()
         # on a GPU one thread at a time launches (the bands' encoding still runs side by side)
         gpu = wp.get_device(device).is_cuda or bool(getattr(source, "device", None) and source.device.is_cuda)
@@ -172,7 +203,7 @@ class _MapWriter:
         self.exr_attributes = io.height_exr_attributes(spacing_cm, (m.tile_cm, spacing_cm * ext[1]))
         self.surface = SurfaceMaps(params, np.zeros((1, 2)) if sites is None else sites, extent=ext,
                                    period=ext if periodic else (0.0, 0.0), shape=(h_rows, h_cols),
-                                   device=device) if m.material else None
+                                   supersample=self.factor, device=device) if m.material else None
 
     # -- pass 1 ------------------------------------------------------------------------------
     def pass1(self, k: int) -> _Pass1:
@@ -181,20 +212,31 @@ class _MapWriter:
         top, bottom = r0 == 0 and not periodic, r1 == self.rows and not periodic
         last = k == len(self.layout) - 1
         common = dict(texel=self.texel, periodic=periodic, top_border=top, bottom_border=bottom, device=self.device)
+        f = self.factor
         with self.launch_lock:
-            padded = self.source.rows_wrapped(r0 - 1, r1 + 1)
+            if f > 1:
+                padded, fine = self.source.rows_wrapped(r0 - 1, r1 + 1, samples=True)
+                inside = max(r0 - 1, 0)  # the samples are those of the rows inside the map
+                fine = np.ascontiguousarray(fine[(r0 - inside) * f:(r1 - inside) * f])
+            else:
+                padded, fine = self.source.rows_wrapped(r0 - 1, r1 + 1), None
             codes, shade = relief_band(padded, strength=m.normal_strength, convention=m.normal_convention,
                                        bits=m.normal_bits, **common)
         normal = io.encode_png_band(codes, last=last)
         preview = io.encode_png_band(shade, last=last)
         rows = np.ascontiguousarray(padded[1:-1])
-        return _Pass1(r0=r0, rows=rows, lo=float(rows.min()), hi=float(rows.max()), normal=normal, preview=preview)
+        lo, hi = float(rows.min()), float(rows.max())
+        s_lo, s_hi = (lo, hi) if fine is None else (float(fine.min()), float(fine.max()))
+        return _Pass1(r0=r0, rows=rows, lo=lo, hi=hi, normal=normal, preview=preview, samples=fine,
+                      samples_lo=s_lo, samples_hi=s_hi)
 
-    def write_pass1(self, tmp: dict[str, Path], raw) -> tuple[float, float]:
-        """Heights → EXR and ``raw`` (the scratch file), normals, preview; returns the height range."""
+    def write_pass1(self, tmp: dict[str, Path], raw, raw_samples=None) -> tuple[float, float, float, float]:
+        """Heights → EXR and ``raw`` (the scratch file), samples → ``raw_samples`` (with
+        several a pixel), normals, preview; returns the range of the heights and of the samples."""
         h_rows, h_cols = self.rows, self.cols
         normal_bits = 16 if self.m.normal_bits > 8 else 8
         lo, hi = np.inf, -np.inf
+        s_lo, s_hi = np.inf, -np.inf
         with open(tmp["normal.png"], "wb") as fn, open(tmp["preview.png"], "wb") as fp:
             exr = io.ExrStream(tmp["height.exr"], width=h_cols, height=h_rows, attributes=self.exr_attributes)
             try:
@@ -203,16 +245,19 @@ class _MapWriter:
                 for b in ordered_map(self.pass1, range(len(self.layout)), self.workers):
                     exr.write(b.rows)
                     raw.write(memoryview(b.rows).cast("B"))
+                    if b.samples is not None:
+                        raw_samples.write(memoryview(b.samples).cast("B"))
                     normal.write(b.normal)
                     preview.write(b.preview)
                     lo, hi = min(lo, b.lo), max(hi, b.hi)
+                    s_lo, s_hi = min(s_lo, b.samples_lo), max(s_hi, b.samples_hi)
                 exr.close()
             except BaseException:
                 exr.abort()
                 raise
             normal.close()
             preview.close()
-        return lo, hi
+        return lo, hi, s_lo, s_hi
 
     # -- pass 2 ------------------------------------------------------------------------------
     def read_rows(self, scratch: Path, a: int, b: int) -> np.ndarray:
@@ -227,22 +272,36 @@ class _MapWriter:
             whole = np.memmap(f, dtype=np.float32, mode="r", shape=(h_rows, h_cols))
             return np.array(whole[idx])
 
-    def pass2(self, scratch: Path, lo: float, hi: float, k: int) -> tuple[io.PngBand, ...]:
+    def read_samples(self, fine: Path, r0: int, r1: int) -> np.ndarray:
+        """The height samples of map rows ``r0 … r1 − 1`` from the samples' scratch file."""
+        f, width = self.factor, self.cols * self.factor
+        return np.fromfile(fine, dtype=np.float32, count=(r1 - r0) * f * width,
+                           offset=r0 * f * width * 4).reshape((r1 - r0) * f, width)
+
+    def pass2(self, scratch: Path, fine: Path | None, lo: float, hi: float, s_lo: float, s_hi: float,
+              k: int) -> tuple[io.PngBand, ...]:
         r0, r1 = self.layout[k]
         halo = self.surface.halo if self.surface is not None else 0
         padded = self.read_rows(scratch, r0 - halo, r1 + halo)
         h = padded[halo:padded.shape[0] - halo] if halo else padded
         last = k == len(self.layout) - 1
+        samples = None
+        if fine is None:
+            cavity = encode_cavity(h, h_min=lo, h_max=hi)
+        else:  # each sample's cavity, averaged
+            samples = self.read_samples(fine, r0, r1)
+            cavity = encode_cavity(samples, h_min=s_lo, h_max=s_hi, factor=self.factor)
         relief = (io.encode_png_band(io.quantize_height(h, lo, hi), last=last),
-                  io.encode_png_band(encode_cavity(h, h_min=lo, h_max=hi), last=last))
+                  io.encode_png_band(cavity, last=last))
         if not self.m.material:
             return relief
         with self.launch_lock:
-            mat = self.surface.band(padded, r0, lo, hi)
+            mat = self.surface.band(padded, r0, s_lo, s_hi, samples=samples)
         return (*relief, io.encode_png_band(mat.basecolor, last=last), io.encode_png_band(mat.roughness, last=last),
                 io.encode_png_band(mat.ao, last=last), io.encode_png_band(mat.orm, last=last))
 
-    def write_pass2(self, tmp: dict[str, Path], scratch: Path, lo: float, hi: float) -> None:
+    def write_pass2(self, tmp: dict[str, Path], scratch: Path, fine: Path | None, lo: float, hi: float,
+                    s_lo: float, s_hi: float) -> None:
         """Height PNG, cavity and (with the material) base colour, roughness, AO and ORM."""
         names = ("height.png", "cavity.png", *(PBR_FILES if self.m.material else ()))
         with contextlib.ExitStack() as files:
@@ -253,7 +312,8 @@ class _MapWriter:
                 streams.append(io.PngStream(f, width=self.cols, height=self.rows, bits=bits, channels=channels,
                                             encoding=encoding,
                                             text=io.height_png_text(lo, hi) if name == "height.png" else None))
-            bands = ordered_map(lambda k: self.pass2(scratch, lo, hi, k), range(len(self.layout)), self.workers)
+            bands = ordered_map(lambda k: self.pass2(scratch, fine, lo, hi, s_lo, s_hi, k), range(len(self.layout)),
+                                self.workers)
             for band_files in bands:
                 for stream, b in zip(streams, band_files):
                     stream.write(b)

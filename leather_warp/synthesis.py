@@ -43,7 +43,7 @@ from .cells import PolygonCells, polygon_cells
 from .mesh import Mesh, edge_lengths
 from .params import Cells, LeatherParams, map_dims, map_shape, supersample_factor
 
-__all__ = ["synthesize_height", "whole_height", "iter_height_bands", "HeightSynthesizer", "sulcus_half_widths", "fading_cosine_norm",
+__all__ = ["synthesize_height", "whole_height", "whole_height_and_samples", "iter_height_bands", "HeightSynthesizer", "sulcus_half_widths", "fading_cosine_norm",
            "blob_centres", "BLOB_SHRINK", "sector_blob_count", "sector_blob_centres", "sector_arrays",
            "TriangleCristae", "PolygonCristae", "Grooves", "sulcus_grooves", "crease_grooves"]
 
@@ -340,26 +340,47 @@ class HeightSynthesizer:
 
     def rows(self, r0: int, r1: int) -> np.ndarray:
         """Image rows ``r0 … r1 − 1`` (``0 <= r0 < r1 <= rows``): ``(r1 − r0, cols)`` float32 [a]."""
+        return self._rows(r0, r1, samples=False)[0]
+
+    def rows_with_samples(self, r0: int, r1: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`rows` and the samples each pixel averages: ``(r1 − r0, cols)`` and
+        ``((r1 − r0)·f, cols·f)`` float32 [a], ``f`` = :attr:`supersample` (the same array twice
+        when ``f`` is 1). What the material shades, so that a map shaded from its samples and
+        averaged is the map of ``f`` times the size shaded and box-downsampled."""
+        return self._rows(r0, r1, samples=True)
+
+    def _rows(self, r0: int, r1: int, *, samples: bool) -> tuple[np.ndarray, np.ndarray | None]:
         crista, groove = self.crista_pass(r0, r1), self.groove_pass(r0, r1)
         with wp.ScopedDevice(self.device):
             out = wp.empty((r1 - r0, self.shape[1]), dtype=float)
             splat.launch_combine_layers(a=crista, b=groove, factor=self.supersample, out=out)
-            return out.numpy()
+            if not samples:
+                return out.numpy(), None
+            if self.supersample == 1:
+                rows = out.numpy()
+                return rows, rows
+            fine = wp.empty(crista.shape, dtype=float)
+            splat.launch_combine_layers(a=crista, b=groove, factor=1, out=fine)  # each sample's a + b
+            return out.numpy(), fine.numpy()
 
-    def rows_wrapped(self, r0: int, r1: int) -> np.ndarray:
+    def rows_wrapped(self, r0: int, r1: int, *, samples: bool = False):
         """Rows ``r0 … r1 − 1`` where ``r0`` may be below 0 and ``r1`` above ``rows`` by up to one
-        map: they wrap around on a periodic map, and repeat the border row on other maps."""
+        map: they wrap around on a periodic map, and repeat the border row on other maps.
+
+        With ``samples``: ``(rows, fine)``, ``fine`` the samples (:meth:`rows_with_samples`) of
+        the rows inside the map only, ``max(r0, 0) … min(r1, rows) − 1``."""
         n = self.shape[0]
         lo, hi = max(r0, 0), min(r1, n)
-        core = self.rows(lo, hi)
+        core, fine = self._rows(lo, hi, samples=samples)
         if lo == r0 and hi == r1:
-            return core
+            return (core, fine) if samples else core
         above = below = np.empty((0, self.shape[1]), np.float32)
         if r0 < lo:
             above = self.rows(n + r0, n) if self.periodic else np.repeat(core[:1], lo - r0, axis=0)
         if r1 > hi:
             below = self.rows(0, r1 - n) if self.periodic else np.repeat(core[-1:], r1 - hi, axis=0)
-        return np.concatenate([above, core, below])
+        rows = np.concatenate([above, core, below])
+        return (rows, fine) if samples else rows
 
 
 def iter_height_bands(
@@ -426,3 +447,20 @@ def whole_height(synth: HeightSynthesizer, *, band: int | None = None, threads: 
     for r0, r1, rows in _bands_of(synth, band=band, threads=threads):
         result[r0:r1] = rows
     return result
+
+
+def whole_height_and_samples(synth: HeightSynthesizer, *, band: int | None = None,
+                             threads: int | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`whole_height` and, when ``synth.supersample > 1``, the whole ``(H·f, W·f)`` array
+    of the samples its pixels average (:meth:`HeightSynthesizer.rows_with_samples`), else None."""
+    f = synth.supersample
+    if f == 1:
+        return whole_height(synth, band=band, threads=threads), None
+    rows, cols = synth.shape
+    height = np.empty(synth.shape, dtype=np.float32)
+    fine = np.empty((rows * f, cols * f), dtype=np.float32)
+    layout = band_layout(rows, cols, f, band=band)
+    workers = synth.threads if threads is None else int(threads)
+    for (r0, r1), (h, s) in zip(layout, ordered_map(lambda rr: synth.rows_with_samples(*rr), layout, workers)):
+        height[r0:r1], fine[r0 * f:r1 * f] = h, s
+    return height, fine

@@ -1,7 +1,8 @@
 """How closely a map matches a larger one box-downsampled to its size (docs/outputs.md).
 
-    python3 scripts/resolution.py               # both tables, about a minute on 2 cores
+    python3 scripts/resolution.py               # the three tables, about a minute on 2 cores
     python3 scripts/resolution.py --point       # the first only
+    python3 scripts/resolution.py --material    # the third only
 
 First, point-sampled (``maps.supersample = 1``): for the default preset's parameters at mesh.side
 24 and 48, each map against one four times larger, the mean absolute difference as a share of
@@ -9,11 +10,16 @@ the height range and the correlation, with the pixels per cell of the smaller ma
 default preset at 512² to 2048² with 1, 2, 4 and 8 samples a pixel (as ``maps.supersample = 0``
 picks them: 4 at 512², 2 at 1024², 1 at 2048²) against its 8192² map box-downsampled: the mean
 |Δh| of the range, the mean angle between the normal maps, and the height map's time (one run).
+Third, the material: the default preset's written maps (``generate_outputs``) at 512² against
+its 2048² ones box-downsampled, the mean and largest |Δ| of the cavity, roughness, AO and the
+base colour in linear light, on values 0-1.
 """
 
 import argparse
 import importlib
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import warp as wp
@@ -64,14 +70,38 @@ def supersampled(reference: int = 8192) -> None:
                   f"normals {angle.mean():.2f}° on average; the splat {seconds:.2f} s{mark}")
 
 
+def material(small: int = 512, large: int = 2048) -> None:
+    from leather_warp import io
+    from leather_warp.pbr import srgb_to_linear
+
+    params = LeatherParams()
+    k = large // small
+    with tempfile.TemporaryDirectory() as tmp:
+        for size in (small, large):
+            generate.generate_outputs(params.replace({"maps.size": size}), Path(tmp) / str(size), progress=False)
+        for name in ("cavity.png", "roughness.png", "ao.png", "basecolor.png"):
+            a, b = (io.read_png(Path(tmp) / str(n) / name).astype(np.float64) / 255.0 for n in (small, large))
+            if name == "basecolor.png":
+                a, b = srgb_to_linear(a), srgb_to_linear(b)
+            down = b.reshape((small, k, small, k) + b.shape[2:]).mean(axis=(1, 3))
+            d = np.abs(a - down)
+            print(f"{name}: {small}² ({params.replace({'maps.size': small}).supersample_factor}x samples a pixel) "
+                  f"against {large}² downsampled: mean {a.mean():.4f} and {down.mean():.4f}, mean |d| {d.mean():.4f}, "
+                  f"largest {d.max():.3f}")
+
+
 def main() -> None:
     wp.config.log_level = wp.LOG_ERROR  # not Warp's start-up and module lines between the rows
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--point", action="store_true", help="the point-sampled table only")
+    ap.add_argument("--material", action="store_true", help="the material table only")
     args = ap.parse_args()
-    point_sampled()
-    if not args.point:
+    if not args.material:
+        point_sampled()
+    if not (args.point or args.material):
         supersampled()
+    if not args.point:
+        material()
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ from PIL import Image
 from leather_warp import generate, io
 from leather_warp.generate import OUTPUT_FILES, crease_network
 from leather_warp.bands import BAND_PIXELS, MIN_BANDS, band_layout, band_rows
-from leather_warp.maps import cavity_map, encode_normals, normal_map, shaded_relief
+from leather_warp.maps import cavity_map, encode_cavity, encode_normals, normal_map, shaded_relief
 from leather_warp.params import LeatherParams
 from leather_warp.stream import MAP_FILES, ArrayHeights, write_maps
 from leather_warp.synthesis import HeightSynthesizer
@@ -66,7 +66,10 @@ def test_streamed_maps_have_the_pixels_of_generate_and_the_whole_array_writers(s
     io.write_exr(tmp_path / "height.exr", h)
     io.write_height_png(tmp_path / "height.png", h)
     io.write_png(tmp_path / "normal.png", encode_normals(leather.normal, 8))
-    io.write_png(tmp_path / "cavity.png", np.rint(cavity_map(h) * 255.0).astype(np.uint8))
+    s = leather.samples  # the cavity is its samples', averaged (the heights' own at one sample a pixel)
+    f = 1 if s is None else s.shape[0] // h.shape[0]
+    io.write_png(tmp_path / "cavity.png", encode_cavity(h if s is None else s, factor=f))
+    assert f > 1  # this fixture's map is supersampled: the test covers the samples' path
     io.write_png(tmp_path / "preview.png", shaded_relief(h, extent=extent))
 
     assert np.array_equal(io.read_exr(out / "height.exr"), io.read_exr(tmp_path / "height.exr"))
@@ -320,7 +323,8 @@ def test_rectangular_streamed_maps_have_the_pixels_of_the_in_memory_path(rect_st
     assert np.array_equal(io.read_exr(out / "height.exr"), h)
     assert np.array_equal(_png16(out / "height.png"), _png16(tmp_path / "height.png"))
     assert np.array_equal(_pil(out / "normal.png"), encode_normals(leather.normal, 8))
-    assert np.array_equal(_pil(out / "cavity.png"), np.rint(cavity_map(h) * 255.0).astype(np.uint8))
+    assert leather.samples.shape == (116, 192)  # supersampled 2x: the cavity is its samples', averaged
+    assert np.array_equal(_pil(out / "cavity.png"), encode_cavity(leather.samples, factor=2))
     assert np.array_equal(_pil(out / "preview.png"), shaded_relief(h, extent=extent, periodic=periodic, device=device))
     # per-axis texels: taking the width's texel for both axes (square texels) would differ
     wrong = encode_normals(normal_map(h, extent=extent[0], periodic=periodic, device=device))
