@@ -436,7 +436,7 @@ def _export(args) -> int:
     formats = asked = parse_formats(named)
     if "all" in named and "gltf" not in named:  # as generate does; glTF asked for by name is refused
         formats = writable_formats(asked, read_maps_folder(args.maps, ()).normal_convention)
-    if Path(args.maps).is_dir():  # as generate refuses such an --out: before anything is read or written
+    if Path(args.maps).is_dir():  # as generate refuses such an --out: before any file is written
         _check_out_dir(Path(args.maps), option="--maps", problem="cannot take the material files")
     paths = write_materials(args.maps, formats)
     skipped = f" ({GLTF_SKIPPED})" if formats != asked else ""

@@ -21,7 +21,7 @@ from .outdir import OUTPUT_FILES, output_set
 from .pbr import cell_sites
 from .params import Border, GrowthParams, LeatherParams, NormalConvention, ParamError, format_pair, map_shape
 from .bands import band_rows, cpu_workers
-from .stream import ArrayHeights, band_memory, write_maps
+from .stream import WAITING_SAMPLE_BYTES, ArrayHeights, band_memory, write_maps
 from .cells import PolygonCells
 from .synthesis import HeightSynthesizer, whole_height_and_samples
 
@@ -116,7 +116,8 @@ def memory_estimate(params: LeatherParams, *, in_memory: bool = False) -> int:
         return _BASE_BYTES + _BYTES_PER_PIXEL * rows * cols + (8 + 4 * (f > 1)) * (rows * f) * (cols * f) + mesh_bytes
     workers = cpu_workers()
     band = band_memory(rows, cols, f, params.maps.normal_bits)
-    waiting = band_rows(rows, cols, f) * cols * (4 + 2 * (1 + 3 * params.maps.normal_bits // 8))
+    waiting = band_rows(rows, cols, f) * cols * (4 + 2 * (1 + 3 * params.maps.normal_bits // 8)
+                                                 + (WAITING_SAMPLE_BYTES * f * f if f > 1 else 0))
     return _BASE_BYTES + mesh_bytes + workers * band + 2 * workers * waiting
 
 

@@ -331,7 +331,8 @@ def _mtlx_material(has_height: bool) -> list[str]:
     ]
     if has_height:
         lines += [
-            '  <displacement name="D_leather" type="displacementshader" doc="Scene units: cm.">',
+            '  <displacement name="D_leather" type="displacementshader" doc="In cm (the height values carry '
+            'unit=centimeter); tile_scale is per cm and carries no unit: set it for other UV units.">',
             '    <input name="displacement" type="float" nodegraph="NG_leather" output="height_out" />',
             '    <input name="scale" type="float" value="1" />',
             '  </displacement>',

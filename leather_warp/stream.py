@@ -5,12 +5,14 @@ Two passes over the bands of :func:`leather_warp.bands.band_layout`:
 1. Each band of heights is computed with one row above and one below it (wrapped around on a
    periodic map): ``normal.png`` and ``preview.png`` are encoded from it at once, its rows go to
    ``height.exr`` and to a raw float32 scratch file in the output folder, and the range of the
-   heights is gathered.
-2. ``height.png`` (normalised to the whole map's range), ``cavity.png`` (the whole map's
-   minimum and maximum) and the material's maps (:mod:`leather_warp.pbr`: base colour,
-   roughness, ambient occlusion and the ORM pack, which need the cavity and, for the occlusion,
-   rows of context around the band) are encoded from the scratch file, read back band by band;
-   the scratch file is removed.
+   heights is gathered. When a pixel averages several height samples (``maps.supersample``),
+   the band's samples go to a second scratch file, and their range is gathered too.
+2. ``height.png`` (normalised to the whole map's range), ``cavity.png`` and the material's maps
+   (:mod:`leather_warp.pbr`: base colour, roughness, ambient occlusion and the ORM pack, which
+   need the cavity and, for the occlusion, rows of context around the band) are encoded from
+   the scratch files, read back band by band; the cavity, base colour and roughness are shaded
+   at the samples (the cavity's levels from the samples' minimum and maximum) and averaged, the
+   occlusion at the pixels. The scratch files are removed.
 
 Every PNG says how its values are encoded (:func:`leather_warp.io.colour_chunks`): sRGB for
 ``basecolor.png`` and ``preview.png``, linear for the data maps.
@@ -24,6 +26,7 @@ number of threads. Each file is written atomically (:func:`leather_warp.io.atomi
 from __future__ import annotations
 
 import contextlib
+import inspect
 import os
 import tempfile
 import threading
@@ -59,7 +62,9 @@ class HeightSource(Protocol):
     def rows_wrapped(self, r0: int, r1: int, *, samples: bool = False):
         """Rows ``r0 … r1 − 1``, wrapping (periodic) or repeating the border row beyond the map;
         with ``samples``, ``(rows, fine)``: also the ``supersample²`` height samples each pixel
-        of the rows inside the map averages (``fine`` is ``rows`` itself when ``supersample`` is 1)."""
+        averages, of the rows inside the map only (``max(r0, 0) … min(r1, H) − 1``; at one
+        sample a pixel those rows themselves). Only a source with ``supersample > 1`` is ever
+        asked for samples, and it must take the keyword."""
 
 
 class ArrayHeights:
@@ -107,12 +112,24 @@ class _Pass1:
     samples_hi: float
 
 
+SAMPLE_BYTES = 32
+"""Memory per height sample of a band being worked on when a pixel averages several [bytes]:
+in pass 1 the samples' array and its copy for the scratch file, in pass 2 the samples read
+back and their device copy, their cell labels and the cavity's float arrays (measured: 695 MiB
+peak RSS at 1024² with `maps.supersample = 8` on 4 threads, 722 estimated)."""
+
+WAITING_SAMPLE_BYTES = 4
+"""Memory per height sample of a finished pass-1 band waiting to be written [bytes]."""
+
+
 def band_memory(rows: int, cols: int, supersample: int = 1, normal_bits: int = 8) -> int:
     """Upper estimate of the memory one band's work needs [bytes]: the splat layers, the heights
-    with their halo, two float normal maps and the encoded, filtered and deflated rows."""
+    with their halo, two float normal maps and the encoded, filtered and deflated rows, and with
+    several samples a pixel the samples the cavity and the material are shaded at
+    (:data:`SAMPLE_BYTES`)."""
     b = band_rows(rows, cols, supersample)
     f = max(1, int(supersample))
-    splat = 2 * 4 * b * f * cols * f
+    splat = (2 * 4 + (SAMPLE_BYTES if f > 1 else 0)) * b * f * cols * f
     px = (b + 2) * cols
     per_px = 4 * 3 + 2 * 12 + 3 * normal_bits // 8 * 3 + 4 * 2 + 2 * 3  # heights, normals, encodings
     per_px += PBR_BYTES_PER_PIXEL  # the material's maps
@@ -189,6 +206,9 @@ class _MapWriter:
         self.rows, self.cols = h_rows, h_cols = source.shape
         self.layout = band_layout(h_rows, h_cols, source.supersample, band=band)
         self.factor = int(source.supersample)
+        if self.factor > 1 and "samples" not in inspect.signature(source.rows_wrapped).parameters:
+            raise TypeError(f"{type(source).__name__}.rows_wrapped takes no samples keyword, which a HeightSource "
+                            f"of supersample = {self.factor} needs (the material is shaded at the samples)")
         self.workers = int(threads) if threads is not None else cpu_workers()
         # on a GPU one thread at a time launches (the bands' encoding still runs side by side)
         gpu = wp.get_device(device).is_cuda or bool(getattr(source, "device", None) and source.device.is_cuda)

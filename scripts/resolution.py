@@ -96,11 +96,12 @@ def main() -> None:
     ap.add_argument("--point", action="store_true", help="the point-sampled table only")
     ap.add_argument("--material", action="store_true", help="the material table only")
     args = ap.parse_args()
-    if not args.material:
+    every = not (args.point or args.material)
+    if every or args.point:
         point_sampled()
-    if not (args.point or args.material):
+    if every:
         supersampled()
-    if not args.point:
+    if every or args.material:
         material()
 
 

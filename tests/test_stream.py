@@ -148,6 +148,20 @@ def test_same_bytes_whatever_the_threads(tmp_path, device):
     assert_same_files(tmp_path / "1", tmp_path / "3", MAP_FILES)
 
 
+def test_a_supersampled_source_without_samples_is_refused_before_any_file(tmp_path, device):
+    """A HeightSource of several samples a pixel must hand them over (the material is shaded at
+    them); one whose rows_wrapped takes no samples keyword is refused in one line, no file made."""
+    class Old:
+        supersample, periodic, shape = 2, True, (16, 16)
+
+        def rows_wrapped(self, r0, r1):
+            return np.zeros((r1 - r0, 16), np.float32)
+
+    with pytest.raises(TypeError, match="takes no samples keyword"):
+        write_maps(Old(), tmp_path, LeatherParams(), extent=8.0, device=device)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_failing_band_leaves_no_file(tmp_path, device):
     class Broken(ArrayHeights):
         def rows_wrapped(self, r0, r1):
