@@ -18,7 +18,7 @@ from PIL import Image
 from leather_warp import generate, io
 from leather_warp.generate import OUTPUT_FILES, crease_network
 from leather_warp.bands import BAND_PIXELS, MIN_BANDS, band_layout, band_rows
-from leather_warp.maps import cavity_map, encode_cavity, encode_normals, normal_map, shaded_relief
+from leather_warp.maps import encode_cavity, encode_normals, normal_map, shaded_relief
 from leather_warp.params import LeatherParams
 from leather_warp.stream import MAP_FILES, ArrayHeights, write_maps
 from leather_warp.synthesis import HeightSynthesizer
