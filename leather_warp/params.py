@@ -396,7 +396,8 @@ class GrowthParams(_Validated):
     time_step: float = _spec(1.0, 0.0, 1.5, lo_open=True)
     """Integration step dt [step]."""
     tolerance: float = _spec(1.0e-4, 0.0, 1.0, lo_open=True)
-    """Steady state: largest vertex speed below this [a/step]."""
+    """Steady state: the largest vertex speed (``settle = "dynamics"``), or the largest residual force as
+    the speed it drives, ``|f| / damping`` (``"fire"``), below this [a/step]."""
     max_steps: int = _spec(30000, 1, 10_000_000)
     """Step limit if steady state is not reached first [1]."""
     check_interval: int = _spec(50, 1, 100_000)

@@ -1,10 +1,12 @@
-"""Side by side: the paper's cells, this project's polygonal cells, and a plain Worley leather.
+"""Side by side: the paper's triangle cells, this project's polygonal cells, and a plain Worley leather.
 
     python3 scripts/compare_baseline.py            # writes scripts/readme/compare_baseline.png
     python3 scripts/compare_baseline.py --size 256 --side 24 --out cmp.png   # quick
 
 The three columns share the scale (the same number of cells across the tile), the seed and the
-lighting (the package's shaded relief). The baseline is the common approach of node-based
+lighting (the package's shaded relief). The first two are the ``default`` preset's growth (its
+random mesh and its sulci, not a paper preset), drawn as the paper draws cells (triangles) and
+as this project does (polygons, here with a light crease network). The baseline is the common approach of node-based
 material editors, written here in a few lines of NumPy: jittered-grid Worley (cellular) noise,
 height ``β · smoothstep(0, w, F2 − F1)``, i.e. flat cells and a groove along the Voronoi edges:
 no growth, no pressed multi-grooves, no dents, no crease network.
@@ -99,7 +101,7 @@ def main() -> int:
     cells = polygon_cells(ours.initial_mesh, ours.growth.mesh, merge=ours_p.crista.merge,
                           sulcus_width=ours_p.sulcus.width)
     columns = [
-        ("paper: triangles", paper.height, None),  # a triangle has three corners: not a measurement
+        ("triangle cristae (paper mode)", paper.height, None),  # a triangle has three corners: not a measurement
         ("leather_warp: polygons + creases", ours.height, cells.corner_counts),
         ("baseline: Worley F2-F1", worley, w_corners),
     ]

@@ -297,20 +297,20 @@ class FireControl:
     dt_max: float
     """Largest step [step]; a stop never shrinks the step below ``dt_max/50``."""
     n_min: int
-    """Downhill steps in a row before the step may grow (paper: 5) [1]."""
+    """Downhill steps in a row before the step may grow (Bitzek et al. 2006: 5) [1]."""
     f_inc: float
-    """Growth factor of the step (paper: 1.1) [1]."""
+    """Growth factor of the step (Bitzek et al.: 1.1) [1]."""
     f_dec: float
-    """Shrink factor of the step after an uphill step (paper: 0.5) [1]."""
+    """Shrink factor of the step after an uphill step (Bitzek et al.: 0.5) [1]."""
     alpha_start: float
-    """Mixing factor α after a stop (paper: 0.1) [1]."""
+    """Mixing factor α after a stop (Bitzek et al.: 0.1) [1]."""
     f_alpha: float
-    """Decay of α per downhill step past ``n_min`` (paper: 0.99) [1]."""
+    """Decay of α per downhill step past ``n_min`` (Bitzek et al.: 0.99) [1]."""
 
 
 def fire_control_constants(*, dt_max: float, n_min: int = 5, f_inc: float = 1.1, f_dec: float = 0.5,
                            alpha_start: float = 0.1, f_alpha: float = 0.99) -> FireControl:
-    """A :class:`FireControl`; the defaults are the paper's values."""
+    """A :class:`FireControl`; the defaults are the values of Bitzek et al. (2006), FIRE's paper."""
     return make_struct(FireControl, dt_max=dt_max, n_min=n_min, f_inc=f_inc, f_dec=f_dec,
                        alpha_start=alpha_start, f_alpha=f_alpha)
 
@@ -764,7 +764,7 @@ def fire_control(
     shrinks by ``f_alpha``; otherwise the motion is stopped (the vertices step back by ``dt v/2``
     and ``v = 0``), ``dt`` shrinks by ``f_dec`` (down to ``dt_max/50``) and ``α`` returns to
     ``alpha_start``.
-    The paper's values: ``n_min = 5, f_inc = 1.1, f_dec = 0.5, alpha_start = 0.1, f_alpha = 0.99``.
+    Bitzek et al.'s (2006) values: ``n_min = 5, f_inc = 1.1, f_dec = 0.5, alpha_start = 0.1, f_alpha = 0.99``.
 
     Args:
         sums: Block sums from :func:`fire_block_sums`, added up in block order.
