@@ -22,9 +22,9 @@ has the height map's size, tiles as it does, and matches it pixel for pixel.
 * ``orm.png`` (8-bit RGB, linear): R = AO, G = roughness, B = metallic (0), the glTF and Unreal
   packing.
 
-Where the synthesis takes several samples a pixel (``maps.supersample``), the base colour and
-roughness are shaded at each sample and averaged (colour in linear light), so a small map's are
-those of the big map, box-downsampled; the occlusion is computed on the pixels.
+Where the synthesis takes several samples a pixel (``maps.supersample``), the base colour,
+roughness and occlusion are computed at each sample (the horizon searched over the samples) and
+averaged (colour in linear light), so a small map's are those of the big map, box-downsampled.
 """
 
 from __future__ import annotations
@@ -327,9 +327,9 @@ class SurfaceMaps:
         shape: ``(rows, cols)`` of the map [pixels].
         supersample: Height samples per pixel along each axis that :meth:`band` is given and
             shades (the synthesis's, :meth:`leather_warp.synthesis.HeightSynthesizer.rows_with_samples`):
-            each pixel's colour and roughness are its samples', averaged, so the maps of a
-            supersampled small map are those of the big one, box-downsampled. The ambient
-            occlusion is the pixels' own.
+            each pixel's colour, roughness and occlusion are its samples', averaged (the
+            horizon searched over the samples), so the maps of a supersampled small map are
+            those of the big one, box-downsampled.
         device: Warp device for the labels and the occlusion.
     """
 
@@ -346,15 +346,19 @@ class SurfaceMaps:
         self.device = wp.get_device(device)
         self._scale = wp.vec2(cols / self.extent[0], rows / self.extent[1])
         self._period = wp.vec2(float(period[0]), float(period[1]))
-        texel = (self.extent[0] / cols, self.extent[1] / rows)
+        # the occlusion is searched over the samples (the pixels at one sample a pixel)
+        texel = (self.extent[0] / (cols * f), self.extent[1] / (rows * f))
         s = params.surface
-        # a radius under half a texel reaches no other pixel: no occlusion, as with 0 (and 1/distance
+        # a radius under half a texel reaches no other sample: no occlusion, as with 0 (and 1/distance
         # of a radius such as 1e-40 is no float32)
         self._occlusion = s.ao_radius >= 0.5 * min(texel)
         offsets, inv_distance, halo = horizon_offsets(s.ao_radius, texel, directions=AO_DIRECTIONS, steps=AO_STEPS) \
             if self._occlusion else (np.zeros((1, 0, 2), np.int32), np.zeros(0, np.float32), 0)
-        self.halo = halo
-        """Rows of heights :meth:`band` needs above and below the band (and uses beside it)."""
+        self.halo = halo if f == 1 else 0
+        """Rows of heights :meth:`band` needs above and below the band (and uses beside it); 0 with
+        several samples a pixel, whose occlusion is searched over the samples."""
+        self.sample_halo = halo if f > 1 else 0
+        """Rows of samples :meth:`band` needs above and below the band's with several a pixel."""
         sites = np.asarray(sites, dtype=np.float64).reshape(-1, 2)
         n = len(sites)
         bucket = 2.0 * math.sqrt(self.extent[0] * self.extent[1] / max(n, 1))  # beyond any cell's radius
@@ -396,43 +400,59 @@ class SurfaceMaps:
 
         Args:
             heights: The band's heights [a] with :attr:`halo` rows above and below (wrapped on
-                a periodic map, the border row repeated otherwise), for the occlusion (and
-                the shading when :attr:`supersample` is 1 and ``samples`` is not given).
+                a periodic map, the border row repeated otherwise), for the occlusion and the
+                shading at one sample a pixel.
             r0: The map row of the band's first row.
             lo, hi: The whole map's range of the shaded heights (of the samples with
                 ``samples``), for the cavity.
-            samples: ``(rows·f, cols·f)`` the band's height samples [a], ``f`` = :attr:`supersample`;
-                required when ``f > 1``.
+            samples: With :attr:`supersample` ``f > 1`` (then required): the band's height
+                samples [a] with :attr:`sample_halo` rows of samples above and below, as
+                ``heights`` has its halo: ``(rows·f + 2·sample_halo, cols·f)``. Each pixel's colour,
+                roughness and occlusion are its samples', averaged.
         """
         halo = self.halo
         h = np.asarray(heights, dtype=np.float32)
         rows, cols = h.shape[0] - 2 * halo, h.shape[1]
         f = self.supersample
-        if samples is None:
-            if f != 1:
-                raise ValueError(f"SurfaceMaps.band: samples are required with supersample = {f}")
+        mode = "wrap" if self.periodic else "edge"
+        if f == 1:
+            search, search_halo = h, halo  # the occlusion is searched over the pixels
             samples = h[halo:halo + rows]
-        samples = np.ascontiguousarray(samples, dtype=np.float32)
-        if samples.shape != (rows * f, cols * f):
-            raise ValueError(f"SurfaceMaps.band: samples of shape {samples.shape}: allowed {(rows * f, cols * f)}")
-        padded = np.pad(h, ((0, 0), (halo, halo)), mode="wrap" if self.periodic else "edge") if halo else h
+        else:
+            if samples is None:
+                raise ValueError(f"SurfaceMaps.band: samples are required with supersample = {f}")
+            sh = self.sample_halo
+            search, search_halo = np.asarray(samples, dtype=np.float32), sh
+            if search.shape != (rows * f + 2 * sh, cols * f):
+                raise ValueError(f"SurfaceMaps.band: samples of shape {search.shape}: allowed "
+                                 f"{(rows * f + 2 * sh, cols * f)}")
+            samples = search[sh:sh + rows * f]
+        samples = np.ascontiguousarray(samples)
+        fine = (rows * f, cols * f)
+        padded = np.pad(search, ((0, 0), (search_halo, search_halo)), mode=mode) if search_halo else search
         p = self.params
         s, c = p.surface, p.color
         with wp.ScopedDevice(self.device):
-            height = wp.array(np.ascontiguousarray(padded), dtype=float)
-            labels = wp.empty((rows * f, cols * f), dtype=int)
+            labels = wp.empty(fine, dtype=int)
             texture.launch_label_nearest_site_by_walk(grid=self._grid, neighbour_start=self._nb_start,
                                                       neighbours=self._nb, clearance2=self._clearance2,
                                                       raster=self._raster(r0), labels=labels)
             if not self._occlusion:
                 ao = wp.ones((rows, cols), dtype=float)
-            elif self.device.is_cpu:  # NumPy's vector loops, the same bits (horizon_occlusion_numpy)
-                ao = wp.array(texture.horizon_occlusion_numpy(padded, halo, self._offsets_np, self._inv_distance_np),
-                              dtype=float)
             else:
-                ao = wp.empty((rows, cols), dtype=float)
-                texture.launch_horizon_occlusion(height=height, halo=halo, offsets=self._offsets,
-                                                 inv_distance=self._inv_distance, ao=ao)
+                if self.device.is_cpu:  # NumPy's vector loops, the same bits (horizon_occlusion_numpy)
+                    occlusion = texture.horizon_occlusion_numpy(padded, search_halo, self._offsets_np,
+                                                                self._inv_distance_np)
+                else:
+                    occlusion = wp.empty(fine, dtype=float)
+                    height = wp.array(np.ascontiguousarray(padded), dtype=float)
+                    texture.launch_horizon_occlusion(height=height, halo=search_halo, offsets=self._offsets,
+                                                     inv_distance=self._inv_distance, ao=occlusion)
+                    if f > 1:
+                        occlusion = occlusion.numpy()
+                if f > 1:  # each pixel's samples, averaged
+                    occlusion = occlusion.reshape(rows, f, cols, f).mean(axis=(1, 3), dtype=np.float32)
+                ao = occlusion if isinstance(occlusion, wp.array) else wp.array(occlusion, dtype=float)
             out = [wp.empty((rows, cols, 3), dtype=wp.uint8), wp.empty((rows, cols), dtype=wp.uint8),
                    wp.empty((rows, cols), dtype=wp.uint8), wp.empty((rows, cols, 3), dtype=wp.uint8)]
             band = struct_of(ShadeBand, samples=wp.array(samples, dtype=float), factor=f, labels=labels, ao=ao,

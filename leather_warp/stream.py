@@ -11,8 +11,9 @@ Two passes over the bands of :func:`leather_warp.bands.band_layout`:
    (:mod:`leather_warp.pbr`: base colour, roughness, ambient occlusion and the ORM pack, which
    need the cavity and, for the occlusion, rows of context around the band) are encoded from
    the scratch files, read back band by band; the cavity, base colour and roughness are shaded
-   at the samples (the cavity's levels from the samples' minimum and maximum) and averaged, the
-   occlusion at the pixels. The scratch files are removed.
+   at the samples (the cavity's levels from the samples' minimum and maximum, the occlusion's
+   horizon searched over the samples, with rows of samples around the band) and averaged. The
+   scratch files are removed.
 
 Every PNG says how its values are encoded (:func:`leather_warp.io.colour_chunks`): sRGB for
 ``basecolor.png`` and ``preview.png``, linear for the data maps.
@@ -112,7 +113,7 @@ class _Pass1:
     samples_hi: float
 
 
-SAMPLE_BYTES = 32
+SAMPLE_BYTES = 40
 """Memory per height sample of a band being worked on when a pixel averages several [bytes]:
 in pass 1 the samples' array and its copy for the scratch file, in pass 2 the samples read
 back and their device copy, their cell labels and the cavity's float arrays (measured: 695 MiB
@@ -177,6 +178,19 @@ def write_maps(
             ranges = writer.write_pass1(tmp, raw, raw_fine)
         writer.write_pass2(tmp, scratch, fine, *ranges)
     return paths
+
+
+def _read_scratch(path: Path, a: int, b: int, rows: int, cols: int, periodic: bool) -> np.ndarray:
+    """Rows ``a … b − 1`` of a raw ``(rows, cols)`` float32 scratch file, wrapped (periodic) or
+    clamped beyond its rows."""
+    if a >= 0 and b <= rows:
+        h = np.fromfile(path, dtype=np.float32, count=(b - a) * cols, offset=a * 4 * cols)
+        return h.reshape(b - a, cols)
+    idx = np.arange(a, b)
+    idx = idx % rows if periodic else np.clip(idx, 0, rows - 1)
+    with open(path, "rb") as f:
+        whole = np.memmap(f, dtype=np.float32, mode="r", shape=(rows, cols))
+        return np.array(whole[idx])
 
 
 def _scratch_file(stack: contextlib.ExitStack, folder: Path, prefix: str) -> Path:
@@ -282,21 +296,13 @@ class _MapWriter:
     # -- pass 2 ------------------------------------------------------------------------------
     def read_rows(self, scratch: Path, a: int, b: int) -> np.ndarray:
         """Rows ``a … b − 1`` of the scratch file, wrapped (periodic) or clamped beyond the map."""
-        h_rows, h_cols = self.rows, self.cols
-        idx = np.arange(a, b)
-        idx = idx % h_rows if self.periodic else np.clip(idx, 0, h_rows - 1)
-        if a >= 0 and b <= h_rows:
-            h = np.fromfile(scratch, dtype=np.float32, count=(b - a) * h_cols, offset=a * 4 * h_cols)
-            return h.reshape(b - a, h_cols)
-        with open(scratch, "rb") as f:
-            whole = np.memmap(f, dtype=np.float32, mode="r", shape=(h_rows, h_cols))
-            return np.array(whole[idx])
+        return _read_scratch(scratch, a, b, self.rows, self.cols, self.periodic)
 
-    def read_samples(self, fine: Path, r0: int, r1: int) -> np.ndarray:
-        """The height samples of map rows ``r0 … r1 − 1`` from the samples' scratch file."""
-        f, width = self.factor, self.cols * self.factor
-        return np.fromfile(fine, dtype=np.float32, count=(r1 - r0) * f * width,
-                           offset=r0 * f * width * 4).reshape((r1 - r0) * f, width)
+    def read_samples(self, fine: Path, r0: int, r1: int, halo: int = 0) -> np.ndarray:
+        """The height samples of map rows ``r0 … r1 − 1`` from the samples' scratch file, with
+        ``halo`` rows of samples above and below, wrapped (periodic) or clamped beyond the map."""
+        f = self.factor
+        return _read_scratch(fine, r0 * f - halo, r1 * f + halo, self.rows * f, self.cols * f, self.periodic)
 
     def pass2(self, scratch: Path, fine: Path | None, lo: float, hi: float, s_lo: float, s_hi: float,
               k: int) -> tuple[io.PngBand, ...]:
@@ -309,8 +315,9 @@ class _MapWriter:
         if fine is None:
             cavity = encode_cavity(h, h_min=lo, h_max=hi)
         else:  # each sample's cavity, averaged
-            samples = self.read_samples(fine, r0, r1)
-            cavity = encode_cavity(samples, h_min=s_lo, h_max=s_hi, factor=self.factor)
+            sh = self.surface.sample_halo if self.surface is not None else 0
+            samples = self.read_samples(fine, r0, r1, sh)
+            cavity = encode_cavity(samples[sh:samples.shape[0] - sh], h_min=s_lo, h_max=s_hi, factor=self.factor)
         relief = (io.encode_png_band(io.quantize_height(h, lo, hi), last=last),
                   io.encode_png_band(cavity, last=last))
         if not self.m.material:
