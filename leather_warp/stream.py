@@ -116,8 +116,9 @@ class _Pass1:
 SAMPLE_BYTES = 40
 """Memory per height sample of a band being worked on when a pixel averages several [bytes]:
 in pass 1 the samples' array and its copy for the scratch file, in pass 2 the samples read
-back and their device copy, their cell labels and the cavity's float arrays (measured: 695 MiB
-peak RSS at 1024² with `maps.supersample = 8` on 4 threads, 722 estimated)."""
+back with their halo, padded, their device copy, their cell labels, the occlusion's and the
+cavity's float arrays (``LEATHER_WARP_THREADS=4 python3 scripts/generate_profile.py --size 1024
+--set maps.supersample=8``: 653 MiB peak RSS, 786 MiB estimated)."""
 
 WAITING_SAMPLE_BYTES = 4
 """Memory per height sample of a finished pass-1 band waiting to be written [bytes]."""

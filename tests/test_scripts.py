@@ -67,3 +67,14 @@ def test_render_previews_shows_the_tile_and_the_whole_part_side_by_side_and_cach
     second = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert second.returncode == 0, second.stderr[-2000:]
     assert "whole-part maps: reusing" in second.stdout  # the slow map is grown once
+
+
+def test_generate_profile_prints_every_stage_and_the_memory(tmp_path):
+    """scripts/generate_profile.py gives the 2048² split quoted in issue 10's notes; here tiny, with
+    supersampling (its timing wrappers must keep the signature the map writer inspects)."""
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "generate_profile.py"), "--size", "96", "--set",
+                           "mesh.side=12", "--set", "maps.supersample=2"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    for label in ("imports", "growth", "maps (write_maps)", "height synthesis", "material shading",
+                  "crista pass without dents", "memory estimate"):
+        assert label in proc.stdout, (label, proc.stdout)

@@ -347,6 +347,17 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _open_settled(driver, wait, url):
+    """Open the studio's page and wait for its first settled preview (the growth's draft, a
+    negative variant id, comes before it); the preview tile."""
+    from selenium.webdriver.common.by import By
+
+    driver.get(url)
+    tile = driver.find_element(By.ID, "preview-tile")
+    wait.until(lambda d: int(tile.get_attribute("data-variant")) > 0)
+    return tile
+
+
 def _chrome(width: int, height: int):
     """Headless Chromium with a window of ``width`` × ``height``, and a 90 s wait on it."""
     from selenium import webdriver
@@ -391,10 +402,7 @@ def test_the_studio_in_a_real_browser(studio, tmp_path):
     url, root, proc = studio
     driver, wait = _chrome(1500, 1000)
     try:
-        driver.get(url)
-        tile = driver.find_element(By.ID, "preview-tile")
-        # the default's growth is simulated: a draft (a negative id) comes first, then the settled one
-        wait.until(lambda d: int(tile.get_attribute("data-variant")) > 0)
+        tile = _open_settled(driver, wait, url)  # a draft (a negative id) comes first, then the settled one
         first = tile.get_attribute("data-variant")
         wait.until(lambda d: int(d.find_element(By.ID, "render").get_attribute("data-spp")) > 0)
         driver.find_element(By.ID, "pin").click()  # A/B: the first variant is A
@@ -481,9 +489,7 @@ def test_the_page_marks_a_failed_preview_and_fits_a_narrow_window(studio):
     url, _, _ = studio
     driver, wait = _chrome(800, 900)
     try:
-        driver.get(url)
-        tile = driver.find_element(By.ID, "preview-tile")
-        wait.until(lambda d: int(tile.get_attribute("data-variant")) > 0)
+        tile = _open_settled(driver, wait, url)
         header = driver.find_element(By.TAG_NAME, "header").rect
         aside = driver.find_element(By.ID, "controls").rect
         assert aside["y"] >= header["y"] + header["height"] - 1  # not under the header
