@@ -50,8 +50,8 @@ from .kernels import mass_spring as ms
 from .mesh import Mesh
 from .params import GrowthParams, Settle
 
-__all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "FLOAT32_SPACING", "needs_float64", "grow", "slot_layout",
-           "triangle_springs"]
+__all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "FLOAT32_SPACING", "LOCALITY_STRIP", "needs_float64", "grow",
+           "locality_order", "slot_layout", "triangle_springs"]
 
 
 FLOAT32_SPACING = 0.25
@@ -128,6 +128,48 @@ def triangle_springs(mesh: Mesh, stiffness: float) -> tuple[np.ndarray, np.ndarr
     return rest, share
 
 
+LOCALITY_STRIP = 4.0
+"""Height of the strips, in mean vertex spacings, in which the solver stores its vertices
+(:func:`locality_order`)."""
+
+
+def locality_order(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """An order of a mesh's vertices and triangles in which neighbours lie close in memory.
+
+    The vertices go strip by strip (strips :data:`LOCALITY_STRIP` mean spacings high, the mean
+    spacing ``sqrt(area of the bounding box / V)``), each strip by ``x``; the triangles by the
+    first of their corners in that order. A mesh as built (Lloyd-relaxed random points, Delaunay's
+    triangles) has no such order: each triangle then reads its corners and writes its slots all
+    over memory, which on meshes of tens of thousands of vertices and more costs more than the
+    arithmetic (the ``locality`` rows of ``scripts/bench.py``).
+
+    Args:
+        points: ``(V, 2)`` positions [any length unit].
+        triangles: ``(T, 3)`` vertex indices.
+
+    Returns:
+        ``(vertex_order, triangle_order)``: the old index of each vertex and each triangle, in
+        the new order (permutations of ``0 … V − 1`` and ``0 … T − 1``).
+
+    >>> v, t = locality_order(np.array([[0.0, 9.0], [0.0, 0.0], [1.0, 0.0]]), np.array([[0, 1, 2]]))
+    >>> v.tolist(), t.tolist()
+    ([1, 2, 0], [0])
+    """
+    p = np.asarray(points, dtype=np.float64)
+    tris = np.asarray(triangles)
+    if len(p) == 0:
+        return np.zeros(0, dtype=np.int64), np.arange(len(tris))
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    spacing = float(np.sqrt(max(float(np.prod(hi - lo)), 1e-300) / len(p)))
+    strip = np.floor((p[:, 1] - lo[1]) / max(LOCALITY_STRIP * spacing, 1e-300))
+    vertex_order = np.lexsort((p[:, 0], strip))
+    position = np.empty_like(vertex_order)
+    position[vertex_order] = np.arange(len(vertex_order))
+    triangle_order = (np.argsort(position[tris].min(axis=1), kind="stable") if len(tris)
+                      else np.zeros(0, dtype=np.int64))
+    return vertex_order, triangle_order
+
+
 def _ranges(count: int, parts: int) -> list[tuple[int, int]]:
     bounds = np.linspace(0, count, parts + 1).astype(int)
     return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
@@ -179,7 +221,10 @@ class GrowthSolver:
     ``vec2d``) and :attr:`v` (velocities [a/step]), Warp arrays updated in place, and on FIRE's
     part :attr:`fire` (a one-element :class:`~.mass_spring.FireState` array). :attr:`steps`,
     :attr:`fire_steps`, :attr:`residual` and :attr:`converged` describe where the run stands
-    after the last :meth:`step`.
+    after the last :meth:`step`. ``x`` and ``v`` hold the vertices in the solver's own order,
+    neighbours close in memory (:attr:`order`, from :func:`locality_order`: entry ``k`` is
+    vertex ``order[k]`` of the mesh); :meth:`points` gives the positions in the mesh's order.
+    The order changes no bit of the result.
 
     Use it as a context manager (or call :meth:`close`) to stop its CPU worker threads.
 
@@ -199,6 +244,8 @@ class GrowthSolver:
         double: Keep the positions in float64 (the forces stay float32); default: where
             float32 positions could not reach ``params.tolerance`` (:func:`needs_float64`;
             every preset stays float32).
+        locality: Store the vertices and triangles in :func:`locality_order` (default); False
+            keeps the mesh's own order, for measuring what the order saves (the same bits).
     """
 
     def __init__(
@@ -211,6 +258,7 @@ class GrowthSolver:
         fire: FireConstants = FireConstants(),
         rest: tuple[np.ndarray, np.ndarray] | None = None,
         double: bool | None = None,
+        locality: bool = True,
     ):
         if not isinstance(params, GrowthParams):
             raise TypeError(f"params is a {type(params).__name__}: allowed the growth section, GrowthParams "
@@ -234,11 +282,17 @@ class GrowthSolver:
         nv = mesh.vertex_count
         threads = 1 if device.is_cuda else max(1, min(cpu_workers(), nv // 2048))
         self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
+        # the state is stored in an order with neighbours close in memory (the same sums, in the
+        # same order, as in the mesh's own: the same bits); points() gives the mesh's order
+        self.order, self._triangle_order = (locality_order(mesh.points, mesh.triangles) if locality else
+                                            (np.arange(mesh.vertex_count), np.arange(mesh.triangle_count)))
+        self._position = np.empty_like(self.order)
+        self._position[self.order] = np.arange(len(self.order))
         with wp.ScopedDevice(device):
             if self.double:
-                self.x = wp.array(mesh.points.astype(np.float64), dtype=wp.vec2d)
+                self.x = wp.array(mesh.points[self.order].astype(np.float64), dtype=wp.vec2d)
             else:
-                self.x = wp.array(mesh.points, dtype=wp.vec2)
+                self.x = wp.array(np.ascontiguousarray(mesh.points[self.order], dtype=np.float32), dtype=wp.vec2)
             self.v = wp.zeros(mesh.vertex_count, dtype=wp.vec2)
             self.fire = ms.fire_state(p.time_step, fire.alpha_start)
             self._speed = wp.zeros(1, dtype=float)
@@ -251,7 +305,6 @@ class GrowthSolver:
         disjoint ranges of its items (on the current device). Returns the passes per phase."""
         mesh, p, fire, x, v, state = self.mesh, self.params, self.constants, self.x, self.v, self.fire
         nv, nt, period = mesh.vertex_count, mesh.triangle_count, mesh.period
-        offsets, corner_slots = slot_layout(mesh)
         if rest is None:
             spring_rest, spring_share, rest_area = ms.triangle_rest_state(mesh.points, mesh.triangles, mesh.period,
                                                                           p.spring_stiffness)
@@ -260,16 +313,30 @@ class GrowthSolver:
             spring_rest, rest_area = (np.asarray(a, dtype=np.float32) for a in rest)
             if spring_rest.shape != (nt, 3) or rest_area.shape != (nt,):
                 raise ValueError(f"rest: shapes {spring_rest.shape} and {rest_area.shape}: allowed ({nt}, 3) and ({nt},)")
-        tris = wp.array(mesh.triangles, dtype=wp.vec3i)
-        l0 = wp.array(np.ascontiguousarray(spring_rest, dtype=np.float32), dtype=wp.vec3)
-        ks = wp.array(spring_share, dtype=wp.vec3)
-        a0 = wp.array(np.ascontiguousarray(rest_area, dtype=np.float32), dtype=float)
-        axis = (wp.zeros(nt, dtype=wp.vec2) if growth_axis is None
-                else wp.array(np.ascontiguousarray(growth_axis, dtype=np.float32), dtype=wp.vec2))
+        # in the solver's order (locality_order): the vertices, the triangles with their corners
+        # renumbered, and the slots; each vertex keeps its slots in the mesh's order (by triangle),
+        # so each sum adds the same terms in the same order
+        order, tri_order, position = self.order, self._triangle_order, self._position
+        offsets, corner_slots = slot_layout(mesh)
+        counts = np.diff(offsets)
+        new_offsets = np.concatenate([[0], np.cumsum(counts[order])]).astype(np.int32)
+        owner = np.repeat(np.arange(nv), counts)
+        slot_map = new_offsets[position[owner]] + (np.arange(len(owner)) - offsets[owner])
+        tris = wp.array(np.ascontiguousarray(position[mesh.triangles[tri_order]], dtype=np.int32), dtype=wp.vec3i)
+
+        def by_triangle(a, dtype):
+            return wp.array(np.ascontiguousarray(np.asarray(a, dtype=np.float32)[tri_order]), dtype=dtype)
+
+        l0 = by_triangle(spring_rest, wp.vec3)
+        ks = by_triangle(spring_share, wp.vec3)
+        a0 = by_triangle(rest_area, float)
+        axis = wp.zeros(nt, dtype=wp.vec2) if growth_axis is None else by_triangle(growth_axis, wp.vec2)
         with np.errstate(over="ignore"):  # a mass such as 1e-40: an infinite inverse, which the stable step bounds
-            w = wp.array(np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32), dtype=float)
-        slot_offsets = wp.array(offsets, dtype=int)
-        cslots = wp.array(corner_slots, dtype=wp.vec3i)
+            w = wp.array(np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32)[order], dtype=float)
+        slot_offsets = wp.array(new_offsets, dtype=int)
+        cslots = wp.array(np.ascontiguousarray(slot_map[corner_slots[tri_order]], dtype=np.int32), dtype=wp.vec3i)
+        # FIRE's block sums visit the vertices in the mesh's order
+        self._sum_order = sum_order = wp.array(position.astype(np.int32), dtype=int)
         slot_force = wp.zeros(3 * nt, dtype=wp.vec2)
         slot_k = wp.zeros(slot_force.shape[0], dtype=float)
         f = wp.zeros_like(v)
@@ -298,8 +365,7 @@ class GrowthSolver:
             inv_mass=w[a:b], slot_offsets=slot_offsets[a:b + 1], slot_force=slot_force, slot_stiffness=slot_k,
             dt=p.time_step, f_out=f[a:b], inv_mass_out=w_fire[a:b]))
         block_sums = split(sums.shape[0], ms.eval_fire_sums, lambda a, b: dict(
-            f=f[a * fire.block:min(b * fire.block, nv)], v=v[a * fire.block:min(b * fire.block, nv)],
-            inv_mass=w_fire[a * fire.block:min(b * fire.block, nv)], state=state,
+            f=f, v=v, inv_mass=w_fire, order=sum_order[a * fire.block:min(b * fire.block, nv)], state=state,
             dynamics=dynamics, block_size=fire.block, sums=sums[a:b]))
         update = [ms.update_fire_state(sums=sums, control=control, state=state, record_cmd=True)]
         move = split(nv, ms.step_fire, lambda a, b: dict(
@@ -319,9 +385,9 @@ class GrowthSolver:
         return max(0, limit - self.steps)
 
     def points(self) -> np.ndarray:
-        """Current vertex positions, (V, 2) float32 [a]: a copy, which later steps leave alone
-        (on the CPU ``wp.array.numpy()`` is a view of the solver's own memory)."""
-        return self.x.numpy().astype(np.float32)
+        """Current vertex positions in the mesh's order, (V, 2) float32 [a]: a copy, which later
+        steps leave alone."""
+        return self.x.numpy()[self._position].astype(np.float32)
 
     def result(self) -> GrowthResult:
         """The mesh as it stands, with the counts and residual of the last step."""

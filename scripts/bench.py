@@ -9,6 +9,7 @@ time, the whole command, the preview render.
     python3 scripts/bench.py --only generate # generate end to end, with and without the material
     python3 scripts/bench.py --only studio   # leather-warp studio: a change to its new preview, the close-up
     python3 scripts/bench.py --only sweep    # 8 variants one after another against leather-warp sweep on Dask
+    python3 scripts/bench.py --only locality # a growth step on the random mesh: its own order against the solver's
 
 Prints a markdown table and writes ``bench.json`` (``--json PATH``). Every timing is repeated
 (``--repeat``, default 3) and reported as the median with its spread (min–max). Peak memory is
@@ -375,14 +376,17 @@ def main() -> int:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default="bench.json")
-    ap.add_argument("--only", choices=["growth", "big", "render", "generate", "studio", "sweep"], default=None,
+    ap.add_argument("--only", choices=["growth", "big", "render", "generate", "studio", "sweep", "locality"],
+                    default=None,
                     help="only the rows of one section: growth (one step at side 140, Warp against NumPy, and "
                          "the growth to steady state of sides 64 and 140, FIRE and the dynamics, each run "
                          "--repeat times; a few minutes), render (its maps generated first; a minute), "
                          "generate (2048², 8192², 16384², with and without the material; a few minutes) or "
                          "studio (the studio served in a child process, driven over HTTP; a minute) or "
                          "sweep (8 variants in one process against leather-warp sweep; two minutes) or big "
-                         "(the growth of sides 256 and 512 and the 720x300 panel end to end; half an hour)")
+                         "(the growth of sides 256 and 512 and the 720x300 panel end to end; half an hour) or "
+                         "locality (a growth step of the random mesh at sides 140, 256 and 512, stored in the "
+                         "mesh's own order and in the solver's; a few minutes)")
     args = ap.parse_args()
 
     import warp as wp
@@ -638,6 +642,49 @@ def main() -> int:
         steady_state_rows([(32, "fire"), ((264, 8), "fire")] if quick else [(256, "fire"), (512, "fire")], 1)
         with tempfile.TemporaryDirectory() as tmp:
             panel_row(tmp)
+        return _write_json(args, device, quick, rows)
+
+    def locality_rows() -> None:
+        """A growth step of the default preset's random mesh (Lloyd-relaxed points, Delaunay's
+        triangles), its vertices stored in the mesh's own order against the solver's locality
+        order: two solvers from the same state, stepped in turn (``max(repeat, 5)`` times ``steps``
+        damped steps each, after the first 100), so that a drift of the machine's speed hits both;
+        the same bits either way (checked at the end)."""
+        from leather_warp.generate import initial_mesh
+        from leather_warp.growth import GrowthSolver
+
+        steps = 4 if quick else 50
+        for side in ([24] if quick else [140, 256, 512]):
+            rp = base.replace({"mesh.side": side})
+            m = initial_mesh(rp)
+            solvers = {locality: GrowthSolver(m, rp.growth, device=device, locality=locality)
+                       for locality in (False, True)}
+            times = {False: [], True: []}
+            try:
+                for solver in solvers.values():
+                    solver.step(100)
+                _reset_peak()
+                for _ in range(max(repeat, 5) if not quick else 1):
+                    for locality, solver in solvers.items():
+                        t = time.perf_counter()
+                        solver.step(steps)
+                        times[locality].append((time.perf_counter() - t) / steps)
+                peak = _peak_mib()
+                if not np.array_equal(solvers[False].points(), solvers[True].points()):
+                    raise SystemExit(f"locality: side {side}: the two orders gave different points")
+                double = solvers[True].double
+            finally:
+                for solver in solvers.values():
+                    solver.close()
+            stat = {k: (statistics.median(v), min(v), max(v), peak) for k, v in times.items()}
+            what = f"{m.vertex_count} vertices, {'float64' if double else 'float32'} positions"
+            row(f"growth step, random mesh side {side}, the mesh's own order", *stat[False], note=what)
+            row(f"growth step, random mesh side {side}, locality order", *stat[True],
+                note=f"{stat[False][0] / stat[True][0]:.2f}× as fast as the mesh's own order (medians, stepped in "
+                     "turn); the same bits")
+
+    if args.only == "locality":
+        locality_rows()
         return _write_json(args, device, quick, rows)
 
     # --- one growth step: Warp vs NumPy, same state --------------------------------------------

@@ -248,3 +248,57 @@ def test_wide_domains_or_tight_tolerances_keep_float64_positions():
     for name in preset_names():  # every preset keeps the float32 positions it was made with
         params = load_preset(name)
         assert not needs_float64(params.mesh.cells_uv, params.growth.tolerance), name
+
+
+def test_locality_order_puts_neighbours_close_in_memory():
+    """The random mesh as built stores neighbours far apart (Lloyd-relaxed random points); the
+    solver's order keeps each edge's two vertices within a few strips of each other."""
+    from leather_warp.growth import locality_order
+
+    p = load_preset("default").replace({"mesh.side": 64})
+    from leather_warp.generate import initial_mesh
+
+    mesh = initial_mesh(p)
+    vertex_order, triangle_order = locality_order(mesh.points, mesh.triangles)
+    assert sorted(vertex_order.tolist()) == list(range(mesh.vertex_count))
+    assert sorted(triangle_order.tolist()) == list(range(mesh.triangle_count))
+    position = np.empty_like(vertex_order)
+    position[vertex_order] = np.arange(len(vertex_order))
+    built = np.median(np.abs(np.diff(mesh.edges, axis=1)))
+    ordered = np.median(np.abs(np.diff(position[mesh.edges], axis=1)))
+    assert built > 0.2 * mesh.vertex_count  # as built: anywhere
+    assert ordered < 0.1 * built and ordered <= 4 * 1.2 * 64  # within about one strip of 64 columns
+    first = position[mesh.triangles[triangle_order]].min(axis=1)
+    assert np.all(np.diff(first) >= 0)  # the triangles follow their first corner
+
+
+@pytest.mark.parametrize("case", ["periodic random", "free lattice, pinned", "float64"])
+def test_the_solver_order_changes_no_bit(case):
+    """GrowthSolver stores its vertices in locality_order; the mesh's own order gives the same
+    points to the bit, through the damped phase and FIRE (whose block sums visit the vertices in
+    the mesh's order), with pinned vertices and in float64."""
+    from leather_warp.generate import initial_mesh
+    from leather_warp.growth import GrowthSolver
+
+    p = load_preset("default").replace({"mesh.side": 20, "growth.settle_after": 100})
+    double = case == "float64"
+    if case == "free lattice, pinned":
+        mesh = build_mesh(20, jitter=0.1, border="free", rng=3)
+        fixed = mesh.fixed.copy()
+        fixed[::7] = True
+        mesh = dataclasses.replace(mesh, fixed=fixed)
+    else:
+        mesh = initial_mesh(p)
+    results = []
+    for locality in (False, True):
+        with GrowthSolver(mesh, dataclasses.replace(p.growth, max_steps=400), locality=locality,
+                          double=double) as solver:
+            solver.solve(progress=False)
+            assert solver.fire_steps > 0
+            # x holds vertex order[k] at k; points() is in the mesh's order
+            assert np.array_equal(solver.points()[solver.order], solver.x.numpy().astype(np.float32))
+            results.append((solver.points(), solver.steps, solver.residual, solver.order.copy()))
+    (p0, s0, r0, order0), (p1, s1, r1, order1) = results
+    assert np.array_equal(order0, np.arange(mesh.vertex_count))
+    assert np.mean(order1 != order0) > 0.5  # really another order
+    assert np.array_equal(p0, p1) and s0 == s1 and r0 == r1

@@ -410,3 +410,33 @@ def test_field_wrappers_encode_what_they_compute(device):
         fields.eval_relief_maps(height=wp.zeros((11, 13), dtype=float), stencil=stencil, top_code=255.0, shading=above,
                                 normal_out=codes, shade_out=shade)
         assert (shade.numpy() == 173).all()  # rint(0.68 · 255)
+
+
+@pytest.mark.all_devices
+def test_fire_sums_in_a_given_order_do_not_depend_on_how_the_vertices_are_stored(device):
+    """eval_fire_sums with ``order`` visits the vertices of permuted arrays in the original order:
+    the same block sums, bit for bit, as the unpermuted arrays summed in their own order."""
+    rng = np.random.default_rng(2)
+    n, block = 300, 64
+    f_np = rng.normal(size=(n, 2)).astype(np.float32)
+    v_np = rng.normal(size=(n, 2)).astype(np.float32)
+    w_np = rng.uniform(0.0, 2.0, n).astype(np.float32)
+    w_np[::9] = 0.0  # pinned vertices are skipped
+    stored = rng.permutation(n)  # stored[k]: the vertex kept at k
+    position = np.argsort(stored)  # where each vertex is kept
+    step = ms.damped_step(dt=1.0, damping=0.6)
+    with wp.ScopedDevice(device):
+        state = ms.fire_state(0.7, 0.1)
+        own = wp.zeros((-(-n // block), 4), dtype=float)
+        ms.eval_fire_sums(f=wp.array(f_np, dtype=wp.vec2), v=wp.array(v_np, dtype=wp.vec2), inv_mass=wp.array(w_np),
+                          state=state, dynamics=step, block_size=block, sums=own)
+        permuted = wp.zeros_like(own)
+        ms.eval_fire_sums(f=wp.array(f_np[stored], dtype=wp.vec2), v=wp.array(v_np[stored], dtype=wp.vec2),
+                          inv_mass=wp.array(w_np[stored]), order=wp.array(position.astype(np.int32), dtype=int),
+                          state=state, dynamics=step, block_size=block, sums=permuted)
+        unordered = wp.zeros_like(own)
+        ms.eval_fire_sums(f=wp.array(f_np[stored], dtype=wp.vec2), v=wp.array(v_np[stored], dtype=wp.vec2),
+                          inv_mass=wp.array(w_np[stored]), state=state, dynamics=step, block_size=block,
+                          sums=unordered)
+    assert np.array_equal(own.numpy(), permuted.numpy())
+    assert not np.array_equal(own.numpy(), unordered.numpy())  # without it, other blocks, other sums

@@ -196,6 +196,15 @@ def triangle_edges_and_ratio(
 
 
 @wp.func
+def _spring_of_length(d: wp.vec2, length: float, rest: float, k: float):
+    """:func:`_spring` with ``length = |d|`` already taken."""
+    fs = wp.vec2(0.0, 0.0)
+    if length > 1.0e-12:
+        fs = k * (length - rest) / length * d
+    return fs
+
+
+@wp.func
 def _spring(d: wp.vec2, rest: float, k: float):
     """Force of a linear spring of rest length ``rest`` on the end it points away from [M·L/step²]."""
     length = wp.length(d)
@@ -582,9 +591,13 @@ def triangle_forces_to_slots(
     kb = -barrier * excess * 0.5
     l0 = triangles.edge_rest[t]
     ke = triangles.edge_stiffness[t]
-    f_bc = _spring(bc, l0[0], ke[0])
-    f_ca = _spring(ac, l0[1], ke[1])  # pulls a towards c
-    f_ab = _spring(ab, l0[2], ke[2])
+    # the edge lengths, taken once: the springs' and the stiffness bounds' below (|−v| is |v|, bit for bit)
+    la = wp.length(bc)
+    lb = wp.length(ac)
+    lc = wp.length(ab)
+    f_bc = _spring_of_length(bc, la, l0[0], ke[0])
+    f_ca = _spring_of_length(ac, lb, l0[1], ke[1])  # pulls a towards c
+    f_ab = _spring_of_length(ab, lc, l0[2], ke[2])
     # per corner: position relative to the centroid, and the edge opposite it (∂A/∂x = ½ perp)
     rel_a = -c
     rel_b = ab - c
@@ -596,7 +609,10 @@ def triangle_forces_to_slots(
     opp_a = -bc  # b - c
     opp_b = ac
     opp_c = -ab
-    k_self = gain * s * (2.0 / 3.0) * (1.0 + wp.length(g))
+    stretch = float(1.0)
+    if g[0] != 0.0 or g[1] != 0.0:  # anisotropic growth (isotropic: 1 + |0| = 1 exactly, without the root)
+        stretch = 1.0 + wp.length(g)
+    k_self = gain * s * (2.0 / 3.0) * stretch
     k_bar = float(0.0)
     if excess != 0.0:
         k_bar = barrier * 0.25 / a0
@@ -607,12 +623,16 @@ def triangle_forces_to_slots(
     slot_force[sl[0]] = f_ab + f_ca + gain * s * push_a + kb * wp.vec2(opp_a[1], -opp_a[0])
     slot_force[sl[1]] = f_bc - f_ab + gain * s * push_b + kb * wp.vec2(opp_b[1], -opp_b[0])
     slot_force[sl[2]] = -f_bc - f_ca + gain * s * push_c + kb * wp.vec2(opp_c[1], -opp_c[0])
-    la = wp.length(opp_a)
-    lb = wp.length(opp_b)
-    lc = wp.length(opp_c)
-    slot_stiffness[sl[0]] = ke[2] + ke[1] + k_self + k_bar * la * la + k_ramp * wp.length(rel_a) * la
-    slot_stiffness[sl[1]] = ke[2] + ke[0] + k_self + k_bar * lb * lb + k_ramp * wp.length(rel_b) * lb
-    slot_stiffness[sl[2]] = ke[0] + ke[1] + k_self + k_bar * lc * lc + k_ramp * wp.length(rel_c) * lc
+    k0 = ke[2] + ke[1] + k_self + k_bar * la * la
+    k1 = ke[2] + ke[0] + k_self + k_bar * lb * lb
+    k2 = ke[0] + ke[1] + k_self + k_bar * lc * lc
+    if k_ramp != 0.0:  # inside the ramp only (elsewhere the term is 0, and adding 0 changes no bit)
+        k0 = k0 + k_ramp * wp.length(rel_a) * la
+        k1 = k1 + k_ramp * wp.length(rel_b) * lb
+        k2 = k2 + k_ramp * wp.length(rel_c) * lc
+    slot_stiffness[sl[0]] = k0
+    slot_stiffness[sl[1]] = k1
+    slot_stiffness[sl[2]] = k2
 
 
 @wp.func
@@ -699,6 +719,7 @@ def fire_block_sums(
     f: wp.array(dtype=wp.vec2),
     v: wp.array(dtype=wp.vec2),
     inv_mass: wp.array(dtype=float),
+    order: wp.array(dtype=int),
     state: wp.array(dtype=FireState),
     dynamics: DampedStep,
     block_size: int,
@@ -709,13 +730,17 @@ def fire_block_sums(
     ``max |f|/d`` (the speed the damped dynamics would settle to under this force; ``|f|·dt/m``
     when ``d = 0``). Movable vertices only.
 
-    One thread sums one block in index order, so the totals do not depend on how the caller
-    splits other launches across threads. Launch ``ceil(n / block_size)`` threads.
+    One thread sums one block in a fixed order, so the totals do not depend on how the caller
+    splits other launches across threads, nor on how it stores the vertices: the ``k``-th
+    vertex summed is ``order[k]`` (``0, 1, 2 …`` for the arrays' own order). Launch
+    ``ceil(len(order) / block_size)`` threads.
 
     Args:
         f: Force per vertex [M·L/step²].
         v: Velocity per vertex [L/step].
         inv_mass: 1/m per vertex [1/M]; vertices with 0 are skipped.
+        order: The index into ``f``, ``v`` and ``inv_mass`` of each vertex, in the order they
+            are summed.
         state: FIRE state (:class:`FireState`), for its current ``dt``.
         dynamics: The damped dynamics the residual refers to (:func:`damped_step`): their
             damping ``d`` [M/step], and their step ``dt`` [step], used when ``d = 0``.
@@ -727,12 +752,13 @@ def fire_block_sums(
     dt = dynamics.dt
     dt_now = state[0].dt
     begin = b * block_size
-    end = wp.min(begin + block_size, f.shape[0])
+    end = wp.min(begin + block_size, order.shape[0])
     power = float(0.0)
     ff = float(0.0)
     vv = float(0.0)
     res = float(0.0)
-    for i in range(begin, end):
+    for k in range(begin, end):
+        i = order[k]
         if inv_mass[i] > 0.0:
             fi = f[i]
             vi = v[i]
@@ -1037,16 +1063,21 @@ def gather_slot_forces(*, inv_mass, slot_offsets, slot_force, slot_stiffness, dt
                   [inv_mass, slot_offsets, slot_force, slot_stiffness, dt, f_out, inv_mass_out], device, record_cmd)
 
 
-def eval_fire_sums(*, f, v, inv_mass, state, dynamics: DampedStep, block_size: int, sums, device=None,
+def eval_fire_sums(*, f, v, inv_mass, state, dynamics: DampedStep, block_size: int, sums, order=None, device=None,
                    record_cmd=False):
-    """FIRE's block sums into ``sums`` (:func:`fire_block_sums`, one thread per row of ``sums``,
-    the first block starting at vertex 0 of ``f``; ``sums`` has ``ceil(len(f) / block_size)`` rows)."""
+    """FIRE's block sums into ``sums`` (:func:`fire_block_sums`, one thread per row of ``sums``).
+
+    Without ``order`` the vertices of ``f`` are summed in their own order and ``sums`` has
+    ``ceil(len(f) / block_size)`` rows; with it (an int array of indices into ``f``, e.g. a slice
+    of a permutation), those vertices in that order and ``ceil(len(order) / block_size)`` rows."""
     if block_size < 1:
         raise ValueError(f"eval_fire_sums: block_size = {block_size}: allowed an integer >= 1")
     check_shapes("eval_fire_sums", "one v and inv_mass per vertex of f", f=f, v=v, inv_mass=(inv_mass.shape[0],))
-    check_shapes("eval_fire_sums", f"ceil(len(f) / block_size) rows of 4 in sums (block_size {block_size})",
-                 sums=tuple(sums.shape), blocks=(-(-f.shape[0] // block_size), 4))
-    return launch(fire_block_sums, sums.shape[0], [f, v, inv_mass, state, dynamics, block_size, sums],
+    if order is None:
+        order = wp.array(np.arange(f.shape[0], dtype=np.int32), dtype=int, device=f.device)
+    check_shapes("eval_fire_sums", f"ceil(len(order) / block_size) rows of 4 in sums (block_size {block_size})",
+                 sums=tuple(sums.shape), blocks=(-(-order.shape[0] // block_size), 4))
+    return launch(fire_block_sums, sums.shape[0], [f, v, inv_mass, order, state, dynamics, block_size, sums],
                   device, record_cmd)
 
 
