@@ -67,7 +67,7 @@ python3 scripts/bench_report.py                                         # this p
 its rows measure nothing the targets speak of.
 """
 
-BENCH_SECTIONS = ("full", "growth", "big", "render", "generate", "studio", "sweep")
+BENCH_SECTIONS = ("full", "growth", "big", "render", "generate", "studio", "sweep", "locality")
 """The sections ``scripts/bench.py`` writes: the full run and its ``--only`` choices."""
 
 SECTIONS: dict[str, dict[str, str]] = {
@@ -137,7 +137,28 @@ In float32 (`full.json`) the 512-side lattice stopped at the 30 000-step limit w
 3.4e-4 (14 minutes); with float64 positions it settles, in 19 350 steps. The 256-side lattice
 stays float32 and gives the steps it gave (8 250). The panel does not settle either way: the
 large random mesh's cascade of events needs more than 30 000 steps, and its time is that of the
-step limit.
+step limit. It takes 630 s now against 999 s in the run before (code of the previous stop, test
+files beside it for about 3 of its 17 minutes), the same 30 000 steps to the same residual: the
+solver's vertex order (`locality.json`; the random mesh's steps are 2.7× as fast at 300 000
+vertices), and a quieter machine. The two lattices, stored row by row before, take what they took.
+""",
+    },
+    "locality": {
+        "title": "The solver's vertex order",
+        "before": """\
+`GrowthSolver` stores its vertices in strips 4 mean spacings high, each strip by `x`, and the
+triangles by their first corner in that order (`leather_warp.growth.locality_order`); a mesh as
+built keeps its own order, which for the random mesh (Lloyd-relaxed random points, Delaunay's
+triangles) is no order at all. Each case: two solvers of the default preset's random mesh at that
+side, one in the mesh's own order (`locality=False`) and one in the solver's, from the same
+state after 100 steps, stepped in turn (50 damped steps each, 5 times), so that a drift of the
+machine's speed hits both. The points are the same bits (the bench checks it at the end).
+""",
+        "after": """\
+The gain grows with the mesh: at side 48 (the default preset, 2 304 vertices) everything fits in
+the core's caches and the order made no difference ([growth-solver.md](growth-solver.md), *The
+random mesh*); at 140 a step is 1.2× as fast, at 256 1.7×, and at 512 (float64 positions)
+2.7×. The lattice of the paper presets was already stored row by row.
 """,
     },
     "render": {
@@ -511,7 +532,7 @@ def render_file(name: str, label: str, data: dict) -> tuple[str, list[str]]:
 
 
 def _order(path: Path) -> tuple:
-    known = ["full", "growth", "big", "render", "generate", "studio", "sweep", "bigmaps", "compression"]
+    known = ["full", "growth", "locality", "big", "render", "generate", "studio", "sweep", "bigmaps", "compression"]
     stem = path.stem.removeprefix("previous-")
     return (path.stem.startswith("previous-"), known.index(stem) if stem in known else len(known), path.stem)
 
