@@ -137,8 +137,8 @@ def locality_order(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarra
     """An order of a mesh's vertices and triangles in which neighbours lie close in memory.
 
     The vertices go strip by strip (strips :data:`LOCALITY_STRIP` mean spacings high, the mean
-    spacing ``sqrt(area of the bounding box / V)``), each strip by ``x``; the triangles by the
-    first of their corners in that order. A mesh as built (Lloyd-relaxed random points, Delaunay's
+    spacing ``sqrt(area of the bounding box / V)``), each strip by ``x``; the triangles by
+    whichever of their corners comes first in that order. A mesh as built (Lloyd-relaxed random points, Delaunay's
     triangles) has no such order: each triangle then reads its corners and writes its slots all
     over memory, which on meshes of tens of thousands of vertices and more costs more than the
     arithmetic (the ``locality`` rows of ``scripts/bench.py``).
@@ -158,15 +158,15 @@ def locality_order(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarra
     p = np.asarray(points, dtype=np.float64)
     tris = np.asarray(triangles)
     if len(p) == 0:
-        return np.zeros(0, dtype=np.int64), np.arange(len(tris))
+        return np.zeros(0, dtype=np.int32), np.arange(len(tris), dtype=np.int32)
     lo, hi = p.min(axis=0), p.max(axis=0)
     spacing = float(np.sqrt(max(float(np.prod(hi - lo)), 1e-300) / len(p)))
     strip = np.floor((p[:, 1] - lo[1]) / max(LOCALITY_STRIP * spacing, 1e-300))
-    vertex_order = np.lexsort((p[:, 0], strip))
+    vertex_order = np.lexsort((p[:, 0], strip)).astype(np.int32)
     position = np.empty_like(vertex_order)
-    position[vertex_order] = np.arange(len(vertex_order))
-    triangle_order = (np.argsort(position[tris].min(axis=1), kind="stable") if len(tris)
-                      else np.zeros(0, dtype=np.int64))
+    position[vertex_order] = np.arange(len(vertex_order), dtype=np.int32)
+    triangle_order = (np.argsort(position[tris].min(axis=1), kind="stable").astype(np.int32) if len(tris)
+                      else np.zeros(0, dtype=np.int32))
     return vertex_order, triangle_order
 
 
@@ -283,11 +283,13 @@ class GrowthSolver:
         threads = 1 if device.is_cuda else max(1, min(cpu_workers(), nv // 2048))
         self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
         # the state is stored in an order with neighbours close in memory (the same sums, in the
-        # same order, as in the mesh's own: the same bits); points() gives the mesh's order
+        # same order, as in the mesh's own: the same bits for finite states); points() gives the
+        # mesh's order
         self.order, self._triangle_order = (locality_order(mesh.points, mesh.triangles) if locality else
-                                            (np.arange(mesh.vertex_count), np.arange(mesh.triangle_count)))
+                                            (np.arange(mesh.vertex_count, dtype=np.int32),
+                                             np.arange(mesh.triangle_count, dtype=np.int32)))
         self._position = np.empty_like(self.order)
-        self._position[self.order] = np.arange(len(self.order))
+        self._position[self.order] = np.arange(len(self.order), dtype=np.int32)
         with wp.ScopedDevice(device):
             if self.double:
                 self.x = wp.array(mesh.points[self.order].astype(np.float64), dtype=wp.vec2d)
@@ -320,8 +322,9 @@ class GrowthSolver:
         offsets, corner_slots = slot_layout(mesh)
         counts = np.diff(offsets)
         new_offsets = np.concatenate([[0], np.cumsum(counts[order])]).astype(np.int32)
-        owner = np.repeat(np.arange(nv), counts)
-        slot_map = new_offsets[position[owner]] + (np.arange(len(owner)) - offsets[owner])
+        owner = np.repeat(np.arange(nv, dtype=np.int32), counts)  # the vertex of each slot
+        slot_map = new_offsets[position[owner]] + (np.arange(len(owner), dtype=np.int32) - offsets[owner])
+        del owner
         tris = wp.array(np.ascontiguousarray(position[mesh.triangles[tri_order]], dtype=np.int32), dtype=wp.vec3i)
 
         def by_triangle(a, dtype):
@@ -335,6 +338,7 @@ class GrowthSolver:
             w = wp.array(np.where(mesh.fixed, 0.0, 1.0 / p.vertex_mass).astype(np.float32)[order], dtype=float)
         slot_offsets = wp.array(new_offsets, dtype=int)
         cslots = wp.array(np.ascontiguousarray(slot_map[corner_slots[tri_order]], dtype=np.int32), dtype=wp.vec3i)
+        del slot_map, corner_slots
         # FIRE's block sums visit the vertices in the mesh's order
         self._sum_order = sum_order = wp.array(position.astype(np.int32), dtype=int)
         slot_force = wp.zeros(3 * nt, dtype=wp.vec2)

@@ -647,9 +647,10 @@ def main() -> int:
     def locality_rows() -> None:
         """A growth step of the default preset's random mesh (Lloyd-relaxed points, Delaunay's
         triangles), its vertices stored in the mesh's own order against the solver's locality
-        order: two solvers from the same state, stepped in turn (``max(repeat, 5)`` times ``steps``
-        damped steps each, after the first 100), so that a drift of the machine's speed hits both;
-        the same bits either way (checked at the end)."""
+        order, damped (``settle = "dynamics"``) and by FIRE (``settle_after = 0``): for each, two
+        solvers from the same start, 100 steps, then stepped in turn (``max(repeat, 5)`` times
+        ``steps`` steps each), so that a drift of the machine's speed hits both; the same bits
+        either way (checked at the end)."""
         from leather_warp.generate import initial_mesh
         from leather_warp.growth import GrowthSolver
 
@@ -657,31 +658,33 @@ def main() -> int:
         for side in ([24] if quick else [140, 256, 512]):
             rp = base.replace({"mesh.side": side})
             m = initial_mesh(rp)
-            solvers = {locality: GrowthSolver(m, rp.growth, device=device, locality=locality)
-                       for locality in (False, True)}
-            times = {False: [], True: []}
-            try:
-                for solver in solvers.values():
-                    solver.step(100)
-                _reset_peak()
-                for _ in range(max(repeat, 5) if not quick else 1):
-                    for locality, solver in solvers.items():
-                        t = time.perf_counter()
-                        solver.step(steps)
-                        times[locality].append((time.perf_counter() - t) / steps)
-                peak = _peak_mib()
-                if not np.array_equal(solvers[False].points(), solvers[True].points()):
-                    raise SystemExit(f"locality: side {side}: the two orders gave different points")
-                double = solvers[True].double
-            finally:
-                for solver in solvers.values():
-                    solver.close()
-            stat = {k: (statistics.median(v), min(v), max(v), peak) for k, v in times.items()}
-            what = f"{m.vertex_count} vertices, {'float64' if double else 'float32'} positions"
-            row(f"growth step, random mesh side {side}, the mesh's own order", *stat[False], note=what)
-            row(f"growth step, random mesh side {side}, locality order", *stat[True],
-                note=f"{stat[False][0] / stat[True][0]:.2f}× as fast as the mesh's own order (medians, stepped in "
-                     "turn); the same bits")
+            for phase, law in (("damped", dataclasses.replace(rp.growth, settle="dynamics")),
+                               ("FIRE", dataclasses.replace(rp.growth, settle_after=0))):
+                solvers = {locality: GrowthSolver(m, law, device=device, locality=locality)
+                           for locality in (False, True)}
+                times = {False: [], True: []}
+                try:
+                    for solver in solvers.values():
+                        solver.step(100)
+                    _reset_peak()
+                    for _ in range(max(repeat, 5) if not quick else 1):
+                        for locality, solver in solvers.items():
+                            t = time.perf_counter()
+                            solver.step(steps)
+                            times[locality].append((time.perf_counter() - t) / steps)
+                    peak = _peak_mib()
+                    if not np.array_equal(solvers[False].points(), solvers[True].points()):
+                        raise SystemExit(f"locality: side {side}, {phase}: the two orders gave different points")
+                    double = solvers[True].double
+                finally:
+                    for solver in solvers.values():
+                        solver.close()
+                stat = {k: (statistics.median(v), min(v), max(v), peak) for k, v in times.items()}
+                what = f"{m.vertex_count} vertices, {'float64' if double else 'float32'} positions"
+                row(f"growth step ({phase}), random mesh side {side}, the mesh's own order", *stat[False], note=what)
+                row(f"growth step ({phase}), random mesh side {side}, locality order", *stat[True],
+                    note=f"{stat[False][0] / stat[True][0]:.2f}× as fast as the mesh's own order (medians, stepped "
+                         "in turn; the peak RSS of both solvers); the same bits")
 
     if args.only == "locality":
         locality_rows()

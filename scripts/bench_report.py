@@ -139,26 +139,30 @@ stays float32 and gives the steps it gave (8 250). The panel does not settle eit
 large random mesh's cascade of events needs more than 30 000 steps, and its time is that of the
 step limit. It takes 630 s now against 999 s in the run before (code of the previous stop, test
 files beside it for about 3 of its 17 minutes), the same 30 000 steps to the same residual: the
-solver's vertex order (`locality.json`; the random mesh's steps are 2.7× as fast at 300 000
-vertices), and a quieter machine. The two lattices, stored row by row before, take what they took.
+solver's vertex order (`locality.json`; the random mesh's FIRE steps are 2.0× as fast at
+300 000 vertices), and a quieter machine. The two lattices, stored row by row before, take what they took.
 """,
     },
     "locality": {
         "title": "The solver's vertex order",
         "before": """\
 `GrowthSolver` stores its vertices in strips 4 mean spacings high, each strip by `x`, and the
-triangles by their first corner in that order (`leather_warp.growth.locality_order`); a mesh as
-built keeps its own order, which for the random mesh (Lloyd-relaxed random points, Delaunay's
-triangles) is no order at all. Each case: two solvers of the default preset's random mesh at that
-side, one in the mesh's own order (`locality=False`) and one in the solver's, from the same
-state after 100 steps, stepped in turn (50 damped steps each, 5 times), so that a drift of the
-machine's speed hits both. The points are the same bits (the bench checks it at the end).
+triangles by whichever of their corners comes first in that order
+(`leather_warp.growth.locality_order`); a mesh as built keeps its own order, which for the
+random mesh (Lloyd-relaxed random points, Delaunay's triangles) is no order at all. Each case:
+two solvers of the default preset's random mesh at that side, one in the mesh's own order
+(`locality=False`) and one in the solver's, from the same start, 100 steps, then stepped in turn
+(50 steps each, 5 times), so that a drift of the machine's speed hits both; damped steps
+(`settle = "dynamics"`) and FIRE steps (`settle_after = 0`). The points are the same bits (the
+bench checks it at the end).
 """,
         "after": """\
-The gain grows with the mesh: at side 48 (the default preset, 2 304 vertices) everything fits in
+The gain grows with the mesh: at side 48 (the default preset, 2 660 vertices) everything fits in
 the core's caches and the order made no difference ([growth-solver.md](growth-solver.md), *The
-random mesh*); at 140 a step is 1.2× as fast, at 256 1.7×, and at 512 (float64 positions)
-2.7×. The lattice of the paper presets was already stored row by row.
+random mesh*); at 140 a step is 1.1–1.2× as fast, at 256 1.3–1.6×, at 512 (float64 positions)
+2.0–2.3×. FIRE gains less than the damped step: its block sums still visit the vertices in the
+mesh's order (what keeps its sums, and so the result, the same bits), and that pass now reads
+them all over memory. The lattice of the paper presets was already stored row by row.
 """,
     },
     "render": {

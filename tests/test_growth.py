@@ -272,27 +272,41 @@ def test_locality_order_puts_neighbours_close_in_memory():
     assert np.all(np.diff(first) >= 0)  # the triangles follow their first corner
 
 
-@pytest.mark.parametrize("case", ["periodic random", "free lattice, pinned", "float64"])
-def test_the_solver_order_changes_no_bit(case):
+# the points of the "4 threads, anisotropic" case as the code before the locality order grew them
+# (commit b4f5711): sha256 of the float32 points, its first 16 hex digits
+BEFORE_LOCALITY = "f1254529bb95c0a2"
+
+
+@pytest.mark.parametrize("case", ["periodic random", "free lattice, pinned", "float64", "4 threads, anisotropic"])
+def test_the_solver_order_changes_no_bit(case, monkeypatch):
     """GrowthSolver stores its vertices in locality_order; the mesh's own order gives the same
     points to the bit, through the damped phase and FIRE (whose block sums visit the vertices in
-    the mesh's order), with pinned vertices and in float64."""
+    the mesh's order, in blocks split across the threads), with pinned vertices, in float64 and
+    with anisotropic growth; and the same points as the code before the order was introduced."""
+    import hashlib
+
     from leather_warp.generate import initial_mesh
+    from leather_warp.grain import growth_axis
     from leather_warp.growth import GrowthSolver
 
     p = load_preset("default").replace({"mesh.side": 20, "growth.settle_after": 100})
-    double = case == "float64"
+    double, axis, max_steps = case == "float64", None, 400
     if case == "free lattice, pinned":
         mesh = build_mesh(20, jitter=0.1, border="free", rng=3)
         fixed = mesh.fixed.copy()
         fixed[::7] = True
         mesh = dataclasses.replace(mesh, fixed=fixed)
+    elif case == "4 threads, anisotropic":  # 10 640 vertices: four vertex ranges, eleven FIRE blocks
+        monkeypatch.setenv("LEATHER_WARP_THREADS", "4")
+        p = p.replace({"mesh.side": 96, "grain.amount": 0.3, "grain.direction": 30.0})
+        mesh = initial_mesh(p)
+        axis, max_steps = growth_axis(mesh, p.grain), 600
     else:
         mesh = initial_mesh(p)
     results = []
     for locality in (False, True):
-        with GrowthSolver(mesh, dataclasses.replace(p.growth, max_steps=400), locality=locality,
-                          double=double) as solver:
+        with GrowthSolver(mesh, dataclasses.replace(p.growth, max_steps=max_steps), growth_axis=axis,
+                          locality=locality, double=double) as solver:
             solver.solve(progress=False)
             assert solver.fire_steps > 0
             # x holds vertex order[k] at k; points() is in the mesh's order
@@ -302,3 +316,5 @@ def test_the_solver_order_changes_no_bit(case):
     assert np.array_equal(order0, np.arange(mesh.vertex_count))
     assert np.mean(order1 != order0) > 0.5  # really another order
     assert np.array_equal(p0, p1) and s0 == s1 and r0 == r1
+    if case == "4 threads, anisotropic":
+        assert hashlib.sha256(p1.tobytes()).hexdigest()[:16] == BEFORE_LOCALITY

@@ -434,9 +434,18 @@ def test_fire_sums_in_a_given_order_do_not_depend_on_how_the_vertices_are_stored
         ms.eval_fire_sums(f=wp.array(f_np[stored], dtype=wp.vec2), v=wp.array(v_np[stored], dtype=wp.vec2),
                           inv_mass=wp.array(w_np[stored]), order=wp.array(position.astype(np.int32), dtype=int),
                           state=state, dynamics=step, block_size=block, sums=permuted)
+        # as the solver calls it: one slice of the order per range of blocks, into those rows
+        sliced = wp.zeros_like(own)
+        order = wp.array(position.astype(np.int32), dtype=int)
+        fs, vs, ws = wp.array(f_np[stored], dtype=wp.vec2), wp.array(v_np[stored], dtype=wp.vec2), wp.array(w_np[stored])
+        for a, b in ((0, 2), (2, 5)):
+            ms.eval_fire_sums(f=fs, v=vs, inv_mass=ws, order=order[a * block:min(b * block, n)], state=state,
+                              dynamics=step, block_size=block, sums=sliced[a:b])
         unordered = wp.zeros_like(own)
-        ms.eval_fire_sums(f=wp.array(f_np[stored], dtype=wp.vec2), v=wp.array(v_np[stored], dtype=wp.vec2),
-                          inv_mass=wp.array(w_np[stored]), state=state, dynamics=step, block_size=block,
-                          sums=unordered)
+        ms.eval_fire_sums(f=fs, v=vs, inv_mass=ws, state=state, dynamics=step, block_size=block, sums=unordered)
+        with pytest.raises(ValueError, match="order is empty"):
+            ms.eval_fire_sums(f=fs, v=vs, inv_mass=ws, order=order[:0], state=state, dynamics=step, block_size=block,
+                              sums=unordered)
     assert np.array_equal(own.numpy(), permuted.numpy())
+    assert np.array_equal(own.numpy(), sliced.numpy())
     assert not np.array_equal(own.numpy(), unordered.numpy())  # without it, other blocks, other sums

@@ -626,7 +626,7 @@ def triangle_forces_to_slots(
     k0 = ke[2] + ke[1] + k_self + k_bar * la * la
     k1 = ke[2] + ke[0] + k_self + k_bar * lb * lb
     k2 = ke[0] + ke[1] + k_self + k_bar * lc * lc
-    if k_ramp != 0.0:  # inside the ramp only (elsewhere the term is 0, and adding 0 changes no bit)
+    if k_ramp != 0.0:  # inside the ramp only (elsewhere the term is 0, and adding 0 to a finite sum changes no bit)
         k0 = k0 + k_ramp * wp.length(rel_a) * la
         k1 = k1 + k_ramp * wp.length(rel_b) * lb
         k2 = k2 + k_ramp * wp.length(rel_c) * lc
@@ -732,15 +732,16 @@ def fire_block_sums(
 
     One thread sums one block in a fixed order, so the totals do not depend on how the caller
     splits other launches across threads, nor on how it stores the vertices: the ``k``-th
-    vertex summed is ``order[k]`` (``0, 1, 2 …`` for the arrays' own order). Launch
-    ``ceil(len(order) / block_size)`` threads.
+    vertex summed is ``order[k]``, or vertex ``k`` where ``order`` is empty (the arrays' own
+    order). Launch ``ceil(n / block_size)`` threads, ``n`` the length of ``order`` (of ``f``
+    where it is empty).
 
     Args:
         f: Force per vertex [M·L/step²].
         v: Velocity per vertex [L/step].
         inv_mass: 1/m per vertex [1/M]; vertices with 0 are skipped.
         order: The index into ``f``, ``v`` and ``inv_mass`` of each vertex, in the order they
-            are summed.
+            are summed; empty for the arrays' own order.
         state: FIRE state (:class:`FireState`), for its current ``dt``.
         dynamics: The damped dynamics the residual refers to (:func:`damped_step`): their
             damping ``d`` [M/step], and their step ``dt`` [step], used when ``d = 0``.
@@ -751,14 +752,20 @@ def fire_block_sums(
     damping = dynamics.damping
     dt = dynamics.dt
     dt_now = state[0].dt
+    ordered = order.shape[0] > 0
+    count = f.shape[0]
+    if ordered:
+        count = order.shape[0]
     begin = b * block_size
-    end = wp.min(begin + block_size, order.shape[0])
+    end = wp.min(begin + block_size, count)
     power = float(0.0)
     ff = float(0.0)
     vv = float(0.0)
     res = float(0.0)
     for k in range(begin, end):
-        i = order[k]
+        i = k
+        if ordered:
+            i = order[k]
         if inv_mass[i] > 0.0:
             fi = f[i]
             vi = v[i]
@@ -1073,10 +1080,16 @@ def eval_fire_sums(*, f, v, inv_mass, state, dynamics: DampedStep, block_size: i
     if block_size < 1:
         raise ValueError(f"eval_fire_sums: block_size = {block_size}: allowed an integer >= 1")
     check_shapes("eval_fire_sums", "one v and inv_mass per vertex of f", f=f, v=v, inv_mass=(inv_mass.shape[0],))
-    if order is None:
-        order = wp.array(np.arange(f.shape[0], dtype=np.int32), dtype=int, device=f.device)
-    check_shapes("eval_fire_sums", f"ceil(len(order) / block_size) rows of 4 in sums (block_size {block_size})",
-                 sums=tuple(sums.shape), blocks=(-(-order.shape[0] // block_size), 4))
+    if order is None:  # empty: the arrays' own order (no allocation, so it may be captured in a graph)
+        order = wp.empty(0, dtype=int, device=f.device)
+        what = "len(f)"
+    else:
+        what = "len(order)"
+        if order.shape[0] == 0:
+            raise ValueError("eval_fire_sums: order is empty: allowed at least one index (or order=None)")
+    count = order.shape[0] if order.shape[0] else f.shape[0]
+    check_shapes("eval_fire_sums", f"ceil({what} / block_size) rows of 4 in sums (block_size {block_size})",
+                 sums=tuple(sums.shape), blocks=(-(-count // block_size), 4))
     return launch(fire_block_sums, sums.shape[0], [f, v, inv_mass, order, state, dynamics, block_size, sums],
                   device, record_cmd)
 
