@@ -55,6 +55,10 @@ splat layers are counted separately."""
 _BASE_BYTES = 320 * 2**20
 """Python, NumPy, Warp, OpenImageIO and the loaded kernels [bytes] (220 MiB measured, with room)."""
 
+_MESH_BYTES_PER_CELL = 2400
+"""Host memory per cell of the mesh that ``generate`` holds at its peak: the initial and grown
+meshes, the growth solver, the synthesizer's sectors, outline tables and blobs [bytes]."""
+
 _ADDRESS_SPACE_BYTES = 384 * 2**20
 """Address space a run maps beyond the memory it touches [bytes], counted only against
 ``RLIMIT_AS``: Warp's and OpenImageIO's libraries, thread stacks and the allocator's
@@ -111,7 +115,10 @@ def memory_estimate(params: LeatherParams, *, in_memory: bool = False) -> int:
     rows, cols = map_shape(params)
     f = params.supersample_factor
     cells_u, cells_v = params.mesh.cells_uv
-    mesh_bytes = 400 * cells_u * cells_v
+    # the meshes and the solver (~0.8 KB a cell) and the synthesizer's sectors, outline tables
+    # and blobs (~1.6 KB), measured at side 256 and 512 (scripts/generate_profile.py --set
+    # mesh.side=512: 884 MiB peak, the material included)
+    mesh_bytes = _MESH_BYTES_PER_CELL * cells_u * cells_v
     if in_memory:
         return _BASE_BYTES + _BYTES_PER_PIXEL * rows * cols + (8 + 4 * (f > 1)) * (rows * f) * (cols * f) + mesh_bytes
     workers = cpu_workers()
