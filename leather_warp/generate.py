@@ -13,7 +13,7 @@ import warp as wp
 from . import io
 from .grain import growth_axis
 from .growth import GrowthResult, grow
-from .growth_cache import cached_growth
+from .growth_cache import cached_growth, cached_mesh
 from .maps import normal_map
 from .memory import address_space_headroom, available_memory, bytes_text, cgroup_headroom  # noqa: F401 - patched in tests
 from .mesh import Mesh, build_mesh, triangle_areas
@@ -191,8 +191,14 @@ def _build(side, params: LeatherParams, rng: np.random.Generator) -> Mesh:
 
 def initial_mesh(params: LeatherParams) -> Mesh:
     """The initial mesh of ``params.mesh`` (blue noise or the jittered lattice), from the
-    seed's random stream."""
-    return _build(params.mesh.side, params, np.random.default_rng(params.seed))
+    seed's random stream; a random mesh from the growth cache when it holds it
+    (:func:`leather_warp.growth_cache.cached_mesh`: the same arrays)."""
+    def build() -> Mesh:
+        return _build(params.mesh.side, params, np.random.default_rng(params.seed))
+
+    if params.mesh.kind.value != "random":  # the lattice is built in milliseconds
+        return build()
+    return cached_mesh(params, "fine", build)
 
 
 RUNAWAY_RESIDUAL = 0.1

@@ -33,7 +33,12 @@ The same folder keeps arrays derived from a grown mesh that cost more to recompu
 walk (:func:`leather_warp.pbr.cell_sites`), named ``delaunay-<hash>.npz`` by a hash of the
 sites, the period, the code and the versions, so a run whose growth comes from the cache does
 not import ``scipy.spatial`` to triangulate the same sites again (the bench row ``leather-warp
-generate --size 2048, growth cached``: 2.77 → 2.14 s on a 2-core VM).
+generate --size 2048, growth cached``: 2.77 → 2.14 s on a 2-core VM); and the initial random
+meshes (:func:`cached_mesh`, ``initial-<hash>.npz``, by a hash of the seed, the ``mesh``
+parameters, the code and the versions), whose Lloyd relaxation (a periodic Delaunay
+triangulation a step) a growth with other growth parameters would otherwise repeat (on a 512-side
+mesh, ``scripts/generate_profile.py``'s growth stage 68.3 s with the mesh built, 6.1 s with it
+read back, on a 2-core VM).
 """
 
 from __future__ import annotations
@@ -54,7 +59,7 @@ from .mesh import Mesh
 from .params import LeatherParams
 
 __all__ = ["cache_dir", "cache_limit", "code_fingerprint", "field_digest", "growth_key", "load", "store",
-           "cached_growth", "cached_arrays"]
+           "cached_growth", "cached_arrays", "cached_mesh"]
 
 _OFF = {"off", "0", "false", "no"}
 _ON = {"", "on", "1", "true", "yes"}
@@ -304,3 +309,27 @@ def cached_arrays(kind: str, key: str, compute: Callable[[], dict[str, np.ndarra
     arrays = compute()
     _write(name, **arrays)
     return arrays
+
+
+def cached_mesh(params: LeatherParams, which: str, compute: Callable[[], Mesh]) -> Mesh:
+    """The mesh ``compute()`` builds for ``params``' seed and ``mesh`` parameters (``which`` names
+    which of them: ``"fine"``, ``"crease <side>"``), from ``initial-<hash>.npz`` when the cache
+    holds it, else built and stored: the same arrays, bit for bit, either way."""
+    d = params.to_dict()
+    what = {"seed": d["seed"], "mesh": d["mesh"], "which": which, "code": code_fingerprint()}
+    key = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:32]
+
+    def arrays() -> dict[str, np.ndarray]:
+        m = compute()
+        return dict(points=m.points, triangles=m.triangles, edges=m.edges, fixed=m.fixed,
+                    period=np.asarray(m.period, np.float64), extent=np.asarray(m.extent, np.float64))
+
+    def valid(a: dict[str, np.ndarray]) -> bool:
+        names = ("points", "triangles", "edges", "fixed", "period", "extent")
+        return (all(n in a for n in names) and a["points"].ndim == 2 and a["points"].shape[1:] == (2,)
+                and a["triangles"].ndim == 2 and a["triangles"].shape[1:] == (3,)
+                and a["fixed"].shape == a["points"].shape[:1] and a["period"].shape == a["extent"].shape == (2,))
+
+    a = cached_arrays("initial", key, arrays, valid)
+    return Mesh(points=a["points"], triangles=a["triangles"], edges=a["edges"], period=tuple(map(float, a["period"])),
+                extent=tuple(map(float, a["extent"])), fixed=a["fixed"])

@@ -23,7 +23,7 @@ def cache(tmp_path, monkeypatch):
 
 def test_a_cached_growth_writes_the_bytes_of_a_simulated_one(cache, tmp_path, monkeypatch):
     first, _ = generate_outputs(P, tmp_path / "a", progress=False)
-    meshes = [f for f in cache.glob("*.npz") if not f.name.startswith("delaunay-")]
+    meshes = [f for f in cache.glob("*.npz") if not f.name.startswith(("delaunay-", "initial-"))]
     assert not first.cached and len(meshes) == 2  # the fine mesh and the crease network's
     second, _ = generate_outputs(P, tmp_path / "b", progress=False)
     assert second.cached and second.steps == first.steps and second.residual == first.residual
@@ -119,6 +119,41 @@ def test_the_sites_delaunay_graph_is_kept_and_read_back(cache, tmp_path, monkeyp
     np.savez(files[0], start=first[0], neighbours=first[1] + 1000)  # neighbours out of range: rejected
     pbr._site_neighbours(sites, (10.0, 10.0))
     assert len(calls) == 5
+
+
+def test_the_initial_random_mesh_is_kept_and_read_back_bit_for_bit(cache, monkeypatch):
+    """A random initial mesh is relaxed once for its seed and mesh parameters: a growth with other
+    growth parameters reads it back, the same arrays and dtypes as a fresh build; another seed or
+    another relaxation is another file; a damaged file is built again; the lattice is not cached."""
+    import dataclasses
+
+    from leather_warp import mesh
+    from leather_warp.generate import initial_mesh
+
+    calls = []
+    real = mesh.lloyd_relax
+    monkeypatch.setattr(mesh, "lloyd_relax", lambda *a: calls.append(1) or real(*a))
+    p = LeatherParams().replace({"mesh.side": 16})
+    first = initial_mesh(p)
+    files = list(cache.glob("initial-*.npz"))
+    assert len(calls) == 1 and len(files) == 1
+    again = initial_mesh(p.replace({"growth.gain": 0.03, "crista.alpha": 1.5}))
+    assert len(calls) == 1
+    monkeypatch.setenv("LEATHER_WARP_CACHE", "off")
+    fresh = initial_mesh(p)
+    monkeypatch.setenv("LEATHER_WARP_CACHE", "on")
+    assert len(calls) == 2
+    for f in dataclasses.fields(fresh):
+        a, b = getattr(again, f.name), getattr(fresh, f.name)
+        assert np.array_equal(a, b) and np.asarray(a).dtype == np.asarray(b).dtype, f.name
+    initial_mesh(p.replace({"seed": 1}))
+    initial_mesh(p.replace({"mesh.relax": 3}))
+    assert len(calls) == 4 and len(list(cache.glob("initial-*.npz"))) == 3
+    files[0].write_bytes(files[0].read_bytes()[:60])
+    third = initial_mesh(p)
+    assert len(calls) == 5 and np.array_equal(third.points, first.points)
+    initial_mesh(p.replace({"mesh.kind": "lattice"}))
+    assert len(list(cache.glob("initial-*.npz"))) == 3
 
 
 def test_the_folder_stays_under_its_limit_and_the_least_recently_used_go_first(cache, monkeypatch):
