@@ -182,7 +182,8 @@ def test_memory_and_disk_estimates_count_width_times_height():
     a = LeatherParams().replace({"mesh.side": "720x300", "maps.size": 8192})  # 8192 × 3413
     b = LeatherParams().replace({"mesh.side": 720, "maps.size": 8192})  # 8192 × 8192
     c = LeatherParams().replace({"mesh.side": "300x720", "maps.size": "3413x8192"})
-    mesh_a, mesh_b, mesh_c = 400 * 720 * 300, 400 * 720 * 720, 400 * 300 * 720
+    cell = G._MESH_BYTES_PER_CELL
+    mesh_a, mesh_b, mesh_c = cell * 720 * 300, cell * 720 * 720, cell * 300 * 720
     whole = [memory_estimate(q, in_memory=True) - G._BASE_BYTES - m for q, m in ((a, mesh_a), (b, mesh_b))]
     assert whole[0] / whole[1] == pytest.approx(3413 / 8192)
     assert G.disk_estimate(a) / G.disk_estimate(b) == pytest.approx(3413 / 8192)
@@ -194,10 +195,10 @@ def test_memory_and_disk_estimates_count_width_times_height():
 
 def test_check_memory_and_disk_name_the_size_and_the_pixels(monkeypatch, tmp_path):
     G = importlib.import_module("leather_warp.generate")  # the package's `generate` is the function
-    monkeypatch.setattr(G, "available_memory", lambda: 2**30)
+    monkeypatch.setattr(G, "available_memory", lambda: 2 * 2**30)
     p = LeatherParams().replace({"mesh.side": "720x300", "maps.size": 8192, "maps.supersample": 1})
-    G.check_memory(p)  # streamed: a few bands, well under 1 GiB
-    with pytest.raises(ParamError, match=r"^maps.size = 8192 \(8192x3413 pixels\) needs about 2\.\d GiB but 1\.0 GiB"):
+    G.check_memory(p)  # streamed: the mesh (0.5 GiB) and a few bands, under 2 GiB
+    with pytest.raises(ParamError, match=r"^maps.size = 8192 \(8192x3413 pixels\) needs about 2\.\d GiB but 2\.0 GiB"):
         G.check_memory(p, in_memory=True)
     with pytest.raises(ParamError, match=r"^maps.size = 8192x3414 needs about"):
         G.check_memory(p.replace({"maps.size": "8192x3414"}), in_memory=True)
