@@ -116,8 +116,8 @@ def memory_estimate(params: LeatherParams, *, in_memory: bool = False) -> int:
     f = params.supersample_factor
     cells_u, cells_v = params.mesh.cells_uv
     # the meshes and the solver (~0.8 KB a cell) and the synthesizer's sectors, outline tables
-    # and blobs (~1.6 KB), measured at side 256 and 512 (scripts/generate_profile.py --set
-    # mesh.side=512: 884 MiB peak, the material included)
+    # and blobs (~1.6 KB), measured at side 256 and 512 (scripts/generate_profile.py --size 256 --set
+    # mesh.side=512 --set growth.max_steps=100: 906 MiB peak, 978 MiB estimated)
     mesh_bytes = _MESH_BYTES_PER_CELL * cells_u * cells_v
     if in_memory:
         return _BASE_BYTES + _BYTES_PER_PIXEL * rows * cols + (8 + 4 * (f > 1)) * (rows * f) * (cols * f) + mesh_bytes
@@ -198,7 +198,7 @@ def initial_mesh(params: LeatherParams) -> Mesh:
 
     if params.mesh.kind.value != "random":  # the lattice is built in milliseconds
         return build()
-    return cached_mesh(params, "fine", build)
+    return cached_mesh(params, build)
 
 
 RUNAWAY_RESIDUAL = 0.1

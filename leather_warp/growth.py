@@ -138,10 +138,10 @@ def locality_order(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarra
 
     The vertices go strip by strip (strips :data:`LOCALITY_STRIP` mean spacings high, the mean
     spacing ``sqrt(area of the bounding box / V)``), each strip by ``x``; the triangles by
-    whichever of their corners comes first in that order. A mesh as built (Lloyd-relaxed random points, Delaunay's
-    triangles) has no such order: each triangle then reads its corners and writes its slots all
-    over memory, which on meshes of tens of thousands of vertices and more costs more than the
-    arithmetic (the ``locality`` rows of ``scripts/bench.py``).
+    whichever of their corners comes first in that order. A mesh as built (Lloyd-relaxed random
+    points, Delaunay's triangles) has no such order: each triangle then reads its corners and
+    writes its slots all over memory, which on meshes of tens of thousands of vertices and more
+    costs more than the arithmetic (the ``locality`` rows of ``scripts/bench.py``).
 
     Args:
         points: ``(V, 2)`` positions [any length unit].
@@ -340,7 +340,7 @@ class GrowthSolver:
         cslots = wp.array(np.ascontiguousarray(slot_map[corner_slots[tri_order]], dtype=np.int32), dtype=wp.vec3i)
         del slot_map, corner_slots
         # FIRE's block sums visit the vertices in the mesh's order
-        self._sum_order = sum_order = wp.array(position.astype(np.int32), dtype=int)
+        sum_order = wp.array(position, dtype=int)
         slot_force = wp.zeros(3 * nt, dtype=wp.vec2)
         slot_k = wp.zeros(slot_force.shape[0], dtype=float)
         f = wp.zeros_like(v)

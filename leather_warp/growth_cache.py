@@ -213,9 +213,7 @@ def load(key: str):
     if f is None:
         return None
     try:
-        period, extent = tuple(map(float, f["period"])), tuple(map(float, f["extent"]))
-        initial = Mesh(points=f["initial"], triangles=f["triangles"], edges=f["edges"], period=period,
-                       extent=extent, fixed=f["fixed"])
+        initial = _mesh(f, f["initial"])
         if f["grown"].shape != f["initial"].shape or f["initial"].ndim != 2 or f["triangles"].shape[1:] != (3,):
             return None
         steps, fire_steps, converged = (int(v) for v in f["counts"])
@@ -234,6 +232,13 @@ def store(key: str, initial: Mesh, result) -> None:
            extent=np.asarray(initial.extent, np.float64),
            counts=np.array([result.steps, result.fire_steps, int(result.converged)], np.int64),
            times=np.array([result.residual, result.seconds], np.float64))
+
+
+def _mesh(f: dict[str, np.ndarray], points: np.ndarray) -> Mesh:
+    """The :class:`Mesh` of ``points`` and a cache file's ``triangles``, ``edges``, ``fixed``,
+    ``period`` and ``extent``."""
+    return Mesh(points=points, triangles=f["triangles"], edges=f["edges"], period=tuple(map(float, f["period"])),
+                extent=tuple(map(float, f["extent"])), fixed=f["fixed"])
 
 
 _NAME = "cache_name"
@@ -311,12 +316,12 @@ def cached_arrays(kind: str, key: str, compute: Callable[[], dict[str, np.ndarra
     return arrays
 
 
-def cached_mesh(params: LeatherParams, which: str, compute: Callable[[], Mesh]) -> Mesh:
-    """The mesh ``compute()`` builds for ``params``' seed and ``mesh`` parameters (``which`` names
-    which of them: ``"fine"``, ``"crease <side>"``), from ``initial-<hash>.npz`` when the cache
-    holds it, else built and stored: the same arrays, bit for bit, either way."""
+def cached_mesh(params: LeatherParams, compute: Callable[[], Mesh]) -> Mesh:
+    """The initial mesh ``compute()`` builds for ``params``' seed and ``mesh`` parameters, from
+    ``initial-<hash>.npz`` when the cache holds it, else built and stored: the same arrays, bit
+    for bit, either way."""
     d = params.to_dict()
-    what = {"seed": d["seed"], "mesh": d["mesh"], "which": which, "code": code_fingerprint()}
+    what = {"seed": d["seed"], "mesh": d["mesh"], "code": code_fingerprint()}
     key = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:32]
 
     def arrays() -> dict[str, np.ndarray]:
@@ -331,5 +336,4 @@ def cached_mesh(params: LeatherParams, which: str, compute: Callable[[], Mesh]) 
                 and a["fixed"].shape == a["points"].shape[:1] and a["period"].shape == a["extent"].shape == (2,))
 
     a = cached_arrays("initial", key, arrays, valid)
-    return Mesh(points=a["points"], triangles=a["triangles"], edges=a["edges"], period=tuple(map(float, a["period"])),
-                extent=tuple(map(float, a["extent"])), fixed=a["fixed"])
+    return _mesh(a, a["points"])

@@ -307,9 +307,10 @@ def test_without_the_material_only_the_relief_is_written_and_render_says_why(tmp
 def test_a_supersampled_small_map_has_the_material_of_the_big_one_downsampled(tmp_path, device):
     """The cavity, roughness, occlusion and base colour of a map of f samples a pixel are those of
     the map f times its size, box-downsampled (the base colour in linear light): each pixel shades
-    its samples (the occlusion searched over the samples) and averages them. Shaded from the averaged heights instead, with their own (narrower)
-    range for the cavity's levels, the 128² map's cavity was 0.079 off on average and 0.45 at
-    worst, its roughness 0.028 (the default preset at 512²: mean cavity 0.215 against 0.179)."""
+    its samples (the occlusion searched over the samples) and averages them. Shaded from the
+    averaged heights instead, with their own (narrower) range for the cavity's levels, the 128²
+    map's cavity was 0.079 off on average and 0.45 at worst, its roughness 0.028 (the default
+    preset at 512²: mean cavity 0.215 against 0.179)."""
     from leather_warp.generate import generate_outputs
 
     p = LeatherParams().replace({"mesh.side": 16, "mesh.kind": "lattice", "crease.depth": 0.0})

@@ -207,11 +207,7 @@ def _spring_of_length(d: wp.vec2, length: float, rest: float, k: float):
 @wp.func
 def _spring(d: wp.vec2, rest: float, k: float):
     """Force of a linear spring of rest length ``rest`` on the end it points away from [M·L/step²]."""
-    length = wp.length(d)
-    fs = wp.vec2(0.0, 0.0)
-    if length > 1.0e-12:
-        fs = k * (length - rest) / length * d
-    return fs
+    return _spring_of_length(d, wp.length(d), rest, k)
 
 
 # -- arguments by name ----------------------------------------------------------------------------
@@ -1081,13 +1077,11 @@ def eval_fire_sums(*, f, v, inv_mass, state, dynamics: DampedStep, block_size: i
         raise ValueError(f"eval_fire_sums: block_size = {block_size}: allowed an integer >= 1")
     check_shapes("eval_fire_sums", "one v and inv_mass per vertex of f", f=f, v=v, inv_mass=(inv_mass.shape[0],))
     if order is None:  # empty: the arrays' own order (no allocation, so it may be captured in a graph)
-        order = wp.empty(0, dtype=int, device=f.device)
-        what = "len(f)"
+        order, what, count = wp.empty(0, dtype=int, device=f.device), "len(f)", f.shape[0]
+    elif order.shape[0] == 0:
+        raise ValueError("eval_fire_sums: order is empty: allowed at least one index (or order=None)")
     else:
-        what = "len(order)"
-        if order.shape[0] == 0:
-            raise ValueError("eval_fire_sums: order is empty: allowed at least one index (or order=None)")
-    count = order.shape[0] if order.shape[0] else f.shape[0]
+        what, count = "len(order)", order.shape[0]
     check_shapes("eval_fire_sums", f"ceil({what} / block_size) rows of 4 in sums (block_size {block_size})",
                  sums=tuple(sums.shape), blocks=(-(-count // block_size), 4))
     return launch(fire_block_sums, sums.shape[0], [f, v, inv_mass, order, state, dynamics, block_size, sums],
