@@ -350,7 +350,8 @@ class GrowthSolver:
                                   barrier=p.barrier_stiffness)  # the barrier's upper bound is the cap
         dynamics = ms.damped_step(dt=p.time_step, damping=p.damping)
         control = ms.fire_control_constants(dt_max=p.time_step, n_min=fire.n_min, f_inc=fire.f_inc, f_dec=fire.f_dec,
-                                            alpha_start=fire.alpha_start, f_alpha=fire.f_alpha)
+                                            alpha_start=fire.alpha_start, f_alpha=fire.f_alpha,
+                                            tolerance=p.tolerance)  # the first state below it is the result
 
         def split(count, wrapper, args):
             """Recorded launches of ``wrapper`` over disjoint ranges of ``count`` items (one per
@@ -428,7 +429,10 @@ class GrowthSolver:
 
     def step(self, n: int | None = None) -> float:
         """Take ``n`` steps (default ``check_interval``; never past the phase change or the step
-        limit), then read the residual back and update :attr:`converged`. Returns the residual."""
+        limit), then read the residual back and update :attr:`converged`. Returns the residual.
+
+        FIRE stops at the first state whose residual is below the tolerance, which may be within
+        the ``n`` steps: :attr:`steps` and :attr:`fire_steps` count the steps that moved."""
         if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
             raise ValueError(f"n = {n!r} is not allowed: a whole number of steps >= 1 (or None: check_interval)")
         n = min(self.interval if n is None else int(n), self.remaining)
@@ -437,12 +441,16 @@ class GrowthSolver:
         phase = self.phase
         self._run(phase, n)
         if phase == "fire":
-            # the residual refers to the forces at the start of the last step
-            self.residual = float(self.fire.numpy()[0]["residual"])
-            self.fire_steps += n
+            # the residual of the forces at the start of the last step that moved, or of the
+            # positions as they stand once settled (the first below the tolerance: no vertex moves
+            # after it, so the steps counted are those that moved)
+            state = self.fire.numpy()[0]
+            self.residual = float(state["residual"])
+            self.steps += int(state["steps"]) - self.fire_steps
+            self.fire_steps = int(state["steps"])
         else:
             self.residual = float(self._speed.numpy()[0])
-        self.steps += n
+            self.steps += n
         self.converged = self.residual < self.params.tolerance
         return self.residual
 

@@ -161,6 +161,35 @@ def test_the_solver_steps_through_both_phases_and_solve_equals_grow(small_params
     assert np.array_equal(whole.mesh.points, stepped.mesh.points)
 
 
+
+def test_fire_stops_at_the_first_state_below_the_tolerance_whatever_the_check_interval(small_params):
+    """FIRE's result is the first state whose residual is below the tolerance: checking every
+    step, every 50 (the default) or every 350 gives the same steps and the same bits, and those
+    steps are fewer than a multiple of the check interval would be; the NumPy reference finds
+    that state balanced."""
+    from leather_warp.growth import GrowthSolver
+    from leather_warp.mesh import edge_lengths
+    from leather_warp.reference import reference_forces
+
+    p = small_params.growth
+    mesh = build_mesh(small_params.mesh.side, jitter=0.1, rng=3)
+    runs = []
+    for n in (1, None, 350):
+        with GrowthSolver(mesh, p) as solver:
+            while not solver.converged and solver.remaining:
+                solver.step(n if solver.phase == "fire" else None)
+            runs.append(solver.result())
+    steps = {(r.steps, r.fire_steps) for r in runs}
+    assert len(steps) == 1 and all(r.converged for r in runs), steps
+    assert all(np.array_equal(r.mesh.points, runs[0].mesh.points) for r in runs)
+    assert runs[0].steps % p.check_interval != 0  # not where an every-50 check would have stopped
+    l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
+    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    f, _ = reference_forces(runs[0].mesh.points, mesh, l0, a0, k=p.spring_stiffness, gain=p.gain, cap=p.area_cap,
+                            ramp=p.cap_ramp, lower=p.area_floor, barrier=p.barrier_stiffness)
+    assert (np.linalg.norm(f, axis=1) / p.damping).max() < 1.02 * p.tolerance
+
+
 def test_progress_off_a_terminal_is_a_line_every_few_seconds(capsys):
     from leather_warp.growth import _Progress
 

@@ -147,6 +147,48 @@ def test_fire_relaxes_a_chain_with_any_force_kernel(device):
     assert np.array_equal(xs[0], x_np[0])
 
 
+
+def test_fire_settles_at_the_first_state_below_its_tolerance(device):
+    """With a tolerance FIRE's control settles at the first step whose residual is below it: from
+    then on no vertex moves and the state keeps that residual, however many more steps are
+    launched; the steps counted are those that moved, and they are the steps a caller that reads
+    the residual after every step stops at. With tolerance 0 every step moves."""
+    n, k, tol = 12, 0.5, 1e-4
+    x_np = np.stack([np.linspace(0.0, 16.5, n), np.sin(np.arange(n)) * 0.3], 1).astype(np.float32)
+    edges = np.stack([np.arange(n - 1), np.arange(1, n)], 1).astype(np.int32)
+    inv_mass = np.ones(n, np.float32)
+    inv_mass[0] = 0.0
+    undamped = ms.damped_step(dt=0.5, damping=0.0)
+
+    def run(tolerance, steps, stop_below=None):
+        control = ms.fire_control_constants(dt_max=0.5, tolerance=tolerance)
+        with wp.ScopedDevice(device):
+            x, v, f = wp.array(x_np, dtype=wp.vec2), wp.zeros(n, dtype=wp.vec2), wp.zeros(n, dtype=wp.vec2)
+            e, r, w = wp.array(edges, dtype=wp.vec2i), wp.ones(n - 1, dtype=float), wp.array(inv_mass)
+            sums = wp.zeros((1, 4), dtype=float)
+            state = ms.fire_state(0.5, 0.1)
+            for step in range(steps):
+                f.zero_()
+                ms.eval_spring_forces(x=x, edges=e, rest_length=r, stiffness=k, period=(0.0, 0.0), f=f)
+                ms.eval_fire_sums(f=f, v=v, inv_mass=w, state=state, dynamics=undamped, block_size=64, sums=sums)
+                ms.update_fire_state(sums=sums, control=control, state=state)
+                if stop_below is not None and state.numpy()[0]["residual"] < stop_below:
+                    break
+                ms.step_fire(x=x, v=v, f=f, inv_mass=w, state=state, max_move=1.0, period=(0.0, 0.0))
+            return x.numpy(), state.numpy()[0], step
+
+    x_watch, watched, first = run(0.0, 2000, stop_below=tol)  # a caller that looks after every step
+    x_settled, settled, _ = run(tol, 2000)
+    # the watcher's control counted the step it then did not take
+    assert 0 < first < 1999 and watched["steps"] == first + 1 and not watched["settled"]
+    assert settled["settled"] == 1 and settled["steps"] == first and settled["residual"] < tol
+    assert np.array_equal(x_settled, x_watch)
+    x_free, free, _ = run(0.0, first + 50)
+    assert free["settled"] == 0 and free["steps"] == first + 50 and not np.array_equal(x_free, x_settled)
+    with pytest.raises(ValueError, match="tolerance = -1"):
+        ms.fire_control_constants(dt_max=0.5, tolerance=-1.0)
+
+
 # -- the launch wrappers and their structs on a tiny mesh -----------------------------------------
 LAW = dict(k=0.3, gain=0.05, cap=1.3, ramp=0.2, lower=0.6, barrier=2.0)  # every term acts on _tiny_state
 

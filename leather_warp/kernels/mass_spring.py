@@ -311,13 +311,19 @@ class FireControl:
     """Mixing factor α after a stop (Bitzek et al.: 0.1) [1]."""
     f_alpha: float
     """Decay of α per downhill step past ``n_min`` (Bitzek et al.: 0.99) [1]."""
+    tolerance: float
+    """Residual below which the state is settled (:attr:`FireState.settled`): from the first step
+    whose residual is below it, no vertex moves again; 0 never settles [L/step]."""
 
 
 def fire_control_constants(*, dt_max: float, n_min: int = 5, f_inc: float = 1.1, f_dec: float = 0.5,
-                           alpha_start: float = 0.1, f_alpha: float = 0.99) -> FireControl:
-    """A :class:`FireControl`; the defaults are the values of Bitzek et al. (2006), FIRE's paper."""
+                           alpha_start: float = 0.1, f_alpha: float = 0.99, tolerance: float = 0.0) -> FireControl:
+    """A :class:`FireControl`; the defaults are the values of Bitzek et al. (2006), FIRE's paper,
+    and ``tolerance = 0`` (never settles: every step moves)."""
+    if not tolerance >= 0.0:
+        raise ValueError(f"fire_control_constants: tolerance = {tolerance}: allowed 0 (never settle) or more")
     return make_struct(FireControl, dt_max=dt_max, n_min=n_min, f_inc=f_inc, f_dec=f_dec,
-                       alpha_start=alpha_start, f_alpha=f_alpha)
+                       alpha_start=alpha_start, f_alpha=f_alpha, tolerance=tolerance)
 
 
 @wp.struct
@@ -341,13 +347,19 @@ class FireState:
     """Largest residual of the last block sums (see :func:`fire_block_sums`) [L/step]."""
     power: float
     """Last total power ``Σ f·v`` [M·L²/step³]."""
+    settled: int
+    """1 from the first step whose residual was below :attr:`FireControl.tolerance` on: the
+    state is then left as it is (:func:`fire_control` changes nothing, :func:`fire_integrate`
+    moves nothing), so the positions are those whose forces that residual measured."""
+    steps: int
+    """Steps that moved the vertices (the control steps before settling) [1]."""
 
 
 def fire_state(dt: float, alpha_start: float, device=None) -> wp.array:
     """A fresh FIRE state (one-element array of :class:`FireState`): step ``dt``, ``α = alpha_start``,
-    residual +inf until the first :func:`fire_control`."""
+    residual +inf until the first :func:`fire_control`, not settled, no steps."""
     s = make_struct(FireState, dt=dt, alpha=alpha_start, downhill=0, keep=0.0, mix=0.0, reset=0,
-                    residual=float("inf"), power=0.0)
+                    residual=float("inf"), power=0.0, settled=0, steps=0)
     return wp.array([s], dtype=FireState, device=device)
 
 
@@ -795,6 +807,11 @@ def fire_control(
     ``alpha_start``.
     Bitzek et al.'s (2006) values: ``n_min = 5, f_inc = 1.1, f_dec = 0.5, alpha_start = 0.1, f_alpha = 0.99``.
 
+    Where the residual is below ``control.tolerance`` the state settles instead (``settled = 1``,
+    the residual and power recorded, nothing else changed) and stays so: the steady state is the
+    first state that meets the tolerance, whenever the caller looks (the FIRE steps between two
+    read-backs of a caller that checks every ``n`` steps need not be a multiple of ``n``).
+
     Args:
         sums: Block sums from :func:`fire_block_sums`, added up in block order.
         control: FIRE's constants ``dt_max`` [step], ``n_min``, ``f_inc``, ``f_dec``,
@@ -812,6 +829,15 @@ def fire_control(
         vv += sums[b, 2]
         res = wp.max(res, sums[b, 3])
     s = state[0]
+    if s.settled != 0:
+        return
+    if res < control.tolerance:
+        s.settled = 1
+        s.residual = res
+        s.power = power
+        state[0] = s
+        return
+    s.steps = s.steps + 1
     if power > 0.0:
         s.keep = 1.0 - s.alpha
         s.mix = 0.0
@@ -846,8 +872,9 @@ def fire_integrate(
 ):
     """One FIRE step, in place: ``v += dt f/m``, then the mixing ``v ← keep·v + mix·f`` from
     :func:`fire_control`'s ``state`` (after an uphill step: ``x -= dt v/2``, ``v = dt f/m``), then
-    ``x += dt v`` with the move capped at ``max_move``. Per-vertex arrays may be slices; disjoint
-    slices can run on parallel threads.
+    ``x += dt v`` with the move capped at ``max_move``; nothing once the state has settled
+    (:attr:`FireState.settled`). Per-vertex arrays may be slices; disjoint slices can run on
+    parallel threads.
 
     Args:
         x, v: Positions [L] and velocities [L/step] (updated in place).
@@ -861,6 +888,8 @@ def fire_integrate(
     if inv_mass[i] == 0.0:
         return
     s = state[0]
+    if s.settled != 0:
+        return
     dt = s.dt
     xi = x[i]
     vi = v[i]
