@@ -397,11 +397,14 @@ class GrowthParams(_Validated):
     """Integration step dt [step]."""
     tolerance: float = _spec(1.0e-4, 0.0, 1.0, lo_open=True)
     """Steady state: the largest vertex speed (``settle = "dynamics"``), or the largest residual force as
-    the speed it drives, ``|f| / damping`` (``"fire"``), below this [a/step]."""
+    the speed it drives, ``|f| / damping`` (``"fire"``; FIRE stops at the first step below it), below
+    this [a/step]."""
     max_steps: int = _spec(30000, 1, 10_000_000)
     """Step limit if steady state is not reached first [1]."""
     check_interval: int = _spec(50, 1, 100_000)
-    """Steps between two steady-state checks [1]."""
+    """Steps between two steady-state checks of the dynamics, and between two read-backs of FIRE's
+    residual (FIRE itself stops at the first step below the tolerance, so its result does not
+    depend on this) [1]."""
     settle: Settle = _spec(Settle.FIRE, choices=list(Settle))
     """How steady state is reached: 'fire' (dynamics, then FIRE) or 'dynamics' (eq. 2 throughout)."""
     settle_after: int = _spec(1000, 0, 10_000_000)

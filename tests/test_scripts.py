@@ -78,3 +78,17 @@ def test_generate_profile_prints_every_stage_and_the_memory(tmp_path):
     for label in ("imports", "growth", "maps (write_maps)", "height synthesis", "material shading",
                   "crista pass without dents", "memory estimate"):
         assert label in proc.stdout, (label, proc.stdout)
+
+
+def test_growth_steps_prints_each_seed_and_the_statistics():
+    """scripts/growth_steps.py, whose totals compare two versions of the growth (issue 10's notes):
+    one line a preset with a count for each seed, the same counts on a second run."""
+    cmd = [sys.executable, str(ROOT / "scripts" / "growth_steps.py"), "default", "pebble", "--seeds", "2", "--side", "8"]
+    first, second = (subprocess.run(cmd, capture_output=True, text=True, timeout=300) for _ in range(2))
+    assert first.returncode == 0, first.stderr
+    lines = first.stdout.strip().splitlines()
+    assert [line.split()[0] for line in lines] == ["default", "pebble", "all"], first.stdout
+    assert all("steps [" in line and "A/A0 mean" in line for line in lines[:2])
+    assert second.stdout == first.stdout
+    bad = subprocess.run([*cmd[:2], "no-such-preset"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "unknown presets" in bad.stderr
