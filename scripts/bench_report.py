@@ -306,18 +306,21 @@ AVX-512, and on the Intel VM 8-wide vectors measured slower than its default 16-
 ([rendering.md](rendering.md#render-speed)). The render targets are further off on this VM.
 """,
     "growth": """\
-On the code where each pass's first range runs on the calling thread and only the others go to
-the thread pool, against `growth-b2c6322.json`, the code before, measured right before it. A
-second pair of runs that hour (not committed) gave, old → new: side 64 FIRE 2.06 → 1.67 s, side
-140 FIRE 8.22 → 7.45 s, the dynamics 13.48 → 13.04 s, the FIRE step 1.88 → 1.73 ms. Over both
-pairs new/old is 0.78 for side 64, 0.94 for side 140 by FIRE, 0.99 for the dynamics, 0.91 for a
-FIRE step and 0.97 for a damped one; the NumPy reference, whose code did not change, moved by
-0.94, so only the side-64 and FIRE-step gains are beyond the noise. The growth itself is the same
-bits (the same steps and residuals in both files).
+On the code where FIRE stops at the first state whose residual is below the tolerance (the
+host reads it back every 50 steps; the control settles on the device, so the result is that
+state, [growth-solver.md](growth-solver.md), *What ships*), against `growth-ecd3975.json`, the
+code before, measured right before it: side 64 takes 2 927 steps against 3 200, side 140 4 488
+against 4 950 (−9 %; the statistics of A/A0 the same to three decimals,
+`python3 scripts/paper_presets.py paper-5.2`). The times say less: the VM's speed drifted within
+the hour more than the steps save (the dynamics, whose code did not change, took 15.1 s in the
+baseline and 14.8 s here, and 13.0–18.7 s over six runs of this section that hour, old and new in
+turn). Within each file FIRE against the dynamics: 1.59× before, 1.95× here. Over every
+random-mesh preset and seeds 0–5, `python3 scripts/growth_steps.py` counts 120 500 steps before
+and 100 504 after (−17 %).
 """,
-    "growth-b2c6322": """\
+    "growth-ecd3975": """\
 The baseline of `growth.json`: the same rows on the code before this stop's change (commit
-`b2c6322`, from a worktree, with this stop's bench script).
+`ecd3975`, from a worktree, with this stop's bench script).
 """,
     "studio": """\
 Since `maps.supersample = 0` the 512² preview is anti-aliased (4 × 4 samples a pixel on the
