@@ -67,13 +67,19 @@ def small_growth(small_params, device):
 
 @pytest.fixture(scope="session")
 def preset_growth(device):
-    """``get(name) -> (initial mesh, GrowthResult)`` for a preset, each grown once per session
-    (the paper presets take half a minute each on 2 cores; several test files need them)."""
+    """``get(name) -> (initial mesh, GrowthResult)`` for a preset, each growth once per session
+    (the paper presets take several seconds each on 2 cores; several test files need them):
+    presets whose growth is the same (the growth cache's key: ``paper-5.2``, ``-5.3a`` and
+    ``-5.3b``) share one."""
+    from leather_warp.growth_cache import growth_key
+
     cache = {}
 
     def get(name):
-        if name not in cache:
-            cache[name] = grow_mesh(load_preset(name), device=device)
-        return cache[name]
+        params = load_preset(name)
+        key = growth_key(params, mesh="fine", device=wp.get_device(device))
+        if key not in cache:
+            cache[key] = grow_mesh(params, device=device)
+        return cache[key]
 
     return get
