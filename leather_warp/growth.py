@@ -275,6 +275,7 @@ class GrowthSolver:
         self.fire_steps = 0
         self.residual = float("inf")
         self.converged = False
+        self._settled = False  # FIRE's state settled: the first state below the tolerance
         self.interval = max(1, p.check_interval)
         self._fire = p.settle == Settle.FIRE
         self._dynamics_steps = min(p.settle_after, p.max_steps) if self._fire else p.max_steps
@@ -385,9 +386,11 @@ class GrowthSolver:
 
     @property
     def remaining(self) -> int:
-        """Steps left before the step limit, or before the phase changes [1]."""
-        limit = self.params.max_steps if self.phase == "fire" else self._dynamics_steps
-        return max(0, limit - self.steps)
+        """Steps left before the step limit, or before the phase changes; 0 once FIRE has settled
+        (no later step moves a vertex) [1]."""
+        if self.phase == "fire":
+            return 0 if self._settled else max(0, self.params.max_steps - self.steps)
+        return max(0, self._dynamics_steps - self.steps)
 
     def points(self) -> np.ndarray:
         """Current vertex positions in the mesh's order, (V, 2) float32 [a]: a copy, which later
@@ -432,7 +435,9 @@ class GrowthSolver:
         limit), then read the residual back and update :attr:`converged`. Returns the residual.
 
         FIRE stops at the first state whose residual is below the tolerance, which may be within
-        the ``n`` steps: :attr:`steps` and :attr:`fire_steps` count the steps that moved."""
+        the ``n`` steps: :attr:`steps` and :attr:`fire_steps` count the steps that moved (the
+        launches after it still evaluate the forces; nothing moves), and :attr:`remaining` is
+        then 0."""
         if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
             raise ValueError(f"n = {n!r} is not allowed: a whole number of steps >= 1 (or None: check_interval)")
         n = min(self.interval if n is None else int(n), self.remaining)
@@ -448,10 +453,12 @@ class GrowthSolver:
             self.residual = float(state["residual"])
             self.steps += int(state["steps"]) - self.fire_steps
             self.fire_steps = int(state["steps"])
+            # the device's float32 comparison decides, so that host and device agree
+            self._settled = self.converged = bool(state["settled"])
         else:
             self.residual = float(self._speed.numpy()[0])
             self.steps += n
-        self.converged = self.residual < self.params.tolerance
+            self.converged = self.residual < self.params.tolerance
         return self.residual
 
     def solve(self, *, progress: bool | None = None) -> GrowthResult:

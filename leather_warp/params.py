@@ -402,9 +402,9 @@ class GrowthParams(_Validated):
     max_steps: int = _spec(30000, 1, 10_000_000)
     """Step limit if steady state is not reached first [1]."""
     check_interval: int = _spec(50, 1, 100_000)
-    """Steps between two steady-state checks of the dynamics, and between two read-backs of FIRE's
-    residual (FIRE itself stops at the first step below the tolerance, so its result does not
-    depend on this) [1]."""
+    """Steps between two steady-state checks of the dynamics (the damped steps before FIRE too), and
+    between two read-backs of FIRE's residual (FIRE itself stops at the first step below the
+    tolerance, so where it stops does not depend on this) [1]."""
     settle: Settle = _spec(Settle.FIRE, choices=list(Settle))
     """How steady state is reached: 'fire' (dynamics, then FIRE) or 'dynamics' (eq. 2 throughout)."""
     settle_after: int = _spec(1000, 0, 10_000_000)

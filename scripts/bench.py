@@ -705,9 +705,14 @@ def main() -> int:
     one = dataclasses.replace(g, max_steps=steps, check_interval=steps)
     wp_run = timed(lambda: grow(mid.mesh, one, device=device, progress=False), repeat)
     wp_step = tuple(t / steps for t in wp_run[:3]) + (wp_run[3],)
-    fire_run = timed(lambda: grow(mid.mesh, dataclasses.replace(one, settle_after=0), device=device,
-                                  progress=False), repeat)
-    fire_step = tuple(t / steps for t in fire_run[:3]) + (fire_run[3],)
+    fire_taken = []  # FIRE stops at the first state below the tolerance: divide by the steps it took
+
+    def fire_once():
+        fire_taken.append(grow(mid.mesh, dataclasses.replace(one, settle_after=0), device=device,
+                               progress=False).steps)
+
+    fire_run = timed(fire_once, repeat)
+    fire_step = tuple(t / fire_taken[-1] for t in fire_run[:3]) + (fire_run[3],)
     row(f"growth step, NumPy reference, side {side_ref}", *np_step)
     row(f"growth step, Warp, side {side_ref}", *wp_step, note=f"{np_step[0] / wp_step[0]:.1f}× the reference")
     row(f"growth step, Warp FIRE, side {side_ref}", *fire_step,

@@ -218,7 +218,8 @@ material costs now at 8192², by a one-thread profile: the shading kernel most (
 roughness, AO and ORM of a pixel, about 75 ns), then the labels, the occlusion and the deflate of
 its four PNGs; without the material the time is the cristae's splat (about 146 ns a pixel, half
 of it the pits' Gaussians), the normals and the deflate. At 2048² the time above the target is
-the start-up (importing Warp alone 0.4 s), the random mesh and its growth (3 650 steps); with
+the start-up (importing Warp alone 0.4 s), the random mesh and its growth (3 650 steps on that
+run's code, 3 164 since FIRE stops at the first state below the tolerance); with
 the growth cached, the start-up, the cells and the two passes over the bands.
 """,
     },

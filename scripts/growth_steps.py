@@ -5,12 +5,14 @@
     python3 scripts/growth_steps.py paper-5.2 --seeds 1      # the paper's 140-side lattice
 
 Step counts are exact and repeatable (the same parameters and seed give the same steps on any
-machine), so they compare two versions of the growth where timings on a busy machine cannot: run
-the script on each and compare the totals. Each growth is the one ``generate`` runs (the
-preset's mesh, its grain's growth axis, no growth cache), at the preset's own mesh side unless
-``--side`` sets another. Prints one line a preset: the steps for each seed, FIRE's share, the
-total, and the statistics of the grown area ratios A/A0 over all seeds (mean, 5th and 95th
-percentile), so that a change of the solver that changes the pattern shows there too.
+CPU; ``--device cuda:0`` grows on a GPU, whose sums may round differently), so they compare two
+versions of the growth where timings on a busy machine cannot: run the script on each and
+compare the totals. Each growth is the one ``generate`` runs (the preset's mesh, its grain's
+growth axis, simulated: the growth cache is not read; the initial mesh may come from its own
+cache, the same arrays), at the preset's own mesh side unless ``--side`` sets another. Prints one
+line a preset: the steps for each seed (a ``*`` where it reached the step limit unsettled),
+FIRE's share, the total, and the statistics of the grown area ratios A/A0 over all seeds (mean,
+5th and 95th percentile), so that a change of the solver that changes the pattern shows there too.
 """
 
 from __future__ import annotations
@@ -35,21 +37,22 @@ def random_presets() -> list[str]:
     return [n for n in preset_names() if load_preset(n).mesh.kind == "random"]
 
 
-def preset_steps(name: str, seeds: int, side: int | None = None) -> tuple[list[int], list[int], np.ndarray]:
-    """``(steps, fire_steps, ratios)`` of the growth of ``name`` for seeds ``0 … seeds − 1``:
-    per seed the steps and FIRE's part of them, and the grown A/A0 of every triangle of every seed."""
-    steps, fire, ratios = [], [], []
+def preset_steps(name: str, seeds: int, side: int | None = None, device: str = "cpu"
+                 ) -> tuple[list[int], list[int], list[bool], np.ndarray]:
+    """``(steps, fire_steps, settled, ratios)`` of the growth of ``name`` for seeds ``0 … seeds − 1``:
+    per seed the steps, FIRE's part of them and whether it settled, and the grown A/A0 of every
+    triangle of every seed."""
+    steps, fire, settled, ratios = [], [], [], []
     for seed in range(seeds):
         p = load_preset(name).replace({"seed": seed, **({"mesh.side": side} if side else {})})
         mesh = generate.initial_mesh(p)
-        g = grow(mesh, p.growth, growth_axis=growth_axis(mesh, p.grain), progress=False)
-        if not g.converged:
-            raise SystemExit(f"growth_steps.py: {name} seed {seed} did not settle in {g.steps} steps")
+        g = grow(mesh, p.growth, growth_axis=growth_axis(mesh, p.grain), device=device, progress=False)
+        settled.append(g.converged)
         steps.append(g.steps)
         fire.append(g.fire_steps)
         ratios.append(triangle_areas(g.mesh.points, mesh.triangles, mesh.period)
                       / triangle_areas(mesh.points, mesh.triangles, mesh.period))
-    return steps, fire, np.concatenate(ratios)
+    return steps, fire, settled, np.concatenate(ratios)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("presets", nargs="*", help="default: every preset on the random mesh")
     ap.add_argument("--seeds", type=int, default=6, help="seeds 0 … N-1 (default 6)")
     ap.add_argument("--side", type=int, default=None, help="mesh side in place of each preset's own")
+    ap.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     args = ap.parse_args(argv)
     names = args.presets or random_presets()
     unknown = [n for n in names if n not in preset_names()]
@@ -65,10 +69,11 @@ def main(argv: list[str] | None = None) -> int:
     init_warp()  # quietly, as the command does
     total = 0
     for name in names:
-        steps, fire, r = preset_steps(name, args.seeds, args.side)
+        steps, fire, settled, r = preset_steps(name, args.seeds, args.side, args.device)
         total += sum(steps)
         p5, p95 = np.percentile(r, [5, 95])
-        print(f"{name:17s} steps {steps} total {sum(steps)} (FIRE {sum(fire)}); "
+        counts = ", ".join(f"{n}{'' if ok else '*'}" for n, ok in zip(steps, settled))
+        print(f"{name:17s} steps [{counts}] total {sum(steps)} (FIRE {sum(fire)}); "
               f"A/A0 mean {r.mean():.4f} p5 {p5:.4f} p95 {p95:.4f}", flush=True)
     if len(names) > 1:
         print(f"all               total {total}")

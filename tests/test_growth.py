@@ -178,6 +178,10 @@ def test_fire_stops_at_the_first_state_below_the_tolerance_whatever_the_check_in
         with GrowthSolver(mesh, p) as solver:
             while not solver.converged and solver.remaining:
                 solver.step(n if solver.phase == "fire" else None)
+            assert solver.remaining == 0  # settled: a loop on remaining ends too
+            steps = solver.steps
+            solver.step(50)
+            assert solver.steps == steps and solver.converged
             runs.append(solver.result())
     steps = {(r.steps, r.fire_steps) for r in runs}
     assert len(steps) == 1 and all(r.converged for r in runs), steps

@@ -815,7 +815,8 @@ def fire_control(
     Args:
         sums: Block sums from :func:`fire_block_sums`, added up in block order.
         control: FIRE's constants ``dt_max`` [step], ``n_min``, ``f_inc``, ``f_dec``,
-            ``alpha_start``, ``f_alpha`` (:func:`fire_control_constants`).
+            ``alpha_start``, ``f_alpha`` and the settling ``tolerance`` [L/step]
+            (:func:`fire_control_constants`).
         state: One :class:`FireState`, updated in place (start from :func:`fire_state`).
     """
     power = float(0.0)
