@@ -201,6 +201,11 @@ def growth_key(params: LeatherParams, *, mesh: str, device) -> str:
     field = field_digest(params)
     if field is not None:  # the image's content, not only its name
         what["field"] = field
+    return _digest(what)
+
+
+def _digest(what: dict) -> str:
+    """A cache file's name (hex): the hash of what decides its content."""
     return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:32]
 
 
@@ -321,8 +326,7 @@ def cached_mesh(params: LeatherParams, compute: Callable[[], Mesh]) -> Mesh:
     ``initial-<hash>.npz`` when the cache holds it, else built and stored: the same arrays, bit
     for bit, either way."""
     d = params.to_dict()
-    what = {"seed": d["seed"], "mesh": d["mesh"], "code": code_fingerprint()}
-    key = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:32]
+    key = _digest({"seed": d["seed"], "mesh": d["mesh"], "code": code_fingerprint()})
 
     def arrays() -> dict[str, np.ndarray]:
         m = compute()
