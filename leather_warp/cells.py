@@ -144,67 +144,42 @@ def _vertex_rings(grown: Mesh, centroid: np.ndarray, inner: np.ndarray) -> _Ring
     return _Rings(tri=corner_tri[order], offsets=offsets, open_vertex=open_vertex)
 
 
-class _CornerMerge:
-    """Union-find of the triangles whose centroids merge into one corner.
-
-    A merge is a few dozen scalar lookups, one after the other (the shortest dual edge first), so
-    this runs on Python lists: NumPy's per-element indexing made it twice as slow (47.9 against
-    24.0 ms for the merges of the default preset's grown mesh, the fastest of 5 runs each, the same
-    roots and cells; a development script, this stop's AMD EPYC VM).
-    """
-
-    def __init__(self, triangles: np.ndarray, rings: _Rings) -> None:
-        self.triangles = triangles.tolist()
-        offsets, tri = rings.offsets.tolist(), rings.tri.tolist()
-        self.ring = [tri[offsets[v]:offsets[v + 1]] for v in range(len(offsets) - 1)]
-        self.open_vertex = rings.open_vertex.tolist()
-        self.parent = list(range(len(triangles)))
-        self.members: dict[int, list[int]] = {}
-
-    def find(self, i: int) -> int:
-        parent = self.parent
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    def corners_of(self, vertex: int, remap: dict[int, int]) -> int:
-        """Corners of ``vertex``'s cell if the groups were renamed by ``remap``."""
-        find = self.find
-        ids = [remap.get(r, r) for r in (find(t) for t in self.ring[vertex])]
-        runs = sum(1 for k in range(len(ids)) if ids[k] != ids[k - 1])
-        return max(runs, 1)
-
-    def merge(self, ta: int, tb: int) -> None:
-        """Join the groups of triangles ``ta`` and ``tb``, unless that makes a corner of more than
-        :data:`MAX_CORNER_TRIANGLES` triangles or leaves a cell below :data:`MIN_CORNERS` corners."""
-        r1, r2 = self.find(ta), self.find(tb)
-        if r1 == r2:
-            return
-        g1, g2 = self.members.get(r1, [r1]), self.members.get(r2, [r2])
-        if len(g1) + len(g2) > MAX_CORNER_TRIANGLES:
-            return
-        cells = {u for t in g1 + g2 for u in self.triangles[t]}
-        remap = {r2: r1}
-        if any(not self.open_vertex[u] and self.corners_of(u, remap) < MIN_CORNERS for u in cells):
-            return
-        self.parent[r2] = r1
-        self.members[r1] = g1 + g2
-        self.members.pop(r2, None)
-
-    def roots(self) -> np.ndarray:
-        return np.array([self.find(i) for i in range(len(self.triangles))])
+def _short_duals(duals: _Duals, merge: float) -> np.ndarray:
+    """``(K, 2)`` the triangle pairs of the dual edges shorter than ``merge ×`` their median,
+    shortest first (ties in the dual edges' order)."""
+    if merge <= 0 or not len(duals.length):
+        return np.zeros((0, 2), dtype=np.int32)
+    short = duals.length < merge * float(np.median(duals.length))
+    k = np.flatnonzero(short)[np.argsort(duals.length[short], kind="stable")]
+    return np.stack([duals.t1[k], duals.t2[k]], axis=1).astype(np.int32)
 
 
 def _merged_roots(grown: Mesh, duals: _Duals, rings: _Rings, merge: float) -> np.ndarray:
     """The corner (a root triangle) of each triangle after collapsing the dual edges shorter than
-    ``merge ×`` their median, shortest first."""
-    corners = _CornerMerge(grown.triangles, rings)
-    if merge > 0 and len(duals.length):
-        short = duals.length < merge * float(np.median(duals.length))
-        for k in np.flatnonzero(short)[np.argsort(duals.length[short], kind="stable")]:
-            corners.merge(int(duals.t1[k]), int(duals.t2[k]))
-    return corners.roots()
+    ``merge ×`` their median, shortest first, each join kept only if no corner then gathers more
+    than :data:`MAX_CORNER_TRIANGLES` triangles and no cell falls below :data:`MIN_CORNERS`
+    corners (:func:`leather_warp.kernels.dual.merge_dual_corners`, on the CPU: the joins are
+    sequential; :func:`leather_warp.reference.reference_corner_merge` is its pure-Python twin)."""
+    import warp as wp
+
+    from .kernels import dual
+
+    n = grown.triangle_count
+    pairs = _short_duals(duals, merge)
+    if not len(pairs):
+        return np.arange(n)
+    with wp.ScopedDevice("cpu"):
+        groups = dual.corner_groups(n)
+        ring = dual.vertex_rings(triangles=grown.triangles, offsets=rings.offsets, tri=rings.tri,
+                                 open_vertex=rings.open_vertex)
+        dual.launch_merge_dual_corners(pairs=wp.array(pairs, dtype=wp.vec2i), rings=ring,
+                                       max_group=MAX_CORNER_TRIANGLES, min_corners=MIN_CORNERS, groups=groups)
+        roots = groups.parent.numpy().astype(np.int64)
+    while True:  # every triangle to its root (pointer jumping)
+        up = roots[roots]
+        if np.array_equal(up, roots):
+            return roots
+        roots = up
 
 
 def _corner_positions(centroid: np.ndarray, roots: np.ndarray, period) -> tuple[int, np.ndarray, np.ndarray]:

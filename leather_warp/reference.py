@@ -1,4 +1,5 @@
-"""A NumPy reference of the synthesis and of one growth step, written from the equations.
+"""A NumPy reference of the synthesis and of one growth step, written from the equations, and the
+pure-Python corner merge of the polygonal cells.
 
 It is the correctness oracle for the Warp kernels (``tests/test_reference.py``) and the speed
 baseline of ``scripts/bench.py``. It shares no code with the kernels: the crista outline is found
@@ -20,7 +21,7 @@ from .mesh import Mesh, min_image
 from .params import map_dims
 
 __all__ = ["reference_height", "reference_polygon_height", "reference_forces", "reference_growth_step",
-           "hermite_outline", "polygon_outline"]
+           "reference_corner_merge", "hermite_outline", "polygon_outline"]
 
 
 def hermite_outline(a, b, c, alpha: float, samples: int = 512) -> np.ndarray:
@@ -313,3 +314,51 @@ def reference_growth_step(
         if per > 0:
             x_new[:, axis] -= per * np.floor(x_new[:, axis] / per)
     return x_new, v_new
+
+
+def reference_corner_merge(triangles: np.ndarray, ring_offsets: np.ndarray, ring_tri: np.ndarray,
+                           open_vertex: np.ndarray, pairs: np.ndarray, *, max_group: int,
+                           min_corners: int) -> np.ndarray:
+    """The root triangle of each triangle's corner group after the greedy joins of
+    :func:`leather_warp.kernels.dual.merge_dual_corners`, in Python: a union-find on lists.
+
+    Args:
+        triangles: ``(T, 3)`` vertex indices.
+        ring_offsets, ring_tri: Each vertex's triangles in cyclic order,
+            ``ring_tri[ring_offsets[v] … ring_offsets[v + 1]]``.
+        open_vertex: ``(V,)`` True for a vertex without a cell.
+        pairs: ``(K, 2)`` the triangle pairs to join, in order.
+        max_group, min_corners: A join is skipped if the group would hold more than
+            ``max_group`` triangles or a vertex's cell would keep fewer than ``min_corners``.
+    """
+    tris = np.asarray(triangles).tolist()
+    offsets, tri = np.asarray(ring_offsets).tolist(), np.asarray(ring_tri).tolist()
+    ring = [tri[offsets[v]:offsets[v + 1]] for v in range(len(offsets) - 1)]
+    is_open = np.asarray(open_vertex).tolist()
+    parent = list(range(len(tris)))
+    members: dict[int, list[int]] = {}
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    def corners(v: int, keep: int, gone: int) -> int:
+        ids = [keep if g == gone else g for g in (find(t) for t in ring[v])]
+        return max(sum(1 for k in range(len(ids)) if ids[k] != ids[k - 1]), 1)
+
+    for ta, tb in np.asarray(pairs).tolist():
+        keep, gone = find(ta), find(tb)
+        if keep == gone:
+            continue
+        g1, g2 = members.get(keep, [keep]), members.get(gone, [gone])
+        if len(g1) + len(g2) > max_group:
+            continue
+        cells = {u for t in g1 + g2 for u in tris[t]}
+        if any(not is_open[u] and corners(u, keep, gone) < min_corners for u in cells):
+            continue
+        parent[gone] = keep
+        members[keep] = g1 + g2
+        members.pop(gone, None)
+    return np.array([find(i) for i in range(len(tris))])

@@ -120,8 +120,11 @@ def test_triangle_centroids_lie_in_the_domain_at_the_unwrapped_mean(small_growth
 
 def test_the_merge_stage_keeps_its_limits(small_growth, small_params):
     """Merging short dual edges: no corner gathers more than MAX_CORNER_TRIANGLES triangles, merge 0
-    merges nothing, and a larger merge never gives more corners."""
-    from leather_warp.cells import MAX_CORNER_TRIANGLES, _dual_edges, _merged_roots, _vertex_rings, triangle_centroids
+    merges nothing, a larger merge never gives more corners, and the kernel's groups are those of
+    the pure-Python reference."""
+    from leather_warp.cells import (MAX_CORNER_TRIANGLES, MIN_CORNERS, _dual_edges, _merged_roots, _short_duals,
+                                    _vertex_rings, triangle_centroids)
+    from leather_warp.reference import reference_corner_merge
 
     mesh, g = small_growth
     centroid = triangle_centroids(g.mesh)
@@ -133,4 +136,8 @@ def test_the_merge_stage_keeps_its_limits(small_growth, small_params):
         roots = _merged_roots(g.mesh, duals, rings, merge)
         assert np.bincount(roots).max() <= MAX_CORNER_TRIANGLES
         corners.append(len(np.unique(roots)))
+        expected = reference_corner_merge(g.mesh.triangles, rings.offsets, rings.tri, rings.open_vertex,
+                                          _short_duals(duals, merge), max_group=MAX_CORNER_TRIANGLES,
+                                          min_corners=MIN_CORNERS)
+        assert np.array_equal(roots, expected)  # the kernel's groups are its Python twin's
     assert corners[0] >= corners[1] >= corners[2] and corners[2] < g.mesh.triangle_count

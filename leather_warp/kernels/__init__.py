@@ -7,6 +7,8 @@
 * :mod:`.fields` — normals of a height image.
 * :mod:`.texture` — nearest-site labels (a rasterised periodic Voronoi diagram) and horizon-based
   ambient occlusion of a height image.
+* :mod:`.dual` — greedy merging of the corners of a triangle mesh's dual (its cells' polygons)
+  along chosen dual edges, with limits on group size and on the corners left to each cell.
 
 In :mod:`.mass_spring` and :mod:`.fields` no kernel takes more than 8 arguments: constants of one
 type that come in groups travel as ``wp.struct`` s built by keyword (``growth_constants``,
@@ -14,6 +16,6 @@ type that come in groups travel as ``wp.struct`` s built by keyword (``growth_co
 every argument by name (``eval_slot_forces`` launches ``triangle_forces_to_slots``, …).
 """
 
-from . import fields, mass_spring, splat, texture
+from . import dual, fields, mass_spring, splat, texture
 
-__all__ = ["fields", "mass_spring", "splat", "texture"]
+__all__ = ["dual", "fields", "mass_spring", "splat", "texture"]
