@@ -522,7 +522,8 @@ def main() -> int:
         probe = ("import sys, time, importlib, warp as wp; wp.config.quiet = True; "
                  "wp.config.kernel_cache_dir = sys.argv[1]; wp.init(); t = time.perf_counter()\n"
                  "for m in ('leather_warp.kernels.mass_spring', 'leather_warp.kernels.splat', "
-                 "'leather_warp.kernels.fields', 'leather_warp.kernels.texture', 'leather_warp.pbr'):\n"
+                 "'leather_warp.kernels.fields', 'leather_warp.kernels.texture', 'leather_warp.kernels.dual', "
+                 "'leather_warp.pbr'):\n"
                  "    wp.load_module(importlib.import_module(m), device='cpu')\n"
                  "print(time.perf_counter() - t)")
         cache = os.path.join(tmp, "empty-kernel-cache")
@@ -530,7 +531,7 @@ def main() -> int:
                              cwd=ROOT).stdout
         t = float(out.split()[-1])
         row("kernel modules compiled into an empty kernel cache", t, t, t,
-            note="the five modules of the package, no adjoints (what a first run on a new machine pays)")
+            note="the six modules of the package, no adjoints (what a first run on a new machine pays)")
 
     def generate_rows(tmp):
         """``leather-warp generate`` end to end: 2048² (warm, median of ``repeat``), 8192² and 16384²
