@@ -1,7 +1,8 @@
 """A NumPy reference of the synthesis and of one growth step, written from the equations, and the
 pure-Python corner merge of the polygonal cells.
 
-It is the correctness oracle for the Warp kernels (``tests/test_reference.py``) and the speed
+It is the correctness oracle for the Warp kernels (``tests/test_reference.py``; the corner merge's
+in ``tests/test_kernels_dual.py`` and ``tests/test_cells.py``) and the speed
 baseline of ``scripts/bench.py``. It shares no code with the kernels: the crista outline is found
 by densely sampling the Hermite arcs and interpolating their polar radius, instead of the
 kernels' per-pixel Newton solve. Only the blob centres are taken as an input (they come from

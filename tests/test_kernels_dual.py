@@ -40,19 +40,28 @@ def _grid(n: int, flip=None):
 
 
 def _merge(device, triangles, offsets, tri, border, pairs, max_group, min_corners):
+    """The root of each triangle's group after the kernel's joins, checked against the groups'
+    member lists and sizes the kernel keeps beside the forest."""
     with wp.ScopedDevice(device):
         rings = dual.vertex_rings(triangles=triangles, offsets=offsets, tri=tri, open_vertex=border)
         groups = dual.corner_groups(len(triangles))
         dual.launch_merge_dual_corners(pairs=wp.array(pairs.astype(np.int32), dtype=wp.vec2i), rings=rings,
                                        max_group=max_group, min_corners=min_corners, groups=groups)
-        parent = groups.parent.numpy()
-    while not np.array_equal(parent[parent], parent):
-        parent = parent[parent]
-    return parent
+        parent, nxt = groups.parent.numpy(), groups.next_member.numpy()
+        last, size = groups.last_member.numpy(), groups.size.numpy()
+    roots = parent
+    while not np.array_equal(roots[roots], roots):
+        roots = roots[roots]
+    for r in np.unique(roots):  # each root's list walks its group's triangles, ending at last_member
+        walk = [r]
+        while nxt[walk[-1]] != -1:
+            walk.append(nxt[walk[-1]])
+        assert sorted(walk) == np.flatnonzero(roots == r).tolist() and walk[-1] == last[r] and size[r] == len(walk)
+    return roots
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**31), max_group=st.integers(1, 4), min_corners=st.integers(3, 6))
+@given(seed=st.integers(0, 2**31), max_group=st.integers(1, 8), min_corners=st.integers(3, 6))
 def test_merge_gives_the_groups_of_the_python_twin_and_keeps_its_limits(device, seed, max_group, min_corners):
     rng = np.random.default_rng(seed)
     triangles, offsets, tri, border, pairs = _grid(5, flip=rng.random(25) < 0.5)
@@ -84,3 +93,18 @@ def test_merge_refuses_groups_of_the_wrong_length():
         with pytest.raises(ValueError, match="merge_dual_corners"):
             dual.launch_merge_dual_corners(pairs=wp.array(pairs.astype(np.int32), dtype=wp.vec2i), rings=rings,
                                            max_group=3, min_corners=4, groups=dual.corner_groups(len(triangles) - 1))
+        short = dual.vertex_rings(triangles=triangles, offsets=offsets, tri=tri, open_vertex=border[:-1])
+        with pytest.raises(ValueError, match="offsets one longer than open_vertex"):
+            dual.launch_merge_dual_corners(pairs=wp.array(pairs.astype(np.int32), dtype=wp.vec2i), rings=short,
+                                           max_group=3, min_corners=4, groups=dual.corner_groups(len(triangles)))
+
+
+def test_a_vertex_without_triangles_counts_one_corner(device):
+    """A closed vertex whose ring is empty (no triangle has it) counts one corner, as the Python
+    twin counts it, and blocks nothing it is not part of."""
+    triangles, offsets, tri, border, pairs = _grid(3)
+    offsets = np.append(offsets, offsets[-1])  # one more vertex, in no triangle
+    border = np.append(border, False)
+    roots = _merge(device, triangles, offsets, tri, border, pairs, 3, 4)
+    assert np.array_equal(roots, reference_corner_merge(triangles, offsets, tri, border, pairs, max_group=3,
+                                                        min_corners=4))

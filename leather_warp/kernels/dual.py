@@ -31,7 +31,7 @@ class VertexRings:
     offsets: wp.array(dtype=int)
     """``(V + 1,)`` CSR offsets of the vertices' rings into ``tri``."""
     tri: wp.array(dtype=int)
-    """The triangles around each vertex, in cyclic order (either sense)."""
+    """``(offsets[-1],)`` the triangles around each vertex, in cyclic order (either sense)."""
     open_vertex: wp.array(dtype=int)
     """``(V,)`` 1 for a vertex without a cell (on an open border): its corners are not counted."""
 
@@ -88,6 +88,8 @@ def _cell_corners(rings: VertexRings, parent: wp.array(dtype=int), v: int, keep:
     equal groups around its ring of triangles (cyclic), at least 1."""
     start = rings.offsets[v]
     end = rings.offsets[v + 1]
+    if end == start:  # no triangle around it: one corner, as the Python twin counts it
+        return 1
     prev = _root(parent, rings.tri[end - 1])
     if prev == gone:
         prev = keep
