@@ -825,12 +825,13 @@ def main() -> int:
         cache = os.path.join(tmp, "kernels")
         probe = ("import warp as wp, time; wp.config.log_level = wp.LOG_ERROR; "
                  f"wp.config.kernel_cache_dir = {cache!r}; wp.init(); "
-                 "import leather_warp.kernels as k; t = time.perf_counter(); "
-                 "[wp.load_module(m, device='cpu') for m in (k.mass_spring, k.splat, k.fields)]; "
+                 "import leather_warp.kernels as k, leather_warp.pbr as pbr; t = time.perf_counter(); "
+                 "[wp.load_module(m, device='cpu') for m in (k.mass_spring, k.splat, k.fields, k.texture, k.dual, pbr)]; "
                  "print(time.perf_counter() - t)")
         cold = float(subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True).stdout)
         warm = float(subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True).stdout)
-        row("kernel compile, cold cache", cold, cold, cold)
+        row("kernel compile, cold cache", cold, cold, cold,
+            note="the six modules of the package (three, mass_spring, splat and fields, before this note)")
         row("kernel load, warm cache", warm, warm, warm, note=f"{cold / max(warm, 1e-9):.0f}× faster")
 
         kernel_rows(tmp, compile_row=False)
