@@ -81,18 +81,20 @@ state at sides 64 to 512, both ways of settling at 140; the synthesis of the def
 the settings before the band writer against those it uses now; the Warp kernels' compile (an
 empty kernel cache) and load; `leather-warp generate` end to end (the rows of `--only
 generate`), the 720x300 panel at 8192x3413; and the render rows (those of `--only render`). Most
-of its hour (57 minutes in `full.json`) is the 512-side mesh and the 720x300 panel running to the
-step limit (14 and 28 minutes). The
+of its 38 minutes in `full.json` are the 512-side mesh settling in float64 (9 minutes) and the
+720x300 panel running to the step limit (16 minutes); in `full-65687f5.json`, the run before, the
+512-side mesh was float32 and ran to the step limit too (57 minutes in all). The
 growth rows grow the paper's jittered lattice; the `generate` rows are the default preset, which
 grows on the random mesh and writes the material's maps and files.
 """,
         "after": """\
-**What misses, and why: the growth.** Its step costs what it did before the solver work (2.8 ms
-damped, 3.4 ms FIRE at side 140 in `full.json`), and every faster method tried
-needed as many force evaluations or did not converge at all: the force field is not a gradient,
-has kinks at the cap and the floor, and settles through a long cascade of local events, which
-grows with the mesh (in float32 the 512-side mesh and the panel do not settle within 30 000
-steps, `full.json`; in float64 the 512-side mesh settles in 19 350, `big.json`).
+**What misses, and why: the growth.** A step of the 140-side mesh costs 1.7 ms damped and 2.6 ms
+by FIRE in `full.json` (2.8 and 3.4 ms in `full-65687f5.json`, on a slower day), and every faster
+method tried needed as many force evaluations or did not converge at all: the force field is not
+a gradient, has kinks at the cap and the floor, and settles through a long cascade of local
+events, which grows with the mesh (the 720x300 panel does not settle within 30 000 steps; the
+512-side lattice settles in float64, in 19 186 steps in `full.json`, and did not in float32,
+`full-65687f5.json`).
 [growth-solver.md](growth-solver.md) has the measurements and what is left to try. On the map
 side, the maps are written band by band (*Big maps* in [outputs.md](outputs.md)), so the memory
 no longer grows with the map; the time of big maps goes to the cristae's splat and the
@@ -105,8 +107,8 @@ most: its verdict is an upper bound on the growth's. The row's note gives the me
 the left/right (u) and top/bottom (v) seams over the mean interior step; near 1, the 8192x3413
 map tiles both ways.
 
-The synthesis of 8192² takes 8.3 s on the 2 threads in `full.json`, about 250 ns of thread time
-a pixel, of which the cristae are about 146 ns (the Hermite outline from a per-cell table plus
+The synthesis of 8192² takes 7.1 s on the 2 threads in `full.json` (8.3 s in
+`full-65687f5.json`), about 210 ns of thread time a pixel, of which the cristae are about 146 ns (the Hermite outline from a per-cell table plus
 one Newton step, `pow`, the Gaussian pits within 3ρ: 76 ns; a development script at 4096², one
 thread, in the last stop). The kernels
 are compiled for a generic CPU target (no `-march=native`), so results do not depend on the
@@ -133,7 +135,7 @@ positions in float64 on domains wider than 256 lattice spacings ([growth-solver.
 8192x3413` end to end (the default preset: the random mesh, float64, and the material).
 """,
         "after": """\
-In float32 (`full.json`) the 512-side lattice stopped at the 30 000-step limit with a residual of
+In float32 (`full-65687f5.json`) the 512-side lattice stopped at the 30 000-step limit with a residual of
 3.4e-4 (14 minutes); with float64 positions it settles, in 19 350 steps. The 256-side lattice
 stays float32 and gives the steps it gave (8 250). The panel does not settle either way: the
 large random mesh's cascade of events needs more than 30 000 steps, and its time is that of the
@@ -211,7 +213,7 @@ timed on every band of one 4096² run (a temporary instrumentation, not shipped)
 one thread. End to end the gain is smaller than this VM's drift that hour: between these two
 files the material's share (the row with it minus the row without) went 10.7 → 9.3 s at 8192²
 and 43.0 → 37.8 s at 16384², the whole commands 29.9 → 29.2 s and 98.2 → 95.0 s. The VM ran 20–40
-% slower during these two files than during the full run an hour before (`full.json`, the new
+% slower during these two files than during the full run an hour before (`full-65687f5.json`, the new
 code: 8192² 22.2 s, 16384² 77.7 s, the material's share 5.5 s and 25.1 s) and than in the last
 stop (8192² 19.7 s and 16384² 73.5 s on the code before), so compare rows of one file. What the
 material costs now at 8192², by a one-thread profile: the shading kernel most (base colour,
@@ -296,6 +298,19 @@ every renderer has.
 }
 
 FILE_NOTES: dict[str, str] = {
+    "full": """\
+Against `full-65687f5.json`, the full run of an earlier stop: the growth takes the steps of FIRE
+stopping at the first state below the tolerance (side 140: 4 488 against 4 950), the solver's own
+vertex order, and float64 positions on the 512-side lattice, which now settles (19 186 steps, 530
+s; 865 s to the step limit in float32 before); the polygon cells' corner merge is a compiled kernel
+(`kernels.dual`). The commands: `generate --size 2048` 5.1 s (5.4 s before), 2.4 s with the growth cached
+(3.5 s), `--size 8192` 18.3 s (22.2 s), `--size 16384` 68.7 s (77.7 s), without the material
+46.3 s (52.6 s). The render rows ran slower than in either earlier AMD file (the overview 29.0 s
+against 26.2 s and 20.7 s in `render-amd.json`; their code did not change), as did the 720x300
+panel (934 s against 630 s in `big.json`, the same 30 000 steps to the same residual): this hour's
+VM. `kernel compile, cold cache` compiled three of the six modules (`mass_spring`, `splat`,
+`fields`), as it did in the runs before; the row now compiles all six and says so.
+""",
     "render-amd": """\
 The render rows on the AMD EPYC VM that measured `generate.json`, the same code and scene as
 `render.json` (Intel Xeon): the overview takes 20.7 s and the close-up 12.6 s, 2.2× and 2.0×
@@ -340,8 +355,9 @@ The baseline of `generate.json`: the same rows on the code before this stop's ch
 hour. Its occlusion rows are of that code's bench (a 4096 × 256 band, the kernel against the
 whole-band twin).
 """,
-    "full": """\
-Every section in one run, on the code of this stop. The growth rows are the ones the solver
+    "full-65687f5": """\
+The full run of an earlier stop (commit `65687f5`), replaced as `full.json` by a later run and
+kept for its float32 512-side row and as the baseline of the comparison there. The growth rows are the ones the solver
 targets speak of: the paper's 140-side mesh settles in 11.75 s by FIRE (4 950 steps) against
 19.3 s by the dynamics (9 750 steps), 1.64×; the 512-side mesh and the 720×300 panel reach the
 30 000-step limit without settling (865 s and 1 681 s, residual 3.4e-4 and 6.1e-4 a/step); the
