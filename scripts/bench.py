@@ -1,7 +1,7 @@
 """Benchmarks, side by side in one run: Warp against the NumPy reference, scaling, memory, compile
 time, the whole command, the preview render.
 
-    python3 scripts/bench.py                 # the full table (about an hour on 2 cores)
+    python3 scripts/bench.py                 # the full table (40-60 minutes on 2 cores)
     python3 scripts/bench.py --quick         # tiny sizes, one repeat: checks the script runs
     python3 scripts/bench.py --device cuda:0 # the same table on a GPU
     python3 scripts/bench.py --only growth   # one growth step and the growth of sides 64 and 140, repeated

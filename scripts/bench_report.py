@@ -53,7 +53,7 @@ hour to the next: compare rows of one run, not rows of different runs.
 To measure anew and regenerate this page:
 
 ```bash
-python3 scripts/bench.py --json docs/bench/full.json                    # everything, about an hour on 2 cores
+python3 scripts/bench.py --json docs/bench/full.json                    # everything, 40-60 minutes on 2 cores
 python3 scripts/bench.py --only growth --json docs/bench/growth.json    # the growth rows, repeated: a few minutes
 python3 scripts/bench.py --only big --json docs/bench/big.json          # sides 256 and 512, the 720x300 panel: half an hour
 python3 scripts/bench.py --only render --json docs/bench/render.json    # the render rows: about five minutes
@@ -205,15 +205,15 @@ rows measured before the material existed).
 change makes the material's maps cheaper on the CPU, with the same bytes: the ambient
 occlusion's NumPy twin works in blocks of 2¹⁷ pixels of whole rows, whose work arrays stay in
 the caches (the rows `ambient occlusion …`: 2.8× faster than the whole band on one thread, 2.7×
-for four bands on two threads; 2.0× and 2.05× in the full run), and each pixel's cell is labelled
+for four bands on two threads; 2.0× and 2.05× in `full-65687f5.json`), and each pixel's cell is labelled
 without walking the sites' graph where the pixel lies within its site's clearance (66.8 → 39.4
 ns a pixel on an 8192 × 256 band of the default preset's cells, a development script; the rows
 `cell labels …`, added after these files were measured, time it on blue-noise sites). Inside the command, both occlusions
 timed on every band of one 4096² run (a temporary instrumentation, not shipped): 2.23 → 0.94 s on
 one thread. End to end the gain is smaller than this VM's drift that hour: between these two
 files the material's share (the row with it minus the row without) went 10.7 → 9.3 s at 8192²
-and 43.0 → 37.8 s at 16384², the whole commands 29.9 → 29.2 s and 98.2 → 95.0 s. The VM ran 20–40
-% slower during these two files than during the full run an hour before (`full-65687f5.json`, the new
+and 43.0 → 37.8 s at 16384², the whole commands 29.9 → 29.2 s and 98.2 → 95.0 s. The VM ran up to 35 %
+slower during these two files than during the full run an hour before (`full-65687f5.json`, the new
 code: 8192² 22.2 s, 16384² 77.7 s, the material's share 5.5 s and 25.1 s) and than in the last
 stop (8192² 19.7 s and 16384² 73.5 s on the code before), so compare rows of one file. What the
 material costs now at 8192², by a one-thread profile: the shading kernel most (base colour,
@@ -306,9 +306,10 @@ s; 865 s to the step limit in float32 before); the polygon cells' corner merge i
 (`kernels.dual`). The commands: `generate --size 2048` 5.1 s (5.4 s before), 2.4 s with the growth cached
 (3.5 s), `--size 8192` 18.3 s (22.2 s), `--size 16384` 68.7 s (77.7 s), without the material
 46.3 s (52.6 s). The render rows ran slower than in either earlier AMD file (the overview 29.0 s
-against 26.2 s and 20.7 s in `render-amd.json`; their code did not change), as did the 720x300
-panel (934 s against 630 s in `big.json`, the same 30 000 steps to the same residual): this hour's
-VM. `kernel compile, cold cache` compiled three of the six modules (`mass_spring`, `splat`,
+against 26.2 s and 20.7 s in `render-amd.json`), as did the 720x300 panel (934 s against 630 s in
+`big.json`, the same 30 000 steps to the same residual): this hour's VM, and on the growth rows
+of sides 140 to 512 the other work the file's conditions name (the dynamics' 2.32 ms a step
+against the damped-step row's 1.70 ms). `kernel compile, cold cache` compiled three of the six modules (`mass_spring`, `splat`,
 `fields`), as it did in the runs before; the row now compiles all six and says so.
 """,
     "render-amd": """\
