@@ -78,6 +78,32 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown CPU"
 
 
+KERNEL_MODULES = ("leather_warp.kernels.mass_spring", "leather_warp.kernels.splat", "leather_warp.kernels.fields",
+                  "leather_warp.kernels.texture", "leather_warp.kernels.dual", "leather_warp.pbr")
+"""The package's modules of Warp kernels (what a first run compiles)."""
+
+KERNEL_LOAD_PROBE = r"""
+import importlib, sys, time
+import warp as wp
+wp.config.quiet = True
+wp.config.kernel_cache_dir = sys.argv[1]
+wp.init()
+modules = [importlib.import_module(m) for m in sys.argv[2:]]
+t = time.perf_counter()
+for m in modules:
+    wp.load_module(m, device="cpu")
+print(time.perf_counter() - t)
+"""
+
+
+def kernel_load_seconds(cache: str) -> float:
+    """Seconds a fresh process takes to load :data:`KERNEL_MODULES` on the CPU with the kernel
+    cache ``cache``: their compile when it is empty, their load from it after."""
+    out = subprocess.run([sys.executable, "-c", KERNEL_LOAD_PROBE, cache, *KERNEL_MODULES], check=True,
+                         capture_output=True, text=True, cwd=ROOT).stdout
+    return float(out.split()[-1])
+
+
 RENDER_PROBE = r"""
 import json, sys, time
 started = time.time()
@@ -519,19 +545,10 @@ def main() -> int:
                  f"{'the same labels' if same else 'NOT the same labels'}")
         if quick or not compile_row:  # the full run has its own compile rows
             return
-        probe = ("import sys, time, importlib, warp as wp; wp.config.quiet = True; "
-                 "wp.config.kernel_cache_dir = sys.argv[1]; wp.init(); t = time.perf_counter()\n"
-                 "for m in ('leather_warp.kernels.mass_spring', 'leather_warp.kernels.splat', "
-                 "'leather_warp.kernels.fields', 'leather_warp.kernels.texture', 'leather_warp.kernels.dual', "
-                 "'leather_warp.pbr'):\n"
-                 "    wp.load_module(importlib.import_module(m), device='cpu')\n"
-                 "print(time.perf_counter() - t)")
-        cache = os.path.join(tmp, "empty-kernel-cache")
-        out = subprocess.run([sys.executable, "-c", probe, cache], check=True, capture_output=True, text=True,
-                             cwd=ROOT).stdout
-        t = float(out.split()[-1])
+        t = kernel_load_seconds(os.path.join(tmp, "empty-kernel-cache"))
         row("kernel modules compiled into an empty kernel cache", t, t, t,
-            note="the six modules of the package, no adjoints (what a first run on a new machine pays)")
+            note=f"the {len(KERNEL_MODULES)} modules of the package, no adjoints (what a first run on a new "
+                 f"machine pays)")
 
     def generate_rows(tmp):
         """``leather-warp generate`` end to end: 2048² (warm, median of ``repeat``), 8192² and 16384²
@@ -823,15 +840,10 @@ def main() -> int:
     # --- compile time, whole command, render: in fresh processes ------------------------------
     with tempfile.TemporaryDirectory() as tmp:
         cache = os.path.join(tmp, "kernels")
-        probe = ("import warp as wp, time; wp.config.log_level = wp.LOG_ERROR; "
-                 f"wp.config.kernel_cache_dir = {cache!r}; wp.init(); "
-                 "import leather_warp.kernels as k, leather_warp.pbr as pbr; t = time.perf_counter(); "
-                 "[wp.load_module(m, device='cpu') for m in (k.mass_spring, k.splat, k.fields, k.texture, k.dual, pbr)]; "
-                 "print(time.perf_counter() - t)")
-        cold = float(subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True).stdout)
-        warm = float(subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True).stdout)
+        cold, warm = kernel_load_seconds(cache), kernel_load_seconds(cache)
         row("kernel compile, cold cache", cold, cold, cold,
-            note="the six modules of the package (three, mass_spring, splat and fields, before this note)")
+            note=f"the {len(KERNEL_MODULES)} modules of the package (three, mass_spring, splat and fields, before "
+                 f"this note)")
         row("kernel load, warm cache", warm, warm, warm, note=f"{cold / max(warm, 1e-9):.0f}× faster")
 
         kernel_rows(tmp, compile_row=False)

@@ -12,6 +12,7 @@ loop of scalar lookups, several times faster than the same loop in Python (see
 Nothing here knows what the cells are used for; the mesh is plain arrays.
 """
 
+import numpy as np
 import warp as wp
 
 from ._options import DETERMINISTIC_CPU, check_shapes, launch, make_struct
@@ -39,8 +40,6 @@ class VertexRings:
 def vertex_rings(*, triangles, offsets, tri, open_vertex, device=None) -> VertexRings:
     """A :class:`VertexRings` from NumPy arrays (``(T, 3)`` triangles, ``open_vertex`` as bools
     or 0/1) on ``device``."""
-    import numpy as np
-
     with wp.ScopedDevice(device):
         return make_struct(VertexRings, triangles=wp.array(np.asarray(triangles, np.int32), dtype=wp.vec3i),
                            offsets=wp.array(np.asarray(offsets, np.int32), dtype=int),
@@ -65,8 +64,6 @@ class CornerGroups:
 
 def corner_groups(count: int, device=None) -> CornerGroups:
     """``count`` triangles, each its own group."""
-    import numpy as np
-
     with wp.ScopedDevice(device):
         own = np.arange(count, dtype=np.int32)
         return make_struct(CornerGroups, parent=wp.array(own, dtype=int), next_member=wp.full(count, -1, dtype=int),
