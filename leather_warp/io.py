@@ -13,7 +13,6 @@ import contextlib
 import os
 import struct
 import tempfile
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -192,7 +191,19 @@ def adler32_combine(adler1: int, adler2: int, length2: int) -> int:
 
 
 def _chunk(kind: bytes, data: bytes) -> bytes:
-    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)) & 0xFFFFFFFF)
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", _deflate.crc32(data, _deflate.crc32(kind)))
+
+
+def _write_chunk(file, kind: bytes, parts: tuple[bytes, ...]) -> None:
+    """Write the chunk ``kind`` whose data is ``parts`` joined, without joining them (a band's
+    IDAT is megabytes); ISA-L's CRC-32 is the same function as zlib's, about ten times faster."""
+    crc = _deflate.crc32(kind)
+    for part in parts:
+        crc = _deflate.crc32(part, crc)
+    file.write(struct.pack(">I", sum(len(part) for part in parts)) + kind)
+    for part in parts:
+        file.write(part)
+    file.write(struct.pack(">I", crc))
 
 
 def colour_chunks(encoding: str | None) -> bytes:
@@ -248,17 +259,15 @@ class PngStream:
         """Append the next band (top to bottom)."""
         if self._done:
             raise ValueError("PngStream: a band after the last one")
-        payload = band.data
-        if self._rows == 0:
-            payload = _ZLIB_HEADER + payload
+        parts = (_ZLIB_HEADER, band.data) if self._rows == 0 else (band.data,)
         self._adler = adler32_combine(self._adler, band.adler, band.length)
         self._rows += band.rows
         if band.last:
             if self._rows != self._height:
                 raise ValueError(f"PngStream: {self._rows} rows written, the image has {self._height}")
-            payload += struct.pack(">I", self._adler)
+            parts += (struct.pack(">I", self._adler),)
             self._done = True
-        self._file.write(_chunk(b"IDAT", payload))
+        _write_chunk(self._file, b"IDAT", parts)
 
     def close(self) -> None:
         """Write ``IEND``; every row must have been written."""
