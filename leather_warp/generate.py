@@ -6,13 +6,13 @@ import shutil
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import warp as wp
 
 from . import io
 from .grain import growth_axis
-from .growth import GrowthResult, grow
 from .growth_cache import cached_growth, cached_mesh
 from .maps import normal_map
 from .memory import address_space_headroom, available_memory, bytes_text, cgroup_headroom  # noqa: F401 - patched in tests
@@ -24,6 +24,9 @@ from .bands import band_rows, cpu_workers
 from .stream import WAITING_SAMPLE_BYTES, ArrayHeights, band_memory, write_maps
 from .cells import PolygonCells
 from .synthesis import HeightSynthesizer, whole_height_and_samples
+
+if TYPE_CHECKING:  # imported where a growth runs: a growth from the cache needs no growth kernels
+    from .growth import GrowthResult
 
 __all__ = ["Leather", "generate", "initial_mesh", "grow_mesh", "crease_network", "coarse_side", "write_outputs",
            "generate_outputs", "output_files", "memory_estimate", "address_space_estimate", "check_memory", "disk_estimate", "check_disk", "OUTPUT_FILES"]
@@ -254,6 +257,8 @@ def grow_mesh(params: LeatherParams, *, device: wp.context.Devicelike = None,
     ``growth.cached`` is True). Raises :class:`ParamError` if the growth folds cells over
     (:func:`check_growth`)."""
     def compute():
+        from .growth import grow
+
         initial = initial_mesh(params)
         return initial, grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
                              progress=progress)
@@ -284,6 +289,8 @@ def crease_network(params: LeatherParams, *, device: wp.context.Devicelike = Non
     side = coarse_side(params.mesh.cells_uv, params.crease.scale)
 
     def compute():
+        from .growth import grow
+
         initial = _build(side, params, np.random.default_rng([params.seed, 1]))
         return initial, grow(initial, params.growth, growth_axis=growth_axis(initial, params.grain), device=device,
                              progress=False)

@@ -46,7 +46,6 @@ import numpy as np
 import warp as wp
 
 from .bands import cpu_workers
-from .kernels import mass_spring as ms
 from .mesh import Mesh
 from .params import GrowthParams, Settle
 
@@ -118,12 +117,16 @@ class GrowthResult:
 
 def slot_layout(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """Where each triangle corner of ``mesh`` writes its force: :func:`~.mass_spring.slot_layout`."""
+    from .kernels import mass_spring as ms
+
     return ms.slot_layout(mesh.triangles, mesh.vertex_count)
 
 
 def triangle_springs(mesh: Mesh, stiffness: float) -> tuple[np.ndarray, np.ndarray]:
     """Rest lengths and stiffness shares of each triangle's edges ``(bc, ca, ab)`` of ``mesh``
     (:func:`~.mass_spring.triangle_rest_state`)."""
+    from .kernels import mass_spring as ms
+
     rest, share, _ = ms.triangle_rest_state(mesh.points, mesh.triangles, mesh.period, stiffness)
     return rest, share
 
@@ -260,6 +263,8 @@ class GrowthSolver:
         double: bool | None = None,
         locality: bool = True,
     ):
+        from .kernels import mass_spring as ms  # here, not at the top: a growth from the cache needs no kernels
+
         if not isinstance(params, GrowthParams):
             raise TypeError(f"params is a {type(params).__name__}: allowed the growth section, GrowthParams "
                             "(leather_params.growth)")
@@ -306,6 +311,8 @@ class GrowthSolver:
                 rest: tuple[np.ndarray, np.ndarray] | None) -> dict[str, list[list[wp.Launch]]]:
         """Upload the rest state and record every launch of a step, each pass over ``threads``
         disjoint ranges of its items (on the current device). Returns the passes per phase."""
+        from .kernels import mass_spring as ms
+
         mesh, p, fire, x, v, state = self.mesh, self.params, self.constants, self.x, self.v, self.fire
         nv, nt, period = mesh.vertex_count, mesh.triangle_count, mesh.period
         if rest is None:
@@ -404,6 +411,8 @@ class GrowthSolver:
 
     # -- stepping -----------------------------------------------------------------------------
     def _replay(self, phase: str, n: int) -> None:
+        from .kernels import mass_spring as ms
+
         passes = self._passes[phase]
         for _ in range(n):
             for cmds in passes:

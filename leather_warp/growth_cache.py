@@ -73,7 +73,8 @@ DEFAULT_MAX_BYTES = 2 * 2**30
 _UNITS = {"": 1, "b": 1, "k": 2**10, "kb": 2**10, "kib": 2**10, "m": 2**20, "mb": 2**20, "mib": 2**20,
           "g": 2**30, "gb": 2**30, "gib": 2**30}
 
-_CODE = ("mesh.py", "growth.py", "grain.py", "generate.py", "kernels/mass_spring.py", "kernels/_options.py")
+_CODE = ("mesh.py", "growth.py", "grain.py", "generate.py", "kernels/mass_spring.py", "kernels/_plane.py",
+         "kernels/_options.py")
 """The package's sources that decide a grown mesh (relative to the package)."""
 
 

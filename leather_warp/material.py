@@ -33,7 +33,6 @@ import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
-from xml.sax.saxutils import quoteattr
 
 from .params import LeatherParams, ParamError, read_toml_text
 
@@ -233,10 +232,10 @@ def materialx_text(folder: MapsFolder) -> str:
     w, h = folder.tile_size_cm
     lines = [
         '<?xml version="1.0"?>',
-        f'<materialx version="1.38" colorspace="lin_rec709" doc={quoteattr(_doc_line(folder))}>',
+        f'<materialx version="1.38" colorspace="lin_rec709" doc={_xml_attr(_doc_line(folder))}>',
         '  <nodegraph name="NG_leather">',
         f'    <input name="tile_scale" type="vector2" value="{_num(1 / w)}, {_num(1 / h)}" '
-        f'doc={quoteattr(f"Tiles per UV unit: one tile is {_num(w)} cm x {_num(h)} cm, for UVs in centimetres (1 UV unit = 1 cm); set 1, 1 for UVs that run 0-1 over one tile.")} />',
+        f'doc={_xml_attr(f"Tiles per UV unit: one tile is {_num(w)} cm x {_num(h)} cm, for UVs in centimetres (1 UV unit = 1 cm); set 1, 1 for UVs that run 0-1 over one tile.")} />',
         '    <texcoord name="uv" type="vector2" />',
         '    <multiply name="uv_tiled" type="vector2">',
         '      <input name="in1" type="vector2" nodename="uv" />',
@@ -344,6 +343,18 @@ def _mtlx_material(has_height: bool) -> list[str]:
     if has_height:
         lines.append('    <input name="displacementshader" type="displacementshader" nodename="D_leather" />')
     return lines + ['  </surfacematerial>', '</materialx>', '']
+
+
+def _xml_attr(text: str) -> str:
+    """``text`` as a double-quoted XML attribute value, ``&``, ``<``, ``>``, ``"`` and the
+    whitespace controls escaped, as ``xml.sax.saxutils.quoteattr`` writes text without quotes;
+    that module imports ``urllib.request`` and with it ``http.client`` and ``ssl``, 11–57 ms of
+    every ``generate``'s start-up on the 2-core VM (``python3 -X importtime``; the most with a
+    cold file cache)."""
+    for raw, entity in (("&", "&amp;"), ("<", "&lt;"), (">", "&gt;"), ('"', "&quot;"), ("\n", "&#10;"),
+                        ("\r", "&#13;"), ("\t", "&#9;")):
+        text = text.replace(raw, entity)
+    return f'"{text}"'
 
 
 def _doc_line(folder: MapsFolder) -> str:

@@ -2,6 +2,10 @@
 bytes as a simulated one, the key follows exactly what decides the growth, and a damaged file or
 an unwritable folder never stops a run."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -33,6 +37,52 @@ def test_a_cached_growth_writes_the_bytes_of_a_simulated_one(cache, tmp_path, mo
     assert not fresh.cached and np.array_equal(fresh.mesh.points, first.mesh.points)
     assert_same_files(tmp_path / "a", tmp_path / "b", output_files(P))
     assert_same_files(tmp_path / "a", tmp_path / "c", output_files(P))
+
+
+def test_a_cached_run_declares_no_growth_kernels(cache, tmp_path):
+    """A run whose growth comes from the cache does not import the growth's kernels (declaring
+    them parses their source: 20-40 ms of the command's start-up), nor the XML module that would
+    bring in urllib, http and ssl; the first run, which grows, imports the kernels."""
+    code = ("import sys; from leather_warp.generate import generate_outputs; from leather_warp.params import LeatherParams; "
+            "P = LeatherParams().replace({'mesh.side': 16, 'maps.size': 64}); "
+            "g, _ = generate_outputs(P, sys.argv[1], progress=False); "
+            "print(g.cached, 'leather_warp.material' in sys.modules, sorted(m for m in "
+            "('leather_warp.kernels.mass_spring', 'xml.sax.saxutils') if m in sys.modules))")
+    env = {**os.environ, "LEATHER_WARP_CACHE": "on", "LEATHER_WARP_CACHE_DIR": str(cache)}
+    runs = [subprocess.run([sys.executable, "-c", code, str(tmp_path / name)], capture_output=True, text=True,
+                           env=env, check=True).stdout.strip().splitlines()[-1] for name in ("a", "b")]
+    assert runs == ["False True ['leather_warp.kernels.mass_spring']", "True True []"]
+
+
+def test_the_code_fingerprint_covers_every_kernel_module_the_growth_uses():
+    """A kernel module imported by a source of the fingerprint (directly or through another)
+    decides the grown mesh too, so an edit to it must change the cache key."""
+    import ast
+    from pathlib import Path
+
+    package = Path(growth_cache.__file__).parent
+    seen, todo = set(), list(growth_cache._CODE)
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        here = Path(name).parent
+        for node in ast.walk(ast.parse((package / name).read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level >= 1:
+                base = here
+                for _ in range(node.level - 1):
+                    base = base.parent
+                target = base.joinpath(*node.module.split(".")) if node.module else base
+                candidates = [target / f"{a.name}.py" for a in node.names]
+                if node.module:
+                    candidates.append(target.with_suffix(".py"))
+                for c in candidates:
+                    if c.parts and c.parts[0] == "kernels" and (package / c).is_file():
+                        todo.append(c.as_posix())
+    kernel_sources = {n for n in seen if n.startswith("kernels/")}
+    assert "kernels/_plane.py" in kernel_sources
+    assert kernel_sources <= set(growth_cache._CODE)
 
 
 def test_the_key_follows_what_decides_the_growth(cache, monkeypatch):

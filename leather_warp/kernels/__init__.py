@@ -16,6 +16,19 @@ type that come in groups travel as ``wp.struct`` s built by keyword (``growth_co
 every argument by name (``eval_slot_forces`` launches ``triangle_forces_to_slots``, …).
 """
 
-from . import dual, fields, mass_spring, splat, texture
+import importlib
 
 __all__ = ["dual", "fields", "mass_spring", "splat", "texture"]
+
+
+def __getattr__(name):
+    # each module imported on first use (``from leather_warp.kernels import splat`` or
+    # ``leather_warp.kernels.splat``): declaring a module's kernels parses their source, 20-40 ms
+    # for mass_spring, which a run whose growth comes from the cache never launches
+    if name in __all__:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -66,6 +66,7 @@ import numpy as np
 import warp as wp
 
 from ._options import DETERMINISTIC_CPU, check_shapes, launch, make_struct
+from ._plane import cross2, periodic_delta  # noqa: F401 - part of this module's API
 
 wp.set_module_options(DETERMINISTIC_CPU)
 
@@ -118,29 +119,6 @@ __all__ = [
 
 
 @wp.func
-def _wrap_half(d: Any, p: Any):
-    r = d
-    if p > type(p)(0.0):
-        if r > type(p)(0.5) * p:
-            r = r - p
-        elif r < type(p)(-0.5) * p:
-            r = r + p
-    return r
-
-
-@wp.func
-def periodic_delta(d: Any, period: Any):
-    """Shortest image of the difference vector ``d`` on a domain of size ``period`` (0: no wrap),
-    both ``vec2`` or both ``vec2d``.
-
-    For differences of two points inside the domain (``|d| < period``, which the integrator keeps
-    true by wrapping positions), one conditional shift per axis: no division or rounding, which
-    on a generic CPU target would be library calls.
-    """
-    return type(d)(_wrap_half(d[0], period[0]), _wrap_half(d[1], period[1]))
-
-
-@wp.func
 def wrap_into(p: Any, period: Any):
     """``p`` moved by whole periods into ``[0, period)`` per wrapping axis (for ``|p| < 2·period``;
     both ``vec2`` or both ``vec2d``)."""
@@ -165,11 +143,6 @@ def moved(p: Any, d: wp.vec2):
     in the position's precision, so in float64 a small step is not rounded away at large
     coordinates."""
     return p + type(p)(d)
-
-
-@wp.func
-def cross2(a: wp.vec2, b: wp.vec2):
-    return a[0] * b[1] - a[1] * b[0]
 
 
 @wp.func

@@ -31,7 +31,7 @@ by field name), and every kernel has a launch wrapper with named arguments, ``la
 import warp as wp
 
 from ._options import DETERMINISTIC_CPU
-from .mass_spring import cross2, periodic_delta
+from ._plane import cross2, periodic_delta
 
 wp.set_module_options(DETERMINISTIC_CPU)
 
