@@ -196,7 +196,8 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
 
 def _write_chunk(file, kind: bytes, parts: tuple[bytes, ...]) -> None:
     """Write the chunk ``kind`` whose data is ``parts`` joined, without joining them (a band's
-    IDAT is megabytes); ISA-L's CRC-32 is the same function as zlib's, about ten times faster."""
+    IDAT is megabytes); ISA-L's CRC-32 is the same function as zlib's, 3-4 times faster on
+    1-16 MB here (and 13 times on one 16 MB buffer of a quiet run)."""
     crc = _deflate.crc32(kind)
     for part in parts:
         crc = _deflate.crc32(part, crc)

@@ -332,8 +332,9 @@ against 4 950 (−9 %; the statistics of A/A0 the same to three decimals,
 the hour more than the steps save (the dynamics, whose code did not change, took 15.1 s in the
 baseline and 14.8 s here, and 13.0–18.7 s over six runs of this section that hour, old and new in
 turn). Within each file FIRE against the dynamics: 1.59× before, 1.95× here. Over every
-random-mesh preset and seeds 0–5, `python3 scripts/growth_steps.py` counts 120 500 steps before
-and 100 504 after (−17 %).
+random-mesh preset and seeds 0–5, `python3 scripts/growth_steps.py` counted 120 500 steps before
+and 100 504 after (−17 %), with the presets of that time (`dashboard-emboss` has grown with a cap
+of 1.3 and a grain amount of 0.05 since, instead of 1.5 and 0.15).
 """,
     "growth-ecd3975": """\
 The baseline of `growth.json`: the same rows on the code before this stop's change (commit
