@@ -352,6 +352,27 @@ change gave 3.14 and 3.11 s, this one 2.26 and 2.52 s), more than the maps' shar
     "studio-a7ad1f2": """\
 The baseline of `studio.json`: the same rows on the code before the default supersampling.
 """,
+    "generate-281e70f": """\
+A later stop's pair, in a quiet hour: the section on that stop's code (here) and on the code
+before it (`generate-b54572f.json`), run in the order before, after, after, before, three minutes
+each (08:18–08:31 UTC); these two files are the middle pair's second and the last run, the first
+pair gave 1.96 s (before) and 2.05 s (after) for 2048² with the growth cached, 58.9 and 60.2 s
+for 16384², 17.0 and 17.1 s for 8192². The change (a run whose growth comes from the cache no
+longer declares the growth's kernels, nor imports `xml.sax.saxutils` with urllib, http and ssl;
+the PNG chunks' CRC-32 by ISA-L) saves start-up, not map work: the imports of such a run 66 ms
+(median of 10 pairs of fresh processes, interleaved, a development script), the material files'
+step 76 → 11 ms (`python3 scripts/generate_profile.py`, different runs). End to end that is below
+this VM's drift between runs (the unchanged NumPy occlusion row of these four runs: 0.119, 0.161,
+0.106 and 0.130 s). What the four runs show is where the targets stand in a quiet hour, whichever
+code ran: 16384² at 58.0–60.2 s, on the line of its target (≤ 60 s: met in both files, missed by
+0.2 s in the first pair's run of the new code); 8192² at 16.8–17.1 s (≤ 12 s) misses; 2048², the
+target's row being the run that grows its mesh, 3.6–4.1 s (≤ 2 s) misses, and with the growth
+cached it takes 1.96–2.13 s.
+""",
+    "generate-b54572f": """\
+The baseline of `generate-281e70f.json` (the code before that stop's changes, from a worktree),
+run right after it.
+""",
     "generate-98a9d94": """\
 The baseline of `generate.json`: the same rows on the code before this stop's change, the same
 hour. Its occlusion rows are of that code's bench (a 4096 × 256 band, the kernel against the
