@@ -352,6 +352,19 @@ change gave 3.14 and 3.11 s, this one 2.26 and 2.52 s), more than the maps' shar
     "studio-a7ad1f2": """\
 The baseline of `studio.json`: the same rows on the code before the default supersampling.
 """,
+    "growth-f116cc0": """\
+The same section in a quiet hour of a later stop, on the same growth code (the same steps and
+bits): a FIRE step 1.88 ms and a damped one 1.44 ms, the 140-side growth 6.19 s by FIRE against
+12.34 s by the dynamics, 2.00×. The step counts and residuals are those of `growth.json`, to the
+digit; the time is not (there 7.57 and 14.80 s, 1.95×; in the full run, `full.json`, on a slower
+hour and with a test run beside its growth rows, 8.93 and 22.6 s). A per-pass split of the same
+hour (a development script, 200 steps of each phase, timed pass by pass, so not the bench row's
+measure): a FIRE step 1.30 ms, of it the triangle pass 0.89 ms on the two threads, the gather 0.19, the
+block sums 0.11, the move 0.10; the damped step 1.23 ms (triangles 0.93, the damped gather and
+step 0.30). The default preset's 48-side growth runs on one thread (fewer than 2 048 vertices a
+thread): on two its FIRE step took 358 µs against 301 (the hand-over of four passes a step costs
+more than the halved work; the damped step 251 against 273 µs).
+""",
     "generate-281e70f": """\
 A later stop's pair, in a quiet hour: the section on that stop's code (here) and on the code
 before it (`generate-b54572f.json`), run in the order before, after, after, before, three minutes
