@@ -352,6 +352,12 @@ change gave 3.14 and 3.11 s, this one 2.26 and 2.52 s), more than the maps' shar
     "studio-a7ad1f2": """\
 The baseline of `studio.json`: the same rows on the code before the default supersampling.
 """,
+    "render-5bc86f7": """\
+The render rows in a quiet hour of a later stop, on the AMD EPYC VM, the same code and scene as
+`full.json`: the overview 23.2 s and the close-up 13.9 s end to end (`full.json`, a slower hour:
+29.0 and 21.6 s; `render-amd.json`: 20.7 and 12.6 s), the render phase 96 % of the overview.
+Nothing but the kernel's own speed decides it.
+""",
     "growth-f116cc0": """\
 The same section in a quiet hour of a later stop, on the same growth code (the same steps and
 bits): a FIRE step 1.88 ms and a damped one 1.44 ms, the 140-side growth 6.19 s by FIRE against
