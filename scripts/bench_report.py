@@ -384,7 +384,8 @@ step 76 → 11 ms (`python3 scripts/generate_profile.py`, different runs). End t
 this VM's drift between runs (the unchanged NumPy occlusion row of these four runs: 0.119, 0.161,
 0.106 and 0.130 s). What the four runs show is where the targets stand in a quiet hour, whichever
 code ran: 16384² at 58.0–60.2 s, on the line of its target (≤ 60 s: met in both files, missed by
-0.2 s in the first pair's run of the new code); 8192² at 16.8–17.1 s (≤ 12 s) misses; 2048², the
+0.2 s in the first pair's run of the new code); 8192² at 16.8–17.1 s (≤ 12 s) misses, and without
+the material at 11.3–12.2 s is on the line too; 2048², the
 target's row being the run that grows its mesh, 3.6–4.1 s (≤ 2 s) misses, and with the growth
 cached it takes 1.96–2.13 s.
 """,
