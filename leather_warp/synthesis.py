@@ -108,16 +108,20 @@ def sector_arrays(cells: PolygonCells) -> splat.Sectors:
 
 
 def _place_sector_blobs(sectors: splat.Sectors, count: int, seed: int) -> wp.array:
+    """The sectors' blob centres, each cell's sorted by decreasing y, as the sector kernel reads them."""
     n = sectors.corner.shape[0]
     blobs = wp.zeros(max(1, n * count), dtype=wp.vec2)
     if count:
         splat.launch_place_sector_blobs(sectors=sectors, draw=_blob_placement(count, seed), blobs=blobs)
+        blobs = wp.array(splat.sort_cell_blobs(blobs.numpy(), sectors.cell_offsets.numpy(), count), dtype=wp.vec2,
+                         device=blobs.device)
     return blobs
 
 
 def sector_blob_centres(cells, params: LeatherParams, *, device: wp.context.Devicelike = None) -> np.ndarray:
     """The dent blob centres of polygonal cells that ``synthesize_height`` uses, ``(S, count, 2)``
-    [a], ``count = sector_blob_count(dent.count)``."""
+    [a], ``count = sector_blob_count(dent.count)``, in the order it reads them: each cell's
+    (its sectors' rows together) sorted by decreasing y (:func:`leather_warp.kernels.splat.sort_cell_blobs`)."""
     count = sector_blob_count(params.dent.count)
     with wp.ScopedDevice(device):
         sectors = sector_arrays(cells)

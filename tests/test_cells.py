@@ -85,6 +85,60 @@ def test_sector_kernel_rasterises_a_square_cell(device):
     assert np.allclose(h, np.rot90(h), atol=1e-3 * beta)
 
 
+def _square_cell_with_pits(device, blobs, *, radius=0.1, depth=0.05, size=128):
+    """The square cell of the test above, with one blob a sector (``blobs``: 4 points, sorted as
+    the kernel reads them by :func:`~leather_warp.kernels.splat.sort_cell_blobs`)."""
+    sq = np.array([[1, 1], [3, 1], [3, 3], [1, 3]], np.float32)
+    prev, nxt = np.roll(sq, 1, 0), np.roll(sq, -1, 0)
+    arrays = [sq, 0.5 * (prev + sq), 0.5 * (sq + nxt), np.full_like(sq, 2.0)]
+    with wp.ScopedDevice(device):
+        corner, m0, m1, center = (wp.array(a, dtype=wp.vec2) for a in arrays)
+        sectors = splat.struct_of(splat.Sectors, corner=corner, m0=m0, m1=m1, center=center,
+                                  cell=wp.zeros(4, dtype=int), cell_offsets=wp.array([0, 4], dtype=int))
+        table = wp.empty((4, splat.OUTLINE_SAMPLES), dtype=float)
+        splat.launch_tabulate_sector_outlines(sectors=sectors, alpha=2.0, table=table)
+        out = wp.zeros((size, size), dtype=float)
+        centres = wp.array(splat.sort_cell_blobs(np.asarray(blobs, np.float32), np.array([0, 4]), 1), dtype=wp.vec2)
+        splat.launch_splat_rounded_sectors(
+            sectors=sectors, outline=table,
+            crista=splat.struct_of(splat.CristaProfile, alpha=2.0, height=0.5, exponent=5.0),
+            pits=splat.struct_of(splat.Pits, centres=centres, count=1, radius=radius, depth=depth),
+            raster=splat.struct_of(splat.Raster, scale=wp.vec2(size / 4.0, size / 4.0), period=wp.vec2(4.0, 4.0),
+                                   rows=size, row_begin=0),
+            out=out)
+        return out.numpy()
+
+
+def test_sort_cell_blobs_orders_each_cell_from_the_top_and_nothing_across_cells():
+    rng = np.random.default_rng(3)
+    offsets, count = np.array([0, 3, 4, 8]), 2  # cells of 3, 1 and 4 sectors, 2 blobs a sector
+    blobs = rng.uniform(0, 5, size=(8 * count + 1, 2)).astype(np.float32)  # one row of padding
+    blobs[3, 1] = blobs[1, 1]  # a tie: kept in its order
+    out = splat.sort_cell_blobs(blobs, offsets, count)
+    assert np.array_equal(out[-1], blobs[-1])
+    for g in range(3):
+        a, b = offsets[g] * count, offsets[g + 1] * count
+        assert sorted(map(tuple, out[a:b])) == sorted(map(tuple, blobs[a:b]))  # the cell's own blobs
+        assert np.all(np.diff(out[a:b, 1]) <= 0)
+    tie = [i for i in range(6) if out[i, 1] == blobs[1, 1]]
+    assert [tuple(out[i]) for i in tie] == [tuple(blobs[1]), tuple(blobs[3])]
+
+
+def test_sector_kernel_pits_see_every_blob_within_their_cut(device):
+    """Each row of a cell visits only the blobs within reach of it (the cell's blobs sorted by
+    decreasing y, a window moving down the list), which must hold every blob the pits' 3ρ cut
+    keeps: a blob 2.95ρ above or below a pixel deepens its pit, one 3.05ρ away does not."""
+    row, col = 70, 60
+    q = np.array([(col + 0.5) / 32.0, (128 - row - 0.5) / 32.0], np.float32)
+    far = [[1.3, 1.3], [2.7, 1.3]]  # fillers for the other sectors' slots, far from q
+    base = _square_cell_with_pits(device, [q, [1.3, 2.7], *far])
+    for dy, seen in ((2.95, True), (-2.95, True), (3.05, False), (-3.05, False)):
+        probe = q + np.array([0.0, dy * 0.1], np.float32)
+        h = _square_cell_with_pits(device, [q, probe, *far])
+        assert (h[row, col] < base[row, col]) == seen, (dy, h[row, col], base[row, col])
+        assert h[row, col] >= base[row, col] - 2e-4 * 0.05  # a blob 2.95ρ away adds exp(−2.95²) to the field
+
+
 def test_polygon_map_tiles_and_repeats_bit_for_bit(small_growth, small_params, device):
     mesh, g = small_growth
     p = small_params.replace({"crista.cells": "polygons"})  # the default, said for the reader

@@ -28,6 +28,7 @@ Arguments come in plain structs (:class:`Raster`, :class:`CristaProfile`, :class
 by field name), and every kernel has a launch wrapper with named arguments, ``launch_<kernel>``.
 """
 
+import numpy as np
 import warp as wp
 
 from ._options import DETERMINISTIC_CPU
@@ -65,6 +66,7 @@ __all__ = [
     "launch_tabulate_sector_outlines",
     "place_sector_blobs",
     "launch_place_sector_blobs",
+    "sort_cell_blobs",
     "splat_rounded_sectors",
     "launch_splat_rounded_sectors",
     "splat_grooves",
@@ -126,7 +128,8 @@ class Pits:
     """Blobby pits carved into the cristae (:func:`blobby_pit_depth`)."""
 
     centres: wp.array(dtype=wp.vec2)
-    """Blob centres [L], ``count`` per triangle or sector, in its order."""
+    """Blob centres [L], ``count`` per triangle or sector, in its order; for
+    :func:`splat_rounded_sectors` each cell's blobs sorted by decreasing y (:func:`sort_cell_blobs`)."""
     count: int
     """Blobs per triangle (per sector for polygon cells); 0 for no pits."""
     radius: float
@@ -712,6 +715,28 @@ def launch_place_sector_blobs(*, sectors: Sectors, draw: BlobPlacement, blobs: w
     wp.launch(place_sector_blobs, sectors.corner.shape[0], inputs=[sectors, draw], outputs=[blobs], device=device)
 
 
+def sort_cell_blobs(centres: np.ndarray, cell_offsets: np.ndarray, count: int) -> np.ndarray:
+    """``centres`` (``sectors × count`` blob centres, sector-major, as :func:`place_sector_blobs`
+    writes them) with each cell's blobs, those of its sectors ``cell_offsets[g] … cell_offsets[g+1]
+    − 1`` together, sorted by decreasing y (ties keep their order): the order
+    :func:`splat_rounded_sectors` reads them in, so that each row visits only the blobs within
+    reach of it. Rows of ``centres`` beyond ``sectors × count`` (padding) stay where they are.
+
+    Args:
+        centres: ``(N, 2)`` with ``N ≥ sectors × count`` [L].
+        cell_offsets: ``(cells + 1,)`` the first sector of each cell, then the sector count.
+        count: Blobs per sector.
+    """
+    c = np.array(centres, dtype=np.float32).reshape(-1, 2)
+    offsets = np.asarray(cell_offsets, dtype=np.int64)
+    total = int(offsets[-1]) * int(count)
+    if total == 0:
+        return c
+    cell = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets) * int(count))
+    c[:total] = c[:total][np.lexsort((-c[:total, 1], cell))]
+    return c
+
+
 @wp.func
 def _span_union(span: wp.vec2, lo: float, hi: float):
     return wp.vec2(wp.min(span[0], lo), wp.max(span[1], hi))
@@ -745,14 +770,16 @@ def splat_rounded_sectors(
     sector) that lie inside the corner's rounded arc: ``r = |q − c| / |h − c|`` with ``h`` the
     arc point on the ray (:func:`arc_radius`), height ``β(1 − r^n)`` minus the pit depth of all
     blobs of the sector's cell (``pits.count`` per sector, sectors of cell ``g`` are
-    ``cell_offsets[g] … cell_offsets[g+1]``). Bands of rows and the other arguments as in
+    ``cell_offsets[g] … cell_offsets[g+1]``; each cell's blobs sorted by decreasing y,
+    :func:`sort_cell_blobs`: a row visits only those within 3ρ of it, which gives the bits of a loop
+    over all of them in that order). Bands of rows and the other arguments as in
     :func:`splat_rounded_triangles`; cells must not overlap.
 
     Args:
         sectors: The cells' sectors [L] and their cells.
         outline: From :func:`tabulate_sector_outlines`.
         crista, pits, raster, out: As in :func:`splat_rounded_triangles` (``pits.count`` per
-            sector, from :func:`place_sector_blobs`).
+            sector, from :func:`place_sector_blobs`, then :func:`sort_cell_blobs`).
     """
     k = wp.tid()
     periodic_u, periodic_v = periodic_axes(raster.period)
@@ -768,6 +795,12 @@ def splat_rounded_sectors(
     last = sectors.cell_offsets[g + 1] * pits.count
     first_row, last_row = band_row_hull(row0, row1, raster.row_begin, raster.row_begin + out.shape[0], raster.rows,
                                         periodic_v)
+    # the cell's blobs run from the highest y down (sort_cell_blobs), and the rows from the top:
+    # the blobs within reach of a row, |Δy| < 3ρ (widened a little, so that every blob the pit's
+    # 3ρ cut keeps is among them), are the window j0 … j1 − 1, which only moves down the list
+    reach = 3.0001 * pits.radius
+    j0 = first
+    j1 = first
     for row in range(first_row, last_row + 1):
         rr = band_row(row, raster, out.shape[0], periodic_v)
         if rr < 0:
@@ -776,6 +809,12 @@ def splat_rounded_sectors(
         span = sector_row_span(c, a, p, b, y)
         if span[0] > span[1]:
             continue
+        while j0 < last and pits.centres[j0][1] - y >= reach:
+            j0 += 1
+        if j1 < j0:
+            j1 = j0
+        while j1 < last and pits.centres[j1][1] - y > -reach:
+            j1 += 1
         ca, cb = span_columns(span, col0, col1, raster)
         for col in range(ca, cb + 1):
             cc = wrap_index(col, out.shape[1], periodic_u)
@@ -794,7 +833,7 @@ def splat_rounded_sectors(
             r = dist / wp.max(radius, 1.0e-12)
             if r >= 1.0:
                 continue
-            out[rr, cc] = carved_crista(q, r, crista, pits, first, last)
+            out[rr, cc] = carved_crista(q, r, crista, pits, j0, j1)
 
 
 def launch_splat_rounded_sectors(*, sectors: Sectors, outline: wp.array, crista: CristaProfile, pits: Pits,
