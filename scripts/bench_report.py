@@ -382,12 +382,14 @@ the PNG chunks' CRC-32 by ISA-L) saves start-up, not map work: the imports of su
 (median of 10 pairs of fresh processes, interleaved, a development script), the material files'
 step 76 → 11 ms (`python3 scripts/generate_profile.py`, different runs). End to end that is below
 this VM's drift between runs (the unchanged NumPy occlusion row of these four runs: 0.119, 0.161,
-0.106 and 0.130 s). What the four runs show is where the targets stand in a quiet hour, whichever
-code ran: 16384² at 58.0–60.2 s, on the line of its target (≤ 60 s: met in both files, missed by
-0.2 s in the first pair's run of the new code); 8192² at 16.8–17.1 s (≤ 12 s) misses, and without
-the material at 11.3–12.2 s is on the line too; 2048², the
-target's row being the run that grows its mesh, 3.6–4.1 s (≤ 2 s) misses, and with the growth
-cached it takes 1.96–2.13 s.
+0.106 and 0.130 s). A third pair half an hour later, after a change to the pits' loop (each
+row visits only the blobs within reach; 8 % off the crista pass on one thread, by
+`generate_profile.py`), run new then old on a slower half hour, did not separate either: 16384²
+61.3 and 61.8 s, 8192² 18.3 and 17.6 s, 2048² 3.84 and 4.00 s (2.34 and 2.30 s cached). Over
+the six runs, whichever code ran: 16384² at 58.0–61.8 s, on the line of its target (≤ 60 s: three
+of the six under it); 8192² at 16.8–18.3 s (≤ 12 s) misses, and without the material at 11.3–12.2
+s is on the line too; 2048², the target's row being the run that grows its mesh, 3.6–4.1 s (≤ 2 s)
+misses, and with the growth cached it takes 1.96–2.34 s.
 """,
     "generate-b54572f": """\
 The baseline of `generate-281e70f.json` (the code before that stop's changes, from a worktree),
