@@ -53,14 +53,13 @@ def test_every_sector_is_convex_towards_its_centre(cells):
     assert np.all(d0[:, 0] * d1[:, 1] - d0[:, 1] * d1[:, 0] > 0)
 
 
-def test_sector_kernel_rasterises_a_square_cell(device):
-    """The sector kernels know nothing of leather: a square of side 2 centred in a 4×4 domain,
-    α = 2, no blobs: the crest reaches β at the centre, the rounded outline passes through the
-    edge midpoints and stays inside the square, and the cell has the square's symmetry."""
+def _square_cell(device, blobs=None, *, beta=0.5, radius=0.1, depth=0.05, size=128):
+    """A square of side 2 centred in a 4×4 periodic domain, drawn as one cell of four sectors
+    (α = 2, n = 5) at ``size``², with no pits, or one blob a sector (``blobs``: 4 points, sorted
+    as the kernel reads them by :func:`~leather_warp.kernels.splat.sort_cell_blobs`)."""
     sq = np.array([[1, 1], [3, 1], [3, 3], [1, 3]], np.float32)
     prev, nxt = np.roll(sq, 1, 0), np.roll(sq, -1, 0)
     arrays = [sq, 0.5 * (prev + sq), 0.5 * (sq + nxt), np.full_like(sq, 2.0)]
-    size, beta = 128, 0.5
     with wp.ScopedDevice(device):
         corner, m0, m1, center = (wp.array(a, dtype=wp.vec2) for a in arrays)
         sectors = splat.struct_of(splat.Sectors, corner=corner, m0=m0, m1=m1, center=center,
@@ -68,14 +67,27 @@ def test_sector_kernel_rasterises_a_square_cell(device):
         table = wp.empty((4, splat.OUTLINE_SAMPLES), dtype=float)
         splat.launch_tabulate_sector_outlines(sectors=sectors, alpha=2.0, table=table)
         out = wp.zeros((size, size), dtype=float)
+        if blobs is None:
+            pits = splat.struct_of(splat.Pits, centres=wp.zeros(1, dtype=wp.vec2), count=0, radius=radius, depth=0.0)
+        else:
+            centres = splat.sort_cell_blobs(np.asarray(blobs, np.float32), np.array([0, 4]), 1)
+            pits = splat.struct_of(splat.Pits, centres=wp.array(centres, dtype=wp.vec2), count=1, radius=radius,
+                                   depth=depth)
         splat.launch_splat_rounded_sectors(
             sectors=sectors, outline=table,
-            crista=splat.struct_of(splat.CristaProfile, alpha=2.0, height=beta, exponent=5.0),
-            pits=splat.struct_of(splat.Pits, centres=wp.zeros(1, dtype=wp.vec2), count=0, radius=0.1, depth=0.0),
+            crista=splat.struct_of(splat.CristaProfile, alpha=2.0, height=beta, exponent=5.0), pits=pits,
             raster=splat.struct_of(splat.Raster, scale=wp.vec2(size / 4.0, size / 4.0), period=wp.vec2(4.0, 4.0),
                                    rows=size, row_begin=0),
             out=out)
-        h = out.numpy()
+        return out.numpy()
+
+
+def test_sector_kernel_rasterises_a_square_cell(device):
+    """The sector kernels know nothing of leather: a square of side 2 centred in a 4×4 domain,
+    α = 2, no blobs: the crest reaches β at the centre, the rounded outline passes through the
+    edge midpoints and stays inside the square, and the cell has the square's symmetry."""
+    beta = 0.5
+    h = _square_cell(device, beta=beta)
     assert h.max() == pytest.approx(beta, rel=1e-3)
     inside = np.zeros_like(h, dtype=bool)
     inside[32:96, 32:96] = True
@@ -83,30 +95,6 @@ def test_sector_kernel_rasterises_a_square_cell(device):
     assert h[64, 32] > 0.0 and h[64, 31] == 0.0  # the outline reaches the edge midpoint (x = 1)
     assert h[34, 34] == 0.0  # the corner is rounded off
     assert np.allclose(h, np.rot90(h), atol=1e-3 * beta)
-
-
-def _square_cell_with_pits(device, blobs, *, radius=0.1, depth=0.05, size=128):
-    """The square cell of the test above, with one blob a sector (``blobs``: 4 points, sorted as
-    the kernel reads them by :func:`~leather_warp.kernels.splat.sort_cell_blobs`)."""
-    sq = np.array([[1, 1], [3, 1], [3, 3], [1, 3]], np.float32)
-    prev, nxt = np.roll(sq, 1, 0), np.roll(sq, -1, 0)
-    arrays = [sq, 0.5 * (prev + sq), 0.5 * (sq + nxt), np.full_like(sq, 2.0)]
-    with wp.ScopedDevice(device):
-        corner, m0, m1, center = (wp.array(a, dtype=wp.vec2) for a in arrays)
-        sectors = splat.struct_of(splat.Sectors, corner=corner, m0=m0, m1=m1, center=center,
-                                  cell=wp.zeros(4, dtype=int), cell_offsets=wp.array([0, 4], dtype=int))
-        table = wp.empty((4, splat.OUTLINE_SAMPLES), dtype=float)
-        splat.launch_tabulate_sector_outlines(sectors=sectors, alpha=2.0, table=table)
-        out = wp.zeros((size, size), dtype=float)
-        centres = wp.array(splat.sort_cell_blobs(np.asarray(blobs, np.float32), np.array([0, 4]), 1), dtype=wp.vec2)
-        splat.launch_splat_rounded_sectors(
-            sectors=sectors, outline=table,
-            crista=splat.struct_of(splat.CristaProfile, alpha=2.0, height=0.5, exponent=5.0),
-            pits=splat.struct_of(splat.Pits, centres=centres, count=1, radius=radius, depth=depth),
-            raster=splat.struct_of(splat.Raster, scale=wp.vec2(size / 4.0, size / 4.0), period=wp.vec2(4.0, 4.0),
-                                   rows=size, row_begin=0),
-            out=out)
-        return out.numpy()
 
 
 def test_sort_cell_blobs_orders_each_cell_from_the_top_and_nothing_across_cells():
@@ -131,10 +119,10 @@ def test_sector_kernel_pits_see_every_blob_within_their_cut(device):
     row, col = 70, 60
     q = np.array([(col + 0.5) / 32.0, (128 - row - 0.5) / 32.0], np.float32)
     far = [[1.3, 1.3], [2.7, 1.3]]  # fillers for the other sectors' slots, far from q
-    base = _square_cell_with_pits(device, [q, [1.3, 2.7], *far])
+    base = _square_cell(device, [q, [1.3, 2.7], *far])
     for dy, seen in ((2.95, True), (-2.95, True), (3.05, False), (-3.05, False)):
         probe = q + np.array([0.0, dy * 0.1], np.float32)
-        h = _square_cell_with_pits(device, [q, probe, *far])
+        h = _square_cell(device, [q, probe, *far])
         assert (h[row, col] < base[row, col]) == seen, (dy, h[row, col], base[row, col])
         assert h[row, col] >= base[row, col] - 2e-4 * 0.05  # a blob 2.95ρ away adds exp(−2.95²) to the field
 
