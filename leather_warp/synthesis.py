@@ -121,7 +121,8 @@ def _place_sector_blobs(sectors: splat.Sectors, count: int, seed: int) -> wp.arr
 def sector_blob_centres(cells, params: LeatherParams, *, device: wp.context.Devicelike = None) -> np.ndarray:
     """The dent blob centres of polygonal cells that ``synthesize_height`` uses, ``(S, count, 2)``
     [a], ``count = sector_blob_count(dent.count)``, in the order it reads them: each cell's
-    (its sectors' rows together) sorted by decreasing y (:func:`leather_warp.kernels.splat.sort_cell_blobs`)."""
+    (its sectors' rows together) sorted by decreasing y (:func:`leather_warp.kernels.splat.sort_cell_blobs`),
+    so row ``k`` holds ``count`` of its cell's blobs, not those placed in sector ``k``."""
     count = sector_blob_count(params.dent.count)
     with wp.ScopedDevice(device):
         sectors = sector_arrays(cells)

@@ -102,6 +102,7 @@ def test_sort_cell_blobs_orders_each_cell_from_the_top_and_nothing_across_cells(
     offsets, count = np.array([0, 3, 4, 8]), 2  # cells of 3, 1 and 4 sectors, 2 blobs a sector
     blobs = rng.uniform(0, 5, size=(8 * count + 1, 2)).astype(np.float32)  # one row of padding
     blobs[3, 1] = blobs[1, 1]  # a tie: kept in its order
+    blobs[8:16, 1] = 2.5  # the last cell all ties (with −0.0 and 0.0 as one more): kept in order
     out = splat.sort_cell_blobs(blobs, offsets, count)
     assert np.array_equal(out[-1], blobs[-1])
     for g in range(3):
@@ -110,6 +111,9 @@ def test_sort_cell_blobs_orders_each_cell_from_the_top_and_nothing_across_cells(
         assert np.all(np.diff(out[a:b, 1]) <= 0)
     tie = [i for i in range(6) if out[i, 1] == blobs[1, 1]]
     assert [tuple(out[i]) for i in tie] == [tuple(blobs[1]), tuple(blobs[3])]
+    assert np.array_equal(out[8:16], blobs[8:16])
+    zeros = np.array([[0.0, -0.0], [1.0, 0.0], [2.0, -0.0]], np.float32)
+    assert np.array_equal(splat.sort_cell_blobs(zeros, np.array([0, 3]), 1)[:, 0], [0.0, 1.0, 2.0])
 
 
 def test_sector_kernel_pits_see_every_blob_within_their_cut(device):
@@ -125,6 +129,19 @@ def test_sector_kernel_pits_see_every_blob_within_their_cut(device):
         h = _square_cell(device, [q, probe, *far])
         assert (h[row, col] < base[row, col]) == seen, (dy, h[row, col], base[row, col])
         assert h[row, col] >= base[row, col] - 2e-4 * 0.05  # a blob 2.95ρ away adds exp(−2.95²) to the field
+    # at the cut's very edge: a blob fl(3ρ) above or below the pixel passes the pits' d2 < 9ρ² test
+    # for some ρ in float32 (0.31871313 below), so the rows' window must reach a little past 3ρ
+    f = np.float32
+    for rho in (f(0.1), f(0.31871313)):
+        base = _square_cell(device, [q, [1.3, 2.7], *far], radius=float(rho))
+        edge = f(f(3.0) * rho)
+        cut2 = f(f(f(9.0) * rho) * rho)
+        for sign in (f(1.0), f(-1.0)):
+            probe = np.array([q[0], f(q[1] + sign * edge)], np.float32)
+            dy = f(probe[1] - q[1])
+            kept = bool(f(dy * dy) < cut2)  # what carved_crista's cut decides
+            h = _square_cell(device, [q, probe, *far], radius=float(rho))
+            assert (h[row, col] < base[row, col]) == kept, (rho, sign, kept)
 
 
 def test_polygon_map_tiles_and_repeats_bit_for_bit(small_growth, small_params, device):

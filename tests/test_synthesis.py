@@ -140,6 +140,21 @@ def test_seeds_a_half_range_apart_give_other_dents(small_growth, small_params, s
     assert a.shape == b.shape and np.abs(a - b).max() > 0.1
 
 
+def test_the_synthesis_hands_the_sector_kernel_each_cells_blobs_from_the_top(small_growth, small_params, device):
+    """The sector kernel's rows visit only the blobs within reach, which needs each cell's blobs
+    sorted by decreasing y (splat.sort_cell_blobs): what the synthesis places and reads."""
+    from leather_warp.cells import polygon_cells
+    from leather_warp.synthesis import sector_blob_centres
+
+    mesh, g = small_growth
+    cells = polygon_cells(mesh, g.mesh, merge=small_params.crista.merge, sulcus_width=small_params.sulcus.width)
+    blobs = sector_blob_centres(cells, small_params, device=device)
+    off, count = cells.cell_offsets, blobs.shape[1]
+    assert count > 0
+    for a, b in zip(off[:-1] * count, off[1:] * count):
+        assert np.all(np.diff(blobs.reshape(-1, 2)[a:b, 1]) <= 0)
+
+
 @pytest.mark.parametrize("cells", ["triangles", "polygons"])
 def test_outline_tables_rise_from_zero_to_one_along_each_arc(small_growth, small_params, cells, device):
     """The outline stage: each corner's table is the Hermite parameter s at uniform λ, from 0 at one

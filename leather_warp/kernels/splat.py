@@ -729,11 +729,18 @@ def sort_cell_blobs(centres: np.ndarray, cell_offsets: np.ndarray, count: int) -
     """
     c = np.array(centres, dtype=np.float32).reshape(-1, 2)
     offsets = np.asarray(cell_offsets, dtype=np.int64)
-    total = int(offsets[-1]) * int(count)
+    total = int(offsets[-1]) * int(count) if len(offsets) else 0
+    if len(offsets) == 0 or offsets[0] != 0 or np.any(np.diff(offsets) < 0) or total > len(c):
+        raise ValueError(f"sort_cell_blobs: cell_offsets from {offsets[:1]} to {offsets[-1:]} with count {count} "
+                         f"for {len(c)} centres: allowed non-decreasing offsets from 0, sectors × count ≤ centres")
     if total == 0:
         return c
-    cell = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets) * int(count))
-    c[:total] = c[:total][np.lexsort((-c[:total, 1], cell))]
+    cell = np.repeat(np.arange(len(offsets) - 1, dtype=np.int64), np.diff(offsets) * int(count))
+    # one int64 key a blob, stably sorted (as np.lexsort((−y, cell)) but several times faster on
+    # millions of blobs): the cell, then −y's float32 bits made to order as the floats do (−0 as +0)
+    bits = (np.float32(0.0) - c[:total, 1]).view(np.uint32).astype(np.int64)
+    bits = np.where(bits >= 2**31, 2**32 - 1 - bits, bits + 2**31)
+    c[:total] = c[:total][np.argsort((cell << 32) | bits, kind="stable")]
     return c
 
 
@@ -798,7 +805,7 @@ def splat_rounded_sectors(
     # the cell's blobs run from the highest y down (sort_cell_blobs), and the rows from the top:
     # the blobs within reach of a row, |Δy| < 3ρ (widened a little, so that every blob the pit's
     # 3ρ cut keeps is among them), are the window j0 … j1 − 1, which only moves down the list
-    reach = 3.0001 * pits.radius
+    reach = 3.0001 * wp.abs(pits.radius)
     j0 = first
     j1 = first
     for row in range(first_row, last_row + 1):
