@@ -190,21 +190,27 @@ def adler32_combine(adler1: int, adler2: int, length2: int) -> int:
     return sum1 | (sum2 << 16)
 
 
+def _chunk_crc(kind: bytes, parts: tuple[bytes, ...]) -> bytes:
+    """The CRC-32 of a chunk's type and data (``parts`` joined), big-endian. ISA-L's CRC-32 is the
+    same function as zlib's, 3-4 times faster on 1-16 MB here (and 13 times on one 16 MB buffer of
+    a quiet run)."""
+    crc = _deflate.crc32(kind)
+    for part in parts:
+        crc = _deflate.crc32(part, crc)
+    return struct.pack(">I", crc)
+
+
 def _chunk(kind: bytes, data: bytes) -> bytes:
-    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", _deflate.crc32(data, _deflate.crc32(kind)))
+    return struct.pack(">I", len(data)) + kind + data + _chunk_crc(kind, (data,))
 
 
 def _write_chunk(file, kind: bytes, parts: tuple[bytes, ...]) -> None:
     """Write the chunk ``kind`` whose data is ``parts`` joined, without joining them (a band's
-    IDAT is megabytes); ISA-L's CRC-32 is the same function as zlib's, 3-4 times faster on
-    1-16 MB here (and 13 times on one 16 MB buffer of a quiet run)."""
-    crc = _deflate.crc32(kind)
-    for part in parts:
-        crc = _deflate.crc32(part, crc)
+    IDAT is megabytes)."""
     file.write(struct.pack(">I", sum(len(part) for part in parts)) + kind)
     for part in parts:
         file.write(part)
-    file.write(struct.pack(">I", crc))
+    file.write(_chunk_crc(kind, parts))
 
 
 def colour_chunks(encoding: str | None) -> bytes:

@@ -841,9 +841,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         cache = os.path.join(tmp, "kernels")
         cold, warm = kernel_load_seconds(cache), kernel_load_seconds(cache)
-        row("kernel compile, cold cache", cold, cold, cold,
-            note=f"the {len(KERNEL_MODULES)} modules of the package (three, mass_spring, splat and fields, before "
-                 f"this note)")
+        row("kernel compile, cold cache", cold, cold, cold, note=f"the {len(KERNEL_MODULES)} modules of the package")
         row("kernel load, warm cache", warm, warm, warm, note=f"{cold / max(warm, 1e-9):.0f}× faster")
 
         kernel_rows(tmp, compile_row=False)
