@@ -57,10 +57,11 @@ AO_DIRECTIONS = 8
 """Azimuths the ambient occlusion searches."""
 AO_STEPS = 8
 """Samples along each azimuth."""
-BYTES_PER_PIXEL = 4 * 4 + 2 * 8 + 3 * 4
+BYTES_PER_PIXEL = 4 * 4 + 2 * 8 + 3 * 4 + 3 * 4
 """Memory per pixel of a band's material [bytes]: the padded heights, labels and AO on the
-device, their maps and encodings, and on the CPU the occlusion's NumPy arrays (an upper bound:
-they were three band-sized arrays before the occlusion worked in blocks)."""
+device, their maps and encodings, on the CPU the occlusion's NumPy arrays (an upper bound:
+they were three band-sized arrays before the occlusion worked in blocks), and the mottle's noise
+with its work arrays (:meth:`SurfaceMaps._mottle`: three band-sized float arrays at most)."""
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     """sRGB-encoded values in [0, 1] → linear light (IEC 61966-2-1)."""
@@ -111,37 +112,51 @@ class SurfaceBand:
     """``(rows, cols, 3)`` uint8: AO, roughness, metallic 0."""
 
 
-@wp.func
-def _noise_at(lattice: wp.array2d(dtype=float), u: float, v: float):
-    """Tileable value noise at ``(u, v)`` lattice cells, smoothstep-interpolated."""
-    nv = lattice.shape[0]
-    nu = lattice.shape[1]
-    # floor by truncation where that is the same (u, v ≥ 0: every pixel of a map), and the lattice
-    # cell wrapped by an integer modulo only off the lattice: floorf calls and four modulos a
-    # lookup were most of the shading kernel's time
-    i0 = int(u)
-    if u < 0.0 or u > 1.0e9:
-        i0 = int(wp.floor(u))
-    j0 = int(v)
-    if v < 0.0 or v > 1.0e9:
-        j0 = int(wp.floor(v))
-    fu = u - float(i0)
-    fv = v - float(j0)
-    su = fu * fu * (3.0 - 2.0 * fu)
-    sv = fv * fv * (3.0 - 2.0 * fv)
-    if i0 < 0 or i0 >= nu:
-        i0 = (i0 % nu + nu) % nu
-    if j0 < 0 or j0 >= nv:
-        j0 = (j0 % nv + nv) % nv
-    i1 = i0 + 1
-    if i1 == nu:
-        i1 = 0
-    j1 = j0 + 1
-    if j1 == nv:
-        j1 = 0
-    top = lattice[j0, i0] * (1.0 - su) + lattice[j0, i1] * su
-    bottom = lattice[j1, i0] * (1.0 - su) + lattice[j1, i1] * su
-    return top * (1.0 - sv) + bottom * sv
+def mottle_rows(lattice: np.ndarray, shape: tuple[int, int], row_begin: int, rows: int) -> np.ndarray:
+    """Tileable value noise, smoothstep-interpolated, at the sample centres of rows
+    ``row_begin … row_begin + rows − 1`` of a ``shape = (rows, cols)`` grid that spans the lattice's
+    period once.
+
+    Args:
+        lattice: ``(nv, nu)`` the noise's values at its lattice points (:func:`_value_noise`); the
+            grid's sample ``(i, j)`` lies at lattice coordinates ``((j + ½)/cols · nu, (i + ½)/rows · nv)``.
+        shape: ``(rows, cols)`` of the whole grid [samples].
+        row_begin, rows: The band of grid rows to evaluate.
+
+    Returns:
+        ``(rows, cols)`` float32 in ``[min(lattice), max(lattice)]``.
+
+    The interpolation is separable: the lattice rows a band needs are interpolated along u once
+    for every column (``top = L[j, i0]·(1 − s_u) + L[j, i1]·s_u``), then each sample along v
+    (``top·(1 − s_v) + bottom·s_v``), in float32, in that order: the value a per-sample evaluation
+    in that order gives, to the bit, at a fraction of its cost (two lookups a sample and octave
+    instead of four, and the lattice cell and weights once a row or column).
+    """
+    lattice = np.asarray(lattice, dtype=np.float32)
+    nv, nu = lattice.shape
+    i0, i1, su = _noise_axis(int(shape[1]), 0, int(shape[1]), nu)
+    j0, j1, sv = _noise_axis(int(shape[0]), int(row_begin), int(rows), nv)
+    needed, where = np.unique(np.concatenate([j0, j1]), return_inverse=True)
+    one = np.float32(1.0)
+    along_u = lattice[needed][:, i0] * (one - su) + lattice[needed][:, i1] * su
+    out = along_u[where[:rows]]  # the top of each sample's lattice cell, then the whole (in place:
+    out *= (one - sv)[:, None]   # two band-sized arrays at most)
+    bottom = along_u[where[rows:]]
+    bottom *= sv[:, None]
+    out += bottom
+    return out
+
+
+def _noise_axis(samples: int, first: int, count: int, cells: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Along one axis of :func:`mottle_rows`: the lattice cell ``i0``, its next ``i1`` (wrapped)
+    and the smoothstep weight ``s`` of samples ``first … first + count − 1`` of ``samples``."""
+    t = (np.arange(first, first + count).astype(np.float32) + np.float32(0.5)) / np.float32(samples)
+    x = t * np.float32(cells)
+    i0 = np.floor(x).astype(np.int64)
+    f = x - i0.astype(np.float32)
+    s = f * f * (np.float32(3.0) - np.float32(2.0) * f)
+    i0 %= cells
+    return i0, (i0 + 1) % cells, s
 
 
 SRGB8_EDGES = np.append(srgb_to_linear((np.arange(1, 256) - 0.5) / 255.0), np.inf).astype(np.float32)
@@ -185,6 +200,8 @@ class ShadeBand:
     """Samples per pixel along each axis."""
     labels: wp.array2d(dtype=int)
     """The cell of each sample, as ``samples`` (:func:`leather_warp.kernels.texture.label_nearest_site`)."""
+    mottle: wp.array2d(dtype=float)
+    """The mottle's noise at each sample, as ``samples``: two octaves of :func:`mottle_rows`."""
     ao: wp.array2d(dtype=float)
     """``(rows, cols)`` ambient occlusion in [0, 1]."""
     row_begin: int
@@ -203,10 +220,6 @@ class CellColour:
     """Per cell: value factor ``1 ± color.value_jitter``."""
     warmth: wp.array(dtype=float)
     """Per cell: warmth shift ``± color.warmth_jitter`` (red up, blue down)."""
-    noise0: wp.array2d(dtype=float)
-    """Lattice of the mottle's coarse octave (tileable value noise)."""
-    noise1: wp.array2d(dtype=float)
-    """Lattice of its fine octave, half the size."""
     mottle: float
     """``color.mottle``, the noise's amplitude on the value [1]."""
     srgb_bins: wp.array(dtype=int)
@@ -253,10 +266,6 @@ def _shade_material(
     linear light) and the roughness of each of its samples, averaged, then encoded."""
     r, c = wp.tid()
     f = band.factor
-    cols = band.labels.shape[1]
-    rows = band.rows * f
-    noise0 = colour.noise0
-    noise1 = colour.noise1
     base = colour.base
     lo = shading.lo
     hi = shading.hi
@@ -274,11 +283,7 @@ def _shade_material(
                 t = wp.clamp((shading.top - h) / (shading.top - shading.bottom), 0.0, 1.0)
                 cavity = t * t * (3.0 - 2.0 * t)
             cell = band.labels[rs, cs]
-            u = (float(cs) + 0.5) / float(cols)
-            v = (float(band.row_begin * f + rs) + 0.5) / float(rows)
-            n = (2.0 / 3.0) * _noise_at(noise0, u * float(noise0.shape[1]), v * float(noise0.shape[0])) + (
-                1.0 / 3.0) * _noise_at(noise1, u * float(noise1.shape[1]), v * float(noise1.shape[0]))
-            value = colour.value[cell] * (1.0 + colour.mottle * n)
+            value = colour.value[cell] * (1.0 + colour.mottle * band.mottle[rs, cs])
             warmth = colour.warmth[cell]
             rgb = wp.vec3(base[0] * value * (1.0 + warmth), base[1] * value, base[2] * value * (1.0 - warmth))
             luma = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
@@ -296,11 +301,16 @@ def _shade_material(
         acc_rough = acc_rough * inv
     rgb = acc
     rough = acc_rough
-    basecolor[r, c, 0] = _srgb8(rgb[0], colour.srgb_bins, colour.srgb_edges)
-    basecolor[r, c, 1] = _srgb8(rgb[1], colour.srgb_bins, colour.srgb_edges)
-    basecolor[r, c, 2] = _srgb8(rgb[2], colour.srgb_bins, colour.srgb_edges)
+    # every value before the first store: a byte store may alias anything, so each one makes the
+    # compiled code load the arrays' pointers and strides again
+    b0 = _srgb8(rgb[0], colour.srgb_bins, colour.srgb_edges)
+    b1 = _srgb8(rgb[1], colour.srgb_bins, colour.srgb_edges)
+    b2 = _srgb8(rgb[2], colour.srgb_bins, colour.srgb_edges)
     r8 = _unorm8(rough)
     a8 = _unorm8(band.ao[r, c])
+    basecolor[r, c, 0] = b0
+    basecolor[r, c, 1] = b1
+    basecolor[r, c, 2] = b2
     roughness[r, c] = r8
     ao8[r, c] = a8
     orm[r, c, 0] = a8
@@ -368,7 +378,8 @@ class SurfaceMaps:
         c = params.color
         nu = max(1, round(self.extent[0] / c.mottle_scale))
         nv = max(1, round(self.extent[1] / c.mottle_scale))
-        noise = [_value_noise((nu, nv), rng), _value_noise((2 * nu, 2 * nv), rng)]
+        self._noise = (_value_noise((nu, nv), rng), _value_noise((2 * nu, 2 * nv), rng))
+        """The mottle's two octaves' lattices, the coarse and one of half its cells."""
         base = srgb_to_linear(np.array(LEATHER_COLORS[c.name], dtype=np.float64) / 255.0)
         with wp.ScopedDevice(self.device):
             self._grid = texture.site_grid_arrays(sites, self.extent, bucket)
@@ -383,10 +394,22 @@ class SurfaceMaps:
                 CellColour, base=wp.vec3(*base.astype(np.float32)),
                 value=wp.array(1.0 + c.value_jitter * jitter[:, 0], dtype=float),
                 warmth=wp.array(c.warmth_jitter * jitter[:, 1], dtype=float),
-                noise0=wp.array(noise[0], dtype=float), noise1=wp.array(noise[1], dtype=float), mottle=c.mottle,
+                mottle=c.mottle,
                 srgb_bins=wp.array(SRGB8_BINS, dtype=int), srgb_edges=wp.array(SRGB8_EDGES, dtype=float))
         wp.load_module(texture, device=self.device)
         wp.load_module(__name__, device=self.device)
+
+    def _mottle(self, s0: int, count: int) -> np.ndarray:
+        """The mottle's noise (two octaves, the fine at a third of the weight) at sample rows
+        ``s0 … s0 + count − 1`` of the map, each sample's own."""
+        f = self.supersample
+        fine = (self.shape[0] * f, self.shape[1] * f)
+        noise = mottle_rows(self._noise[0], fine, s0, count)
+        noise *= np.float32(2.0 / 3.0)
+        detail = mottle_rows(self._noise[1], fine, s0, count)
+        detail *= np.float32(1.0 / 3.0)
+        noise += detail
+        return noise
 
     def _raster(self, r0: int) -> Raster:
         """The map's samples from pixel row ``r0`` on, for the labelling kernels."""
@@ -455,7 +478,8 @@ class SurfaceMaps:
                 ao = occlusion if isinstance(occlusion, wp.array) else wp.array(occlusion, dtype=float)
             out = [wp.empty((rows, cols, 3), dtype=wp.uint8), wp.empty((rows, cols), dtype=wp.uint8),
                    wp.empty((rows, cols), dtype=wp.uint8), wp.empty((rows, cols, 3), dtype=wp.uint8)]
-            band = struct_of(ShadeBand, samples=wp.array(samples, dtype=float), factor=f, labels=labels, ao=ao,
+            band = struct_of(ShadeBand, samples=wp.array(samples, dtype=float), factor=f, labels=labels,
+                             mottle=wp.array(self._mottle(r0 * f, rows * f), dtype=float), ao=ao,
                              row_begin=r0, rows=self.shape[0])
             shading = struct_of(CavityShading, top=0.25 * max(hi, 0.0), bottom=0.5 * min(lo, 0.0), lo=lo, hi=hi,
                                 darken=c.sulcus_darken, desaturate=c.sulcus_desaturate,

@@ -231,12 +231,6 @@ def _encode_srgb8(c: wp.array(dtype=float), bins: wp.array(dtype=int), edges: wp
     out[i] = pbr._srgb8(c[i], bins, edges)
 
 
-@wp.kernel
-def _noise(lattice: wp.array2d(dtype=float), uv: wp.array(dtype=wp.vec2), out: wp.array(dtype=float)):
-    i = wp.tid()
-    out[i] = pbr._noise_at(lattice, uv[i][0], uv[i][1])
-
-
 def test_the_srgb8_table_encodes_as_the_transfer_function(device):
     # every code, each side of each edge, and a dense sweep (negative and above 1 clamp)
     c = np.concatenate([np.linspace(-0.1, 1.1, 200_001), pbr.SRGB8_EDGES[:-1] * (1 + 1e-5),
@@ -253,16 +247,32 @@ def test_the_srgb8_table_encodes_as_the_transfer_function(device):
     assert np.array_equal(got[-256:], np.arange(256)) and np.array_equal(pbr.linear_to_srgb8(exact), np.arange(256))
 
 
-def test_the_mottle_noise_tiles_off_the_lattice_too(device):
+def _value_noise_at(lattice: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The smoothstep value noise at lattice coordinates ``(x, y)``, evaluated directly in float64."""
+    nv, nu = lattice.shape
+    i, j = np.floor(x).astype(int), np.floor(y).astype(int)
+    su, sv = (lambda f: f * f * (3 - 2 * f))(x - i), (lambda f: f * f * (3 - 2 * f))(y - j)
+    at = lambda jj, ii: lattice[jj % nv, ii % nu].astype(np.float64)  # noqa: E731
+    return ((at(j, i) * (1 - su) + at(j, i + 1) * su) * (1 - sv)
+            + (at(j + 1, i) * (1 - su) + at(j + 1, i + 1) * su) * sv)
+
+
+def test_the_mottle_noise_interpolates_its_lattice_and_tiles():
     lattice = np.random.default_rng(5).uniform(-1, 1, size=(3, 5)).astype(np.float32)  # nv = 3, nu = 5
-    uv = np.random.default_rng(6).uniform(0, 1, size=(500, 2)) * (5, 3)
-    shifted = np.concatenate([uv, uv + (5, 0), uv - (5, 3), uv + (-10, 6)])
-    with wp.ScopedDevice(device):
-        out = wp.empty(len(shifted), dtype=float)
-        wp.launch(_noise, len(shifted), inputs=[wp.array(lattice, dtype=float),
-                                                wp.array(shifted.astype(np.float32), dtype=wp.vec2)], outputs=[out])
-        n = out.numpy().reshape(4, -1)
-    assert np.allclose(n[1:], n[0], atol=2e-5) and np.abs(n).max() <= 1.0
+    shape = (37, 53)
+    grid = pbr.mottle_rows(lattice, shape, 0, shape[0])
+    yy, xx = np.mgrid[0:shape[0], 0:shape[1]]
+    want = _value_noise_at(lattice, (xx + 0.5) / shape[1] * 5, (yy + 0.5) / shape[0] * 3)
+    assert grid.dtype == np.float32 and grid.shape == shape
+    assert np.abs(grid - want).max() < 1e-6 and np.abs(grid).max() <= 1.0
+    # any band of rows is those rows of the whole grid, to the bit
+    assert np.array_equal(pbr.mottle_rows(lattice, shape, 11, 7), grid[11:18])
+    # the wrap is as smooth as the inside: the step from the last column (row) to the first no
+    # larger than the largest step between neighbours
+    for axis in (0, 1):
+        inside = np.abs(np.diff(grid, axis=axis)).max()
+        seam = np.abs(np.take(grid, 0, axis=axis) - np.take(grid, -1, axis=axis)).max()
+        assert seam <= inside * 1.01
 
 
 def test_horizon_occlusion_of_flat_ground_a_pit_and_a_wall(device):
