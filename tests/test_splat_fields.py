@@ -211,3 +211,20 @@ def test_a_band_of_rows_is_the_same_pixels_as_the_whole_image(device):
     assert whole.min() == pytest.approx(-0.2, abs=0.02) and whole.max() == 0.0
     assert np.array_equal(np.concatenate([grooves(r, 8) for r in range(0, size, 8)]), whole)
     assert (whole[0] < 0).any() and (whole[-1] < 0).any()  # the wrapped edge reaches both borders
+
+
+@pytest.mark.parametrize("factor", [1, 2, 3])
+def test_the_numpy_layer_sum_is_the_kernels_to_the_bit(device, factor):
+    rng = np.random.default_rng(factor)
+    shape = (7 * factor, 11 * factor)
+    a = rng.normal(size=shape).astype(np.float32)
+    b = rng.normal(size=shape).astype(np.float32)
+    a[0, :4], b[0, :4] = -0.0, [-0.0, 0.0, -0.0, 0.0]  # sums of −0: the kernel's 0 + (−0) is +0
+    a[1, :3], b[1, :3] = 1e30, [-1e30, 3e38, 1e-30]    # cancellation and rounding at the extremes
+    with wp.ScopedDevice(device):
+        out = wp.empty((7, 11), dtype=float)
+        splat.launch_combine_layers(a=wp.array(a, dtype=float), b=wp.array(b, dtype=float), factor=factor, out=out)
+        want = out.numpy()
+    got = splat.combine_layers_numpy(a, b, factor)
+    assert got.dtype == np.float32 and got.shape == want.shape
+    assert np.array_equal(got.view(np.uint32), want.view(np.uint32))  # the bits, signs of zero too
