@@ -602,9 +602,11 @@ def _run(args) -> int:
 def main_entry() -> None:
     """Console-script entry point."""
     code = main()
-    if sys.argv[1:2] == ["render"]:
-        # Dr.Jit's and Mitsuba's teardown at exit takes 0.15–0.3 s and has nothing left to do: every
-        # file is written and closed, the kernel cache is written as kernels compile
+    if sys.argv[1:2] in (["render"], ["generate"]):
+        # the interpreter's teardown has nothing left to do, and takes long: every file is written,
+        # closed and moved into place, the kernel caches are written as kernels compile, and what
+        # is left is freeing Python objects and libraries (Dr.Jit's and Mitsuba's: 0.15–0.3 s;
+        # Warp's: 0.15 s, `python3 -c "import warp"` run to its end against one ending in os._exit)
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
