@@ -217,7 +217,7 @@ slower during these two files than during the full run an hour before (`full-656
 code: 8192² 22.2 s, 16384² 77.7 s, the material's share 5.5 s and 25.1 s) and than in the last
 stop (8192² 19.7 s and 16384² 73.5 s on the code before), so compare rows of one file. What the
 material costs now at 8192², by a one-thread profile: the shading kernel most (base colour,
-roughness, AO and ORM of a pixel, about 75 ns), then the labels, the occlusion and the deflate of
+roughness, AO and ORM of a pixel, about 75 ns then, 37–41 ns since `generate-f66c74d.json`), then the labels, the occlusion and the deflate of
 its four PNGs; without the material the time is the cristae's splat (about 146 ns a pixel, half
 of it the pits' Gaussians), the normals and the deflate. At 2048² the time above the target is
 the start-up (importing Warp alone 0.4 s), the random mesh and its growth (3 650 steps on that
@@ -370,6 +370,29 @@ block sums 0.11, the move 0.10; the damped step 1.23 ms (triangles 0.93, the dam
 step 0.30). The default preset's 48-side growth runs on one thread (fewer than 2 048 vertices a
 thread): on two its FIRE step took 358 µs against 301 (the hand-over of four passes a step costs
 more than the halved work; the damped step 251 against 273 µs).
+""",
+    "generate-f66c74d": """\
+The pair of a later stop, in a quiet hour: the section on that stop's code (here) and on the code
+before it (`generate-426789f.json`, from a worktree), run in the order after, before, before,
+after, three minutes each (10:34–10:46 UTC); these two files are the middle two runs' second and
+the last. The change is the material's shading and the end of the command, with the same bytes:
+the mottle's value noise interpolated once a band (separably, in NumPy) instead of twice a pixel
+in the shading kernel, and every value of a pixel computed before its byte stores (the kernel 71
+→ 37–41 ns a pixel at 4096² on one thread, a development script); the two layers' sum by NumPy on
+the CPU instead of a kernel thread a pixel (13 ns a pixel); and `generate` ending in `os._exit`
+after its files are closed, as `render` does (the interpreter's teardown of Warp's objects, 0.15
+s). The four runs, after / before / before / after: 2048² with the growth cached 1.69, 2.59,
+2.20, 2.19 s (the last with a spread of 1.72–2.48 s); 2048² growing its mesh 3.50, 4.14, 3.82,
+3.71 s; 8192² 15.3, 18.8, 16.8, 14.8 s (without the material 10.5, 12.8, 11.2, 9.8 s); 16384²
+53.9, 64.1, 56.8, 50.8 s (without the material 37.0, 38.4, 34.8, 33.8 s). So 16384² now meets its
+target (≤ 60 s) in both runs of the new code and 8192² still misses (≤ 12 s) by about 3 s; the
+2048² target's row, the run that grows its mesh, misses by 1.5–1.7 s (the start-up, scipy's
+import and the random mesh's 12 Lloyd steps take about 1 s of it, the growth about 1 s), and with
+the growth cached the command takes 1.7–2.2 s.
+""",
+    "generate-426789f": """\
+The baseline of `generate-f66c74d.json` (the code before that stop's changes, from a worktree),
+run right before it.
 """,
     "generate-281e70f": """\
 A later stop's pair, in a quiet hour: the section on that stop's code (here) and on the code
