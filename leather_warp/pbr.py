@@ -57,11 +57,12 @@ AO_DIRECTIONS = 8
 """Azimuths the ambient occlusion searches."""
 AO_STEPS = 8
 """Samples along each azimuth."""
-BYTES_PER_PIXEL = 4 * 4 + 2 * 8 + 3 * 4 + 3 * 4
+BYTES_PER_PIXEL = 4 * 4 + 2 * 8 + 3 * 4 + 5 * 4
 """Memory per pixel of a band's material [bytes]: the padded heights, labels and AO on the
 device, their maps and encodings, on the CPU the occlusion's NumPy arrays (an upper bound:
 they were three band-sized arrays before the occlusion worked in blocks), and the mottle's noise
-with its work arrays (:meth:`SurfaceMaps._mottle`: three band-sized float arrays at most)."""
+with its work arrays (:meth:`SurfaceMaps._mottle`: three band-sized float arrays where the noise's
+cells span several samples, as with every preset, five at most where they are smaller)."""
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     """sRGB-encoded values in [0, 1] → linear light (IEC 61966-2-1)."""
@@ -130,7 +131,9 @@ def mottle_rows(lattice: np.ndarray, shape: tuple[int, int], row_begin: int, row
     for every column (``top = L[j, i0]·(1 − s_u) + L[j, i1]·s_u``), then each sample along v
     (``top·(1 − s_v) + bottom·s_v``), in float32, in that order: the value a per-sample evaluation
     in that order gives, to the bit, at a fraction of its cost (two lookups a sample and octave
-    instead of four, and the lattice cell and weights once a row or column).
+    instead of four, and the lattice cell and weights once a row or column). It replaced such an
+    evaluation in the shading kernel, with the same maps on the CPU; on a GPU, whose compiler
+    may fuse a multiply and an add, the noise is now the CPU's.
     """
     lattice = np.asarray(lattice, dtype=np.float32)
     nv, nu = lattice.shape
@@ -138,9 +141,16 @@ def mottle_rows(lattice: np.ndarray, shape: tuple[int, int], row_begin: int, row
     j0, j1, sv = _noise_axis(int(shape[0]), int(row_begin), int(rows), nv)
     needed, where = np.unique(np.concatenate([j0, j1]), return_inverse=True)
     one = np.float32(1.0)
-    along_u = lattice[needed][:, i0] * (one - su) + lattice[needed][:, i1] * su
-    out = along_u[where[:rows]]  # the top of each sample's lattice cell, then the whole (in place:
-    out *= (one - sv)[:, None]   # two band-sized arrays at most)
+    # the lattice rows the band needs, along u (k of them: a few where the noise's cells span many
+    # samples, as with every preset, up to 2·rows where they are smaller than a sample)
+    along_u = lattice[np.ix_(needed, i0)]
+    along_u *= one - su
+    right = lattice[np.ix_(needed, i1)]
+    right *= su
+    along_u += right
+    del right
+    out = along_u[where[:rows]]  # the top of each sample's lattice cell, then the whole, in place
+    out *= (one - sv)[:, None]
     bottom = along_u[where[rows:]]
     bottom *= sv[:, None]
     out += bottom
@@ -191,8 +201,8 @@ def _unorm8(x: float):
 
 @wp.struct
 class ShadeBand:
-    """The band being shaded: its height samples, their cells, its occlusion, and where it lies
-    in the map. Each pixel averages ``factor × factor`` samples."""
+    """The band being shaded: its height samples, their cells and mottle, and its occlusion.
+    Each pixel averages ``factor × factor`` samples."""
 
     samples: wp.array2d(dtype=float)
     """``(rows·factor, cols·factor)`` heights [a] at the samples (the pixels when ``factor`` is 1)."""
@@ -204,10 +214,6 @@ class ShadeBand:
     """The mottle's noise at each sample, as ``samples``: two octaves of :func:`mottle_rows`."""
     ao: wp.array2d(dtype=float)
     """``(rows, cols)`` ambient occlusion in [0, 1]."""
-    row_begin: int
-    """The map row of the band's first row."""
-    rows: int
-    """Rows of the whole map."""
 
 
 @wp.struct
@@ -479,8 +485,7 @@ class SurfaceMaps:
             out = [wp.empty((rows, cols, 3), dtype=wp.uint8), wp.empty((rows, cols), dtype=wp.uint8),
                    wp.empty((rows, cols), dtype=wp.uint8), wp.empty((rows, cols, 3), dtype=wp.uint8)]
             band = struct_of(ShadeBand, samples=wp.array(samples, dtype=float), factor=f, labels=labels,
-                             mottle=wp.array(self._mottle(r0 * f, rows * f), dtype=float), ao=ao,
-                             row_begin=r0, rows=self.shape[0])
+                             mottle=wp.array(self._mottle(r0 * f, rows * f), dtype=float), ao=ao)
             shading = struct_of(CavityShading, top=0.25 * max(hi, 0.0), bottom=0.5 * min(lo, 0.0), lo=lo, hi=hi,
                                 darken=c.sulcus_darken, desaturate=c.sulcus_desaturate,
                                 rough_crista=s.roughness_crista, rough_sulcus=s.roughness_sulcus, wear=s.wear)

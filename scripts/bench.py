@@ -543,6 +543,22 @@ def main() -> int:
         row(f"cell labels {cols}x{rows_} band, walk with the sites' clearance (texture.site_clearance)", *t_clear,
             note=f"{t_clear[0] / px * 1e9:.1f} ns a pixel; {t_walk[0] / t_clear[0]:.2f}x the walk's speed; "
                  f"{'the same labels' if same else 'NOT the same labels'}")
+        # the sum of the crista and groove layers of the same band: the kernel and its NumPy twin
+        from leather_warp.kernels import splat
+
+        layers = [np.random.default_rng(k).normal(size=(rows_, cols)).astype(np.float32) for k in (1, 2)]
+        with wp.ScopedDevice("cpu"):
+            la, lb = (wp.array(x, dtype=float) for x in layers)
+            summed = wp.empty((rows_, cols), dtype=float)
+            t_sum = timed(lambda: (splat.launch_combine_layers(a=la, b=lb, factor=1, out=summed), wp.synchronize()),
+                          repeat)
+        t_sum_np = timed(lambda: splat.combine_layers_numpy(*layers, 1), repeat)
+        same = np.array_equal(summed.numpy().view(np.uint32), splat.combine_layers_numpy(*layers, 1).view(np.uint32))
+        row(f"layer sum {cols}x{rows_} band, Warp kernel (combine_layers, CPU)", *t_sum,
+            note=f"{t_sum[0] / px * 1e9:.1f} ns a pixel, one thread")
+        row(f"layer sum {cols}x{rows_} band, NumPy twin (combine_layers_numpy)", *t_sum_np,
+            note=f"{t_sum_np[0] / px * 1e9:.1f} ns a pixel; {t_sum[0] / t_sum_np[0]:.1f}x the kernel's speed; "
+                 f"{'the same bits' if same else 'NOT the same bits'}")
         if quick or not compile_row:  # the full run has its own compile rows
             return
         t = kernel_load_seconds(os.path.join(tmp, "empty-kernel-cache"))

@@ -192,7 +192,9 @@ First the ambient occlusion on one 8192 × 256 band, the band an 8192² map is w
 Warp kernel and its NumPy twin, which the CPU uses, the twin over the whole band at once and in
 blocks of rows (what it does now), one thread each, then four bands on two threads both ways (the
 note says whether the bits agree); the cells' labels of the same band, the Delaunay walk alone and
-with the sites' clearance (the note says whether the labels agree); and the package's kernel
+with the sites' clearance (the note says whether the labels agree); the sum of two layers of
+the band, the kernel against its NumPy twin (rows `layer sum …`, added in a later stop, so only
+its files have them; the note says whether the bits agree); and the package's kernel
 modules (five before `kernels.dual`, six since) compiled into an empty kernel cache in a fresh process.
 Then the command in fresh processes: 2048² with a warm kernel cache (median of the repeats), 8192²
 and 16384² one run each with the command's peak RSS and the size of what it wrote; each once with

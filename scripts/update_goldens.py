@@ -1,10 +1,10 @@
 """Regenerate tests/golden/ and print what changed.
 
-    python3 scripts/update_goldens.py            # maps of every preset + close-up renders
+    python3 scripts/update_goldens.py            # maps of every preset, the default's material + close-up renders
     python3 scripts/update_goldens.py --check    # compare only, write nothing (exit 1 if changed)
 
 Maps are compared as the tests do (height: max |Δh| relative to the height range; normals:
-largest angle); renders by FLIP mean and 99th percentile. The render noise floor (FLIP between
+largest angle; material: largest difference in codes); renders by FLIP mean and 99th percentile. The render noise floor (FLIP between
 two sampler seeds, per mode) is measured again and written to manifest.toml, which the tests'
 thresholds are derived from (half of it).
 """
@@ -86,6 +86,15 @@ def main() -> int:
     noise = {}
     with tempfile.TemporaryDirectory() as tmp:
         G.write_maps_folder(default, tmp)
+        for name in G.MATERIAL_FILES:
+            path = maps_dir / f"default_{name}"
+            new = io.read_png(Path(tmp) / name)
+            old = io.read_png(path) if path.exists() else None
+            d = None if old is None else 0.0 if np.array_equal(old, new) else \
+                float(np.abs(new.astype(int) - old.astype(int)).max()) if old.shape == new.shape else float("inf")
+            report(path, f"up to {d:g} codes" if d else "", d)
+            if not args.check:
+                io.write_png(path, new)
         for mode in MODES:
             img = G.render_golden(tmp, mode)
             other = G.render_golden(tmp, mode, seed=1)

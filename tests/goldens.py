@@ -1,6 +1,8 @@
 """The project's golden regression set (tests/golden/): what is in it and how it is made.
 
 * ``maps/<preset>_height.exr`` and ``maps/<preset>_normal.png``: every preset at 256².
+* ``maps/default_basecolor.png``, ``maps/default_roughness.png`` and ``maps/default_ao.png``: the
+  ``default`` preset's material at 256² (:data:`MATERIAL_FILES`; ``orm.png`` packs the last two).
 * ``renders/closeup_<mode>.png``: the ``default`` preset's 256² maps on the dashboard close-up,
   64×64, 32 spp, ``llvm_ad_rgb``, in every render mode.
 * ``manifest.toml``: the settings above, the versions that made them, and the measured render
@@ -27,6 +29,7 @@ __all__ = [
     "RENDER_SPP",
     "RENDER_VARIANT",
     "RENDER_DENSITY",
+    "MATERIAL_FILES",
     "golden_params",
     "golden_leather",
     "render_golden",
@@ -39,6 +42,8 @@ RENDER_SPP = 32
 RENDER_VARIANT = "llvm_ad_rgb"
 RENDER_DENSITY = 40.0
 """Displacement tessellation of the golden close-up [vertices/cm]."""
+MATERIAL_FILES = ("basecolor.png", "roughness.png", "ao.png")
+"""The material maps kept as goldens, of the ``default`` preset (``maps/default_<file>``)."""
 
 
 def golden_params(preset: str) -> LeatherParams:

@@ -5,6 +5,7 @@ Regenerate with ``python3 scripts/update_goldens.py`` (it prints what changed). 
 (default ``./artifacts``).
 """
 
+import dataclasses
 import tomllib
 
 import numpy as np
@@ -48,6 +49,25 @@ def test_maps_match_their_goldens(name, preset_growth, tmp_path):
                          artifacts_dir=tmp_path / "artifacts", name=f"{name}_height")
     assert_normals_close(G.encoded_normals(leather), G.GOLDEN_DIR / "maps" / f"{name}_normal.png",
                          max_degrees=NORMAL_DEGREES, artifacts_dir=tmp_path / "artifacts", name=f"{name}_normal")
+
+
+MATERIAL_CODES = 1
+"""Material maps (8-bit): a rerun gives 0; float rounding may move a value across one code, in
+fewer than a thousandth of the pixels."""
+
+
+def _material_difference(got: np.ndarray, want: np.ndarray) -> tuple[int, float]:
+    """Largest difference in codes and the share of the pixels that differ at all."""
+    assert got.shape == want.shape, f"shape {got.shape}: the golden's is {want.shape}"
+    d = np.abs(got.astype(int) - want.astype(int))
+    return int(d.max()), float((d > 0).mean())
+
+
+@pytest.mark.parametrize("name", G.MATERIAL_FILES)
+def test_material_maps_match_their_goldens(name, default_maps):
+    worst, share = _material_difference(io.read_png(default_maps / name),
+                                        io.read_png(G.GOLDEN_DIR / "maps" / f"default_{name}"))
+    assert worst <= MATERIAL_CODES and share < 1e-3, f"{name}: up to {worst} codes off in {share:.3%} of the pixels"
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +115,18 @@ def test_another_seed_is_caught(tmp_path):
     with pytest.raises(AssertionError):
         assert_heights_close(other.height, G.GOLDEN_DIR / "maps" / "default_height.exr", rtol=HEIGHT_RTOL,
                              artifacts_dir=tmp_path)
+
+
+def test_a_little_more_mottle_is_caught(golden_default, tmp_path):
+    """color.mottle 0.06 → 0.07 (one part in six of the blotches' contrast) fails the base
+    colour's comparison; the roughness, which the mottle does not touch, still passes."""
+    more = golden_default.params.replace({"color.mottle": golden_default.params.color.mottle + 0.01})
+    changed = G.write_maps_folder(dataclasses.replace(golden_default, params=more), tmp_path / "mottle")
+    worst, share = _material_difference(io.read_png(changed / "basecolor.png"),
+                                        io.read_png(G.GOLDEN_DIR / "maps" / "default_basecolor.png"))
+    assert worst > MATERIAL_CODES or share >= 1e-3
+    assert _material_difference(io.read_png(changed / "roughness.png"),
+                                io.read_png(G.GOLDEN_DIR / "maps" / "default_roughness.png")) == (0, 0.0)
 
 
 def test_flipped_normal_y_is_caught(golden_default, tmp_path):

@@ -1,6 +1,8 @@
 """The material's map set (leather_warp.pbr): base colour, roughness, AO, ORM; the texture
 kernels on their own (nearest-site labels, horizon AO); the PNGs' colour tags."""
 
+import types
+
 import numpy as np
 import pytest
 import warp as wp
@@ -255,6 +257,60 @@ def _value_noise_at(lattice: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.nda
     at = lambda jj, ii: lattice[jj % nv, ii % nu].astype(np.float64)  # noqa: E731
     return ((at(j, i) * (1 - su) + at(j, i + 1) * su) * (1 - sv)
             + (at(j + 1, i) * (1 - su) + at(j + 1, i + 1) * su) * sv)
+
+
+@wp.func
+def _noise_at(lattice: wp.array2d(dtype=float), u: float, v: float):
+    """The shading kernel's own per-sample evaluation of the mottle before it moved to NumPy:
+    the reference :func:`pbr.mottle_rows` must match bit for bit."""
+    nv = lattice.shape[0]
+    nu = lattice.shape[1]
+    i0 = int(wp.floor(u))
+    j0 = int(wp.floor(v))
+    fu = u - float(i0)
+    fv = v - float(j0)
+    su = fu * fu * (3.0 - 2.0 * fu)
+    sv = fv * fv * (3.0 - 2.0 * fv)
+    i0 = (i0 % nu + nu) % nu
+    j0 = (j0 % nv + nv) % nv
+    i1 = (i0 + 1) % nu
+    j1 = (j0 + 1) % nv
+    top = lattice[j0, i0] * (1.0 - su) + lattice[j0, i1] * su
+    bottom = lattice[j1, i0] * (1.0 - su) + lattice[j1, i1] * su
+    return top * (1.0 - sv) + bottom * sv
+
+
+@wp.kernel
+def _mottle_per_sample(coarse: wp.array2d(dtype=float), fine: wp.array2d(dtype=float), row_begin: int, rows: int,
+                       out: wp.array2d(dtype=float)):
+    r, c = wp.tid()
+    u = (float(c) + 0.5) / float(out.shape[1])
+    v = (float(row_begin + r) + 0.5) / float(rows)
+    out[r, c] = (2.0 / 3.0) * _noise_at(coarse, u * float(coarse.shape[1]), v * float(coarse.shape[0])) + (
+        1.0 / 3.0) * _noise_at(fine, u * float(fine.shape[1]), v * float(fine.shape[0]))
+
+
+@pytest.mark.parametrize("shape, factor, cells", [((64, 64), 1, (8, 8)), ((45, 67), 2, (11, 5)), ((30, 72), 3, (1, 1)),
+                                                  ((16, 2048), 1, (341, 2)), ((13, 17), 5, (96, 40))])
+def test_the_mottle_of_any_band_is_the_per_sample_evaluation_to_the_bit(shape, factor, cells):
+    """SurfaceMaps._mottle gives each sample of a band the bits of the shading kernel's former
+    per-sample evaluation (two octaves, the fine one of twice the cells, at weights 2/3 and 1/3),
+    whatever the band, the samples a pixel and the lattice's size against the map's."""
+    rng = np.random.default_rng(sum(shape) + factor)
+    nu, nv = cells
+    noise = (rng.uniform(-1, 1, size=(nv, nu)).astype(np.float32),
+             rng.uniform(-1, 1, size=(2 * nv, 2 * nu)).astype(np.float32))
+    maps = types.SimpleNamespace(supersample=factor, shape=shape, _noise=noise)
+    rows, cols = shape[0] * factor, shape[1] * factor
+    out = wp.empty((rows, cols), dtype=float, device="cpu")
+    wp.launch(_mottle_per_sample, out.shape, inputs=[wp.array(noise[0], dtype=float, device="cpu"),
+                                                      wp.array(noise[1], dtype=float, device="cpu"), 0, rows],
+              outputs=[out], device="cpu")
+    want = out.numpy()
+    for r0, n in ((0, shape[0]), (0, 1), (shape[0] // 3, 3), (shape[0] - 2, 2)):  # bands, the edges too
+        got = pbr.SurfaceMaps._mottle(maps, r0 * factor, n * factor)
+        assert got.dtype == np.float32
+        assert np.array_equal(got.view(np.uint32), want[r0 * factor:(r0 + n) * factor].view(np.uint32)), (r0, n)
 
 
 def test_the_mottle_noise_interpolates_its_lattice_and_tiles():

@@ -221,6 +221,7 @@ def test_the_numpy_layer_sum_is_the_kernels_to_the_bit(device, factor):
     b = rng.normal(size=shape).astype(np.float32)
     a[0, :4], b[0, :4] = -0.0, [-0.0, 0.0, -0.0, 0.0]  # sums of −0: the kernel's 0 + (−0) is +0
     a[1, :3], b[1, :3] = 1e30, [-1e30, 3e38, 1e-30]    # cancellation and rounding at the extremes
+    a[-factor:, -factor:] = b[-factor:, -factor:] = -0.0  # a whole block of −0 samples: the pixel is +0
     with wp.ScopedDevice(device):
         out = wp.empty((7, 11), dtype=float)
         splat.launch_combine_layers(a=wp.array(a, dtype=float), b=wp.array(b, dtype=float), factor=factor, out=out)
