@@ -386,11 +386,21 @@ after its files are closed, as `render` does (the interpreter's teardown of Warp
 s). The four runs, after / before / before / after: 2048² with the growth cached 1.69, 2.59,
 2.20, 2.19 s (the last with a spread of 1.72–2.48 s); 2048² growing its mesh 3.50, 4.14, 3.82,
 3.71 s; 8192² 15.3, 18.8, 16.8, 14.8 s (without the material 10.5, 12.8, 11.2, 9.8 s); 16384²
-53.9, 64.1, 56.8, 50.8 s (without the material 37.0, 38.4, 34.8, 33.8 s). So 16384² now meets its
-target (≤ 60 s) in both runs of the new code and 8192² still misses (≤ 12 s) by about 3 s; the
+53.9, 64.1, 56.8, 50.8 s (without the material 37.0, 38.4, 34.8, 33.8 s). So 16384² met its
+target (≤ 60 s) in both runs of the new code here (a third run on a slower half hour,
+`generate-3a7d866.json`, took 62.2 s) and 8192² still misses (≤ 12 s) by about 3 s; the
 2048² target's row, the run that grows its mesh, misses by 1.5–1.7 s (the start-up, scipy's
 import and the random mesh's 12 Lloyd steps take about 1 s of it, the growth about 1 s), and with
 the growth cached the command takes 1.7–2.2 s.
+""",
+    "generate-3a7d866": """\
+A third run of the section on the code of `generate-f66c74d.json` (after its review: the same map
+code, and the new rows `layer sum …`), 45 minutes after that pair, on a slower half hour: the
+unchanged rows without the material took 12.5 s at 8192² and 37.5 s at 16384² (9.8 and 33.8 s in
+`generate-f66c74d.json`, 11.2 and 34.8 s in `generate-426789f.json`). 16384² took 62.2 s here:
+over the three runs of this code 50.8, 53.9 and 62.2 s, so its target (≤ 60 s) holds in two of
+three and is on the line, not met with a margin. The layer sum: the kernel 12.7 ns a pixel on
+one thread, the NumPy twin the CPU now uses 0.7 ns (18.7×), the same bits.
 """,
     "generate-426789f": """\
 The baseline of `generate-f66c74d.json` (the code before that stop's changes, from a worktree),

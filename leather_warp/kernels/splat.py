@@ -959,9 +959,9 @@ def combine_layers_numpy(a: np.ndarray, b: np.ndarray, factor: int) -> np.ndarra
     sample, added to a zero in the kernel's order (row of the block, then column; a ``−0``
     sum becomes ``+0`` as ``0 + (−0)`` does), then divided by ``factor²``.
 
-    On the CPU this is what to use: a kernel thread a pixel costs 13 ns at one sample a pixel
-    (``launch_combine_layers`` at 4096² on the 2-core development CPU, an AMD EPYC), the
-    array operations about a tenth of that.
+    On the CPU this is what to use: a kernel thread a pixel costs 12.7 ns at one sample a pixel,
+    the array operations 0.7 ns (the rows ``layer sum …`` of ``scripts/bench.py --only generate``
+    on an 8192 × 256 band, the 2-core development CPU, an AMD EPYC).
 
     Args:
         a, b: ``(rows·factor, cols·factor)`` float32 layers [L].
