@@ -108,7 +108,8 @@ def _add_render(sub) -> None:
                      help="none | formed | compensated: the grain as designed, an even grain stretched by "
                           "forming the skin onto the part, or a pre-distorted one that comes out even (default: none)")
     ren.add_argument("--spp", type=_ascii_int, default=64, help="samples per pixel (default: 64)")
-    ren.add_argument("--size", default=None, metavar="WxH", help="image size (default: 960x540 overview, 720x720 closeup)")
+    ren.add_argument("--size", default=None, metavar="N|WxH",
+                     help="image size, N for N×N (default: 960x540 overview, 720x720 closeup)")
     ren.add_argument("--out", default=None, help="output PNG (default: <maps>/render_<camera>_<mode>.png, with _<forming> before .png unless --forming none)")
     ren.add_argument("--exr", action="store_true", help="also write the linear render as EXR beside the PNG")
     ren.add_argument("--tile-cm", default=None, metavar="CM|WxH|whole",
@@ -339,11 +340,14 @@ def _warn_if_cells_unresolved(params) -> None:
 
 
 def _parse_size(text: str) -> tuple[int, int]:
-    match = re.fullmatch(r"\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*", text)
+    """``WIDTHxHEIGHT``, or one number ``N`` for a square ``N × N`` (as ``generate --size`` takes it)."""
+    match = re.fullmatch(r"\s*([0-9]+)\s*(?:[xX]\s*([0-9]+)\s*)?", text)
     if not match:
         shown = repr(text) if len(text) <= 40 else f"{text[:40]!r}… ({len(text)} characters)"
-        raise ParamError(f"--size = {shown} is not of the form WIDTHxHEIGHT, e.g. 960x540")
+        raise ParamError(f"--size = {shown} is not of the form N or WIDTHxHEIGHT: allowed 16..16384 on each "
+                         "side, e.g. 960x540, or 720 for 720x720")
     w, h = match.groups()
+    h = w if h is None else h
     if len(w) > 6 or len(h) > 6:
         short = [v if len(v) <= 8 else f"{v[:8]}…" for v in (w, h)]
         raise ParamError(f"--size = {short[0]}x{short[1]} is out of range: allowed 16..16384 on each side")

@@ -216,13 +216,16 @@ def test_render_arguments_in_odd_forms_are_one_line(quick_out, tmp_path, capsys,
     from leather_warp import memory
 
     monkeypatch.setattr(memory, "available_memory", lambda: 16 * 2**30)  # the same on every machine
-    for size, message in (("٣٢x٣٢", "is not of the form WIDTHxHEIGHT"), ("9" * 5000 + "x16", "99999999…x16 is out of range"),
+    for size, message in (("٣٢x٣٢", "is not of the form N or WIDTHxHEIGHT"), ("9" * 5000 + "x16", "99999999…x16 is out of range"),
                           ("16384x16384", "needs about 40.0 GiB to render but 16.0 GiB are available")):
         rc = main(["render", "--maps", str(quick_out), "--size", size, "--spp", "1", "--out", str(tmp_path / "r.png")])
         err = capsys.readouterr().err.strip()
         assert rc == 2 and message in err and len(err.splitlines()) == 1 and len(err) < 300, err
     assert main(["render", "--maps", str(quick_out), "--size", " 16X16", "--spp", "1", "--mode", "plain",
                  "--out", str(tmp_path / "r.png")]) == 0  # spaces and X as generate's --size takes them
+    assert main(["render", "--maps", str(quick_out), "--size", "24", "--spp", "1", "--mode", "plain",
+                 "--out", str(tmp_path / "square.png")]) == 0  # one number: a square, as generate's --size
+    assert io.read_png(tmp_path / "square.png").shape == (24, 24, 3)
 
 
 def test_a_grain_field_with_nan_pixels_is_refused_naming_it(tmp_path, capsys):

@@ -278,7 +278,7 @@ def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_pat
     assert io.read_exr(out.with_suffix(".exr"), channel="RGB").shape == (30, 40, 3)
     for args, message in [
         (["--mode", "emboss"], "--mode = 'emboss' is not allowed"),
-        (["--size", "big"], "is not of the form WIDTHxHEIGHT"),
+        (["--size", "big"], "is not of the form N or WIDTHxHEIGHT"),
         (["--spp", "0"], "--spp = 0 is out of range"),
         (["--forming", "vacuum"], "--forming = 'vacuum' is not allowed: one of none, formed, compensated"),
         (["--maps", str(tmp_path / "none")], "is not a folder"),
