@@ -915,7 +915,7 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     key, sep, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
     if not sep or not key:
-        raise ParamError(f"--set {text!r} is not of the form section.name=value")
+        raise ParamError(f"--set {text!r} is not of the form section.name=value: allowed e.g. crista.alpha=2.0")
     if any(c in text for c in "\n\r\0"):
         raise ParamError(f"--set {text!r} holds a line break or NUL: allowed one section.name=value")
     if key in _pair_fields() and (re.fullmatch(r"[+-]?\d+\s*[xX].*", raw) or re.fullmatch(r"[+-]?[0-9]{19,}", raw)):
