@@ -117,8 +117,9 @@ SAMPLE_BYTES = 60
 """Memory per height sample of a band being worked on when a pixel averages several [bytes]:
 in pass 1 the samples' array and its copy for the scratch file, in pass 2 the samples read
 back with their halo, padded, their device copy, their cell labels, the occlusion's, the
-mottle's (five arrays at most, :data:`leather_warp.pbr.BYTES_PER_PIXEL`) and the cavity's float arrays (``LEATHER_WARP_THREADS=4 python3 scripts/generate_profile.py --size 1024
---set maps.supersample=8``: 683–733 MiB peak RSS in three runs, 953 MiB estimated)."""
+mottle's (five arrays at most, :data:`leather_warp.pbr.BYTES_PER_PIXEL`) and the cavity's float
+arrays (``LEATHER_WARP_THREADS=4 python3 scripts/generate_profile.py --size 1024 --set
+maps.supersample=8``: 683–733 MiB peak RSS in three runs, 953 MiB estimated)."""
 
 WAITING_SAMPLE_BYTES = 4
 """Memory per height sample of a finished pass-1 band waiting to be written [bytes]."""

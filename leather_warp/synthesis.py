@@ -357,11 +357,8 @@ class HeightSynthesizer:
     def _rows(self, r0: int, r1: int, *, samples: bool) -> tuple[np.ndarray, np.ndarray | None]:
         crista, groove = self.crista_pass(r0, r1), self.groove_pass(r0, r1)
         if self.device.is_cpu:  # NumPy's vector loops, the same bits (combine_layers_numpy)
-            a, b = crista.numpy(), groove.numpy()
-            out = splat.combine_layers_numpy(a, b, self.supersample)
-            if not samples:
-                return out, None
-            return out, (out if self.supersample == 1 else splat.combine_layers_numpy(a, b, 1))
+            fine = splat.combine_layers_numpy(crista.numpy(), groove.numpy(), 1)  # each sample's a + b
+            return splat.box_average_numpy(fine, self.supersample), (fine if samples else None)
         with wp.ScopedDevice(self.device):
             out = wp.empty((r1 - r0, self.shape[1]), dtype=float)
             splat.launch_combine_layers(a=crista, b=groove, factor=self.supersample, out=out)

@@ -229,3 +229,6 @@ def test_the_numpy_layer_sum_is_the_kernels_to_the_bit(device, factor):
     got = splat.combine_layers_numpy(a, b, factor)
     assert got.dtype == np.float32 and got.shape == want.shape
     assert np.array_equal(got.view(np.uint32), want.view(np.uint32))  # the bits, signs of zero too
+    # the pixels from the samples' sums, as the synthesis takes both: the same bits again
+    fine = splat.combine_layers_numpy(a, b, 1)
+    assert np.array_equal(splat.box_average_numpy(fine, factor).view(np.uint32), want.view(np.uint32))

@@ -74,6 +74,7 @@ __all__ = [
     "combine_layers",
     "launch_combine_layers",
     "combine_layers_numpy",
+    "box_average_numpy",
     "periodic_axes",
     "band_row",
     "pixel_x",
@@ -970,15 +971,22 @@ def combine_layers_numpy(a: np.ndarray, b: np.ndarray, factor: int) -> np.ndarra
     Returns:
         ``(rows, cols)`` float32 [L].
     """
-    f = int(factor)
     total = np.add(a, b, dtype=np.float32)
+    total += np.float32(0.0)  # 0 + (a + b) at one sample a pixel; the same bits in the blocks' sums
+    return box_average_numpy(total, factor)
+
+
+def box_average_numpy(samples: np.ndarray, factor: int) -> np.ndarray:
+    """The ``factor × factor`` block average of :func:`combine_layers` (from a zero, row of the
+    block then column, divided by ``factor²``), of float32 ``samples`` summed already; ``samples``
+    itself at ``factor`` 1. With the samples of :func:`combine_layers_numpy` at factor 1, this is
+    :func:`combine_layers_numpy` at ``factor``, bit for bit."""
+    f = int(factor)
     if f == 1:
-        total += np.float32(0.0)
-        return total
-    rows, cols = total.shape[0] // f, total.shape[1] // f
-    acc = np.zeros((rows, cols), np.float32)
+        return samples
+    acc = np.zeros((samples.shape[0] // f, samples.shape[1] // f), np.float32)
     for k in range(f):
         for m in range(f):
-            acc += total[k::f, m::f]
+            acc += samples[k::f, m::f]
     acc /= np.float32(f * f)
     return acc
