@@ -69,13 +69,26 @@ def timed(fn, repeat: int, warmup: bool = True):
 
 
 def _cpu_name() -> str:
+    """The CPU's model name with its family and model numbers and its widest vector extension
+    (``AMD EPYC (family 26, model 2; AVX-512)``): virtual machines often report only "AMD EPYC",
+    and two machines of that name here differed by about 2× (AVX2 against AVX-512)."""
+    fields = {}
     try:
         for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+            key, _, value = line.partition(":")
+            key = key.strip()
+            if key in ("model name", "cpu family", "model", "flags") and key not in fields:
+                fields[key] = value.strip()
+            if line.strip() == "":  # the first processor's block is enough
+                break
     except OSError:
         pass
-    return platform.processor() or "unknown CPU"
+    if "model name" not in fields:
+        return platform.processor() or "unknown CPU"
+    flags = set(fields.get("flags", "").split())
+    simd = "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "no AVX2"
+    family = f"family {fields['cpu family']}, model {fields['model']}; " if "cpu family" in fields else ""
+    return f"{fields['model name']} ({family}{simd})"
 
 
 KERNEL_MODULES = ("leather_warp.kernels.mass_spring", "leather_warp.kernels.splat", "leather_warp.kernels.fields",
