@@ -48,12 +48,18 @@ Peak RSS is the process's resident high-water mark during the case (`/proc/self/
 resets it before each case; Linux only), so NumPy and Warp allocations count alike; for the
 `leather-warp` commands it is the command's own peak, measured by a small launcher. `--device
 cuda:0` runs the same table on a GPU. The development VM runs 10–40 % faster or slower from one
-hour to the next: compare rows of one run, not rows of different runs.
+hour to the next: compare rows of one run, not rows of different runs. The project's VMs are of
+two kinds with the same 2 cores and the same name, "AMD EPYC": the files whose machine reads only
+that are the kind of the earlier stops, AVX2 without AVX-512 (as their CI logs and
+`render-amd.json` record); from commit `dceb51b` on, `scripts/bench.py` names the CPU family,
+model and widest vector extension, and `full-dceb51b.json` is the first run on the other kind
+(family 26, AVX-512), which runs this project 1.4× (the growth) to 2.8× (the render) as fast.
+Compare rows of one kind.
 
 To measure anew and regenerate this page:
 
 ```bash
-python3 scripts/bench.py --json docs/bench/full.json                    # everything, 40-60 minutes on 2 cores
+python3 scripts/bench.py --json docs/bench/full.json                    # everything: 40-60 minutes on the AVX2 VM, 15 on the AVX-512 one
 python3 scripts/bench.py --only growth --json docs/bench/growth.json    # the growth rows, repeated: a few minutes
 python3 scripts/bench.py --only big --json docs/bench/big.json          # sides 256 and 512, the 720x300 panel: half an hour
 python3 scripts/bench.py --only render --json docs/bench/render.json    # the render rows: about five minutes
@@ -300,6 +306,36 @@ every renderer has.
 }
 
 FILE_NOTES: dict[str, str] = {
+    "full-dceb51b": """\
+The first full run on the AVX-512 kind of VM (CPU family 26), on the code of the last AVX2 runs
+(the growth, maps and render code of `full.json`'s later files: `growth-f116cc0.json`,
+`generate-f66c74d.json`, `render-5bc86f7.json`), quiet, 15 minutes for every section. Every
+growth row took the steps and ended at the residual of `full.json` to the digit (sides 64 to 512,
+both ways of settling, the panel), and the clean-clone test run of the same hour passed, the
+growth's bit-for-bit hash of points recorded on the AVX2 VM among its tests: only the times
+differ. Against the quietest AVX2 rows: a FIRE step
+of the 140-side mesh 0.99 ms (1.88 ms in `growth-f116cc0.json`), the 140-side growth 4.30 s
+(6.19 s), the 512-side lattice 199 s (336 s in `big.json`), `generate --size 8192` 9.50 s (14.8 s
+in `generate-f66c74d.json`), 16384² 33.4 s (50.8 s), the overview render 8.20 s (23.2 s in
+`render-5bc86f7.json`) and the close-up 4.86 s (13.9 s). So on this kind the `generate` targets
+and the studio's hold, with a margin (2048² 1.87 s, 8192² 9.50 s, 16384² 33.4 s), and the growth
+and render targets still miss: the 140-side growth by 4.3×, its speed-up over the dynamics is
+1.81× instead of 12×, the 512-side mesh by 9.9×, the panel does not settle in its 30 000 steps
+(392 s for the command), the overview by 1.6× and the close-up by 1.4×. The render phase is 93 %
+of the overview (7.26 of 7.81 s in the split rows), so only the kernel's own speed decides it.
+""",
+    "generate-dceb51b": """\
+The `generate` section again, right after `full-dceb51b.json` and `studio-dceb51b.json`, on the
+same AVX-512 VM: 2048² 1.80 s growing its mesh and 1.00 s with the growth cached, 8192² 8.83 s,
+16384² 32.8 s (the full run: 1.87, 1.05, 9.50 and 33.4 s). Every `generate` target holds in both
+runs; peak RSS 639 and 705 MiB.
+""",
+    "studio-dceb51b": """\
+The studio on the AVX-512 VM, right after `full-dceb51b.json`: a change that the growth cache
+covers 0.48 s to its new 512² preview, one that grows the mesh again 1.11 s (`growth.gain`) and
+1.12 s (`seed`), server side (the page adds at most 0.3 s); on the AVX2 VM 2.26 and 2.52 s
+(`studio.json`). The target (≤ 1.5 s) holds here.
+""",
     "full": """\
 Against `full-65687f5.json`, the full run of an earlier stop: the growth takes the steps of FIRE
 stopping at the first state below the tolerance (side 140: 4 488 against 4 950), the solver's own
