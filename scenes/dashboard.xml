@@ -14,7 +14,13 @@
      v_scale:    1 / (height of one texture tile in cm); = uv_scale for a square map, else
                  uv_scale · cells_u / cells_v of a rectangular mesh.side = [cells_u, cells_v]
      bump_scale: cm of displacement per unit of height.exr = tile_cm / cells_u (mesh.side)
-     displaced:  PLY of the displaced panel (mode=displace), made by `leather-warp render` -->
+     displaced:  PLY of the displaced panel (mode=displace), made by `leather-warp render`
+     sky:        baked (default) | sunsky: the same daylight as a sky map reached by the BSDF's
+                 samples plus a directional sun (fast), or Mitsuba's analytic sunsky, which
+                 follows sun_x/y/z (the baked one is made for their defaults by
+                 scripts/make_sky.py)
+     sun_weight: how often the baked sun is sampled relative to the other lights (the command
+                 passes 0.2 for the overview, where the area light gives nearly all the light) -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>
     <default name="width" value="960"/>
@@ -35,12 +41,16 @@
     <default name="light_x" value="-0.94"/>
     <default name="light_y" value="0.1"/>
     <default name="light_z" value="-0.32"/>
+    <default name="sky" value="baked"/>
+    <default name="sky_map" value="sky.exr"/>
+    <default name="sun_weight" value="1"/>
 
     <integrator type="path">
         <integer name="max_depth" value="$max_depth"/>
     </integrator>
 
     <include filename="fragments/camera_$camera.xml"/>
+    <include filename="fragments/sky_$sky.xml"/>
     <include filename="fragments/lights.xml"/>
     <include filename="fragments/leather.xml"/>
     <include filename="fragments/panel_$mode.xml"/>

@@ -21,7 +21,8 @@ def test_the_wheel_installs_into_a_fresh_environment_and_renders(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     for member in ("leather_warp/scenes/dashboard.xml", "leather_warp/scenes/dashboard.ply",
                    "leather_warp/scenes/dashboard_flattening.npz",
-                   "leather_warp/scenes/fragments/leather.xml", "leather_warp/presets/default.toml"):
+                   "leather_warp/scenes/fragments/leather.xml", "leather_warp/scenes/sky.exr",
+                   "leather_warp/scenes/fragments/sky_baked.xml", "leather_warp/presets/default.toml"):
         assert member in names, member
     # a fresh environment; the dependencies (Warp, Mitsuba, ...) come from this one's site-packages,
     # the package itself only from the wheel

@@ -744,3 +744,86 @@ def test_render_arguments_from_python_are_one_line(maps_dir):
                         ({"spp": 2.5}, r"--spp = 2.5 is not a whole number")]:
         with pytest.raises(ParamError, match=message):
             render(maps_dir, **kw)
+
+
+def test_the_baked_sky_map_is_the_sunsky_emitters_sky(variant):
+    """scenes/sky.exr is Mitsuba's sunsky without its sun, in envmap's lat-long layout: loaded
+    as the scene loads it (an envmap emitter, identity to_world), it gives the analytic sky's
+    radiance in random directions within the map's bilinear and half-float error; and the shipped
+    map and fragment are what scripts/make_sky.py writes now."""
+    import importlib.util
+    import re
+
+    import drjit as dr
+    import mitsuba as mi
+
+    from leather_warp.render import scene_file, sky
+
+    scenes = scene_file().parent
+    env = mi.load_dict({"type": "envmap", "filename": str(scenes / "sky.exr")})
+    analytic = mi.load_dict(sky.sunsky_props(sun=False, sky=True))
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(4000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d = d[d[:, 2] > 0.05]  # above the horizon, away from its kink
+    want, got = sky._eval(analytic, d), sky._eval(env, d)
+    assert want.mean() > 0.05
+    rel = np.abs(got - want) / np.maximum(want, 1e-3)
+    assert np.median(rel) < 2e-3 and np.percentile(rel, 99) < 2e-2, (np.median(rel), np.percentile(rel, 99))
+    below = rng.normal(size=(500, 3)) * [1, 1, 0.1] - [0, 0, 1]
+    assert np.abs(sky._eval(env, below / np.linalg.norm(below, axis=1, keepdims=True))).max() < 1e-6  # no ground glow
+
+    spec = importlib.util.spec_from_file_location("make_sky", scenes.parent / "scripts" / "make_sky.py")
+    make_sky = importlib.util.module_from_spec(spec)
+    if spec.loader is None or not (scenes.parent / "scripts" / "make_sky.py").is_file():
+        pytest.skip("scripts/make_sky.py is not beside the installed scenes (a wheel)")
+    spec.loader.exec_module(make_sky)
+    fresh = sky.bake_sky_map()
+    shipped = io.read_exr(scenes / "sky.exr", channel="RGB")
+    assert shipped.shape == fresh.shape
+    # half floats (2^-11 relative), and Mitsuba's LLVM code may round the last float32 bit otherwise
+    # on another CPU
+    assert np.allclose(shipped, fresh, rtol=2e-3, atol=1e-6)
+    number = r"-?\d+(?:\.\d+)?(?:e-?\d+)?"
+    shipped_text = (scenes / "fragments" / "sky_baked.xml").read_text(encoding="utf-8")
+    fresh_text = make_sky.fragment_text(sky.SUNSKY, sky.sun_irradiance())
+    assert re.sub(number, "#", shipped_text) == re.sub(number, "#", fresh_text)  # the same fragment
+    assert np.allclose([float(v) for v in re.findall(number, shipped_text)],
+                       [float(v) for v in re.findall(number, fresh_text)], rtol=1e-5)
+    dr.sync_thread()
+
+
+def test_the_suns_irradiance_is_its_disc_integrated(variant):
+    """sun_irradiance converges (a coarser and a finer grid agree to 0.1 %) and scales with the
+    sun's scale factor; a directional light of that irradiance replaces the disc."""
+    from leather_warp.render import sky
+
+    e = sky.sun_irradiance()
+    assert np.all(e > 0.1) and e[0] > e[2]  # a warm sun
+    assert np.allclose(sky.sun_irradiance(samples=201), e, rtol=1e-3)
+    assert np.allclose(sky.sun_irradiance({"sun_scale": 1.2}), 2 * e, rtol=1e-5)
+
+
+@pytest.mark.parametrize("camera", ["overview", "closeup"])
+def test_the_baked_sky_renders_the_sunsky_image(maps_dir, variant, camera):
+    """sky="baked" (the default: the sky map without next-event estimation, the sun a directional
+    light, sampled a fifth as often in the overview) renders the image of the analytic sunsky: the
+    same mean within the noise of 4 seeds, block by block; and with less noise, not more."""
+    kw = dict(camera=camera, spp=64, size=(96, 54))
+    runs = {sky: [render(maps_dir, sky=sky, seed=s, **kw) for s in range(4)] for sky in ("sunsky", "baked")}
+    means = {sky: np.mean(imgs, axis=0) for sky, imgs in runs.items()}
+    a, b = means["sunsky"], means["baked"]
+    # measured: the means 2e-4 (overview) and 8e-5 (close-up) apart, block medians 0.6 % and 0.3 %;
+    # with the sun's irradiance 30 % too high the means were 0.7 % and 7 % apart
+    assert abs(b.mean() / a.mean() - 1) < 0.003
+    blocks = lambda x: x[:48, :96].reshape(6, 8, 12, 8, 3).mean(axis=(1, 3))  # noqa: E731
+    lit = blocks(a) > 0.02  # the black beyond the floor is black in both
+    rel = np.abs(blocks(b) - blocks(a))[lit] / blocks(a)[lit]
+    assert np.median(rel) < 0.01, np.median(rel)
+    noise = {sky: np.sqrt(((imgs[0] - imgs[1]) ** 2).mean()) for sky, imgs in runs.items()}
+    assert noise["baked"] <= 1.05 * noise["sunsky"], noise
+
+
+def test_an_unknown_sky_is_one_line(maps_dir):
+    with pytest.raises(ParamError, match=r"sky = 'sun' is not allowed: one of baked, sunsky"):
+        render(maps_dir, sky="sun")

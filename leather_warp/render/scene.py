@@ -39,6 +39,7 @@ from ..params import NormalConvention, ParamError, format_pair, load_config, map
 __all__ = [
     "MODES",
     "CAMERAS",
+    "SKIES",
     "tessellation_density",
     "MapsFolder",
     "read_maps",
@@ -55,6 +56,18 @@ __all__ = [
 
 MODES = ("plain", "normal", "bump", "displace")
 CAMERAS = ("overview", "closeup", "binnacle")
+SKIES = ("baked", "sunsky")
+"""The scene's daylight (``sky`` of ``scenes/dashboard.xml``): Mitsuba's ``sunsky`` baked into a
+sky map and a directional sun (:mod:`leather_warp.render.sky`), or that emitter itself."""
+
+SUN_WEIGHT = {"overview": 0.2}
+"""How often a path's light sample picks the baked sky's sun, relative to each other light
+(``sampling_weight``; 1 for a camera not named here). In the overview the soft area light gives
+nearly all of the light (without it the image's mean falls from 0.224 to 0.016) and the sun
+about 3 %: sampling the sun a fifth as often and weighting it five times as much gives the same
+image with about a third less noise (the RMS difference of two seeds 11.1 → 7.2 grey levels at
+64 spp) in the same time. In the close-up the grazing light and the sun matter more: 1 there
+(0.2 made it noisier, 8.7 → 9.2)."""
 
 CLOSEUP_REGION = ((-30.0, -20.0), (9.0, 23.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
@@ -367,6 +380,7 @@ def render(
     max_depth: int = 3,
     light_elevation: float | None = None,
     forming: str = "none",
+    sky: str = "baked",
 ) -> np.ndarray:
     """Render the panel with the leather maps; returns linear RGB, float32 ``(height, width, 3)``.
 
@@ -392,23 +406,28 @@ def render(
         forming: ``none`` (the grain as designed), ``formed`` (an even grain on the flat skin,
             stretched by forming) or ``compensated`` (a pre-distorted one that comes out even);
             see :mod:`leather_warp.render.forming`.
+        sky: The daylight: ``baked`` (the default: Mitsuba's ``sunsky`` as a sky map found by the
+            BSDF's samples and a directional sun, :mod:`leather_warp.render.sky`; the same light,
+            a quarter less time) or ``sunsky`` (the analytic emitter itself).
     """
     from .forming import check_forming
 
     check_forming(forming)
+    if sky not in SKIES:
+        raise ParamError(f"sky = {sky!r} is not allowed: one of {', '.join(SKIES)}")
     _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm, seed=seed)
     _check_image_memory(size)
     with tempfile.TemporaryDirectory(prefix="leather-warp-") as tmp:
         scene = _load_scene(Path(tmp), maps, mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm,
                             variant=variant, displace_density=displace_density, max_depth=max_depth,
-                            light_elevation=light_elevation, forming=forming)
+                            light_elevation=light_elevation, forming=forming, sky=sky)
         import mitsuba as mi
 
         return _render_passes(mi, scene, size=size, spp=spp, seed=seed)
 
 
 def _load_scene(tmp: Path, maps, *, mode, camera, spp, size, tile_cm, variant, displace_density, max_depth,
-                light_elevation, forming):
+                light_elevation, forming, sky="baked"):
     """The Mitsuba scene of :func:`render`, its files in ``tmp``.
     A folder given by its path is read, and its maps loaded, under its readers' lock
     (:func:`leather_warp.outdir.reading_set`): a generate into it swaps the new set in before
@@ -429,7 +448,7 @@ def _load_scene(tmp: Path, maps, *, mode, camera, spp, size, tile_cm, variant, d
         bump_scale = tile_u / folder.cells_uv[0]  # cm per lattice spacing
         params = _scene_params(folder, scene_path, mode=mode, camera=camera, spp=spp, size=size,
                                tile=(tile_u, tile_v), bump_scale=bump_scale, max_depth=max_depth,
-                               light_elevation=light_elevation)
+                               light_elevation=light_elevation, sky=sky)
         params.update(_panel_files(tmp, folder, mode=mode, camera=camera, forming=forming,
                                    tile=(tile_u, tile_v), bump_scale=bump_scale, density=displace_density))
         try:
@@ -501,11 +520,13 @@ def _check_render_args(*, mode: str, camera: str, spp, size: tuple[int, int], ti
 
 def _scene_params(folder: "MapsFolder", scene_path: Path, *, mode: str, camera: str, spp: int,
                   size: tuple[int, int], tile: tuple[float, float], bump_scale: float, max_depth: int,
-                  light_elevation: float | None) -> dict:
+                  light_elevation: float | None, sky: str = "baked") -> dict:
     """The scene's ``<default>`` parameters for these settings (each mode only its own: Mitsuba
     rejects parameters a scene does not use)."""
     params = dict(spp=spp, width=size[0], height=size[1], mode=mode, camera=camera, maps=str(folder.path.resolve()),
-                  uv_scale=1.0 / tile[0], v_scale=1.0 / tile[1], max_depth=max_depth)
+                  uv_scale=1.0 / tile[0], v_scale=1.0 / tile[1], max_depth=max_depth, sky=sky)
+    if sky == "baked":
+        params["sun_weight"] = SUN_WEIGHT.get(camera, 1.0)
     if mode == "bump":
         params["bump_scale"] = bump_scale
     if mode != "displace":

@@ -1,11 +1,4 @@
 <scene version="3.0.0">
-    <!-- daylight through the windshield: Mitsuba's built-in sun and sky, sun in front of the car -->
-    <emitter type="sunsky">
-        <vector name="sun_direction" x="$sun_x" y="$sun_y" z="$sun_z"/>
-        <float name="turbidity" value="3"/>
-        <float name="sun_scale" value="0.6"/>
-        <float name="sky_scale" value="1.5"/>
-    </emitter>
     <!-- a soft area light above and behind the viewer -->
     <shape type="rectangle">
         <transform name="to_world">
