@@ -324,6 +324,21 @@ and render targets still miss: the 140-side growth by 4.3×, its speed-up over t
 (392 s for the command), the overview by 1.6× and the close-up by 1.4×. The render phase is 93 %
 of the overview (7.26 of 7.81 s in the split rows), so only the kernel's own speed decides it.
 """,
+    "render-e267320": """\
+The render with the daylight baked (`scenes/sky.exr` and a directional sun instead of the
+analytic `sunsky` drawing light samples; the sun sampled a fifth as often in the overview), on
+the AVX-512 VM, right before its baseline `render-bb6449e.json` (the code before, from a
+worktree). Over three such pairs in that quarter of an hour (old, new, new, old, new, old; the
+first two pairs' numbers in rendering.md, *Render speed*): the overview 6.02–6.54 s against
+6.89–7.44 s (means 6.31 and 7.25 s, −13 %), the close-up 3.74–3.95 s against 4.33–4.54 s (3.83
+and 4.43 s, −14 %). The image is the same (the test `test_the_baked_sky_renders_the_sunsky_image`)
+with less noise (the overview's seed-to-seed RMS 11.3 → 7.4 grey levels). Both targets still
+miss: the close-up by 0.2–0.5 s, the overview by 1.0–1.5 s.
+""",
+    "render-bb6449e": """\
+The baseline of `render-e267320.json`: the analytic `sunsky` (the code of `full-dceb51b.json`),
+run right after it on the same VM.
+""",
     "generate-dceb51b": """\
 The `generate` section again, right after `full-dceb51b.json` and `studio-dceb51b.json`, on the
 same AVX-512 VM: 2048² 1.80 s growing its mesh and 1.00 s with the growth cached, 8192² 8.83 s,
