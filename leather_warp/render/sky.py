@@ -2,9 +2,9 @@
 
 The scene's daylight is Mitsuba's analytic ``sunsky`` emitter (Hosek–Wilkie sky, a sun disc of
 0.54°). Rendered as it is, every path vertex samples it for next-event estimation, and its
-sampling is the most expensive code of the render kernel: on the 2-core AVX-512 VM the close-up
-takes 3.70 s, 2.70 s with the sky as a lat-long map that is reached by the BSDF's samples only and
-the sun as a directional light (``docs/rendering.md``). This module makes those two from the same
+sampling is the most expensive code of the render kernel: on the 2-core AVX-512 VM the close-up's
+``mi.render`` took 3.70 s, 2.76 s with the sky as a lat-long map that is reached by the BSDF's
+samples only and the sun as a directional light (``docs/rendering.md``, *Render speed*). This module makes those two from the same
 emitter, so the light is the same:
 
 * :func:`bake_sky_map`: the sky alone (``sun_scale = 0``), evaluated by the ``sunsky`` plugin
