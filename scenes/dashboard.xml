@@ -20,7 +20,8 @@
                  follows sun_x/y/z (the baked one is made for their defaults by
                  scripts/make_sky.py)
      sun_weight: how often the baked sun is sampled relative to the other lights (the command
-                 passes 0.2 for the overview, where the area light gives nearly all the light) -->
+                 passes 0.2 for the overview and the binnacle, where the area light gives nearly all
+                 the light) -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>
     <default name="width" value="960"/>

@@ -60,14 +60,15 @@ SKIES = ("baked", "sunsky")
 """The scene's daylight (``sky`` of ``scenes/dashboard.xml``): Mitsuba's ``sunsky`` baked into a
 sky map and a directional sun (:mod:`leather_warp.render.sky`), or that emitter itself."""
 
-SUN_WEIGHT = {"overview": 0.2}
+SUN_WEIGHT = {"overview": 0.2, "binnacle": 0.2}
 """How often a path's light sample picks the baked sky's sun, relative to each other light
 (``sampling_weight``; 1 for a camera not named here). In the overview the soft area light gives
 nearly all of the light (without it the image's mean falls from 0.224 to 0.016) and the sun
 about 3 %: sampling the sun a fifth as often and weighting it five times as much gives the same
 image with about a third less noise (the RMS difference of two seeds 11.1 → 7.2 grey levels at
-64 spp) in the same time. In the close-up the grazing light and the sun matter more: 1 there
-(0.2 made it noisier, 8.7 → 9.2)."""
+64 spp) in about the same time; in the binnacle view likewise (10.3 → 7.7 at 480×360, the
+linear means 1e-4 apart). In the close-up the grazing light and the sun matter more: 1 there
+(0.2 made it noisier, 8.7 → 9.2). Development measurements on the AVX-512 VM."""
 
 CLOSEUP_REGION = ((-30.0, -20.0), (9.0, 23.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
