@@ -19,9 +19,9 @@
                  samples plus a directional sun (fast), or Mitsuba's analytic sunsky, which
                  follows sun_x/y/z (the baked one is made for their defaults by
                  scripts/make_sky.py)
-     sun_weight: how often the baked sun is sampled relative to the other lights (the command
-                 passes 0.2 for the overview and the binnacle, where the area light gives nearly all
-                 the light) -->
+     area_weight: how often the area light is sampled relative to each other light (the
+                 command passes 5 for the overview and the binnacle, where it gives nearly all
+                 the light, and 3 for the close-up) -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>
     <default name="width" value="960"/>
@@ -44,7 +44,7 @@
     <default name="light_z" value="-0.32"/>
     <default name="sky" value="baked"/>
     <default name="sky_map" value="sky.exr"/>
-    <default name="sun_weight" value="1"/>
+    <default name="area_weight" value="1"/>
 
     <integrator type="path">
         <integer name="max_depth" value="$max_depth"/>

@@ -24,15 +24,13 @@ FRAGMENT = """<scene version="3.0.0">
     <!-- daylight through the windshield, written by scripts/make_sky.py: Mitsuba's sunsky
          (sky_sunsky.xml: turbidity {turbidity:g}, sun_scale {sun_scale:g}, sky_scale {sky_scale:g}, the sun towards
          ({sx:g}, {sy:g}, {sz:g})) as the sky alone in a lat-long map, found by the BSDF's samples only
-         (sampling_weight 0), and its sun disc as a directional light of the same irradiance,
-         picked for next-event estimation sun_weight times as often as another light
+         (sampling_weight 0), and its sun disc as a directional light of the same irradiance
          (leather_warp.render.sky) -->
     <emitter type="envmap">
         <string name="filename" value="$sky_map"/>
         <float name="sampling_weight" value="0"/>
     </emitter>
     <emitter type="directional">
-        <float name="sampling_weight" value="$sun_weight"/>
         <vector name="direction" x="{dx:.6g}" y="{dy:.6g}" z="{dz:.6g}"/>
         <rgb name="irradiance" value="{r:.6g}, {g:.6g}, {b:.6g}"/>
     </emitter>

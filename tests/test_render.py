@@ -807,14 +807,14 @@ def test_the_suns_irradiance_is_its_disc_integrated(variant):
 @pytest.mark.parametrize("camera", ["overview", "closeup"])
 def test_the_baked_sky_renders_the_sunsky_image(maps_dir, variant, camera):
     """sky="baked" (the default: the sky map without next-event estimation, the sun a directional
-    light, sampled a fifth as often in the overview) renders the image of the analytic sunsky: the
+    light) renders the image of the analytic sunsky (both with the cameras' area-light weights): the
     same mean within the noise of 4 seeds, block by block; and with less noise, not more."""
     kw = dict(camera=camera, spp=64, size=(96, 54))
     runs = {sky: [render(maps_dir, sky=sky, seed=s, **kw) for s in range(4)] for sky in ("sunsky", "baked")}
     means = {sky: np.mean(imgs, axis=0) for sky, imgs in runs.items()}
     a, b = means["sunsky"], means["baked"]
-    # measured: the means 2e-4 (overview) and 8e-5 (close-up) apart, block medians 0.6 % and 0.3 %;
-    # with the sun's irradiance 30 % too high the means were 0.7 % and 7 % apart
+    # measured: the means 2e-5 (overview) and 3e-4 (close-up) apart, block medians 0.04 % and 0.5 %;
+    # with the sun's irradiance 30 % too high the means were 0.8 % and 7 % apart
     assert abs(b.mean() / a.mean() - 1) < 0.003
     blocks = lambda x: x[:48, :96].reshape(6, 8, 12, 8, 3).mean(axis=(1, 3))  # noqa: E731
     lit = blocks(a) > 0.02  # the black beyond the floor is black in both

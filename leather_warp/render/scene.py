@@ -60,15 +60,17 @@ SKIES = ("baked", "sunsky")
 """The scene's daylight (``sky`` of ``scenes/dashboard.xml``): Mitsuba's ``sunsky`` baked into a
 sky map and a directional sun (:mod:`leather_warp.render.sky`), or that emitter itself."""
 
-SUN_WEIGHT = {"overview": 0.2, "binnacle": 0.2}
-"""How often a path's light sample picks the baked sky's sun, relative to each other light
-(``sampling_weight``; 1 for a camera not named here). In the overview the soft area light gives
-nearly all of the light (without it the image's mean falls from 0.224 to 0.016) and the sun
-about 3 %: sampling the sun a fifth as often and weighting it five times as much gives the same
-image with about a third less noise (the RMS difference of two seeds 11.1 → 7.2 grey levels at
-64 spp) in about the same time; in the binnacle view likewise (10.3 → 7.7 at 480×360, the
-linear means 1e-4 apart). In the close-up the grazing light and the sun matter more: 1 there
-(0.2 made it noisier, 8.7 → 9.2). Development measurements on the AVX-512 VM."""
+AREA_WEIGHT = {"overview": 5.0, "binnacle": 5.0, "closeup": 3.0}
+"""How often a path's light sample picks the soft area light, relative to each other light that
+takes light samples (Mitsuba's ``sampling_weight``; the baked sun and the close-up's grazing light
+have 1, the baked sky map 0). Uniform picks sent half the overview's samples to the sun, which gives
+about 3 % of its light (without the area light the image's mean falls from 0.224 to 0.016): with
+the area light picked five times as often the image is the same and its noise a third lower
+(the RMS difference of two seeds' PNGs 11.3 → 7.4 grey levels at 960×540, 64 spp; the binnacle
+view at 480×360 10.3 → 7.7), in about the same time. In the close-up the grazing light and the
+sun matter more; 3 there: 8.7 → 7.0 (2: 7.2; 4: 7.1; sending more to the grazing light instead
+made it noisier: 10.2 at twice). Development measurements on the AVX-512 VM, the linear means
+within 1e-4."""
 
 CLOSEUP_REGION = ((-30.0, -20.0), (9.0, 23.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
@@ -526,8 +528,7 @@ def _scene_params(folder: "MapsFolder", scene_path: Path, *, mode: str, camera: 
     rejects parameters a scene does not use)."""
     params = dict(spp=spp, width=size[0], height=size[1], mode=mode, camera=camera, maps=str(folder.path.resolve()),
                   uv_scale=1.0 / tile[0], v_scale=1.0 / tile[1], max_depth=max_depth, sky=sky)
-    if sky == "baked":
-        params["sun_weight"] = SUN_WEIGHT.get(camera, 1.0)
+    params["area_weight"] = AREA_WEIGHT.get(camera, 1.0)
     if mode == "bump":
         params["bump_scale"] = bump_scale
     if mode != "displace":
