@@ -324,6 +324,23 @@ and render targets still miss: the 140-side growth by 4.3×, its speed-up over t
 (392 s for the command), the overview by 1.6× and the close-up by 1.4×. The render phase is 93 %
 of the overview (7.26 of 7.81 s in the split rows), so only the kernel's own speed decides it.
 """,
+    "render-f99227e": """\
+The render as it ships (the daylight baked; the area light picked five times as often as another
+light in the overview and the binnacle view, three times in the close-up), on the AVX-512 VM,
+in a faster quarter of an hour than `render-e267320.json`: new (here), old
+(`render-bb6449e-2.json`), new (`render-f99227e-2.json`). The overview 5.46 and 5.69 s against
+6.49 s (−14 %), the close-up 3.60 and 3.18 s against 4.17 s (−19 %); the close-up's target
+(≤ 3.5 s) is on the line, met in the second run, missed by 0.1 s in this one; the overview's
+(≤ 5 s) misses by 0.5–0.7 s. Noise at 64 spp (seed-to-seed RMS of the PNGs): the overview 11.3 →
+7.4 grey levels, the close-up 10.2 → 7.2 (rendering.md, *Render speed*).
+""",
+    "render-f99227e-2": """\
+The second run of the shipped render code, right after its baseline `render-bb6449e-2.json`.
+""",
+    "render-bb6449e-2": """\
+The baseline of `render-f99227e.json` and `render-f99227e-2.json` (the analytic `sunsky`, uniform
+light picks), run between them.
+""",
     "render-e267320": """\
 The render with the daylight baked (`scenes/sky.exr` and a directional sun instead of the
 analytic `sunsky` drawing light samples; the sun sampled a fifth as often in the overview), on
