@@ -68,9 +68,9 @@ about 3 % of its light (without the area light the image's mean falls from 0.224
 the area light picked five times as often the image is the same and its noise a third lower
 (the RMS difference of two seeds' PNGs 11.3 → 7.4 grey levels at 960×540, 64 spp; the binnacle
 view at 480×360 10.3 → 7.7), in about the same time. In the close-up the grazing light and the
-sun matter more; 3 there: 8.7 → 7.0 (2: 7.2; 4: 7.1; sending more to the grazing light instead
-made it noisier: 10.2 at twice). Development measurements on the AVX-512 VM, the linear means
-within 1e-4."""
+sun matter more; 3 there: 9.0 → 7.2 by the same measure (in a development script's: 8.7 → 7.0,
+with 2 7.2 and 4 7.1; sending twice as many to the grazing light instead: 10.2). Measured on the
+AVX-512 VM, the linear means within 1e-4 (``docs/rendering.md``, *Render speed*)."""
 
 CLOSEUP_REGION = ((-30.0, -20.0), (9.0, 23.0))
 """(x range, s range) of the panel [cm] that the close-up camera sees, with a margin; the
@@ -410,8 +410,8 @@ def render(
             stretched by forming) or ``compensated`` (a pre-distorted one that comes out even);
             see :mod:`leather_warp.render.forming`.
         sky: The daylight: ``baked`` (the default: Mitsuba's ``sunsky`` as a sky map found by the
-            BSDF's samples and a directional sun, :mod:`leather_warp.render.sky`; the same light,
-            a quarter less time) or ``sunsky`` (the analytic emitter itself).
+            BSDF's samples and a directional sun, :mod:`leather_warp.render.sky`; the same light
+            in less time) or ``sunsky`` (the analytic emitter itself).
     """
     from .forming import check_forming
 
