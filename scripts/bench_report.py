@@ -362,6 +362,14 @@ same AVX-512 VM: 2048² 1.80 s growing its mesh and 1.00 s with the growth cache
 16384² 32.8 s (the full run: 1.87, 1.05, 9.50 and 33.4 s). Every `generate` target holds in both
 runs; peak RSS 639 and 705 MiB.
 """,
+    "studio-f41a4aa": """\
+The studio again at the end of the stop, with the render's daylight baked, on the AVX-512 VM in a
+slower hour: a change the growth cache covers 0.53 s to its new 512² preview, one that grows the
+mesh again 1.45 s (`growth.gain`) and 1.43 s (`seed`), still under the target (≤ 1.5 s) but near
+it (1.11 and 1.12 s in `studio-dceb51b.json`: the growth's share moves with the VM's speed); the
+close-up 0.14 s for its first pass and 1.22 s refined at 64 spp (1.21 s before the bake there: the
+360² close-up's paths are cheap and this hour slower; its noise is lower, rendering.md).
+""",
     "studio-dceb51b": """\
 The studio on the AVX-512 VM, right after `full-dceb51b.json`: a change that the growth cache
 covers 0.48 s to its new 512² preview, one that grows the mesh again 1.11 s (`growth.gain`) and
