@@ -72,7 +72,14 @@ def main(argv: list[str] | None = None) -> int:
     mi.set_variant(select_variant())
     settings = dict(sky.SUNSKY)
     if args.sun:
-        settings["sun_direction"] = tuple(float(v) for v in args.sun.split(","))
+        try:
+            direction = tuple(float(v) for v in args.sun.split(","))
+        except ValueError:
+            direction = ()
+        if len(direction) != 3 or not np.all(np.isfinite(direction)) or direction[2] <= 0:
+            ap.error(f"--sun = {args.sun!r} is not allowed: three numbers x,y,z with z > 0 (the sun above "
+                     "the horizon), e.g. 0.25,-0.8,0.55")
+        settings["sun_direction"] = direction
     image = sky.bake_sky_map(settings=settings)
     irradiance = sky.sun_irradiance(settings)
     write_sky(SCENES / "sky.exr", image)

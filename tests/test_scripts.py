@@ -92,3 +92,16 @@ def test_growth_steps_prints_each_seed_and_the_statistics():
     assert second.stdout == first.stdout
     bad = subprocess.run([*cmd[:2], "no-such-preset"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "unknown presets" in bad.stderr
+
+
+@pytest.mark.parametrize("sun", ["1,2", "a,b,c", "0.2,0.3,-0.5"])
+def test_make_sky_refuses_a_bad_sun_in_one_line_and_writes_nothing(sun):
+    scenes = ROOT / "scenes"
+    before = {p: p.stat().st_mtime_ns for p in (scenes / "sky.exr", scenes / "fragments" / "sky_baked.xml")}
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "make_sky.py"), "--sun", sun],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if "error" in line]
+    assert len(lines) == 1 and f"--sun = {sun!r} is not allowed: three numbers x,y,z with z > 0" in lines[0]
+    assert "Traceback" not in proc.stderr
+    assert {p: p.stat().st_mtime_ns for p in before} == before
