@@ -75,9 +75,10 @@ def write_exr(path: str | Path, image: np.ndarray, *, channel: str = "Y") -> Non
         OpenEXR.File(header, {channel: data}).write(str(tmp))
 
 
-def write_exr_rgb(path: str | Path, image: np.ndarray) -> None:
-    """Write a float32 RGB EXR (ZIP compression) from an ``(H, W, 3)`` array."""
-    data = np.ascontiguousarray(image, dtype=np.float32)
+def write_exr_rgb(path: str | Path, image: np.ndarray, *, half: bool = False) -> None:
+    """Write an RGB EXR (ZIP compression) from an ``(H, W, 3)`` array: float32, or with ``half``
+    16-bit floats (11 bits of mantissa, a relative error of at most 2^-11)."""
+    data = np.ascontiguousarray(image, dtype=np.float16 if half else np.float32)
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     channels = {name: np.ascontiguousarray(data[..., i]) for i, name in enumerate("RGB")}
     with atomic_path(path) as tmp:

@@ -47,31 +47,12 @@ def fragment_text(settings: dict, irradiance: np.ndarray) -> str:
                            dz=d[2], r=irradiance[0], g=irradiance[1], b=irradiance[2])
 
 
-def write_sky(path: Path, image: np.ndarray) -> None:
-    """The sky map as an RGB EXR of half floats, ZIP-compressed (0.3 MB; 11 bits of mantissa, a
-    relative error of at most 5e-4)."""
-    import OpenEXR
-
-    from leather_warp.io import atomic_path
-
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    channels = {c: np.ascontiguousarray(image[..., i].astype(np.float16)) for i, c in enumerate("RGB")}
-    with atomic_path(path) as tmp:
-        OpenEXR.File(header, channels).write(str(tmp))
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sun", help="the direction towards the sun, x,y,z (default: the scene's)")
     args = ap.parse_args(argv)
-
-    import mitsuba as mi
-
-    from leather_warp.render import select_variant, sky
-
-    mi.set_variant(select_variant())
-    settings = dict(sky.SUNSKY)
-    if args.sun:
+    direction = None
+    if args.sun:  # checked before Mitsuba starts
         try:
             direction = tuple(float(v) for v in args.sun.split(","))
         except ValueError:
@@ -79,10 +60,15 @@ def main(argv: list[str] | None = None) -> int:
         if len(direction) != 3 or not np.all(np.isfinite(direction)) or direction[2] <= 0:
             ap.error(f"--sun = {args.sun!r} is not allowed: three numbers x,y,z with z > 0 (the sun above "
                      "the horizon), e.g. 0.25,-0.8,0.55")
-        settings["sun_direction"] = direction
+
+    from leather_warp import io
+    from leather_warp.render import select_variant, sky
+
+    select_variant()  # sets the variant
+    settings = dict(sky.SUNSKY) if direction is None else {**sky.SUNSKY, "sun_direction": direction}
     image = sky.bake_sky_map(settings=settings)
     irradiance = sky.sun_irradiance(settings)
-    write_sky(SCENES / "sky.exr", image)
+    io.write_exr_rgb(SCENES / "sky.exr", image, half=True)  # 0.3 MB
     (SCENES / "fragments" / "sky_baked.xml").write_text(fragment_text(settings, irradiance), encoding="utf-8")
     print(f"sun irradiance {', '.join(f'{v:.6g}' for v in irradiance)} (RGB); sky map {image.shape[1]}x{image.shape[0]}, "
           f"radiance {image.min():.4g}..{image.max():.4g}, mean {image.mean():.4g}")

@@ -90,8 +90,8 @@ def main() -> int:
             path = maps_dir / f"default_{name}"
             new = io.read_png(Path(tmp) / name)
             old = io.read_png(path) if path.exists() else None
-            d = None if old is None else 0.0 if np.array_equal(old, new) else \
-                float(np.abs(new.astype(int) - old.astype(int)).max()) if old.shape == new.shape else float("inf")
+            d = None if old is None else float("inf") if old.shape != new.shape else \
+                float(G.material_difference(new, old)[0])
             report(path, f"up to {d:g} codes" if d else "", d)
             if not args.check:
                 io.write_png(path, new)

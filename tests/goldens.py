@@ -30,6 +30,7 @@ __all__ = [
     "RENDER_VARIANT",
     "RENDER_DENSITY",
     "MATERIAL_FILES",
+    "material_difference",
     "golden_params",
     "golden_leather",
     "render_golden",
@@ -44,6 +45,13 @@ RENDER_DENSITY = 40.0
 """Displacement tessellation of the golden close-up [vertices/cm]."""
 MATERIAL_FILES = ("basecolor.png", "roughness.png", "ao.png")
 """The material maps kept as goldens, of the ``default`` preset (``maps/default_<file>``)."""
+
+
+def material_difference(got: np.ndarray, want: np.ndarray) -> tuple[int, float]:
+    """Two 8-bit maps' largest difference in codes and the share of the pixels that differ at all."""
+    assert got.shape == want.shape, f"shape {got.shape}: the golden's is {want.shape}"
+    d = np.abs(got.astype(int) - want.astype(int))
+    return int(d.max()), float((d > 0).mean())
 
 
 def golden_params(preset: str) -> LeatherParams:

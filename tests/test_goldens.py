@@ -56,16 +56,9 @@ MATERIAL_CODES = 1
 fewer than a thousandth of the pixels."""
 
 
-def _material_difference(got: np.ndarray, want: np.ndarray) -> tuple[int, float]:
-    """Largest difference in codes and the share of the pixels that differ at all."""
-    assert got.shape == want.shape, f"shape {got.shape}: the golden's is {want.shape}"
-    d = np.abs(got.astype(int) - want.astype(int))
-    return int(d.max()), float((d > 0).mean())
-
-
 @pytest.mark.parametrize("name", G.MATERIAL_FILES)
 def test_material_maps_match_their_goldens(name, default_maps):
-    worst, share = _material_difference(io.read_png(default_maps / name),
+    worst, share = G.material_difference(io.read_png(default_maps / name),
                                         io.read_png(G.GOLDEN_DIR / "maps" / f"default_{name}"))
     assert worst <= MATERIAL_CODES and share < 1e-3, f"{name}: up to {worst} codes off in {share:.3%} of the pixels"
 
@@ -122,10 +115,10 @@ def test_a_little_more_mottle_is_caught(golden_default, tmp_path):
     colour's comparison; the roughness, which the mottle does not touch, still passes."""
     more = golden_default.params.replace({"color.mottle": golden_default.params.color.mottle + 0.01})
     changed = G.write_maps_folder(dataclasses.replace(golden_default, params=more), tmp_path / "mottle")
-    worst, share = _material_difference(io.read_png(changed / "basecolor.png"),
+    worst, share = G.material_difference(io.read_png(changed / "basecolor.png"),
                                         io.read_png(G.GOLDEN_DIR / "maps" / "default_basecolor.png"))
     assert worst > MATERIAL_CODES or share >= 1e-3
-    assert _material_difference(io.read_png(changed / "roughness.png"),
+    assert G.material_difference(io.read_png(changed / "roughness.png"),
                                 io.read_png(G.GOLDEN_DIR / "maps" / "default_roughness.png")) == (0, 0.0)
 
 

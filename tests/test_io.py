@@ -99,6 +99,10 @@ def test_read_exr_reads_exrs_only_and_takes_y_or_rgb(tmp_path):
     assert np.array_equal(io.read_exr(tmp_path / "rgb.exr", channel="RGB"), rgb)
     assert np.array_equal(io.read_exr(tmp_path / "rgb.exr", channel=None), rgb)
     assert np.array_equal(io.read_exr(tmp_path / "rgb.exr", channel="G"), rgb[..., 1])
+    io.write_exr_rgb(tmp_path / "half.exr", rgb, half=True)  # 16-bit floats, read back as float32
+    half = io.read_exr(tmp_path / "half.exr", channel="RGB")
+    assert half.dtype == np.float32 and np.array_equal(half, rgb.astype(np.float16).astype(np.float32))
+    assert not np.array_equal(half, rgb)
     with pytest.raises(ValueError, match="no channel 'Y'"):
         io.read_exr(tmp_path / "rgb.exr")
     io.write_png(tmp_path / "fake.exr", np.zeros((4, 4), np.uint16))  # a PNG under an EXR's name

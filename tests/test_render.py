@@ -754,7 +754,6 @@ def test_the_baked_sky_map_is_the_sunsky_emitters_sky(variant):
     import importlib.util
     import re
 
-    import drjit as dr
     import mitsuba as mi
 
     from leather_warp.render import scene_file, sky
@@ -773,10 +772,11 @@ def test_the_baked_sky_map_is_the_sunsky_emitters_sky(variant):
     below = rng.normal(size=(500, 3)) * [1, 1, 0.1] - [0, 0, 1]
     assert np.abs(sky._eval(env, below / np.linalg.norm(below, axis=1, keepdims=True))).max() < 1e-6  # no ground glow
 
-    spec = importlib.util.spec_from_file_location("make_sky", scenes.parent / "scripts" / "make_sky.py")
-    make_sky = importlib.util.module_from_spec(spec)
-    if spec.loader is None or not (scenes.parent / "scripts" / "make_sky.py").is_file():
+    script = scenes.parent / "scripts" / "make_sky.py"
+    if not script.is_file():
         pytest.skip("scripts/make_sky.py is not beside the installed scenes (a wheel)")
+    spec = importlib.util.spec_from_file_location("make_sky", script)
+    make_sky = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(make_sky)
     fresh = sky.bake_sky_map()
     shipped = io.read_exr(scenes / "sky.exr", channel="RGB")
@@ -790,7 +790,6 @@ def test_the_baked_sky_map_is_the_sunsky_emitters_sky(variant):
     assert re.sub(number, "#", shipped_text) == re.sub(number, "#", fresh_text)  # the same fragment
     assert np.allclose([float(v) for v in re.findall(number, shipped_text)],
                        [float(v) for v in re.findall(number, fresh_text)], rtol=1e-5)
-    dr.sync_thread()
 
 
 def test_the_suns_irradiance_is_its_disc_integrated(variant):

@@ -63,7 +63,7 @@ sky map and a directional sun (:mod:`leather_warp.render.sky`), or that emitter 
 AREA_WEIGHT = {"overview": 5.0, "binnacle": 5.0, "closeup": 3.0}
 """How often a path's light sample picks the soft area light, relative to each other light that
 takes light samples (Mitsuba's ``sampling_weight``; the baked sun and the close-up's grazing light
-have 1, the baked sky map 0). Uniform picks sent half the overview's samples to the sun, which gives
+have 1, the baked sky map 0), for every camera. Uniform picks sent half the overview's samples to the sun, which gives
 about 3 % of its light (without the area light the image's mean falls from 0.224 to 0.016): with
 the area light picked five times as often the image is the same and its noise a third lower
 (the RMS difference of two seeds' PNGs 11.3 → 7.4 grey levels at 960×540, 64 spp; the binnacle
@@ -416,9 +416,7 @@ def render(
     from .forming import check_forming
 
     check_forming(forming)
-    if sky not in SKIES:
-        raise ParamError(f"sky = {sky!r} is not allowed: one of {', '.join(SKIES)}")
-    _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm, seed=seed)
+    _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm, seed=seed, sky=sky)
     _check_image_memory(size)
     with tempfile.TemporaryDirectory(prefix="leather-warp-") as tmp:
         scene = _load_scene(Path(tmp), maps, mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm,
@@ -498,9 +496,13 @@ def pass_seed(seed: int, index: int) -> int:
     return seed if index == 0 else (seed + index * 0x9E3779B9) & 0xFFFFFFFF
 
 
-def _check_render_args(*, mode: str, camera: str, spp, size: tuple[int, int], tile_cm, seed=0) -> None:
+def _check_render_args(*, mode: str, camera: str, spp, size: tuple[int, int], tile_cm, seed=0,
+                       sky="baked") -> None:
     """One-line errors for a render's settings, before anything is read (named as the command's
-    options, which are the function's arguments)."""
+    options, which are the function's arguments; ``sky``, which the command does not take, by
+    its own name)."""
+    if sky not in SKIES:
+        raise ParamError(f"sky = {sky!r} is not allowed: one of {', '.join(SKIES)}")
     if mode not in MODES:
         raise ParamError(f"--mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
     if camera not in CAMERAS:
@@ -528,7 +530,7 @@ def _scene_params(folder: "MapsFolder", scene_path: Path, *, mode: str, camera: 
     rejects parameters a scene does not use)."""
     params = dict(spp=spp, width=size[0], height=size[1], mode=mode, camera=camera, maps=str(folder.path.resolve()),
                   uv_scale=1.0 / tile[0], v_scale=1.0 / tile[1], max_depth=max_depth, sky=sky)
-    params["area_weight"] = AREA_WEIGHT.get(camera, 1.0)
+    params["area_weight"] = AREA_WEIGHT[camera]
     if mode == "bump":
         params["bump_scale"] = bump_scale
     if mode != "displace":
