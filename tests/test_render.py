@@ -353,18 +353,20 @@ def test_panel_uvs_are_at_physical_scale():
 
 
 def test_the_shipped_scene_carries_the_shipped_flattening():
-    """scenes/dashboard.ply's UVs are panel_grid()'s (the flattening table's on its own grid); the
-    shipped chart is close to a steady state of the package's flattening (a few hundred more
-    steps from it hardly move it); and one coarse level from the analytic chart already takes
-    most of the cheeks' shear out."""
+    """scenes/dashboard.ply's UVs are panel_grid()'s (the flattening table's on the scene's grid);
+    the shipped chart is close to a steady state of the package's flattening on the grid it was
+    flattened on (a few hundred more steps from it hardly move it); and one coarse level from the
+    analytic chart already takes most of the cheeks' shear out."""
     from leather_warp.flatten import flatten
     from leather_warp.render.forming import elongation, hood_regions
-    from leather_warp.render.panel import flatten_upper_panel, read_ply
+    from leather_warp.render.panel import FLATTEN_LEVELS, SCENE_GRID, flatten_upper_panel, read_ply
     from leather_warp.render.scene import scene_file
 
     shipped = read_ply(scene_file().parent / "dashboard.ply")
-    panel = panel_grid()
-    assert np.array_equal(shipped.uvs, panel.uvs) and np.array_equal(shipped.positions, panel.positions)
+    scene = panel_grid()
+    assert scene.shape == (SCENE_GRID[1] + 1, SCENE_GRID[0])  # the seam's row doubled
+    assert np.array_equal(shipped.uvs, scene.uvs) and np.array_equal(shipped.positions, scene.positions)
+    panel = panel_grid(columns=FLATTEN_LEVELS[-1][0], rows=FLATTEN_LEVELS[-1][1])
     cols = panel.shape[1]
     n = (panel.seam_row + 1) * cols
     x = panel.positions[:n, 0]
@@ -826,3 +828,26 @@ def test_the_baked_sky_renders_the_sunsky_image(maps_dir, variant, camera):
 def test_an_unknown_sky_is_one_line(maps_dir):
     with pytest.raises(ParamError, match=r"sky = 'sun' is not allowed: one of baked, sunsky"):
         render(maps_dir, sky="sun")
+
+
+@pytest.mark.parametrize("camera,max_depth", [("overview", 3), ("closeup", 3), ("binnacle", 3), ("overview", 2),
+                                              ("overview", 7)])
+def test_the_path_tracer_renders_mitsubas_path_image(tmp_path, maps_dir, variant, camera, max_depth):
+    """The package's path tracer (render's integrator in the JIT variants) is Mitsuba's ``path``
+    without the BSDF work that ``path`` discards at a path's last vertex: the same image bit for
+    bit, through every camera, at the renders' depth, at direct light only and at a depth where
+    Russian roulette ends paths (from the fifth vertex)."""
+    import drjit as dr
+
+    from leather_warp.render.integrator import path_integrator
+    from leather_warp.render.scene import _load_scene
+
+    scene = _load_scene(tmp_path, maps_dir, mode="bump", camera=camera, spp=16, size=(64, 40), tile_cm=None,
+                        variant=variant, displace_density=None, max_depth=max_depth, light_elevation=None,
+                        forming="none")
+    ours = path_integrator(max_depth)
+    assert ours is not None and f"max_depth={max_depth}" in str(ours)
+    images = [np.array(mi.render(scene, integrator=i, seed=3, spp=16)) for i in (scene.integrator(), ours)]
+    dr.sync_thread()
+    assert images[0].mean() > 0.01
+    assert np.array_equal(images[0], images[1])  # every channel, alpha too

@@ -52,9 +52,11 @@ import numpy as np
 
 __all__ = [
     "PANEL_WIDTH",
+    "SCENE_GRID",
     "HOOD",
     "Panel",
     "panel_grid",
+    "tessellation_error",
     "profile_length",
     "hood_weight",
     "write_ply",
@@ -72,6 +74,16 @@ __all__ = [
 
 PANEL_WIDTH = 120.0
 """Panel width along x [cm]."""
+
+SCENE_GRID = (141, 211)
+"""(columns, rows) of the shipped scene's tessellation (``scenes/dashboard.ply``, the default of
+:func:`panel_grid`): a vertex every 0.86 cm across the part and every 0.36 cm along the profile
+(four times as dense across the groove). Along x the part is a sweep except at the binnacle's
+cheeks, so columns matter little there: every other column of the flattening's finest level
+(281 × 211) keeps the triangles within 0.81 mm of the exact surface, as all 281 do (the 99th
+percentile 0.25 mm against 0.22 mm; :func:`tessellation_error`, printed by
+``scripts/make_dashboard.py``), and with half the triangles the overview renders about a tenth
+faster (``docs/rendering.md``, *Render speed*)."""
 
 # Profile control points (y, z) [cm], from the windshield base to the bottom of the lower face.
 _PLAIN = np.array([
@@ -282,6 +294,28 @@ def _grid_faces(rows: int, cols: int, seam_row: int | None = None) -> np.ndarray
     return np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
 
 
+def tessellation_error(columns: int, rows: int, samples: int = 4) -> np.ndarray:
+    """Distances [cm] from the triangles of a whole-part :func:`panel_grid` of ``columns`` ×
+    ``rows`` to the exact surface: at ``samples`` × ``samples`` points of every grid cell (on the
+    triangles as :func:`panel_grid` splits the cell), each to the exact point of the same
+    (x, s); an upper bound of the distance to the surface. The seam's doubled row adds no cell."""
+    x = np.linspace(-PANEL_WIDTH / 2, PANEL_WIDTH / 2, columns)
+    s, seam = _seam_rows(np.linspace(0.0, profile_length(), rows))
+    if seam is not None:
+        s = np.delete(s, seam + 1)
+    p = _position(x[None, :], s[:, None])
+    f = (np.arange(samples) + 0.5) / samples
+    fy, fx = (a.ravel() for a in np.meshgrid(f, f, indexing="ij"))
+    a, b, c, d = p[:-1, :-1, None], p[:-1, 1:, None], p[1:, :-1, None], p[1:, 1:, None]
+    upper = (fx >= fy)[:, None]  # triangle (a, b, d), else (a, d, c)
+    fx, fy = fx[:, None], fy[:, None]
+    mesh = np.where(upper, a + fx * (b - a) + fy * (d - b), a + fy * (c - a) + fx * (d - c))
+    X = x[:-1, None] + fx[:, 0] * np.diff(x)[:, None]
+    S = s[:-1, None] + fy[:, 0] * np.diff(s)[:, None]
+    exact = _position(X[None, :, :], S[:, None, :])
+    return np.linalg.norm(mesh - exact, axis=-1).ravel()
+
+
 _SEAM_SNAP = 1.0e-4
 """A range end this close to :data:`SEAM_S` [cm] ends on the seam (a rounding error of
 ``SEAM_S − d + d`` must not make a panel of zero thickness)."""
@@ -312,8 +346,8 @@ def panel_grid(
     *,
     x_range: tuple[float, float] = (-PANEL_WIDTH / 2, PANEL_WIDTH / 2),
     s_range: tuple[float, float] | None = None,
-    columns: int = 281,
-    rows: int = 211,
+    columns: int | None = None,
+    rows: int | None = None,
     flattened: bool = True,
     offsets: dict[str, np.ndarray] | None = None,
 ) -> Panel:
@@ -322,9 +356,9 @@ def panel_grid(
     Args:
         x_range: Range along the width [cm], within ±60.
         s_range: Range of the profile parameter [cm]; default the whole profile.
-        columns, rows: Grid vertices along x and along s. Where the range crosses the seam, the
-            row nearest it moves onto it and is doubled (:attr:`Panel.seam_row`): ``rows + 1``
-            rows of vertices then.
+        columns, rows: Grid vertices along x and along s, by default :data:`SCENE_GRID`'s. Where
+            the range crosses the seam, the row nearest it moves onto it and is doubled
+            (:attr:`Panel.seam_row`): ``rows + 1`` rows of vertices then.
         flattened: ``uvs`` of the upper panel with the shipped mass-spring flattening
             (:func:`uv_offsets`); False: the analytic chart it starts from. The offsets are
             interpolated bilinearly, so a grid much coarser than the shipped one along one axis
@@ -332,6 +366,8 @@ def panel_grid(
         offsets: A :func:`flatten_upper_panel` result to use instead of the shipped table.
     """
     s_range = s_range if s_range is not None else (0.0, profile_length())
+    columns = SCENE_GRID[0] if columns is None else columns
+    rows = SCENE_GRID[1] if rows is None else rows
     x = np.linspace(*x_range, columns)
     s, seam = _seam_rows(np.linspace(*s_range, rows))
     X, S = np.broadcast_arrays(x[None, :], s[:, None])
@@ -374,7 +410,7 @@ binnacle and its cheeks, the springs relax."""
 
 FLATTEN_LEVELS = ((71, 53, 20000), (141, 106, 10000), (281, 211, 8000))
 """(columns, rows, steps) of the coarse-to-fine flattening: each level starts from the offsets of
-the one before, interpolated; the last is the shipped grid."""
+the one before, interpolated; the shipped table is the last level's."""
 
 
 def _pinned_window(window=FLATTEN_WINDOW, columns: int = FLATTEN_LEVELS[0][0]) -> tuple[float, float]:

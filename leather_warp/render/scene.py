@@ -424,7 +424,7 @@ def render(
                             light_elevation=light_elevation, forming=forming, sky=sky)
         import mitsuba as mi
 
-        return _render_passes(mi, scene, size=size, spp=spp, seed=seed)
+        return _render_passes(mi, scene, size=size, spp=spp, seed=seed, max_depth=max_depth)
 
 
 def _load_scene(tmp: Path, maps, *, mode, camera, spp, size, tile_cm, variant, displace_density, max_depth,
@@ -460,13 +460,19 @@ def _load_scene(tmp: Path, maps, *, mode, camera, spp, size, tile_cm, variant, d
     return scene
 
 
-def _render_passes(mi, scene, *, size, spp, seed) -> np.ndarray:
-    """:func:`render`'s passes of ``scene`` (:func:`sample_passes`), their mean."""
+def _render_passes(mi, scene, *, size, spp, seed, max_depth) -> np.ndarray:
+    """:func:`render`'s passes of ``scene`` (:func:`sample_passes`), their mean, by the package's
+    path tracer (:mod:`leather_warp.render.integrator`: the image of the scene's ``path``
+    integrator, in less time) where the variant has one."""
+    from .integrator import path_integrator
+
+    integrator = path_integrator(max_depth) or scene.integrator()
     total = None
     passes = sample_passes(size, spp)
     start = time.perf_counter()
     for i, n in enumerate(passes):
-        image = np.array(mi.render(scene, seed=pass_seed(seed, i), spp=n), dtype=np.float32)[..., :3]
+        image = np.array(mi.render(scene, integrator=integrator, seed=pass_seed(seed, i), spp=n),
+                         dtype=np.float32)[..., :3]
         if n == spp:
             return image
         image *= np.float32(n / spp)  # each pass is the mean of its n samples
