@@ -3,8 +3,8 @@ and scenes/dashboard_flattening.npz, its upper skin panel's mass-spring flatteni
 
     python3 scripts/make_dashboard.py
 
-120 × 47 cm section with a binnacle, 141 × 211 vertices (``SCENE_GRID``) and the seam's row
-doubled (1.7 MiB), UVs in centimetres. The upper panel's chart is flattened with the package's mass-spring kernels
+120 × 47 cm section with a binnacle, 97 × 211 vertices (``scene_columns()``, ``SCENE_ROWS``) and
+the seam's row doubled (1.2 MiB), UVs in centimetres. The upper panel's chart is flattened with the package's mass-spring kernels
 (:func:`leather_warp.render.panel.flatten_upper_panel`, coarse to fine, about a minute on 2
 cores here). Prints the solver's steps, then the UV stretch it measured (surface / UV edge length per
 triangle edge, and the cell elongation σ1/σ2 of each triangle's Jacobian) of the analytic chart
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from leather_warp.render.forming import elongation, forming_report, hood_regions, stretch_ratios
-from leather_warp.render.panel import (FLATTEN_LEVELS, FLATTENING_FILE, SCENE_GRID, flatten_upper_panel, panel_grid,
+from leather_warp.render.panel import (FLATTEN_LEVELS, FLATTENING_FILE, flatten_upper_panel, panel_grid,
                                        tessellation_error, write_ply)
 
 
@@ -53,10 +53,11 @@ def main() -> None:
     for line in forming_report(panel):
         print(line)
     print("distance of the triangles to the exact surface (at the same x, s; 16 points a grid cell)")
-    for columns, rows in (SCENE_GRID, FLATTEN_LEVELS[-1][:2]):
-        e = tessellation_error(columns, rows) * 10
-        print(f"  {columns} x {rows}: max {e.max():.2f} mm, p99 {np.percentile(e, 99):.2f} mm, mean {e.mean():.3f} mm"
-              + (" (shipped)" if (columns, rows) == SCENE_GRID else ""))
+    columns, rows = FLATTEN_LEVELS[-1][:2]
+    for name, grid in (("the shipped grid", {}), (f"{columns} x {rows} (the flattening's)", dict(columns=columns, rows=rows)),
+                       (f"{(columns + 1) // 2} x {rows}", dict(columns=(columns + 1) // 2, rows=rows))):
+        e = tessellation_error(**grid) * 10
+        print(f"  {name}: max {e.max():.2f} mm, p99 {np.percentile(e, 99):.2f} mm, mean {e.mean():.3f} mm")
 
 
 if __name__ == "__main__":

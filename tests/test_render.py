@@ -359,12 +359,12 @@ def test_the_shipped_scene_carries_the_shipped_flattening():
     analytic chart already takes most of the cheeks' shear out."""
     from leather_warp.flatten import flatten
     from leather_warp.render.forming import elongation, hood_regions
-    from leather_warp.render.panel import FLATTEN_LEVELS, SCENE_GRID, flatten_upper_panel, read_ply
+    from leather_warp.render.panel import FLATTEN_LEVELS, SCENE_ROWS, flatten_upper_panel, read_ply, scene_columns
     from leather_warp.render.scene import scene_file
 
     shipped = read_ply(scene_file().parent / "dashboard.ply")
     scene = panel_grid()
-    assert scene.shape == (SCENE_GRID[1] + 1, SCENE_GRID[0])  # the seam's row doubled
+    assert scene.shape == (SCENE_ROWS + 1, len(scene_columns()))  # the seam's row doubled
     assert np.array_equal(shipped.uvs, scene.uvs) and np.array_equal(shipped.positions, scene.positions)
     panel = panel_grid(columns=FLATTEN_LEVELS[-1][0], rows=FLATTEN_LEVELS[-1][1])
     cols = panel.shape[1]
@@ -851,3 +851,28 @@ def test_the_path_tracer_renders_mitsubas_path_image(tmp_path, maps_dir, variant
     dr.sync_thread()
     assert images[0].mean() > 0.01
     assert np.array_equal(images[0], images[1])  # every channel, alpha too
+
+
+def test_the_scenes_tessellation_is_as_close_to_the_part_as_the_flattenings_grid():
+    """The shipped grid (coarse columns only where the part is a plain sweep with the analytic
+    chart, so exact along x there) keeps the triangles within the same distance of the exact
+    surface as the flattening's 281 × 211 grid; halving the rows would not."""
+    from leather_warp.render.panel import FLATTEN_LEVELS, FLATTEN_PINNED, scene_columns, tessellation_error
+
+    x = scene_columns()
+    assert x[0] == -60 and x[-1] == 60 and np.all(np.diff(x) > 0)
+    fine = np.linspace(-60, 60, FLATTEN_LEVELS[-1][0])[::2]
+    assert np.array_equal(x[x >= FLATTEN_PINNED[0]], fine[fine >= FLATTEN_PINNED[0]])
+    ours, finest = tessellation_error().max(), tessellation_error(*FLATTEN_LEVELS[-1][:2]).max()
+    # measured: 0.081 cm both (141 x 106: 0.124)
+    assert ours <= finest * 1.001 and ours < 0.1, (ours, finest)
+    assert tessellation_error(141, 106).max() > 1.3 * finest
+    # in the sweep the vertex normals do not change along x and are the evenly spaced grid's, and
+    # the UVs are the analytic chart's (u = x + 60): the coarse columns interpolate them exactly
+    panel, even = panel_grid(), panel_grid(columns=141)
+    n = panel.normals.reshape(*panel.shape, 3)
+    sweep = x < FLATTEN_PINNED[0]
+    assert np.allclose(n[:, sweep], n[:, :1], atol=1e-6)
+    assert np.allclose(n[:, 0], even.normals.reshape(*even.shape, 3)[:, 0], atol=1e-6)
+    uv = panel.uvs.reshape(*panel.shape, 2)
+    assert np.allclose(uv[:, sweep, 0], x[sweep] + 60, atol=1e-4)

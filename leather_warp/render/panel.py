@@ -52,7 +52,8 @@ import numpy as np
 
 __all__ = [
     "PANEL_WIDTH",
-    "SCENE_GRID",
+    "SCENE_ROWS",
+    "scene_columns",
     "HOOD",
     "Panel",
     "panel_grid",
@@ -75,15 +76,16 @@ __all__ = [
 PANEL_WIDTH = 120.0
 """Panel width along x [cm]."""
 
-SCENE_GRID = (141, 211)
-"""(columns, rows) of the shipped scene's tessellation (``scenes/dashboard.ply``, the default of
-:func:`panel_grid`): a vertex every 0.86 cm across the part and every 0.36 cm along the profile
-(four times as dense across the groove). Along x the part is a sweep except at the binnacle's
-cheeks, so columns matter little there: every other column of the flattening's finest level
-(281 × 211) keeps the triangles within 0.81 mm of the exact surface, as all 281 do (the 99th
-percentile 0.25 mm against 0.22 mm; :func:`tessellation_error`, printed by
-``scripts/make_dashboard.py``), and with half the triangles the overview renders about a tenth
-faster (``docs/rendering.md``, *Render speed*)."""
+SCENE_ROWS = 211
+"""Rows of the shipped scene's tessellation (``scenes/dashboard.ply``, the default of
+:func:`panel_grid`): a vertex every 0.36 cm along the profile (four times as dense across the
+groove), as on the flattening's finest level; its columns are :func:`scene_columns`."""
+
+SCENE_SWEEP_SPACING = 4.0
+"""Column spacing of the shipped scene [cm] left of ``FLATTEN_PINNED[0]``, where the part is a
+plain sweep with the analytic chart: there positions, normals and UVs are linear in x, so the
+triangles are exact at any spacing (:func:`scene_columns`)."""
+
 
 # Profile control points (y, z) [cm], from the windshield base to the bottom of the lower face.
 _PLAIN = np.array([
@@ -294,12 +296,41 @@ def _grid_faces(rows: int, cols: int, seam_row: int | None = None) -> np.ndarray
     return np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int32)
 
 
-def tessellation_error(columns: int, rows: int, samples: int = 4) -> np.ndarray:
-    """Distances [cm] from the triangles of a whole-part :func:`panel_grid` of ``columns`` ×
-    ``rows`` to the exact surface: at ``samples`` × ``samples`` points of every grid cell (on the
-    triangles as :func:`panel_grid` splits the cell), each to the exact point of the same
-    (x, s); an upper bound of the distance to the surface. The seam's doubled row adds no cell."""
-    x = np.linspace(-PANEL_WIDTH / 2, PANEL_WIDTH / 2, columns)
+def scene_columns() -> np.ndarray:
+    """x [cm] of the shipped scene's grid columns: every other column of the flattening's finest
+    level (281 columns: 0.86 cm apart) from ``FLATTEN_PINNED[0]`` (−12 cm) to the right end, where
+    the binnacle's cheeks bend the part and the flattened chart bends the UVs; left of it, where
+    both are linear in x, every :data:`SCENE_SWEEP_SPACING`: 97 columns; with a quarter of the
+    triangles of the 281-column grid the overview renders 15–20 % faster, and the triangles are
+    as close to the exact surface (0.81 mm at most; :func:`tessellation_error`, printed by
+    ``scripts/make_dashboard.py``; ``docs/rendering.md``, *Render speed*)."""
+    fine = np.linspace(-PANEL_WIDTH / 2, PANEL_WIDTH / 2, (FLATTEN_LEVELS[-1][0] + 1) // 2)
+    x0 = FLATTEN_PINNED[0]
+    fine = fine[fine >= x0 - 1e-9]
+    coarse = np.linspace(-PANEL_WIDTH / 2, fine[0], int(np.ceil((fine[0] + PANEL_WIDTH / 2) / SCENE_SWEEP_SPACING)) + 1)
+    return np.concatenate([coarse[:-1], fine])
+
+
+def _columns(columns, x_range) -> np.ndarray:
+    """The x [cm] of :func:`panel_grid`'s columns."""
+    if columns is None:
+        if tuple(x_range) != (-PANEL_WIDTH / 2, PANEL_WIDTH / 2):
+            raise ValueError(f"panel_grid: the scene's columns span the whole width; pass columns for x_range = {x_range}")
+        return scene_columns()
+    if np.ndim(columns):
+        return np.asarray(columns, dtype=np.float64)
+    return np.linspace(*x_range, columns)
+
+
+def tessellation_error(columns: int | np.ndarray | None = None, rows: int | None = None,
+                       samples: int = 4) -> np.ndarray:
+    """Distances [cm] from the triangles of a whole-part :func:`panel_grid` (its ``columns`` and
+    ``rows``; by default the scene's) to the exact surface: at ``samples`` × ``samples`` points of
+    every grid cell (on the triangles as :func:`panel_grid` splits the cell), each to the exact
+    point of the same (x, s); an upper bound of the distance to the surface. The seam's doubled
+    row adds no cell."""
+    x = _columns(columns, (-PANEL_WIDTH / 2, PANEL_WIDTH / 2))
+    rows = SCENE_ROWS if rows is None else rows
     s, seam = _seam_rows(np.linspace(0.0, profile_length(), rows))
     if seam is not None:
         s = np.delete(s, seam + 1)
@@ -346,7 +377,7 @@ def panel_grid(
     *,
     x_range: tuple[float, float] = (-PANEL_WIDTH / 2, PANEL_WIDTH / 2),
     s_range: tuple[float, float] | None = None,
-    columns: int | None = None,
+    columns: int | np.ndarray | None = None,
     rows: int | None = None,
     flattened: bool = True,
     offsets: dict[str, np.ndarray] | None = None,
@@ -356,8 +387,10 @@ def panel_grid(
     Args:
         x_range: Range along the width [cm], within ±60.
         s_range: Range of the profile parameter [cm]; default the whole profile.
-        columns, rows: Grid vertices along x and along s, by default :data:`SCENE_GRID`'s. Where
-            the range crosses the seam, the row nearest it moves onto it and is doubled
+        columns: Grid vertices along x, evenly spaced over ``x_range``, or their x [cm]; by
+            default the shipped scene's, :func:`scene_columns` (the whole width only).
+        rows: Grid vertices along s (default :data:`SCENE_ROWS`), evenly spaced in s. Where the
+            range crosses the seam, the row nearest it moves onto it and is doubled
             (:attr:`Panel.seam_row`): ``rows + 1`` rows of vertices then.
         flattened: ``uvs`` of the upper panel with the shipped mass-spring flattening
             (:func:`uv_offsets`); False: the analytic chart it starts from. The offsets are
@@ -366,9 +399,8 @@ def panel_grid(
         offsets: A :func:`flatten_upper_panel` result to use instead of the shipped table.
     """
     s_range = s_range if s_range is not None else (0.0, profile_length())
-    columns = SCENE_GRID[0] if columns is None else columns
-    rows = SCENE_GRID[1] if rows is None else rows
-    x = np.linspace(*x_range, columns)
+    rows = SCENE_ROWS if rows is None else rows
+    x = _columns(columns, x_range)
     s, seam = _seam_rows(np.linspace(*s_range, rows))
     X, S = np.broadcast_arrays(x[None, :], s[:, None])
     p = _position(X, S)  # (rows, cols, 3)
@@ -387,8 +419,8 @@ def panel_grid(
         positions=p.reshape(-1, 3).astype(np.float32),
         normals=n.reshape(-1, 3).astype(np.float32),
         uvs=uv.reshape(-1, 2).astype(np.float32),
-        faces=_grid_faces(len(s), columns, seam),
-        shape=(len(s), columns),
+        faces=_grid_faces(len(s), len(x), seam),
+        shape=(len(s), len(x)),
         seam_row=seam,
         seam_distance=seam_distance(S).ravel().astype(np.float32),
         cut_uvs=cut.reshape(-1, 2).astype(np.float32),
