@@ -324,6 +324,31 @@ and render targets still miss: the 140-side growth by 4.3×, its speed-up over t
 (392 s for the command), the overview by 1.6× and the close-up by 1.4×. The render phase is 93 %
 of the overview (7.26 of 7.81 s in the split rows), so only the kernel's own speed decides it.
 """,
+    "render-aada180": """\
+The render with the package's path tracer (`leather_warp/render/integrator.py`: Mitsuba's `path`
+without the BSDF evaluation and sample it discards at each path's last vertex; the same image bit
+for bit) and the panel at 97 × 211 vertices instead of 281 × 211 (`scene_columns`: columns 4 cm
+apart where the part is a plain sweep with the analytic chart, every other column of the
+flattening's grid elsewhere; the triangles as close to the exact surface), on the AVX-512 VM in
+a slower hour than the last stop's render files, between two runs of the code before from a
+worktree: old (`render-da9be55.json`), new (here), old (`render-da9be55-2.json`), new
+(`render-aada180-2.json`). The overview 5.49 and 5.11 s against 7.13 and 6.36 s (−23 % and −20 %
+against the run before each), the close-up 3.39 and 3.22 s against 3.91 and 3.59 s (−13 %, −10 %);
+the render phase of the overview's split 4.75 and 4.81 s against 6.30 and 5.78 s. The close-up's
+target (≤ 3.5 s) holds in both runs; the overview's (≤ 5 s) misses by 0.1–0.5 s in this hour.
+""",
+    "render-aada180-2": """\
+The second run of the render code of `render-aada180.json`, right after the baseline
+`render-da9be55-2.json`.
+""",
+    "render-da9be55": """\
+The baseline of `render-aada180.json` (Mitsuba's `path` integrator, the 281 × 211 panel; the
+daylight baked as in `render-f99227e.json`), run before it; `render-da9be55-2.json` between the
+two runs of the new code.
+""",
+    "render-da9be55-2": """\
+The second baseline run of `render-aada180.json`, between its two runs.
+""",
     "render-f99227e": """\
 The render as it ships (the daylight baked; the area light picked five times as often as another
 light in the overview and the binnacle view, three times in the close-up), on the AVX-512 VM,

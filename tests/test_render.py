@@ -493,10 +493,10 @@ def test_closeup_target_is_on_the_flat_top_pad():
 
 def test_forming_elongates_cells_on_the_binnacle_and_compensation_brings_back_the_design():
     """Cell elongation σ1/σ2 of the Jacobian from texture space to the surface. Measured on the
-    shipped 281 × 211 grid (binnacle): an even grain after forming median 1.53, p95 3.55; a
-    compensated one after forming is the design chart's own, median 1.22, p95 2.39 (the
+    shipped 97 × 211 grid (binnacle): an even grain after forming median 1.53, p95 3.55; a
+    compensated one after forming is the design chart's own, median 1.21, p95 2.39 (the
     mass-spring flattening's distortion, spread there from the cheeks; on the flat skin,
-    pre-squeezed, p95 4.03)."""
+    pre-squeezed, p95 4.02)."""
     from leather_warp.render.forming import elongation, forming_uvs, hood_regions
     from leather_warp.render.panel import hood_weight
 
