@@ -167,6 +167,86 @@ os._exit(rc)  # as cli.main_entry ends a render: without Dr.Jit's teardown
 time (a cache hit costs only the codegen)."""
 
 
+RENDER_AB_PROBE = r"""
+import json, shutil, sys, tempfile, time
+from pathlib import Path
+import numpy as np
+import leather_warp.render.scene as R
+from leather_warp.render.integrator import path_integrator
+from leather_warp.render.panel import FLATTEN_LEVELS, panel_grid, write_ply
+maps, width, height, spp, rounds = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
+R.select_variant(None)
+import mitsuba as mi, drjit as dr
+tmp = Path(tempfile.mkdtemp())
+fine = tmp / "scenes-281"
+shutil.copytree(R.scene_file().parent, fine)
+p = panel_grid(columns=FLATTEN_LEVELS[-1][0], rows=FLATTEN_LEVELS[-1][1])
+write_ply(fine / "dashboard.ply", p.positions, p.normals, p.uvs, p.faces)
+folder = R.read_maps(maps, "bump")
+def load(scene_dir):
+    import os
+    if scene_dir is None:
+        os.environ.pop("LEATHER_WARP_SCENES", None)
+    else:
+        os.environ["LEATHER_WARP_SCENES"] = str(scene_dir)
+    d = tmp / ("s%d" % len(list(tmp.iterdir())))
+    d.mkdir()
+    return R._load_scene(d, folder, mode="bump", camera="overview", spp=spp, size=(width, height), tile_cm=None,
+                         variant=None, displace_density=None, max_depth=3, light_elevation=None, forming="none")
+old_scene, new_scene = load(fine), load(None)
+mitsuba_path, ours = old_scene.integrator(), path_integrator(3)
+cases = {"before": (old_scene, mitsuba_path), "tracer": (old_scene, ours), "shipped": (new_scene, ours)}
+for scene, integrator in cases.values():  # compile (or load from the cache) each kernel
+    dr.eval(mi.render(scene, integrator=integrator, seed=0, spp=4)); dr.sync_thread()
+times = {k: [] for k in cases}
+images = {k: [] for k in cases}
+for r in range(rounds):
+    for k, (scene, integrator) in cases.items():
+        t = time.perf_counter()
+        img = mi.render(scene, integrator=integrator, seed=r, spp=spp)
+        dr.eval(img); dr.sync_thread()
+        times[k].append(time.perf_counter() - t)
+        images[k].append(np.array(img, dtype=np.float32)[..., :3])
+def blocks(x, k=8):
+    x = np.rint(np.clip(x, 0, 1) ** (1 / 2.2) * 255)
+    h, w = x.shape[0] // k * k, x.shape[1] // k * k
+    return x[:h, :w].reshape(h // k, k, w // k, k, 3).mean(axis=(1, 3))
+rms = lambda a, b: float(np.sqrt(np.mean((blocks(a) - blocks(b)) ** 2)))
+out = {"times": times,
+       "tracer_max_diff": max(float(np.abs(a - b).max()) for a, b in zip(images["before"], images["tracer"])),
+       "panel_rms": float(np.median([rms(a, b) for a, b in zip(images["tracer"], images["shipped"])])),
+       "seed_rms": rms(images["shipped"][0], images["shipped"][1]) if rounds > 1 else float("nan")}
+print(json.dumps(out), flush=True)
+"""
+"""In one process: the overview's ``mi.render`` by Mitsuba's ``path`` on the 281 × 211 panel (the
+render before the package's path tracer and the lighter panel), by the package's path tracer on
+it, and by the package's path tracer on the shipped panel, in turn for several rounds (seed =
+round); the tracer's largest pixel difference from ``path`` at the same seed, and the 8 × 8-block
+RMS of the 8-bit images between the two panels at the same seed and between two seeds."""
+
+
+def render_ab_rows(row, maps: str, *, quick: bool, repeat: int) -> None:
+    """Rows of :data:`RENDER_AB_PROBE`: each change of the render kernel alone, in one process."""
+    size, spp = ((96, 54), 4) if quick else ((960, 540), 64)
+    proc = subprocess.run([sys.executable, "-c", RENDER_AB_PROBE, maps, str(size[0]), str(size[1]), str(spp),
+                           str(max(repeat, 2))], check=True, capture_output=True, text=True, cwd=ROOT)
+    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    med = {k: statistics.median(v) for k, v in r["times"].items()}
+    label = f"{size[0]}x{size[1]}, {spp} spp"
+    row(f"render overview kernel {label}: Mitsuba's path, 281 x 211 panel", med["before"], min(r["times"]["before"]),
+        max(r["times"]["before"]), note="mi.render alone, in one process with the two rows below, in turn: the "
+                                        "kernel before the package's path tracer and the lighter panel")
+    row(f"render overview kernel {label}: the package's path tracer, 281 x 211 panel", med["tracer"],
+        min(r["times"]["tracer"]), max(r["times"]["tracer"]),
+        note=f"{med['tracer'] / med['before']:.3f}x the row above; largest pixel difference from it at the same "
+             f"seed {r['tracer_max_diff']:.3g}")
+    row(f"render overview kernel {label}: the package's path tracer, shipped panel", med["shipped"],
+        min(r["times"]["shipped"]), max(r["times"]["shipped"]),
+        note=f"{med['shipped'] / med['tracer']:.3f}x the row above, {med['shipped'] / med['before']:.3f}x the first; "
+             f"8x8-block RMS from the 281 x 211 panel's image at the same seed {r['panel_rms']:.2f} grey levels, "
+             f"between two seeds {r['seed_rms']:.2f}")
+
+
 def _run_cpu(cmd: list[str], env: dict | None = None) -> tuple[float, float]:
     """(wall s, CPU s: user + system of the child) of one run of ``cmd``."""
     import resource
@@ -635,6 +715,7 @@ def main() -> int:
             sub([sys.executable, "-m", "leather_warp.cli", "generate", "--out", out, "--no-progress"]
                 + (["--quick"] if quick else []))
             render_rows(row, sub, tmp, out, quick=quick, repeat=repeat)
+            render_ab_rows(row, out, quick=quick, repeat=repeat)
         return _write_json(args, device, quick, rows)
 
     base = load_preset("default")
@@ -878,6 +959,7 @@ def main() -> int:
         panel_row(tmp)
 
         render_rows(row, sub, tmp, out, quick=quick, repeat=repeat)
+        render_ab_rows(row, out, quick=quick, repeat=repeat)
 
     return _write_json(args, device, quick, rows)
 

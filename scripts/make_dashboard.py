@@ -35,6 +35,18 @@ def _stretch(panel, uvs) -> list[str]:
             for name, m in regions.items()]
 
 
+def chart_shift(coarse, fine) -> np.ndarray:
+    """|Δuv| [cm] at every vertex of ``fine`` between its UVs and ``coarse``'s interpolated
+    linearly along ``coarse``'s rows (both grids have the same rows, so that is what ``coarse``'s
+    triangles give at those points)."""
+    x_c = coarse.positions.reshape(*coarse.shape, 3)[0, :, 0].astype(np.float64)
+    x_f = fine.positions.reshape(*fine.shape, 3)[0, :, 0].astype(np.float64)
+    uv_c, uv_f = coarse.uvs.reshape(*coarse.shape, 2), fine.uvs.reshape(*fine.shape, 2)
+    shift = [np.hypot(np.interp(x_f, x_c, uv_c[r, :, 0]) - uv_f[r, :, 0], np.interp(x_f, x_c, uv_c[r, :, 1]) - uv_f[r, :, 1])
+             for r in range(coarse.shape[0])]
+    return np.concatenate(shift)
+
+
 def main() -> None:
     scenes = Path(__file__).resolve().parent.parent / "scenes"
     table = flatten_upper_panel(log=print)
@@ -52,8 +64,13 @@ def main() -> None:
             print(line)
     for line in forming_report(panel):
         print(line)
-    print("distance of the triangles to the exact surface (at the same x, s; 16 points a grid cell)")
     columns, rows = FLATTEN_LEVELS[-1][:2]
+    fine = panel_grid(columns=columns, rows=rows, offsets=table)
+    moved = chart_shift(panel, fine)
+    print(f"the shipped grid's UVs (linear along its rows, as its triangles carry them) against the {columns} x {rows} "
+          f"grid's at that grid's vertices: max {moved.max():.3f} cm, p99 {np.percentile(moved, 99):.3f} cm, "
+          f"{(moved > 0.1).sum()} of {moved.size} vertices more than 0.1 cm apart")
+    print("distance of the triangles to the exact surface (at the same x, s; 16 points a grid cell)")
     for name, grid in (("the shipped grid", {}), (f"{columns} x {rows} (the flattening's)", dict(columns=columns, rows=rows)),
                        (f"{(columns + 1) // 2} x {rows}", dict(columns=(columns + 1) // 2, rows=rows))):
         e = tessellation_error(**grid) * 10

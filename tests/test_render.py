@@ -743,7 +743,9 @@ def test_render_arguments_from_python_are_one_line(maps_dir):
     for kw, message in [({"seed": -1}, r"--seed = -1 is not allowed: a whole number 0 <= seed"),
                         ({"size": "240x135"}, r"--size = '240x135' is not allowed: \(width, height\)"),
                         ({"size": (240,)}, r"--size = \(240,\) is not allowed"),
-                        ({"spp": 2.5}, r"--spp = 2.5 is not a whole number")]:
+                        ({"spp": 2.5}, r"--spp = 2.5 is not a whole number"),
+                        ({"max_depth": 0}, r"max_depth = 0 is not allowed: a whole number 1..1024, or -1"),
+                        ({"max_depth": 2.0}, r"max_depth = 2.0 is not allowed")]:
         with pytest.raises(ParamError, match=message):
             render(maps_dir, **kw)
 
@@ -830,27 +832,38 @@ def test_an_unknown_sky_is_one_line(maps_dir):
         render(maps_dir, sky="sun")
 
 
-@pytest.mark.parametrize("camera,max_depth", [("overview", 3), ("closeup", 3), ("binnacle", 3), ("overview", 2),
-                                              ("overview", 7)])
-def test_the_path_tracer_renders_mitsubas_path_image(tmp_path, maps_dir, variant, camera, max_depth):
+@pytest.mark.parametrize("camera,max_depth,rr_depth", [("overview", 3, 5), ("closeup", 3, 5), ("binnacle", 3, 5),
+                                                       ("overview", 2, 5), ("overview", 7, 1), ("binnacle", -1, 2)])
+def test_the_path_tracer_renders_mitsubas_path_image(tmp_path, maps_dir, variant, camera, max_depth, rr_depth):
     """The package's path tracer (render's integrator in the JIT variants) is Mitsuba's ``path``
     without the BSDF work that ``path`` discards at a path's last vertex: the same image bit for
-    bit, through every camera, at the renders' depth, at direct light only and at a depth where
-    Russian roulette ends paths (from the fifth vertex)."""
+    bit, colour and alpha, through every camera, at the renders' depth, at direct light only, and
+    with Russian roulette from the first or second vertex on (where its weights carry the image)
+    up to no depth limit."""
     import drjit as dr
 
     from leather_warp.render.integrator import path_integrator
     from leather_warp.render.scene import _load_scene
 
-    scene = _load_scene(tmp_path, maps_dir, mode="bump", camera=camera, spp=16, size=(64, 40), tile_cm=None,
+    size = (64, 40)
+    scene = _load_scene(tmp_path, maps_dir, mode="bump", camera=camera, spp=16, size=size, tile_cm=None,
                         variant=variant, displace_density=None, max_depth=max_depth, light_elevation=None,
                         forming="none")
-    ours = path_integrator(max_depth)
-    assert ours is not None and f"max_depth={max_depth}" in str(ours)
-    images = [np.array(mi.render(scene, integrator=i, seed=3, spp=16)) for i in (scene.integrator(), ours)]
+    ours = path_integrator(max_depth, rr_depth)
+    assert ours is not None and f"max_depth={max_depth}, rr_depth={rr_depth}" in str(ours)
+    theirs = mi.load_dict({"type": "path", "max_depth": max_depth, "rr_depth": rr_depth})
+    # the scene's camera with an RGBA film: the alpha channel is where each integrator says a
+    # sample's path found something (its valid_ray)
+    camera_ = scene.sensors()[0]
+    rgba = mi.load_dict({"type": "perspective", "fov": mi.traverse(camera_)["x_fov"][0], "fov_axis": "x",
+                         "to_world": mi.ScalarTransform4f(np.array(camera_.world_transform().matrix)[..., 0]),
+                         "film": {"type": "hdrfilm", "width": size[0], "height": size[1], "pixel_format": "rgba",
+                                  "rfilter": {"type": "box"}},
+                         "sampler": {"type": "independent", "sample_count": 16}})
+    images = [np.array(mi.render(scene, sensor=rgba, integrator=i, seed=3, spp=16)) for i in (theirs, ours)]
     dr.sync_thread()
-    assert images[0].mean() > 0.01
-    assert np.array_equal(images[0], images[1])  # every channel, alpha too
+    assert images[0].shape == (40, 64, 4) and images[0][..., :3].mean() > 0.01
+    assert np.array_equal(images[0], images[1])
 
 
 def test_the_scenes_tessellation_is_as_close_to_the_part_as_the_flattenings_grid():

@@ -14,8 +14,10 @@ previous vertex's BSDF density, Russian roulette from ``rr_depth``, the sampler'
 in the same order), so it renders the same image as ``path``, bit for bit on the CPU
 (``tests/test_render.py::test_the_path_tracer_renders_mitsubas_path_image``), in less time
 (``docs/rendering.md``, *Render speed*). Unlike ``path`` it has no ``hide_emitters`` option, which
-the scene does not use. The scalar variant keeps Mitsuba's ``path``: there a Python integrator
-would run once per sample.
+the scene does not use, and it does not track derivatives (the package never differentiates a
+render). The scalar variant keeps Mitsuba's ``path`` (there a Python integrator would run once per
+sample), and so do the polarized variants (Mueller matrices, which this copy does not carry) and
+``max_depth = 0``.
 """
 
 from __future__ import annotations
@@ -27,15 +29,16 @@ _CLASSES: dict[str, type] = {}
 
 
 def path_integrator(max_depth: int, rr_depth: int = 5):
-    """A :class:`mitsuba.SamplingIntegrator` for the current variant, or None for a scalar one.
+    """A :class:`mitsuba.SamplingIntegrator` for the current variant; None where Mitsuba's
+    ``path`` is to render (a scalar or polarized variant, ``max_depth`` 0).
 
     Args:
         max_depth: Longest path, in vertices after the camera's (as ``path``'s ``max_depth``:
-            1 only the emitters seen directly, 2 direct light, 3 one bounce more).
+            1 only the emitters seen directly, 2 direct light, 3 one bounce more; -1 no limit).
         rr_depth: The depth from which Russian roulette may end a path (``path``'s default 5).
     """
     variant = mi.variant()
-    if variant is None or variant.startswith("scalar"):
+    if variant is None or variant.startswith("scalar") or "polarized" in variant or max_depth == 0:
         return None
     cls = _CLASSES.get(variant)
     if cls is None:
@@ -43,13 +46,15 @@ def path_integrator(max_depth: int, rr_depth: int = 5):
     props = mi.Properties()
     props["max_depth"] = int(max_depth)
     props["rr_depth"] = int(rr_depth)
-    return cls(props)
+    return cls(props)  # the base class checks both (max_depth >= -1, rr_depth > 0)
 
 
 def mis_weight(pdf_a, pdf_b):
-    """The power heuristic of a sample drawn with density ``pdf_a`` against one of ``pdf_b``."""
+    """The power heuristic of a sample drawn with density ``pdf_a`` against one of ``pdf_b``
+    (0 where it is not finite)."""
     a2 = dr.square(pdf_a)
-    return dr.detach(dr.select(pdf_a > 0, a2 / (a2 + dr.square(pdf_b)), 0))
+    w = a2 / (a2 + dr.square(pdf_b))
+    return dr.detach(dr.select(dr.isfinite(w), w, 0))
 
 
 def _define():
@@ -61,7 +66,8 @@ def _define():
 
         def __init__(self, props):
             super().__init__(props)
-            self.max_depth = props.get("max_depth", 3)
+            depth = props.get("max_depth", 3)
+            self.max_depth = 0xFFFFFFFF if depth == -1 else depth  # as Mitsuba stores -1: no limit
             self.rr_depth = props.get("rr_depth", 5)
 
         @dr.syntax
@@ -73,7 +79,7 @@ def _define():
             result = mi.Spectrum(0)
             eta = mi.Float(1)
             depth = mi.UInt32(0)
-            valid_ray = mi.Bool(False)
+            valid_ray = mi.Bool(scene.environment() is not None)  # the sky seen counts as a hit
             prev_si = dr.zeros(mi.Interaction3f)
             prev_bsdf_pdf = mi.Float(1)
             prev_bsdf_delta = mi.Bool(True)
@@ -114,13 +120,15 @@ def _define():
                 rr_continue = sampler.next_1d() < rr_prob
                 throughput[rr_active] *= dr.rcp(rr_prob)
                 active = active_next & (~rr_active | rr_continue) & (throughput_max != 0)
-                pi = scene.ray_intersect_preliminary(ray, coherent=False, reorder=True, active=active)
-            return result, valid_ray, []
+                pi = scene.ray_intersect_preliminary(ray, coherent=False,
+                                                     reorder=dr.flag(dr.JitFlag.SymbolicLoops), active=active)
+            return dr.select(valid_ray, result, 0), valid_ray, []
 
         def aov_names(self):
             return []
 
         def to_string(self):
-            return f"leather_warp.PathIntegrator[max_depth={self.max_depth}, rr_depth={self.rr_depth}]"
+            depth = -1 if self.max_depth == 0xFFFFFFFF else self.max_depth
+            return f"leather_warp.PathIntegrator[max_depth={depth}, rr_depth={self.rr_depth}]"
 
     return PathIntegrator

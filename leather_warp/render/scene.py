@@ -403,7 +403,8 @@ def render(
             close-up patch, 12 for the whole panel in the overview and binnacle views
             (:func:`tessellation_density`).
         max_depth: Longest light path: 3 (direct light and one indirect bounce) by default; 5
-            changes the overview's mean by 0.1 % and costs about 10 % more time.
+            changes the overview's mean by 0.1 % and costs about 10 % more time; 1..1024, or -1
+            for no limit (Russian roulette ends long paths from the fifth vertex).
         light_elevation: Close-up only: the grazing light's angle above the surface [degrees]
             (default: the scene's 19°), keeping its azimuth.
         forming: ``none`` (the grain as designed), ``formed`` (an even grain on the flat skin,
@@ -416,7 +417,8 @@ def render(
     from .forming import check_forming
 
     check_forming(forming)
-    _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm, seed=seed, sky=sky)
+    _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm, seed=seed, sky=sky,
+                       max_depth=max_depth)
     _check_image_memory(size)
     with tempfile.TemporaryDirectory(prefix="leather-warp-") as tmp:
         scene = _load_scene(Path(tmp), maps, mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm,
@@ -503,12 +505,15 @@ def pass_seed(seed: int, index: int) -> int:
 
 
 def _check_render_args(*, mode: str, camera: str, spp, size: tuple[int, int], tile_cm, seed=0,
-                       sky="baked") -> None:
+                       sky="baked", max_depth=3) -> None:
     """One-line errors for a render's settings, before anything is read (named as the command's
     options, which are the function's arguments; ``sky``, which the command does not take, by
     its own name)."""
     if sky not in SKIES:
         raise ParamError(f"sky = {sky!r} is not allowed: one of {', '.join(SKIES)}")
+    if (isinstance(max_depth, bool) or not isinstance(max_depth, (int, np.integer))
+            or not (max_depth == -1 or 1 <= max_depth <= 1024)):
+        raise ParamError(f"max_depth = {max_depth!r} is not allowed: a whole number 1..1024, or -1 for no limit")
     if mode not in MODES:
         raise ParamError(f"--mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
     if camera not in CAMERAS:
