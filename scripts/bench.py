@@ -201,7 +201,8 @@ for scene, integrator in cases.values():  # compile (or load from the cache) eac
 times = {k: [] for k in cases}
 images = {k: [] for k in cases}
 for r in range(rounds):
-    for k, (scene, integrator) in cases.items():
+    for k in (list(cases) if r % 2 == 0 else list(cases)[::-1]):  # the order reversed every other round
+        scene, integrator = cases[k]
         t = time.perf_counter()
         img = mi.render(scene, integrator=integrator, seed=r, spp=spp)
         dr.eval(img); dr.sync_thread()
@@ -212,7 +213,9 @@ def blocks(x, k=8):
     h, w = x.shape[0] // k * k, x.shape[1] // k * k
     return x[:h, :w].reshape(h // k, k, w // k, k, 3).mean(axis=(1, 3))
 rms = lambda a, b: float(np.sqrt(np.mean((blocks(a) - blocks(b)) ** 2)))
-out = {"times": times,
+pair = lambda a, b: float(np.median([y / x for x, y in zip(times[a], times[b])]))
+out = {"times": times, "ratio_tracer": pair("before", "tracer"), "ratio_panel": pair("tracer", "shipped"),
+       "ratio_both": pair("before", "shipped"),
        "tracer_max_diff": max(float(np.abs(a - b).max()) for a, b in zip(images["before"], images["tracer"])),
        "panel_rms": float(np.median([rms(a, b) for a, b in zip(images["tracer"], images["shipped"])])),
        "seed_rms": rms(images["shipped"][0], images["shipped"][1]) if rounds > 1 else float("nan")}
@@ -221,15 +224,16 @@ print(json.dumps(out), flush=True)
 """In one process: the overview's ``mi.render`` by Mitsuba's ``path`` on the 281 × 211 panel (the
 render before the package's path tracer and the lighter panel), by the package's path tracer on
 it, and by the package's path tracer on the shipped panel, in turn for several rounds (seed =
-round); the tracer's largest pixel difference from ``path`` at the same seed, and the 8 × 8-block
-RMS of the 8-bit images between the two panels at the same seed and between two seeds."""
+round, the order reversed every other round); the medians of the rounds' ratios; the tracer's
+largest pixel difference from ``path`` at the same seed, and the 8 × 8-block RMS of the 8-bit
+images between the two panels at the same seed and between two seeds."""
 
 
 def render_ab_rows(row, maps: str, *, quick: bool, repeat: int) -> None:
     """Rows of :data:`RENDER_AB_PROBE`: each change of the render kernel alone, in one process."""
     size, spp = ((96, 54), 4) if quick else ((960, 540), 64)
     proc = subprocess.run([sys.executable, "-c", RENDER_AB_PROBE, maps, str(size[0]), str(size[1]), str(spp),
-                           str(max(repeat, 2))], check=True, capture_output=True, text=True, cwd=ROOT)
+                           str(2 * max(repeat, 2))], check=True, capture_output=True, text=True, cwd=ROOT)
     r = json.loads(proc.stdout.strip().splitlines()[-1])
     med = {k: statistics.median(v) for k, v in r["times"].items()}
     label = f"{size[0]}x{size[1]}, {spp} spp"
@@ -238,11 +242,11 @@ def render_ab_rows(row, maps: str, *, quick: bool, repeat: int) -> None:
                                         "kernel before the package's path tracer and the lighter panel")
     row(f"render overview kernel {label}: the package's path tracer, 281 x 211 panel", med["tracer"],
         min(r["times"]["tracer"]), max(r["times"]["tracer"]),
-        note=f"{med['tracer'] / med['before']:.3f}x the row above; largest pixel difference from it at the same "
-             f"seed {r['tracer_max_diff']:.3g}")
+        note=f"{r['ratio_tracer']:.3f}x the row above (the median of the rounds' ratios); largest pixel difference "
+             f"from it at the same seed {r['tracer_max_diff']:.3g}")
     row(f"render overview kernel {label}: the package's path tracer, shipped panel", med["shipped"],
         min(r["times"]["shipped"]), max(r["times"]["shipped"]),
-        note=f"{med['shipped'] / med['tracer']:.3f}x the row above, {med['shipped'] / med['before']:.3f}x the first; "
+        note=f"{r['ratio_panel']:.3f}x the row above, {r['ratio_both']:.3f}x the first (medians of the rounds' ratios); "
              f"8x8-block RMS from the 281 x 211 panel's image at the same seed {r['panel_rms']:.2f} grey levels, "
              f"between two seeds {r['seed_rms']:.2f}")
 
