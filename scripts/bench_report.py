@@ -324,6 +324,32 @@ and render targets still miss: the 140-side growth by 4.3×, its speed-up over t
 (392 s for the command), the overview by 1.6× and the close-up by 1.4×. The render phase is 93 %
 of the overview (7.26 of 7.81 s in the split rows), so only the kernel's own speed decides it.
 """,
+    "render-eec104e": """\
+The last render run of the stop, on the code as it ships, in a faster quarter of an hour than
+`render-aada180.json`: the overview 5.00 s end to end (4.58–5.02: on the target's line), the
+close-up 3.15 s, the overview's render phase 4.38 s. Its last three rows time each change of the
+render kernel alone, in one process, six rounds with the order reversed every other round: the
+package's path tracer 0.942× Mitsuba's `path` on the old panel (the same image: largest pixel
+difference 0), the shipped panel 0.903× the old one under the same tracer, both 0.832× (medians
+of the rounds' ratios; the rounds' times themselves spread from 4.2 to 9.0 s as the VM slowed).
+Between the panels' images at the same seed, 8 × 8-pixel blocks of the 8-bit images are 0.25
+grey levels RMS apart; between two seeds of the shipped panel, 0.90.
+""",
+    "render-9160225": """\
+The render code after the review's fixes (the same image as `render-aada180.json`), in a faster
+quarter hour, around a run of the code before: new (here), old (`render-da9be55-3.json`), new
+(`render-9160225-2.json`). The overview 5.34 and 4.83 s against 5.65 s, the close-up 3.14 and
+2.98 s against 3.50 s. Its in-process A/B rows ran the three kernels in a fixed order, three
+rounds: the path tracer 0.943× and 1.051× `path` in the two runs, the panel 0.821× and 0.812×
+(ratios of medians); `render-eec104e.json` reverses the order every other round.
+""",
+    "render-9160225-2": """\
+The second run of `render-9160225.json`'s code, right after the baseline `render-da9be55-3.json`.
+""",
+    "render-da9be55-3": """\
+The baseline of `render-9160225.json` and `render-9160225-2.json`, run between them (the code
+before this stop's render changes, from a worktree; it has no A/B rows).
+""",
     "render-aada180": """\
 The render with the package's path tracer (`leather_warp/render/integrator.py`: Mitsuba's `path`
 without the BSDF evaluation and sample it discards at each path's last vertex; the same image bit

@@ -84,7 +84,7 @@ groove), as on the flattening's finest level; its columns are :func:`scene_colum
 SCENE_SWEEP_SPACING = 4.0
 """Column spacing of the shipped scene [cm] left of ``FLATTEN_PINNED[0]``, where the part is a
 plain sweep with the analytic chart: there positions, normals and UVs are linear in x, so the
-triangles are exact at any spacing (:func:`scene_columns`)."""
+triangles are exact along x at any spacing (:func:`scene_columns`)."""
 
 
 # Profile control points (y, z) [cm], from the windshield base to the bottom of the lower face.
@@ -300,9 +300,10 @@ def scene_columns() -> np.ndarray:
     """x [cm] of the shipped scene's grid columns: every other column of the flattening's finest
     level (281 columns: 0.86 cm apart) from ``FLATTEN_PINNED[0]`` (−12 cm) to the right end, where
     the binnacle's cheeks bend the part and the flattened chart bends the UVs; left of it, where
-    both are linear in x, every :data:`SCENE_SWEEP_SPACING`: 97 columns; with a quarter of the
-    triangles of the 281-column grid the overview renders 15–20 % faster, and the triangles are
-    as close to the exact surface (0.81 mm at most; :func:`tessellation_error`, printed by
+    both are linear in x, every :data:`SCENE_SWEEP_SPACING`: 97 columns. With a third of the
+    triangles of the 281-column grid the overview's kernel takes 0.81–0.90× the time, and the
+    triangles are as close to the exact surface (0.81 mm at most; :func:`tessellation_error`),
+    the flattened UVs within 0.32 cm of that grid's (both printed by
     ``scripts/make_dashboard.py``; ``docs/rendering.md``, *Render speed*)."""
     fine = np.linspace(-PANEL_WIDTH / 2, PANEL_WIDTH / 2, (FLATTEN_LEVELS[-1][0] + 1) // 2)
     x0 = FLATTEN_PINNED[0]
