@@ -889,3 +889,20 @@ def test_the_scenes_tessellation_is_as_close_to_the_part_as_the_flattenings_grid
     assert np.allclose(n[:, 0], even.normals.reshape(*even.shape, 3)[:, 0], atol=1e-6)
     uv = panel.uvs.reshape(*panel.shape, 2)
     assert np.allclose(uv[:, sweep, 0], x[sweep] + 60, atol=1e-4)
+
+
+def test_the_path_tracer_renders_mitsubas_path_image_of_another_scene(variant):
+    """On a scene that is not the package's (Mitsuba's Cornell box: an area light in view, no
+    environment), the path tracer gives path's image to float rounding (measured at 256², 16 spp,
+    seeds 0 and 1, depths 1-5: at most 1e-5 apart on radiances up to 18.7)."""
+    from leather_warp.render.integrator import path_integrator
+
+    scene_dict = mi.cornell_box()
+    scene_dict["sensor"]["film"].update(width=64, height=64)
+    scene = mi.load_dict(scene_dict)
+    for depth in (1, 2, 3, 5):
+        for seed in (0, 1):
+            ours = np.array(mi.render(scene, integrator=path_integrator(depth), spp=16, seed=seed))
+            theirs = np.array(mi.render(scene, integrator=mi.load_dict({"type": "path", "max_depth": depth}),
+                                        spp=16, seed=seed))
+            assert ours.max() > 1.0 and np.abs(ours - theirs).max() < 1e-4, (depth, seed, np.abs(ours - theirs).max())

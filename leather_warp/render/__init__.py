@@ -8,6 +8,9 @@
 * :mod:`.displaced`: the panel tessellated finely and moved by the height map (``--mode
   displace``), and the bilinear wrapping height lookup it shares with the scene.
 * :mod:`.forming`: the grain after the skin is formed onto the part, and the compensated grain.
+* :mod:`.integrator`: the renders' path tracer, Mitsuba's ``path`` without the BSDF work it
+  discards at a path's last vertex (the same image; imported by :func:`render` when it renders).
+* :mod:`.sky`: the daylight baked from Mitsuba's ``sunsky`` (``python3 scripts/make_sky.py``).
 
 ``import leather_warp.render`` does not import Warp: ``leather-warp render`` starts without it.
 """
