@@ -413,6 +413,22 @@ same AVX-512 VM: 2048² 1.80 s growing its mesh and 1.00 s with the growth cache
 16384² 32.8 s (the full run: 1.87, 1.05, 9.50 and 33.4 s). Every `generate` target holds in both
 runs; peak RSS 639 and 705 MiB.
 """,
+    "studio-14f46e0": """\
+The studio with this stop's render (the package's path tracer, the lighter panel), twice, then the
+code before from a worktree (`studio-da9be55.json`), on the AVX-512 VM in a slow quarter hour. A
+change that grows the mesh again: 1.55 and 1.93 s to its new 512² preview (`growth.gain`), 1.77
+and 1.73 s (`seed`), against 2.07 and 2.23 s by the code before: over the target (≤ 1.5 s) in
+this hour either way (1.11–1.45 s for the old code in the earlier files), the new code faster by
+the close-up render that runs beside the next growth (refined at 64 spp: 1.23 and 1.35 s against
+1.78 s). A change the growth cache covers: 0.64–0.69 s.
+""",
+    "studio-14f46e0-2": """\
+The second run of `studio-14f46e0.json`'s code, right before the baseline `studio-da9be55.json`.
+""",
+    "studio-da9be55": """\
+The baseline of `studio-14f46e0.json` and `-2` (the render before this stop's changes), right
+after them.
+""",
     "studio-f41a4aa": """\
 The studio again at the end of the stop, with the render's daylight baked, on the AVX-512 VM in a
 slower hour: a change the growth cache covers 0.53 s to its new 512² preview, one that grows the
