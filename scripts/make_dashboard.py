@@ -5,8 +5,8 @@ and scenes/dashboard_flattening.npz, its upper skin panel's mass-spring flatteni
 
 120 × 47 cm section with a binnacle, 97 × 211 vertices (``scene_columns()``, ``SCENE_ROWS``) and
 the seam's row doubled (1.1 MiB), UVs in centimetres. The upper panel's chart is flattened with the package's mass-spring kernels
-(:func:`leather_warp.render.panel.flatten_upper_panel`, coarse to fine, about a minute on 2
-cores here). Prints the solver's steps, then the UV stretch it measured (surface / UV edge length per
+(:func:`leather_warp.render.panel.flatten_upper_panel`, coarse to fine: 22–32 s on the 2-core
+AVX-512 VM, about a minute on the AVX2 one). Prints the solver's steps, then the UV stretch it measured (surface / UV edge length per
 triangle edge, and the cell elongation σ1/σ2 of each triangle's Jacobian) of the analytic chart
 it starts from and of the flattened one, on the whole part, each skin panel, the binnacle and its
 cheeks; then the forming numbers of :mod:`leather_warp.render.forming`; then how far the

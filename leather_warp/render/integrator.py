@@ -13,8 +13,8 @@ same (next-event estimation with the power heuristic, emitter hits weighted agai
 previous vertex's BSDF density, Russian roulette from ``rr_depth``, the sampler's numbers drawn
 in the same order), so it renders the same image as ``path``: bit for bit on this package's
 scenes on the CPU (``tests/test_render.py::test_the_path_tracer_renders_mitsubas_path_image``),
-to float rounding elsewhere (Mitsuba's Cornell box, 16 spp, seeds 0 and 1, ``max_depth`` 1–5:
-at most 1e-5 apart, on radiances up to 18.7), in less time
+to float rounding elsewhere (Mitsuba's Cornell box: under 1e-4 apart at 64², 16 spp, depths 1,
+2, 3 and 5, ``test_the_path_tracer_renders_mitsubas_path_image_of_another_scene``), in less time
 (``docs/rendering.md``, *Render speed*). Unlike ``path`` it has no ``hide_emitters`` option, which
 the scene does not use, and it does not track derivatives (the package never differentiates a
 render). The scalar variant keeps Mitsuba's ``path`` (there a Python integrator would run once per

@@ -78,8 +78,9 @@ PANEL_WIDTH = 120.0
 
 SCENE_ROWS = 211
 """Rows of the shipped scene's tessellation (``scenes/dashboard.ply``, the default of
-:func:`panel_grid`): a vertex every 0.36 cm along the profile (four times as dense across the
-groove), as on the flattening's finest level; its columns are :func:`scene_columns`."""
+:func:`panel_grid`): rows evenly spaced in the profile parameter s (0.37 cm apart on the plain
+profile, 0.51 on the binnacle's longer one; four times as dense across the groove), as on the
+flattening's finest level; its columns are :func:`scene_columns`."""
 
 SCENE_SWEEP_SPACING = 4.0
 """Column spacing of the shipped scene [cm] left of ``FLATTEN_PINNED[0]``, where the part is a
