@@ -168,7 +168,7 @@ time (a cache hit costs only the codegen)."""
 
 
 RENDER_AB_PROBE = r"""
-import json, shutil, sys, tempfile, time
+import json, os, shutil, sys, tempfile, time
 from pathlib import Path
 import numpy as np
 import leather_warp.render.scene as R
@@ -178,22 +178,18 @@ maps, width, height, spp, rounds = sys.argv[1], int(sys.argv[2]), int(sys.argv[3
 R.select_variant(None)
 import mitsuba as mi, drjit as dr
 tmp = Path(tempfile.mkdtemp())
-fine = tmp / "scenes-281"
-shutil.copytree(R.scene_file().parent, fine)
+shipped, fine = R.scene_file().parent, tmp / "scenes-281"
+shutil.copytree(shipped, fine)
 p = panel_grid(columns=FLATTEN_LEVELS[-1][0], rows=FLATTEN_LEVELS[-1][1])
 write_ply(fine / "dashboard.ply", p.positions, p.normals, p.uvs, p.faces)
 folder = R.read_maps(maps, "bump")
-def load(scene_dir):
-    import os
-    if scene_dir is None:
-        os.environ.pop("LEATHER_WARP_SCENES", None)
-    else:
-        os.environ["LEATHER_WARP_SCENES"] = str(scene_dir)
-    d = tmp / ("s%d" % len(list(tmp.iterdir())))
-    d.mkdir()
-    return R._load_scene(d, folder, mode="bump", camera="overview", spp=spp, size=(width, height), tile_cm=None,
-                         variant=None, displace_density=None, max_depth=3, light_elevation=None, forming="none")
-old_scene, new_scene = load(fine), load(None)
+def load(scene_dir, name):  # the overview of the scene in scene_dir (R.scene_file reads the variable)
+    os.environ["LEATHER_WARP_SCENES"] = str(scene_dir)
+    (tmp / name).mkdir()
+    return R._load_scene(tmp / name, folder, mode="bump", camera="overview", spp=spp, size=(width, height),
+                         tile_cm=None, variant=None, displace_density=None, max_depth=3, light_elevation=None,
+                         forming="none")
+old_scene, new_scene = load(fine, "old"), load(shipped, "new")
 mitsuba_path, ours = old_scene.integrator(), path_integrator(3)
 cases = {"before": (old_scene, mitsuba_path), "tracer": (old_scene, ours), "shipped": (new_scene, ours)}
 for scene, integrator in cases.values():  # compile (or load from the cache) each kernel
