@@ -81,7 +81,8 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _add_generate(sub) -> None:
-    gen = sub.add_parser("generate", help="grow a mesh and write height, normal and preview maps")
+    gen = sub.add_parser("generate", help="grow a mesh and write a material's maps (height, normal, cavity, base colour, "
+                         "roughness, AO, ORM, a preview), its MaterialX, USD and glTF files and params.toml")
     gen.add_argument("--preset", default=None, help="preset name (default: 'default'); see 'leather-warp presets'")
     gen.add_argument("--config", default=None, help="TOML file of parameters, e.g. an earlier out/params.toml")
     gen.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
@@ -348,9 +349,10 @@ def _parse_size(text: str) -> tuple[int, int]:
                          "side, e.g. 960x540, or 720 for 720x720")
     w, h = match.groups()
     h = w if h is None else h
-    if len(w) > 6 or len(h) > 6:
-        short = [v if len(v) <= 8 else f"{v[:8]}…" for v in (w, h)]
-        raise ParamError(f"--size = {short[0]}x{short[1]} is out of range: allowed 16..16384 on each side")
+    if len(w) > 6 or len(h) > 6 or not (16 <= int(w) <= 16384 and 16 <= int(h) <= 16384):
+        shown = repr(text.strip()) if len(text) <= 40 else f"{text[:40]!r}… ({len(text)} characters)"
+        raise ParamError(f"--size = {shown} is out of range: allowed 16..16384 on each side, e.g. 960x540, "
+                         "or 720 for 720x720")
     return int(w), int(h)
 
 
@@ -367,6 +369,11 @@ def _render(args) -> int:
     if args.density is not None and args.mode != "displace":
         raise ParamError(f"--density = {args.density!r} is for --mode displace only: --mode {args.mode} tessellates "
                          "nothing")
+    if args.variant is not None:
+        import mitsuba as mi
+
+        if args.variant not in mi.variants():
+            raise ParamError(f"--variant = {args.variant!r} is not available: allowed {', '.join(mi.variants())}")
     if args.variant is not None and args.variant.startswith("cuda"):
         import warp as wp
 
@@ -395,7 +402,8 @@ def _render(args) -> int:
         if path.is_dir():
             raise ParamError(f"--exr: {str(path)!r} is a folder")
     _check_not_a_set_file(written)
-    _check_out_dir(out.parent if str(out.parent) else Path("."), create=True)
+    folder = out.parent if str(out.parent) else Path(".")
+    _check_out_dir(folder)  # made only once the render is there: input refused inside render() leaves nothing
     from .outdir import folder_lock
 
     if args.mode == "displace":  # the displaced mesh is built by Warp kernels
@@ -408,11 +416,24 @@ def _render(args) -> int:
                   f"cell ({per_cm:.3g} cells/cm), too few to show the grain: --mode bump shows it, or --density "
                   f"{math.ceil(4.0 * per_cm):d} or more (time and memory grow with its square)", file=sys.stderr)
         init_warp()
+    if args.mode != "displace":
+        from .render.scene import texel_magnification
+
+        tile_u, _ = maps.tile_size(tile_cm)
+        magnified = texel_magnification(args.camera, size[0], maps.height.shape[1], tile_u)
+        if magnified > 1.0:  # what an artist would see as a zipper along the grooves
+            rows, cols = maps.height.shape
+            need = 1 << math.ceil(math.log2(cols * magnified))
+            need = f"{need}" if rows == cols else f"{need}x{round(rows * need / cols)}"
+            print(f"leather-warp: warning: --camera {args.camera} at {size[0]} pixels across shows each texel of "
+                  f"these {maps.height.shape[1]}-texel maps over {magnified:.1f} pixels: the grooves' edges show the "
+                  f"texel grid as steps; maps of --size {need} or more render it smooth", file=sys.stderr)
     del maps  # its height map: render reads the folder again, under its readers' lock, with the scene
     image = render(args.maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=tile_cm,
                    seed=args.seed, variant=args.variant, displace_density=args.density, forming=args.forming)
+    _check_out_dir(folder, create=True)
     # under the folder's lock (a generate into that folder swaps it whole), each file atomic
-    with folder_lock(out.parent if str(out.parent) else Path("."), optional=True):
+    with folder_lock(folder, optional=True):
         io.write_png(out, tonemap(image, args.exposure))
         if args.exr:
             io.write_exr_rgb(written[1], image)

@@ -282,12 +282,34 @@ def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_pat
         (["--spp", "0"], "--spp = 0 is out of range"),
         (["--forming", "vacuum"], "--forming = 'vacuum' is not allowed: one of none, formed, compensated"),
         (["--maps", str(tmp_path / "none")], "is not a folder"),
+        (["--camera", "top"], "--camera = 'top' is not allowed"),
+        (["--size", "0"], "--size = '0' is out of range: allowed 16..16384 on each side"),
+        (["--size", "100000x540"], "--size = '100000x540' is out of range"),
+        (["--variant", "nope"], "--variant = 'nope' is not available: allowed"),
     ]:
-        base = ["render", "--maps", str(maps_dir), "--out", str(tmp_path / "x.png")]
+        # the PNG's folder does not exist yet: refused input leaves no folder behind either
+        base = ["render", "--maps", str(maps_dir), "--out", str(tmp_path / "new" / "sub" / "x.png")]
         rc = main(base + args)
         err = capsys.readouterr().err.strip()
-        assert rc == 2 and message in err and len(err.splitlines()) == 1
-    assert not (tmp_path / "x.png").exists()
+        assert rc == 2 and message in err and len(err.splitlines()) == 1, err
+        assert not (tmp_path / "new").exists(), args
+
+
+def test_a_closeup_that_magnifies_the_texels_warns_in_one_line(maps_dir, tmp_path, capsys, variant):
+    """The close-up sees about 4 cm across: at 300 pixels that is 75 pixels a cm, on the 512-texel
+    maps of an 8 cm tile 64 texels a cm, so each texel covers 1.2 pixels and the grooves show the
+    texel grid; at 200 pixels (0.8) it does not warn."""
+    from leather_warp.cli import main
+
+    for size, warns in (("300", True), ("200", False)):
+        rc = main(["render", "--maps", str(maps_dir), "--camera", "closeup", "--spp", "1", "--size", size,
+                   "--out", str(tmp_path / f"c{size}.png")])
+        err = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+        assert rc == 0 and (tmp_path / f"c{size}.png").is_file()
+        if warns:
+            assert len(err) == 1 and "over 1.2 pixels" in err[0] and "maps of --size 1024 or more" in err[0], err
+        else:
+            assert err == []
 
 
 def test_the_default_render_name_says_the_forming_and_the_lock_goes_away(maps_dir, tmp_path, monkeypatch, variant):

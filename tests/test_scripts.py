@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -105,3 +106,64 @@ def test_make_sky_refuses_a_bad_sun_in_one_line_and_writes_nothing(sun):
     assert len(lines) == 1 and f"--sun = {sun!r} is not allowed: three numbers x,y,z with z > 0" in lines[0]
     assert "Traceback" not in proc.stderr
     assert {p: p.stat().st_mtime_ns for p in before} == before
+
+
+def test_growth_spectrum_jacobian_is_the_column_by_column_difference():
+    """scripts/growth_spectrum.py's Jacobian, one force evaluation per colour and axis, against the
+    plain central difference of every column on its own, on a small grown-a-little mesh."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import growth_spectrum as gs
+    finally:
+        sys.path.pop(0)
+    from leather_warp.mesh import build_mesh, edge_lengths, triangle_areas
+    from leather_warp.reference import reference_forces, reference_growth_step
+
+    mesh = build_mesh(6, jitter=0.1, rng=3)
+    l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
+    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    law = dict(k=0.1, gain=0.04, cap=1.5, ramp=0.05, lower=0.4, barrier=0.5)
+    x, v = mesh.points.astype(np.float64), np.zeros((mesh.vertex_count, 2))
+    for _ in range(200):  # off the rest state: cells in the ramp and at the floor
+        x, v = reference_growth_step(x, v, mesh, l0, a0, np.ones(len(x)), **law, damping=0.6, dt=1.0)
+    ratio = triangle_areas(x, mesh.triangles, mesh.period) / a0
+    assert ratio.min() < 0.4 or ratio.max() > 1.45  # the barrier or the ramp acts somewhere
+
+    def force(y):
+        return reference_forces(y, mesh, l0, a0, **law)[0]
+
+    colour = gs.distance2_colouring(mesh.triangles, mesh.vertex_count)
+    for tri_a in mesh.triangles:  # no two vertices of a colour within two triangles of each other
+        for tri_b in mesh.triangles:
+            if set(tri_a) & set(tri_b):
+                near = set(tri_a) | set(tri_b)
+                assert len({colour[i] for i in near}) == len(near)
+    jac = gs.force_jacobian(force, x, mesh.triangles, colour).toarray()
+    dense = np.empty_like(jac)
+    for col in range(2 * mesh.vertex_count):
+        xp, xm = x.copy(), x.copy()
+        xp[col // 2, col % 2] += gs.H
+        xm[col // 2, col % 2] -= gs.H
+        dense[:, col] = ((force(xp) - force(xm)) / (2 * gs.H)).ravel()
+    assert colour.max() + 1 < mesh.vertex_count  # fewer evaluations than columns
+    assert np.abs(jac - dense).max() < 1e-9 * np.abs(dense).max()
+    # the forces are translation-invariant on the torus: J maps both translations to 0
+    for axis in range(2):
+        shift = np.zeros((mesh.vertex_count, 2))
+        shift[:, axis] = 1.0
+        assert np.abs(jac @ shift.ravel()).max() < 1e-6 * np.abs(jac).max()
+
+
+def test_growth_spectrum_prints_each_state_and_refuses_bad_input_in_one_line():
+    cmd = [sys.executable, str(ROOT / "scripts" / "growth_spectrum.py"), "--side", "12"]
+    proc = subprocess.run([*cmd, "--at", "100", "end", "--continue", "20"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = proc.stdout
+    assert "after 100 steps (dynamics, not settled): residual" in out and "settled): residual" in out
+    assert out.count("eigenvalues of largest real part") == 2 and out.count("stiffest mode") == 2
+    assert out.count("the damped dynamics on from here, from rest: after 2:") == 2
+    for bad, says in ((["--preset", "aged"], "grain.amount = 0.1"), (["--at", "x"], "--at 'x'"),
+                      (["--preset", "nope"], "--preset = 'nope'"), (["--continue", "-1"], "--continue -1")):
+        p = subprocess.run([*cmd, *bad], capture_output=True, text=True, timeout=120)
+        errors = [line for line in p.stderr.splitlines() if "error" in line]
+        assert p.returncode == 2 and len(errors) == 1 and says in errors[0] and "Traceback" not in p.stderr, p.stderr

@@ -555,6 +555,28 @@ def _scene_params(folder: "MapsFolder", scene_path: Path, *, mode: str, camera: 
     return params
 
 
+VIEW_CM = {"closeup": 4.0}
+"""Width of the part a camera sees across its image [cm], for the cameras close enough to
+magnify a map's texels (the close-up's macro view); the others see the whole part."""
+
+
+def texel_magnification(camera: str, width: int, map_width: int, tile_u: float) -> float:
+    """Pixels per texel of the maps in the middle of ``camera``'s view, for an image ``width``
+    pixels wide and a map ``map_width`` texels across a tile ``tile_u`` cm wide; 0 for the cameras
+    that see the whole part (:data:`VIEW_CM`). Above about 1 the render shows the map's texels:
+    Mitsuba's lookups interpolate them bilinearly, and the sulci's edges, resolved to a texel in
+    the map, come out as a staircase along every groove that runs near a texel row. Resampling
+    the height map finer by a smooth (Catmull–Rom) interpolation does not remove it (tried: the
+    steps are in the map's values), a map with more texels does.
+
+    >>> round(texel_magnification("closeup", 720, 1024, 8.0), 2), texel_magnification("overview", 960, 1024, 8.0)
+    (1.41, 0.0)
+    """
+    if camera not in VIEW_CM:
+        return 0.0
+    return (width / VIEW_CM[camera]) / (map_width / tile_u)
+
+
 def tessellation_density(camera: str, density: float | None = None) -> float:
     """The tessellation ``--mode displace`` uses [vertices/cm]: ``density``, or by default 200 on
     the close-up's patch and 12 over the whole panel (the overview and binnacle cameras: 1.2 M
