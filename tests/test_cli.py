@@ -216,7 +216,7 @@ def test_render_arguments_in_odd_forms_are_one_line(quick_out, tmp_path, capsys,
     from leather_warp import memory
 
     monkeypatch.setattr(memory, "available_memory", lambda: 16 * 2**30)  # the same on every machine
-    for size, message in (("٣٢x٣٢", "is not of the form N or WIDTHxHEIGHT"), ("9" * 5000 + "x16", "99999999…x16 is out of range"),
+    for size, message in (("٣٢x٣٢", "is not of the form N or WIDTHxHEIGHT"), ("9" * 5000 + "x16", "… (5003 characters) is out of range"),
                           ("16384x16384", "needs about 40.0 GiB to render but 16.0 GiB are available")):
         rc = main(["render", "--maps", str(quick_out), "--size", size, "--spp", "1", "--out", str(tmp_path / "r.png")])
         err = capsys.readouterr().err.strip()
