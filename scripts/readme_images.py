@@ -7,7 +7,8 @@
 Each picture is the preset's shaded-relief preview: the whole tile scaled to 512² and a
 256² crop of its top-left corner shown at 2× (nearest neighbour, so pixels stay honest).
 For the ``default`` preset it also renders the dashboard overview (960×540) and close-up
-(540×540) in bump mode at 64 spp, as ``leather-warp render`` does; for the named leathers
+(540×540) in bump mode at 64 spp, as ``leather-warp render`` does, the close-up from maps of
+twice the preview's size (2048² for ``default``: from 1024² its texels would show); for the named leathers
 (every preset but the paper's) the close-up, for the README gallery. For ``default`` also the
 binnacle with an even grain (``--forming none``) beside the grain stretched by forming
 (``--forming formed``), 480×360 each at 64 spp, and ``default_material.png``: crops of its base
@@ -71,10 +72,16 @@ def main(names: list[str]) -> None:
             from leather_warp import write_outputs
             from leather_warp.render import render, tonemap
 
-            with tempfile.TemporaryDirectory() as tmp:
+            with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as fine:
                 write_outputs(leather, tmp)
+                if any(camera == "closeup" for camera, _ in cameras):
+                    # the close-up sees 135 pixels a cm at 540 pixels, about the 128 texels a cm of a
+                    # 1024² map on its 8 cm tile: from that map the grooves' edges show its texels as
+                    # steps (render warns), so the close-up gets the same leather at twice the size
+                    write_outputs(generate(p.replace({"maps.size": 2 * size}), progress=False), fine)
                 for camera, res in cameras:
-                    img = tonemap(render(tmp, mode="bump", camera=camera, spp=64, size=res))
+                    img = tonemap(render(fine if camera == "closeup" else tmp, mode="bump", camera=camera, spp=64,
+                                         size=res))
                     Image.fromarray(img).save(HERE / f"{name}_{camera}.png", optimize=True)
                 if name == "default":
                     # the tile magnified 4x (32 cm): at 8 cm the cells are under a pixel at this
