@@ -15,7 +15,8 @@ one force evaluation per colour and axis. It prints, per state:
 * ``J v`` against a central difference along a random direction ``v`` at steps of 1e-4, 1e-5 and
   1e-6: where the field is smooth they agree, where cells sit at the kinks of the cap's ramp or
   the floor's barrier within that step they do not;
-* the eigenvalues of ``J`` of largest real part (``scipy.sparse.linalg.eigs``). Two are zero to
+* the eight eigenvalues of ``J`` nearest :data:`SHIFT` (``scipy.sparse.linalg.eigs``, shift-invert),
+  which for this field are those of largest real part. Two are zero to
   rounding, the torus' two translations. A positive one is a direction the forces push further
   along, an unstable balance (the state is a saddle: in the damped dynamics a small displacement
   along it grows by e every ``damping / λ`` steps), and the script says how many vertices its mode
@@ -49,6 +50,9 @@ from leather_warp.reference import reference_forces, reference_growth_step
 
 H = 1.0e-6
 """Central-difference step of the Jacobian [a]."""
+
+SHIFT = 0.05
+"""The shift [M/step², force per displacement] about which the eigenvalues of largest real part are found (shift-invert)."""
 
 
 def distance2_colouring(triangles: np.ndarray, vertex_count: int) -> np.ndarray:
@@ -109,7 +113,10 @@ def describe(label: str, x: np.ndarray, mesh: Mesh, force, damping: float, colou
         checks.append(f"{step:.0e}: {np.abs(fd - jac @ v.ravel()).max() / np.abs(fd).max():.1e}")
     print("  J v against a central difference along a random v (largest difference / largest change), step " +
           ", ".join(checks))
-    top, modes = spla.eigs(jac.tocsc(), k=8, which="LR")
+    # shift-invert about SHIFT: the eigenvalues nearest it, which for this field (none measured
+    # above 0.012) are those of largest real part; ARPACK finds them in seconds where asking for
+    # the largest real parts directly took over a quarter hour on the 140-side mesh
+    top, modes = spla.eigs(jac.tocsc(), k=8, sigma=SHIFT, which="LM")
     order = np.argsort(-top.real)
     top, modes = top[order], modes[:, order]
     translations = np.abs(top) < 1e-9 * np.abs(jac).max()
@@ -122,7 +129,10 @@ def describe(label: str, x: np.ndarray, mesh: Mesh, force, damping: float, colou
         print(f"  unstable mode λ = {top[k].real:.2e}: grows by e every {damping / top[k].real:.0f} damped steps, "
               f"moves {int((amp > 0.1 * amp.max()).sum())} of {len(amp)} vertices (above a tenth of its largest)")
     if len(stable):
-        print(f"  softest stable mode λ = {stable.max():.2e}: relaxes by e every {damping / -stable.max():.0f} damped steps")
+        k = int(np.flatnonzero(~unstable & ~translations)[0])
+        amp = np.linalg.norm(np.abs(modes[:, k]).reshape(-1, 2), axis=1)
+        print(f"  softest stable mode λ = {stable.max():.2e}: relaxes by e every {damping / -stable.max():.0f} damped steps, "
+              f"moves {int((amp > 0.1 * amp.max()).sum())} of {len(amp)} vertices (above a tenth of its largest)")
     stiff = spla.eigs(jac.tocsc(), k=1, which="SR", return_eigenvectors=False)
     print(f"  stiffest mode λ = {stiff.real.min():.2f}; stiffness ratio {stiff.real.min() / stable.max():.1e}"
           if len(stable) else f"  stiffest mode λ = {stiff.real.min():.2f}")
