@@ -349,7 +349,8 @@ def _parse_size(text: str) -> tuple[int, int]:
                          "side, e.g. 960x540, or 720 for 720x720")
     w, h = match.groups()
     h = w if h is None else h
-    if len(w) > 6 or len(h) > 6 or not (16 <= int(w) <= 16384 and 16 <= int(h) <= 16384):
+    if (len(w.lstrip("0")) > 6 or len(h.lstrip("0")) > 6
+            or not (16 <= int(w) <= 16384 and 16 <= int(h) <= 16384)):
         shown = repr(text.strip()) if len(text) <= 40 else f"{text[:40]!r}… ({len(text)} characters)"
         raise ParamError(f"--size = {shown} is out of range: allowed 16..16384 on each side, e.g. 960x540, "
                          "or 720 for 720x720")
@@ -372,8 +373,11 @@ def _render(args) -> int:
     if args.variant is not None:
         import mitsuba as mi
 
-        if args.variant not in mi.variants():
-            raise ParamError(f"--variant = {args.variant!r} is not available: allowed {', '.join(mi.variants())}")
+        from .render.scene import variant_name
+
+        if variant_name(args.variant) not in mi.variants():
+            raise ParamError(f"--variant = {args.variant!r} is not available: allowed cpu, cuda, cuda:N or "
+                             f"{', '.join(mi.variants())}")
     if args.variant is not None and args.variant.startswith("cuda"):
         import warp as wp
 
@@ -416,18 +420,20 @@ def _render(args) -> int:
                   f"cell ({per_cm:.3g} cells/cm), too few to show the grain: --mode bump shows it, or --density "
                   f"{math.ceil(4.0 * per_cm):d} or more (time and memory grow with its square)", file=sys.stderr)
         init_warp()
-    if args.mode != "displace":
+    if args.mode in ("bump", "normal"):  # plain has no relief; displace tessellates its own
         from .render.scene import texel_magnification
 
         tile_u, _ = maps.tile_size(tile_cm)
-        magnified = texel_magnification(args.camera, size[0], maps.height.shape[1], tile_u)
+        rows, cols = maps.height.shape
+        magnified = texel_magnification(args.camera, size[0], cols, tile_u)
         if magnified > 1.0:  # what an artist would see as a zipper along the grooves
-            rows, cols = maps.height.shape
             need = 1 << math.ceil(math.log2(cols * magnified))
-            need = f"{need}" if rows == cols else f"{need}x{round(rows * need / cols)}"
+            hint = (f"maps of generate --size {need if rows == cols else f'{need}x{round(rows * need / cols)}'} or "
+                    "more render it smooth" if need <= 65536 else "finer maps (generate --size up to 65536) or "
+                    "a narrower image render it smoother")
             print(f"leather-warp: warning: --camera {args.camera} at {size[0]} pixels across shows each texel of "
-                  f"these {maps.height.shape[1]}-texel maps over {magnified:.1f} pixels: the grooves' edges show the "
-                  f"texel grid as steps; maps of --size {need} or more render it smooth", file=sys.stderr)
+                  f"these {cols}-texel maps over {magnified:.1f} pixels: the grooves' edges show the texel grid "
+                  f"as steps; {hint}", file=sys.stderr)
     del maps  # its height map: render reads the folder again, under its readers' lock, with the scene
     image = render(args.maps, mode=args.mode, camera=args.camera, spp=args.spp, size=size, tile_cm=tile_cm,
                    seed=args.seed, variant=args.variant, displace_density=args.density, forming=args.forming)

@@ -15,8 +15,8 @@ one force evaluation per colour and axis. It prints, per state:
 * ``J v`` against a central difference along a random direction ``v`` at steps of 1e-4, 1e-5 and
   1e-6: where the field is smooth they agree, where cells sit at the kinks of the cap's ramp or
   the floor's barrier within that step they do not;
-* the eight eigenvalues of ``J`` nearest :data:`SHIFT` (``scipy.sparse.linalg.eigs``, shift-invert),
-  which for this field are those of largest real part. Two are zero to
+* the eight eigenvalues of ``J`` of largest real part (``scipy.sparse.linalg.eigs`` by
+  shift-invert, :func:`largest_real_eigenpairs`). Two are zero to
   rounding, the torus' two translations. A positive one is a direction the forces push further
   along, an unstable balance (the state is a saddle: in the damped dynamics a small displacement
   along it grows by e every ``damping / λ`` steps), and the script says how many vertices its mode
@@ -34,6 +34,7 @@ The presets with grain (an anisotropic growth) are refused: the reference forces
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 import numpy as np
@@ -45,6 +46,7 @@ from leather_warp.cli import init_warp
 from leather_warp.generate import initial_mesh
 from leather_warp.growth import GrowthSolver
 from leather_warp.mesh import Mesh, edge_lengths, triangle_areas
+from leather_warp.params import ParamError
 from leather_warp.metrics import morans_i, triangle_adjacency
 from leather_warp.reference import reference_forces, reference_growth_step
 
@@ -52,7 +54,7 @@ H = 1.0e-6
 """Central-difference step of the Jacobian [a]."""
 
 SHIFT = 0.05
-"""The shift [M/step², force per displacement] about which the eigenvalues of largest real part are found (shift-invert)."""
+"""The first shift [M/step², force per displacement] of :func:`largest_real_eigenpairs`."""
 
 
 def distance2_colouring(triangles: np.ndarray, vertex_count: int) -> np.ndarray:
@@ -96,6 +98,23 @@ def force_jacobian(force, x: np.ndarray, triangles: np.ndarray, colour: np.ndarr
     return sp.csr_matrix((np.concatenate(val), (np.concatenate(r), np.concatenate(c))), shape=(2 * nv, 2 * nv))
 
 
+def largest_real_eigenpairs(jac: sp.spmatrix, k: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k`` eigenvalues of ``jac`` of largest real part and their vectors, largest first, by
+    shift-invert (``scipy.sparse.linalg.eigs``): for a shift above every eigenvalue's real part,
+    the eigenvalues nearest it are those of largest real part (complex pairs aside). It starts at
+    :data:`SHIFT` and moves the shift to four times the largest found while that is above half the
+    shift. Asking ARPACK for the largest real parts directly took over a quarter hour on the
+    140-side mesh without an answer; this takes seconds."""
+    shift = SHIFT
+    for _ in range(6):
+        vals, vecs = spla.eigs(jac.tocsc(), k=k, sigma=shift, which="LM")
+        if vals.real.max() <= 0.5 * shift:
+            break
+        shift = 4.0 * vals.real.max()
+    order = np.argsort(-vals.real)
+    return vals[order], vecs[:, order]
+
+
 def describe(label: str, x: np.ndarray, mesh: Mesh, force, damping: float, colour: np.ndarray,
              rng: np.random.Generator) -> None:
     """Print the lines of one state (see the module's docstring)."""
@@ -113,17 +132,13 @@ def describe(label: str, x: np.ndarray, mesh: Mesh, force, damping: float, colou
         checks.append(f"{step:.0e}: {np.abs(fd - jac @ v.ravel()).max() / np.abs(fd).max():.1e}")
     print("  J v against a central difference along a random v (largest difference / largest change), step " +
           ", ".join(checks))
-    # shift-invert about SHIFT: the eigenvalues nearest it, which for this field (none measured
-    # above 0.012) are those of largest real part; ARPACK finds them in seconds where asking for
-    # the largest real parts directly took over a quarter hour on the 140-side mesh
-    top, modes = spla.eigs(jac.tocsc(), k=8, sigma=SHIFT, which="LM")
-    order = np.argsort(-top.real)
-    top, modes = top[order], modes[:, order]
+    top, modes = largest_real_eigenpairs(jac)
     translations = np.abs(top) < 1e-9 * np.abs(jac).max()
     unstable = (top.real > 0) & ~translations
     stable = top.real[~unstable & ~translations]
     line = f"  eigenvalues of largest real part: {', '.join(f'{z.real:.2e}' for z in top)}"
-    print(line + f" ({int(translations.sum())} zero: the torus' translations)")
+    print(line + (f" ({int(translations.sum())} zero: the torus' translations)" if translations.any() else
+                  " (all above the torus' two translations, which are zero)"))
     for k in np.flatnonzero(unstable):
         amp = np.linalg.norm(np.abs(modes[:, k]).reshape(-1, 2), axis=1)
         print(f"  unstable mode λ = {top[k].real:.2e}: grows by e every {damping / top[k].real:.0f} damped steps, "
@@ -179,15 +194,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"growth_spectrum.py: error: --preset = {args.preset!r}: allowed {', '.join(preset_names())}",
               file=sys.stderr)
         return 2
-    params = load_preset(args.preset).replace({**({"mesh.side": args.side} if args.side else {}), "seed": args.seed,
-                                               **({"growth.settle": args.settle} if args.settle else {})})
+    try:
+        params = load_preset(args.preset).replace({**({"mesh.side": args.side} if args.side is not None else {}),
+                                                   "seed": args.seed,
+                                                   **({"growth.settle": args.settle} if args.settle else {})})
+    except ParamError as exc:  # a side or seed out of range: the parameters' own one line
+        print(f"growth_spectrum.py: error: {exc}", file=sys.stderr)
+        return 2
     if params.grain.amount:
         print(f"growth_spectrum.py: error: --preset = {args.preset!r} has grain.amount = {params.grain.amount}: "
               "allowed an isotropic preset (grain.amount 0), as the reference forces are", file=sys.stderr)
         return 2
     at = []
     for a in args.at:
-        if a != "end" and not (a.isdigit() and int(a) > 0):
+        if a != "end" and not (re.fullmatch("[0-9]+", a) and int(a) > 0):
             print(f"growth_spectrum.py: error: --at {a!r}: allowed a step count >= 1 or 'end'", file=sys.stderr)
             return 2
         at.append(a)

@@ -296,20 +296,22 @@ def test_render_cli_writes_png_and_exr_and_rejects_bad_options(maps_dir, tmp_pat
 
 
 def test_a_closeup_that_magnifies_the_texels_warns_in_one_line(maps_dir, tmp_path, capsys, variant):
-    """The close-up sees about 4 cm across: at 300 pixels that is 75 pixels a cm, on the 512-texel
-    maps of an 8 cm tile 64 texels a cm, so each texel covers 1.2 pixels and the grooves show the
-    texel grid; at 200 pixels (0.8) it does not warn."""
+    """The close-up sees 3.73 cm across its middle row: at 300 pixels that is 80 pixels a cm, on
+    the 512-texel maps of an 8 cm tile 64 texels a cm, so each texel covers 1.3 pixels and the
+    grooves show the texel grid; at 200 pixels (0.8) it does not warn, nor in plain mode, which has
+    no relief. ``--variant cpu`` (an alias, not a variant's name) renders."""
     from leather_warp.cli import main
 
-    for size, warns in (("300", True), ("200", False)):
-        rc = main(["render", "--maps", str(maps_dir), "--camera", "closeup", "--spp", "1", "--size", size,
+    for size, extra, warns in (("300", [], True), ("200", [], False), ("300", ["--mode", "plain"], False),
+                               ("200", ["--variant", "cpu"], False)):
+        rc = main(["render", "--maps", str(maps_dir), "--camera", "closeup", "--spp", "1", "--size", size, *extra,
                    "--out", str(tmp_path / f"c{size}.png")])
         err = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
-        assert rc == 0 and (tmp_path / f"c{size}.png").is_file()
+        assert rc == 0 and (tmp_path / f"c{size}.png").is_file(), err
         if warns:
-            assert len(err) == 1 and "over 1.2 pixels" in err[0] and "maps of --size 1024 or more" in err[0], err
+            assert len(err) == 1 and "over 1.3 pixels" in err[0] and "maps of generate --size 1024 or more" in err[0], err
         else:
-            assert err == []
+            assert err == [], err
 
 
 def test_the_default_render_name_says_the_forming_and_the_lock_goes_away(maps_dir, tmp_path, monkeypatch, variant):

@@ -155,7 +155,7 @@ def test_growth_spectrum_jacobian_is_the_column_by_column_difference():
 
 
 def test_growth_spectrum_prints_each_state_and_refuses_bad_input_in_one_line():
-    cmd = [sys.executable, str(ROOT / "scripts" / "growth_spectrum.py"), "--side", "12"]
+    cmd = [sys.executable, str(ROOT / "scripts" / "growth_spectrum.py"), "--side", "12"]  # a later --side wins
     proc = subprocess.run([*cmd, "--at", "100", "end", "--continue", "20"], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = proc.stdout
@@ -163,6 +163,7 @@ def test_growth_spectrum_prints_each_state_and_refuses_bad_input_in_one_line():
     assert out.count("eigenvalues of largest real part") == 2 and out.count("stiffest mode") == 2
     assert out.count("the damped dynamics on from here, from rest: after 2:") == 2
     for bad, says in ((["--preset", "aged"], "grain.amount = 0.1"), (["--at", "x"], "--at 'x'"),
+                      (["--side", "4"], "mesh.side = 4 is out of range"), (["--at", "²"], "--at '²'"),
                       (["--preset", "nope"], "--preset = 'nope'"), (["--continue", "-1"], "--continue -1")):
         p = subprocess.run([*cmd, *bad], capture_output=True, text=True, timeout=120)
         errors = [line for line in p.stderr.splitlines() if "error" in line]

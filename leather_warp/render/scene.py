@@ -140,6 +140,19 @@ def scene_file() -> Path:
     return path
 
 
+def variant_name(preferred: str | None = None) -> str:
+    """The Mitsuba variant ``preferred`` names: a variant's own name, ``"cpu"`` (or None) for
+    ``llvm_ad_rgb``, ``"cuda"`` or a CUDA device (``"cuda:0"``) for ``cuda_ad_rgb``.
+
+    >>> variant_name("cpu"), variant_name("cuda:0"), variant_name("scalar_rgb")
+    ('llvm_ad_rgb', 'cuda_ad_rgb', 'scalar_rgb')
+    """
+    wanted = {None: "llvm_ad_rgb", "cpu": "llvm_ad_rgb", "cuda": "cuda_ad_rgb"}.get(preferred, preferred)
+    if wanted.startswith("cuda") and ":" in wanted:  # cuda:0 → cuda_ad_rgb
+        wanted = "cuda_ad_rgb"
+    return wanted
+
+
 def select_variant(preferred: str | None = None) -> str:
     """Set and return the Mitsuba variant: ``preferred`` if it works, else LLVM, else scalar.
 
@@ -149,9 +162,7 @@ def select_variant(preferred: str | None = None) -> str:
     global _VARIANT
     import mitsuba as mi
 
-    wanted = {None: "llvm_ad_rgb", "cpu": "llvm_ad_rgb", "cuda": "cuda_ad_rgb"}.get(preferred, preferred)
-    if wanted.startswith("cuda") and ":" in wanted:  # cuda:0 → cuda_ad_rgb
-        wanted = "cuda_ad_rgb"
+    wanted = variant_name(preferred)
     if _VARIANT == wanted:
         return _VARIANT
     if wanted not in mi.variants():
@@ -555,13 +566,15 @@ def _scene_params(folder: "MapsFolder", scene_path: Path, *, mode: str, camera: 
     return params
 
 
-VIEW_CM = {"closeup": 4.0}
-"""Width of the part a camera sees across its image [cm], for the cameras close enough to
-magnify a map's texels (the close-up's macro view); the others see the whole part."""
+VIEW_CM = {"closeup": 3.73}
+"""Width of the part a camera sees across the middle row of its image [cm], for the cameras
+close enough to magnify a map's texels: the close-up's rays through its middle row meet the
+panel 3.73 cm apart (its bottom row 2.85 cm, its top row 5.40: the view is oblique). The other
+cameras see the whole part."""
 
 
 def texel_magnification(camera: str, width: int, map_width: int, tile_u: float) -> float:
-    """Pixels per texel of the maps in the middle of ``camera``'s view, for an image ``width``
+    """Pixels per texel of the maps along the middle row of ``camera``'s view, for an image ``width``
     pixels wide and a map ``map_width`` texels across a tile ``tile_u`` cm wide; 0 for the cameras
     that see the whole part (:data:`VIEW_CM`). Above about 1 the render shows the map's texels:
     Mitsuba's lookups interpolate them bilinearly, and the sulci's edges, resolved to a texel in
@@ -570,7 +583,7 @@ def texel_magnification(camera: str, width: int, map_width: int, tile_u: float) 
     steps are in the map's values), a map with more texels does.
 
     >>> round(texel_magnification("closeup", 720, 1024, 8.0), 2), texel_magnification("overview", 960, 1024, 8.0)
-    (1.41, 0.0)
+    (1.51, 0.0)
     """
     if camera not in VIEW_CM:
         return 0.0
