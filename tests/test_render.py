@@ -930,3 +930,23 @@ def test_the_path_tracer_renders_mitsubas_path_image_of_another_scene(variant):
             theirs = np.array(mi.render(scene, integrator=mi.load_dict({"type": "path", "max_depth": depth}),
                                         spp=16, seed=seed))
             assert ours.max() > 1.0 and np.abs(ours - theirs).max() < 1e-4, (depth, seed, np.abs(ours - theirs).max())
+
+
+def test_the_closeups_view_width_is_what_its_camera_sees(maps_dir, tmp_path, variant):
+    """``VIEW_CM`` (the texel warning's scale) against the scene: the close-up's rays through the
+    first and last pixel of its middle row meet the panel that far apart, in the panel's UVs (cm)
+    as on its surface."""
+    from leather_warp.render.scene import VIEW_CM, _load_scene
+
+    scene = _load_scene(tmp_path, maps_dir, mode="bump", camera="closeup", spp=1, size=(720, 720), tile_cm=None,
+                        variant=variant, displace_density=None, max_depth=3, light_elevation=None, forming="none")
+    sensor = scene.sensors()[0]
+    hits = []
+    for x in (0.5 / 720, 1.0 - 0.5 / 720):
+        ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(x, 0.5), mi.Point2f(0.5, 0.5))
+        si = scene.ray_intersect(ray)
+        assert bool(np.all(np.array(si.is_valid())))
+        hits.append((np.array(si.p).ravel(), np.array(si.uv).ravel()))
+    (p0, uv0), (p1, uv1) = hits
+    for span in (np.linalg.norm(p1 - p0), np.linalg.norm(uv1 - uv0)):
+        assert abs(span - VIEW_CM["closeup"]) < 0.01 * VIEW_CM["closeup"], span
