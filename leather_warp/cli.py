@@ -370,14 +370,9 @@ def _render(args) -> int:
     if args.density is not None and args.mode != "displace":
         raise ParamError(f"--density = {args.density!r} is for --mode displace only: --mode {args.mode} tessellates "
                          "nothing")
-    if args.variant is not None:
-        import mitsuba as mi
+    from .render.scene import check_variant
 
-        from .render.scene import variant_name
-
-        if variant_name(args.variant) not in mi.variants():
-            raise ParamError(f"--variant = {args.variant!r} is not available: allowed cpu, cuda, cuda:N or "
-                             f"{', '.join(mi.variants())}")
+    check_variant(args.variant)  # before the maps are read
     if args.variant is not None and args.variant.startswith("cuda"):
         import warp as wp
 
@@ -428,9 +423,9 @@ def _render(args) -> int:
         magnified = texel_magnification(args.camera, size[0], cols, tile_u)
         if magnified > 1.0:  # what an artist would see as a zipper along the grooves
             need = 1 << math.ceil(math.log2(cols * magnified))
-            hint = (f"maps of generate --size {need if rows == cols else f'{need}x{round(rows * need / cols)}'} or "
-                    "more render it smooth" if need <= 65536 else "finer maps (generate --size up to 65536) or "
-                    "a narrower image render it smoother")
+            shape = f"{need}" if rows == cols else f"{need}x{round(rows * need / cols)}"
+            hint = (f"maps of generate --size {shape} or more render it smooth" if need <= 65536
+                    else "finer maps (generate --size up to 65536) or a narrower image render it smoother")
             print(f"leather-warp: warning: --camera {args.camera} at {size[0]} pixels across shows each texel of "
                   f"these {cols}-texel maps over {magnified:.1f} pixels: the grooves' edges show the texel grid "
                   f"as steps; {hint}", file=sys.stderr)

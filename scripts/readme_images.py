@@ -74,12 +74,11 @@ def main(names: list[str]) -> None:
 
             with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as fine:
                 write_outputs(leather, tmp)
-                if any(camera == "closeup" for camera, _ in cameras):
-                    # the close-up sees 145 pixels a cm along its middle row at 540 pixels, more than
-                    # the 128 texels a cm of a 1024² map on its 8 cm tile: from that map the grooves'
-                    # edges show its texels as steps (render warns), so the close-up gets the same
-                    # leather at twice the size
-                    write_outputs(generate(p.replace({"maps.size": 2 * size}), progress=False), fine)
+                # every camera set has the close-up, which sees 145 pixels a cm along its middle
+                # row at 540 pixels, more than the 128 texels a cm of a 1024² map on its 8 cm tile:
+                # from that map the grooves' edges show its texels as steps (render warns), so the
+                # close-up gets the same leather at twice the size
+                write_outputs(generate(p.replace({"maps.size": 2 * size}), progress=False), fine)
                 for camera, res in cameras:
                     img = tonemap(render(fine if camera == "closeup" else tmp, mode="bump", camera=camera, spp=64,
                                          size=res))

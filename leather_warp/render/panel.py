@@ -76,12 +76,6 @@ __all__ = [
 PANEL_WIDTH = 120.0
 """Panel width along x [cm]."""
 
-SCENE_ROWS = 211
-"""Rows of the shipped scene's tessellation (``scenes/dashboard.ply``, the default of
-:func:`panel_grid`): rows evenly spaced in the profile parameter s (0.37 cm apart on the plain
-profile, 0.51 on the binnacle's longer one; four times as dense across the groove), as on the
-flattening's finest level; its columns are :func:`scene_columns`."""
-
 SCENE_SWEEP_SPACING = 4.0
 """Column spacing of the shipped scene [cm] left of ``FLATTEN_PINNED[0]``, where the part is a
 plain sweep with the analytic chart: there positions, normals and UVs are linear in x, so the
@@ -445,6 +439,12 @@ binnacle and its cheeks, the springs relax."""
 FLATTEN_LEVELS = ((71, 53, 20000), (141, 106, 10000), (281, 211, 8000))
 """(columns, rows, steps) of the coarse-to-fine flattening: each level starts from the offsets of
 the one before, interpolated; the shipped table is the last level's."""
+
+SCENE_ROWS = FLATTEN_LEVELS[-1][1]
+"""Rows of the shipped scene's tessellation (``scenes/dashboard.ply``, the default of
+:func:`panel_grid`), 211: those of the flattening's finest level, evenly spaced in the profile
+parameter s (0.37 cm apart on the plain profile, 0.51 on the binnacle's longer one; four times
+as dense across the groove); its columns are :func:`scene_columns`."""
 
 
 def _pinned_window(window=FLATTEN_WINDOW, columns: int = FLATTEN_LEVELS[0][0]) -> tuple[float, float]:

@@ -153,6 +153,18 @@ def variant_name(preferred: str | None = None) -> str:
     return wanted
 
 
+def check_variant(preferred: str | None) -> None:
+    """A one-line :class:`ParamError` unless ``preferred`` names a variant this Mitsuba has (by
+    its name or an alias of :func:`variant_name`); None is the default and always passes."""
+    if preferred is None:
+        return
+    import mitsuba as mi
+
+    if variant_name(preferred) not in mi.variants():
+        raise ParamError(f"--variant = {preferred!r} is not available: allowed cpu, cuda, cuda:N or "
+                         f"{', '.join(mi.variants())}")
+
+
 def select_variant(preferred: str | None = None) -> str:
     """Set and return the Mitsuba variant: ``preferred`` if it works, else LLVM, else scalar.
 
@@ -162,11 +174,10 @@ def select_variant(preferred: str | None = None) -> str:
     global _VARIANT
     import mitsuba as mi
 
+    check_variant(preferred)
     wanted = variant_name(preferred)
     if _VARIANT == wanted:
         return _VARIANT
-    if wanted not in mi.variants():
-        raise ParamError(f"variant = {wanted!r} is not available: allowed {', '.join(mi.variants())}")
     for name in dict.fromkeys([wanted, "llvm_ad_rgb", "scalar_rgb"]):
         try:
             mi.set_variant(name)
@@ -430,6 +441,7 @@ def render(
     check_forming(forming)
     _check_render_args(mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm, seed=seed, sky=sky,
                        max_depth=max_depth)
+    check_variant(variant)  # before the maps are read
     _check_image_memory(size)
     with tempfile.TemporaryDirectory(prefix="leather-warp-") as tmp:
         scene = _load_scene(Path(tmp), maps, mode=mode, camera=camera, spp=spp, size=size, tile_cm=tile_cm,
