@@ -220,7 +220,10 @@ def test_a_killed_sweep_resumes_without_redoing_finished_variants(tmp_path):
     assert len(finished) >= 2, "no variant finished in time"
     os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its cluster, at once
     proc.wait()
-    made = {p.parent.name: (p.parent / "height.exr").stat().st_mtime_ns for p in out.glob("*/sweep-record.json")}
+    # a variant killed after its maps but before its record is a whole set too: it is skipped as well
+    made = {d.name: (d / "height.exr").stat().st_mtime_ns for d in out.iterdir()
+            if (d / "params.toml").is_file() and is_whole_set(d, load_config(d / "params.toml"))}
+    assert {p.parent.name for p in out.glob("*/sweep-record.json")} <= set(made)
     assert 2 <= len(made) < 10 and not (out / "index.csv").exists()
     rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert rerun.returncode == 0, rerun.stderr
