@@ -416,14 +416,14 @@ def _render(args) -> int:
                   f"{math.ceil(4.0 * per_cm):d} or more (time and memory grow with its square)", file=sys.stderr)
         init_warp()
     if args.mode in ("bump", "normal"):  # plain has no relief; displace tessellates its own
-        from .render.scene import texel_magnification
+        from .render.scene import smooth_map_size, texel_magnification
 
         tile_u, _ = maps.tile_size(tile_cm)
         rows, cols = maps.height.shape
         magnified = texel_magnification(args.camera, size[0], cols, tile_u)
         if magnified > 1.0:  # what an artist would see as a zipper along the grooves
-            need = 1 << math.ceil(math.log2(cols * magnified))
-            shape = f"{need}" if rows == cols else f"{need}x{round(rows * need / cols)}"
+            need_rows, need = smooth_map_size((rows, cols), magnified)
+            shape = f"{need}" if rows == cols else f"{need}x{need_rows}"
             hint = (f"maps of generate --size {shape} or more render it smooth" if need <= 65536
                     else "finer maps (generate --size up to 65536) or a narrower image render it smoother")
             print(f"leather-warp: warning: --camera {args.camera} at {size[0]} pixels across shows each texel of "

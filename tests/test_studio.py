@@ -405,6 +405,10 @@ def test_the_studio_in_a_real_browser(studio, tmp_path):
         tile = _open_settled(driver, wait, url)  # a draft (a negative id) comes first, then the settled one
         first = tile.get_attribute("data-variant")
         wait.until(lambda d: int(d.find_element(By.ID, "render").get_attribute("data-spp")) > 0)
+        # the 512² preview's texels cover 1.5 pixels of the 360-pixel close-up: the caption says so
+        caption = driver.find_element(By.ID, "render-caption").text
+        assert ("each texel of the 512² preview covers 1.5 pixels of this close-up" in caption
+                and "the 1024² preview renders them smooth" in caption), caption
         driver.find_element(By.ID, "pin").click()  # A/B: the first variant is A
         ab = driver.find_element(By.ID, "ab")
         wait.until(lambda d: ab.is_displayed())

@@ -24,6 +24,7 @@ call on the same variant gives the same image.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import tempfile
@@ -600,6 +601,19 @@ def texel_magnification(camera: str, width: int, map_width: int, tile_u: float) 
     if camera not in VIEW_CM:
         return 0.0
     return (width / VIEW_CM[camera]) / (map_width / tile_u)
+
+
+def smooth_map_size(map_shape: tuple[int, int], magnified: float) -> tuple[int, int]:
+    """The smallest map ``(rows, cols)``, ``cols`` a power of two and ``rows`` in the map's
+    aspect, whose texels a view that shows ``map_shape``'s over ``magnified`` pixels each
+    (:func:`texel_magnification`) shows over at most one.
+
+    >>> smooth_map_size((512, 512), 1.51), smooth_map_size((300, 720), 1.2)
+    ((1024, 1024), (427, 1024))
+    """
+    rows, cols = map_shape
+    need = 1 << math.ceil(math.log2(cols * max(magnified, 1.0)))
+    return (need if rows == cols else round(rows * need / cols)), need
 
 
 def tessellation_density(camera: str, density: float | None = None) -> float:

@@ -59,6 +59,33 @@ PREVIEW_FILES = ("preview.png", "height.png", "normal.png", "basecolor.png", "ro
 """Maps of a variant the studio serves."""
 
 
+def texel_note(preview: LeatherParams, render_size: int) -> str:
+    """A line for the close-up's caption where the ``render_size``-pixel close-up of maps made
+    with ``preview`` shows each texel over more than a pixel (the grooves' edges then come out as
+    steps, as ``leather-warp render`` warns): by how much, and which preview size (or, past the
+    largest, which export size) renders it smooth; ``""`` where it does not.
+
+    >>> texel_note(load_preset("default").replace({"maps.size": 512}), 360)
+    'each texel of the 512² preview covers 1.5 pixels of this close-up, so the grooves show steps; the 1024² preview renders them smooth'
+    >>> texel_note(load_preset("default").replace({"maps.size": 1024}), 360)
+    ''
+    """
+    from ..render.scene import smooth_map_size, texel_magnification
+
+    rows, cols = preview.map_shape
+    magnified = texel_magnification("closeup", render_size, cols, preview.maps.tile_cm)
+    if magnified <= 1.0:
+        return ""
+    need_rows, need = smooth_map_size((rows, cols), magnified)
+    size = f"{cols}²" if rows == cols else f"{cols}×{rows}"
+    if need in PREVIEW_SIZES:  # the studio's size is the map's width
+        fix = f"the {need}² preview renders them smooth" if rows == cols else f"the {need}-wide preview renders them smooth"
+    else:
+        fix = f"an export at {need}{'' if rows == cols else f'x{need_rows}'} or more renders them smooth"
+    return (f"each texel of the {size} preview covers {magnified:.1f} pixels of this close-up, so the grooves show "
+            f"steps; {fix}")
+
+
 class Cancelled(Exception):
     """A newer request (or the cancel button) stopped the job."""
 
@@ -183,6 +210,9 @@ class Variant:
     render_spp: int = 0
     draft: bool = False
     """Made from the mesh as the damped phase left it (id ``-job``); the settled one follows."""
+    render_note: str = ""
+    """What the close-up shows of the maps' texels, where each covers more than a pixel
+    (:func:`texel_note`); empty otherwise."""
 
 
 @dataclass
@@ -386,7 +416,8 @@ class Engine:
             job["elapsed"] = ((ended or time.monotonic()) - started) if started else 0.0  # fixed once the job ends
             latest = next(reversed(self._variants.values()), None)
             job["variant"] = None if latest is None else {
-                "id": latest.id, "render_spp": latest.render_spp, "seconds": latest.seconds, "draft": latest.draft}
+                "id": latest.id, "render_spp": latest.render_spp, "seconds": latest.seconds, "draft": latest.draft,
+                "render_note": latest.render_note}
             job["pinned"] = sorted(self._pinned)
             job["last_export"] = self._last_export
             return job
@@ -573,7 +604,8 @@ class Engine:
                      domain=format_pair(preview.mesh.side), map_shape=list(preview.map_shape), draft=draft)
         t2 = time.perf_counter()
         variant = Variant(id=variant_id, params=params, folder=folder, stats=stats,
-                          seconds={"growth": t1 - t0, "maps": t2 - t1, "total": t2 - t0}, draft=draft)
+                          seconds={"growth": t1 - t0, "maps": t2 - t1, "total": t2 - t0}, draft=draft,
+                          render_note=texel_note(preview, self.render_size) if self.do_render else "")
         self._publish(variant)
         return variant
 

@@ -251,7 +251,10 @@ async function poll() {
       $("render").src = url(state.variant, "render.png") + `?spp=${state.renderSpp}`;
       $("render").dataset.spp = state.renderSpp;
       $("render").dataset.variant = state.variant;
-      $("render-caption").textContent = `close-up on the instrument panel, variant ${state.variant}, ${state.renderSpp} spp`;
+      // where the preview's texels cover more than a pixel here, the caption says so (the steps
+      // along the grooves are the texels, not the leather) and which size renders them smooth
+      const note = s.variant.render_note ? ` (${s.variant.render_note})` : "";
+      $("render-caption").textContent = `close-up on the instrument panel, variant ${state.variant}, ${state.renderSpp} spp${note}`;
       updateAB();
     }
     // after a failed or cancelled preview the maps shown are an earlier variant's, not the form's
