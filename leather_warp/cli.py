@@ -278,7 +278,8 @@ def _generate(args) -> int:
     skipped = ""
     if params.maps.material and params.maps.normal_convention is NormalConvention.DIRECTX:
         skipped = f" ({GLTF_SKIPPED})"
-    _report(f"growth: {g.steps} steps ({g.fire_steps} FIRE), residual {g.residual:.2e} a/step ({state}){source}",
+    counts = f"{g.fire_steps} FIRE" + (f", {g.damped_steps} damped after FIRE stalled" if g.damped_steps else "")
+    _report(f"growth: {g.steps} steps ({counts}), residual {g.residual:.2e} a/step ({state}){source}",
             f"wrote {', '.join(p.name for p in paths.values())} to {out}/{skipped}")
     return 0
 

@@ -219,8 +219,9 @@ def check_growth(params: LeatherParams, initial: Mesh, result: GrowthResult, *, 
     whole, unsettled, at 0.08), and maps made from it are folds and blobs, not leather. The
     parameters are then bad input, found once the growth has run: nothing is written. So is a
     growth that ends at the step limit still moving faster than :data:`RUNAWAY_RESIDUAL` (the
-    default preset at side 24 with ``growth.gain`` 0.1: 0.17 a/step, its cells sheared into
-    streaks); the slow ends of large or anisotropic meshes (3e-4 to 1.4e-3) pass.
+    default preset at side 24 with ``growth.gain`` 0.09: 0.23 a/step, its cells sheared into
+    streaks; at 0.1 it folds two cells); the slow ends of large or anisotropic meshes (3e-4 to
+    2e-3) pass.
     """
     points = result.mesh.points
     finite = bool(np.isfinite(points).all())

@@ -91,6 +91,18 @@ class FireConstants:
     """Largest move of a vertex in one step [a]."""
     block: int = 1024
     """Vertices per block of the reductions (fixed, so the sums do not depend on threads) [1]."""
+    stall_steps: int = 4000
+    """FIRE has stalled in a flutter when its smallest residual so far has not halved for this
+    many FIRE steps and for :attr:`stall_fraction` of its steps, while its fastest vertex stayed
+    within :attr:`stall_radius` of one place at half of the checks of the last ``stall_steps``;
+    the solver then goes on with the damped dynamics at :attr:`stall_damping` times the damping
+    (docs/growth-solver.md, *Flutter*) [1]."""
+    stall_fraction: float = 0.5
+    """See :attr:`stall_steps` [1]."""
+    stall_radius: float = 5.0
+    """See :attr:`stall_steps` [a]."""
+    stall_damping: float = 2.0
+    """The damping of the dynamics after a stall, as a multiple of ``growth.damping`` [1]."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -103,11 +115,14 @@ class GrowthResult:
     """Integration steps taken, both phases [1]."""
     residual: float
     """At the last check: the largest vertex speed (dynamics) or residual force as a speed,
-    ``|f|/d`` (FIRE) [a/step]."""
+    ``|f|/d`` (FIRE, and the dynamics after a stall) [a/step]."""
     converged: bool
     """True if the residual fell below the tolerance before the step limit."""
     fire_steps: int = 0
     """Of ``steps``, those taken by FIRE [1]."""
+    damped_steps: int = 0
+    """Of ``steps``, those taken by the more heavily damped dynamics after FIRE stalled
+    (:attr:`FireConstants.stall_steps`) [1]."""
     seconds: float = 0.0
     """Wall time of the solve, set-up excluded [s]."""
     cached: bool = False
@@ -171,6 +186,28 @@ def locality_order(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarra
     triangle_order = (np.argsort(position[tris].min(axis=1), kind="stable").astype(np.int32) if len(tris)
                       else np.zeros(0, dtype=np.int32))
     return vertex_order, triangle_order
+
+
+def flutter_share(points: list[np.ndarray] | np.ndarray, period: tuple[float, float], radius: float) -> float:
+    """The share of ``points`` (the fastest vertex at successive checks) within ``radius`` of
+    their median on the torus of ``period`` (0 where an axis does not wrap) [1]: near 1 when one
+    spot keeps moving (a flutter), small when the motion wanders over the mesh (local events).
+
+    >>> flutter_share([[1.0, 1.0], [47.5, 1.2], [0.5, 47.8], [20.0, 20.0]], (48.0, 48.0), 5.0)
+    0.75
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(p) == 0:
+        return 0.0
+    wrap = np.asarray(period, dtype=np.float64)
+    safe = np.where(wrap > 0, wrap, 1.0)
+
+    def offset(a, b):
+        d = a - b
+        return np.where(wrap > 0, d - np.round(d / safe) * safe, d)
+
+    centre = p[0] + np.median(offset(p, p[0]), axis=0)
+    return float((np.linalg.norm(offset(p, centre), axis=1) <= radius).mean())
 
 
 def _ranges(count: int, parts: int) -> list[tuple[int, int]]:
@@ -281,6 +318,10 @@ class GrowthSolver:
         self.residual = float("inf")
         self.converged = False
         self._settled = False  # FIRE's state settled: the first state below the tolerance
+        self.damped_steps = 0
+        self._stalled = False  # FIRE stalled: the heavier-damped dynamics go on from there
+        self._best, self._best_at = float("inf"), 0  # FIRE's smallest residual when it last halved, and when
+        self._hot: list[tuple[int, np.ndarray]] = []  # (FIRE steps, where its fastest vertex was) at each check since
         self.interval = max(1, p.check_interval)
         self._fire = p.settle == Settle.FIRE
         self._dynamics_steps = min(p.settle_after, p.max_steps) if self._fire else p.max_steps
@@ -383,19 +424,29 @@ class GrowthSolver:
         update = [ms.update_fire_state(sums=sums, control=control, state=state, record_cmd=True)]
         move = split(nv, ms.step_fire, lambda a, b: dict(
             x=x[a:b], v=v[a:b], f=f[a:b], inv_mass=w_fire[a:b], state=state, max_move=fire.max_move, period=period))
-        return {"dynamics": [cells, damped], "fire": [cells, gather, block_sums, update, move]}
+        heavy = ms.damped_step(dt=p.time_step, damping=p.damping * fire.stall_damping)
+        damped_heavy = split(nv, ms.gather_step_damped, lambda a, b: dict(
+            x=x[a:b], v=v[a:b], inv_mass=w[a:b], slot_offsets=slot_offsets[a:b + 1], slot_force=slot_force,
+            slot_stiffness=slot_k, step=heavy, period=period))
+        # after a stall: the heavier-damped steps, and FIRE's residual of the positions as they
+        # stand (its control settles on it; nothing moves)
+        return {"dynamics": [cells, damped], "fire": [cells, gather, block_sums, update, move],
+                "damped": [cells, damped_heavy], "measure": [cells, gather, block_sums, update]}
 
     # -- state --------------------------------------------------------------------------------
     @property
     def phase(self) -> str:
-        """``"dynamics"`` or ``"fire"``: which integration the next step takes."""
+        """``"dynamics"``, ``"fire"`` or, once FIRE has stalled (:attr:`FireConstants.stall_steps`),
+        ``"damped"``: which integration the next step takes."""
+        if self._stalled:
+            return "damped"
         return "fire" if self._fire and self.steps >= self._dynamics_steps else "dynamics"
 
     @property
     def remaining(self) -> int:
         """Steps left before the step limit, or before the phase changes; 0 once FIRE has settled
         (no later step moves a vertex) [1]."""
-        if self.phase == "fire":
+        if self.phase in ("fire", "damped"):
             return 0 if self._settled else max(0, self.params.max_steps - self.steps)
         return max(0, self._dynamics_steps - self.steps)
 
@@ -407,7 +458,8 @@ class GrowthSolver:
     def result(self) -> GrowthResult:
         """The mesh as it stands, with the counts and residual of the last step."""
         return GrowthResult(mesh=self.mesh.with_points(self.points()), steps=self.steps,
-                            residual=self.residual, converged=self.converged, fire_steps=self.fire_steps)
+                            residual=self.residual, converged=self.converged, fire_steps=self.fire_steps,
+                            damped_steps=self.damped_steps)
 
     # -- stepping -----------------------------------------------------------------------------
     def _replay(self, phase: str, n: int) -> None:
@@ -453,6 +505,15 @@ class GrowthSolver:
         if n <= 0:
             return self.residual
         phase = self.phase
+        if phase == "damped":
+            self._run(phase, n)
+            self._replay("measure", 1)  # the residual |f|/d of the positions as they stand
+            state = self.fire.numpy()[0]
+            self.residual = float(state["residual"])
+            self.steps += n
+            self.damped_steps += n
+            self._settled = self.converged = bool(state["settled"])
+            return self.residual
         self._run(phase, n)
         if phase == "fire":
             # the residual of the forces at the start of the last step that moved, or of the
@@ -464,11 +525,37 @@ class GrowthSolver:
             self.fire_steps = int(state["steps"])
             # the device's float32 comparison decides, so that host and device agree
             self._settled = self.converged = bool(state["settled"])
+            if not self.converged:
+                self._check_stall()
         else:
             self.residual = float(self._speed.numpy()[0])
             self.steps += n
             self.converged = self.residual < self.params.tolerance
         return self.residual
+
+    def _check_stall(self) -> None:
+        """After a check of FIRE: if its smallest residual so far has not halved for
+        ``stall_steps`` FIRE steps and for ``stall_fraction`` of them, go on with the damped
+        dynamics at ``stall_damping`` times the damping, from rest.
+
+        Such a stall is a flutter (docs/growth-solver.md, *Flutter*): where many cells sit in the
+        cap's ramp, whose force is not the gradient of an energy, a cluster of a few dozen
+        vertices circles its balance point for ever under FIRE and under the dynamics at the
+        preset's damping, and comes to rest once the damping is heavier."""
+        c = self.constants
+        if self.residual < 0.5 * self._best:
+            self._best, self._best_at, self._hot = self.residual, self.fire_steps, []
+            return
+        v = self.v.numpy()
+        fastest = int(np.argmax(np.einsum("ij,ij->i", v, v)))
+        self._hot.append((self.fire_steps, self.x.numpy()[fastest].astype(np.float64)))
+        quiet = self.fire_steps - self._best_at
+        if quiet < c.stall_steps or quiet < c.stall_fraction * self.fire_steps:
+            return
+        self._hot = [(n, p) for n, p in self._hot if n > self.fire_steps - c.stall_steps]
+        if flutter_share([p for _, p in self._hot], self.mesh.period, c.stall_radius) >= 0.5:
+            self._stalled = True
+            self.v.zero_()
 
     def solve(self, *, progress: bool | None = None) -> GrowthResult:
         """Step until steady state or the step limit; returns :meth:`result`.

@@ -222,12 +222,13 @@ def load(key: str):
         initial = _mesh(f, f["initial"])
         if f["grown"].shape != f["initial"].shape or f["initial"].ndim != 2 or f["triangles"].shape[1:] != (3,):
             return None
-        steps, fire_steps, converged = (int(v) for v in f["counts"])
+        steps, fire_steps, converged, damped_steps = (int(v) for v in f["counts"])
         residual, seconds = (float(v) for v in f["times"])
     except Exception:  # noqa: BLE001 - a file that reads but does not fit (a missing array, a bad shape): absent
         return None
     return initial, GrowthResult(mesh=initial.with_points(f["grown"]), steps=steps, residual=residual,
-                                 converged=bool(converged), fire_steps=fire_steps, seconds=seconds, cached=True)
+                                 converged=bool(converged), fire_steps=fire_steps, damped_steps=damped_steps,
+                                 seconds=seconds, cached=True)
 
 
 def store(key: str, initial: Mesh, result) -> None:
@@ -236,7 +237,7 @@ def store(key: str, initial: Mesh, result) -> None:
     _write(key, initial=initial.points, grown=result.mesh.points, triangles=initial.triangles, edges=initial.edges,
            fixed=initial.fixed, period=np.asarray(initial.period, np.float64),
            extent=np.asarray(initial.extent, np.float64),
-           counts=np.array([result.steps, result.fire_steps, int(result.converged)], np.int64),
+           counts=np.array([result.steps, result.fire_steps, int(result.converged), result.damped_steps], np.int64),
            times=np.array([result.residual, result.seconds], np.float64))
 
 

@@ -738,7 +738,8 @@ def main() -> int:
             t = timed(run, runs, warmup=False)  # seconds to minutes each
             settled[side, settle] = t[0]
             r = result["g"]
-            note = f"{m.vertex_count} vertices, {r.steps} steps ({r.fire_steps} FIRE), residual {r.residual:.1e}"
+            damped = f", {r.damped_steps} damped after FIRE stalled" if r.damped_steps else ""
+            note = f"{m.vertex_count} vertices, {r.steps} steps ({r.fire_steps} FIRE{damped}), residual {r.residual:.1e}"
             note += "" if r.converged else " (step limit: not settled)"
             if settle == "dynamics" and (side, "fire") in settled:
                 note += f"; FIRE is {t[0] / settled[side, 'fire']:.2f}× faster"

@@ -197,6 +197,67 @@ def test_fire_stops_at_the_first_state_below_the_tolerance_whatever_the_check_in
     assert (np.linalg.norm(f, axis=1) / p.damping).max() < 1.02 * p.tolerance
 
 
+def test_a_fluttering_growth_settles_once_fire_hands_over_to_heavier_damping():
+    """The anisotropic default (grain.amount 0.6 at 30°, side 48, seed 0) flutters: FIRE alone
+    never settles it (here within 22 000 steps; within 30 000 in docs/growth-solver.md). Once its
+    smallest residual has not halved for FireConstants.stall_steps and half its steps while its
+    fastest vertex kept to one spot, the dynamics at twice the damping take over and settle it;
+    the residual is FIRE's own, |f|/d."""
+    from leather_warp.generate import initial_mesh
+    from leather_warp.grain import growth_axis
+    from leather_warp.growth import FireConstants, GrowthSolver
+
+    params = load_preset("default").replace({"grain.amount": 0.6, "grain.direction": 30.0, "seed": 0,
+                                             "growth.max_steps": 22000})
+    mesh = initial_mesh(params)
+    axis = growth_axis(mesh, params.grain)
+    with GrowthSolver(mesh, params.growth, growth_axis=axis, fire=FireConstants(stall_steps=2**62)) as solver:
+        fire_only = solver.solve(progress=False)
+    assert not fire_only.converged and fire_only.damped_steps == 0
+    with GrowthSolver(mesh, params.growth, growth_axis=axis) as solver:
+        g = solver.solve(progress=False)
+        assert solver.phase == "damped" and solver.remaining == 0
+    assert g.converged and g.residual < params.growth.tolerance
+    assert g.damped_steps > 0 and g.steps == params.growth.settle_after + g.fire_steps + g.damped_steps
+    assert g.fire_steps >= FireConstants().stall_steps
+    r = _ratios(mesh, g.mesh)
+    assert r.min() > 0.15 and r.max() <= params.growth.area_cap + 0.1
+
+
+def test_a_slow_growth_whose_motion_wanders_is_no_stall():
+    """FIRE on the default at growth.gain 0.06 goes 5 800 steps without halving its residual, but
+    the fastest vertex wanders over the mesh (local events, not a flutter): it stays with FIRE and
+    settles as it always did; the stall rule's measure of one spot tells the two apart."""
+    from leather_warp.growth import flutter_share
+
+    params = load_preset("default").replace({"growth.gain": 0.06})
+    from leather_warp.generate import initial_mesh
+
+    g = grow(initial_mesh(params), params.growth, progress=False)
+    assert g.converged and g.damped_steps == 0
+    assert flutter_share(np.zeros((4, 2)), (48.0, 48.0), 5.0) == 1.0
+    assert flutter_share(np.array([[0, 0], [12, 0], [24, 0], [36, 0]]), (48.0, 48.0), 5.0) == 0.0  # four spots
+
+
+def test_the_damped_steps_after_a_stall_settle_where_the_reference_finds_the_forces_balanced(small_params):
+    """A stall forced at once (no window): the heavier-damped dynamics settle at a state whose
+    forces the NumPy reference finds balanced to FIRE's own criterion, |f|/d below the tolerance."""
+    from leather_warp.growth import FireConstants, GrowthSolver
+    from leather_warp.mesh import edge_lengths
+    from leather_warp.reference import reference_forces
+
+    p = small_params.growth
+    mesh = build_mesh(small_params.mesh.side, jitter=0.1, rng=3)
+    with GrowthSolver(mesh, p, fire=FireConstants(stall_steps=1, stall_fraction=0.0)) as solver:
+        g = solver.solve(progress=False)
+    assert g.converged and g.damped_steps > 0 and g.fire_steps <= 2 * p.check_interval
+    l0 = edge_lengths(mesh.points, mesh.edges, mesh.period)
+    a0 = triangle_areas(mesh.points, mesh.triangles, mesh.period)
+    f, _ = reference_forces(g.mesh.points, mesh, l0, a0, k=p.spring_stiffness, gain=p.gain, cap=p.area_cap,
+                            ramp=p.cap_ramp, lower=p.area_floor, barrier=p.barrier_stiffness)
+    assert (np.linalg.norm(f, axis=1) / p.damping).max() < 1.02 * p.tolerance
+
+
 def test_progress_off_a_terminal_is_a_line_every_few_seconds(capsys):
     from leather_warp.growth import _Progress
 

@@ -625,7 +625,7 @@ def bad_config(tmp_path):
     (["generate", "--quick", "--size", "256", "--set", "maps.size=999999"], "--size and --set maps.size are both"),
     (["generate", "--quick", "--seed", "3", "--set", "seed=-5"], "--seed and --set seed are both given"),
     (["generate", "--quick", "--set", "grain.amount=0.3", "--set", "grain.field=NOFILE"], "grain.field = 'NOFILE' is not a file"),
-    (["generate", "--quick", "--side", "24", "--set", "growth.gain=0.1"], "was still moving its cells by more than 0.1"),
+    (["generate", "--quick", "--side", "24", "--set", "growth.gain=0.09"], "was still moving its cells by more than 0.1"),
     (["render", "--maps", "MAPS", "--out", "MAPS/height.png"], "would replace the height.png of the output set"),
     (["render", "--maps", "MAPS", "--out", "MAPS/normal.PNG"], "would replace"),
     (["render", "--maps", "MAPS", "--exr", "--out", "MAPS/height.png"], "would replace"),
