@@ -535,8 +535,10 @@ class GrowthSolver:
 
     def _check_stall(self) -> None:
         """After a check of FIRE: if its smallest residual so far has not halved for
-        ``stall_steps`` FIRE steps and for ``stall_fraction`` of them, go on with the damped
-        dynamics at ``stall_damping`` times the damping, from rest.
+        ``stall_steps`` FIRE steps and for ``stall_fraction`` of them, and its fastest vertex was
+        within ``stall_radius`` of one spot at half of the checks of the last ``stall_steps``
+        (:func:`flutter_share`), go on with the damped dynamics at ``stall_damping`` times the
+        damping, from rest.
 
         Such a stall is a flutter (docs/growth-solver.md, *Flutter*): where many cells sit in the
         cap's ramp, whose force is not the gradient of an energy, a cluster of a few dozen
@@ -548,7 +550,7 @@ class GrowthSolver:
             return
         v = self.v.numpy()
         fastest = int(np.argmax(np.einsum("ij,ij->i", v, v)))
-        self._hot.append((self.fire_steps, self.x.numpy()[fastest].astype(np.float64)))
+        self._hot.append((self.fire_steps, self.x[fastest:fastest + 1].numpy()[0].astype(np.float64)))
         quiet = self.fire_steps - self._best_at
         if quiet < c.stall_steps or quiet < c.stall_fraction * self.fire_steps:
             return
