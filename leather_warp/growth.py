@@ -50,7 +50,7 @@ from .mesh import Mesh
 from .params import GrowthParams, Settle
 
 __all__ = ["GrowthResult", "GrowthSolver", "FireConstants", "FLOAT32_SPACING", "LOCALITY_STRIP", "needs_float64", "grow",
-           "locality_order", "slot_layout", "triangle_springs"]
+           "flutter_share", "locality_order", "slot_layout", "triangle_springs"]
 
 
 FLOAT32_SPACING = 0.25
