@@ -112,7 +112,7 @@ class GrowthResult:
     mesh: Mesh
     """The mesh at steady state (same topology as the initial one)."""
     steps: int
-    """Integration steps taken, both phases [1]."""
+    """Integration steps taken, every phase [1]."""
     residual: float
     """At the last check: the largest vertex speed (dynamics) or residual force as a speed,
     ``|f|/d`` (FIRE, and the dynamics after a stall) [a/step]."""
@@ -189,12 +189,16 @@ def locality_order(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarra
 
 
 def flutter_share(points: list[np.ndarray] | np.ndarray, period: tuple[float, float], radius: float) -> float:
-    """The share of ``points`` (the fastest vertex at successive checks) within ``radius`` of
-    their median on the torus of ``period`` (0 where an axis does not wrap) [1]: near 1 when one
-    spot keeps moving (a flutter), small when the motion wanders over the mesh (local events).
+    """The largest share of ``points`` (the fastest vertex at successive checks) within
+    ``radius`` of one spot on the torus of ``period`` (0 where an axis does not wrap) [1]: near 1
+    when one spot keeps moving (a flutter), small when the motion wanders over the mesh (local
+    events). The spots tried are the median of the points seen from each of them (up to 64 of
+    them, evenly spaced), so a point far from the rest does not decide where the others are.
 
     >>> flutter_share([[1.0, 1.0], [47.5, 1.2], [0.5, 47.8], [20.0, 20.0]], (48.0, 48.0), 5.0)
     0.75
+    >>> flutter_share([[0.0, 0.0]] + [[24.0 + d, 0.0] for d in (-0.4, 0.3, -0.2, 0.1, 0.4)], (48.0, 48.0), 1.0)
+    0.8333333333333334
     """
     p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if len(p) == 0:
@@ -206,8 +210,11 @@ def flutter_share(points: list[np.ndarray] | np.ndarray, period: tuple[float, fl
         d = a - b
         return np.where(wrap > 0, d - np.round(d / safe) * safe, d)
 
-    centre = p[0] + np.median(offset(p, p[0]), axis=0)
-    return float((np.linalg.norm(offset(p, centre), axis=1) <= radius).mean())
+    best = 0.0
+    for anchor in p[np.unique(np.linspace(0, len(p) - 1, min(len(p), 64)).astype(int))]:
+        centre = anchor + np.median(offset(p, anchor), axis=0)
+        best = max(best, float((np.linalg.norm(offset(p, centre), axis=1) <= radius).mean()))
+    return best
 
 
 def _ranges(count: int, parts: int) -> list[tuple[int, int]]:
@@ -444,8 +451,8 @@ class GrowthSolver:
 
     @property
     def remaining(self) -> int:
-        """Steps left before the step limit, or before the phase changes; 0 once FIRE has settled
-        (no later step moves a vertex) [1]."""
+        """Steps left before the step limit, or before the phase changes; 0 once FIRE, or the damped
+        steps after its stall, have settled (no later step moves a vertex) [1]."""
         if self.phase in ("fire", "damped"):
             return 0 if self._settled else max(0, self.params.max_steps - self.steps)
         return max(0, self._dynamics_steps - self.steps)

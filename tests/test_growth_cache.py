@@ -102,6 +102,30 @@ def test_the_key_follows_what_decides_the_growth(cache, monkeypatch):
     assert growth_key(P, mesh="fine", device=cpu) != key
 
 
+def test_the_counts_of_a_growth_come_back_from_the_cache(cache):
+    """Steps, FIRE's part and the damped steps after a stall come back as stored; a file of the
+    three counts before those damped steps counts as absent, not as a crash."""
+    from leather_warp.growth import GrowthResult
+    from leather_warp.mesh import build_mesh
+
+    mesh = build_mesh(8, rng=0)
+    stored = GrowthResult(mesh=mesh, steps=1120, residual=5e-5, converged=True, fire_steps=70, damped_steps=50,
+                          seconds=1.5)
+    growth_cache.store("k" * 32, mesh, stored)
+    initial, got = growth_cache.load("k" * 32)
+    assert (got.steps, got.fire_steps, got.damped_steps, got.converged, got.cached) == (1120, 70, 50, True, True)
+    assert got.residual == 5e-5 and np.array_equal(initial.points, mesh.points)
+    with np.load(cache / f"{'k' * 32}.npz") as f:
+        arrays = dict(f)
+    arrays["counts"] = arrays["counts"][:3]
+    arrays[growth_cache._NAME] = np.array("o" * 32)  # the file's own name, as the cache writes it
+    np.savez(cache / f"{'o' * 32}.npz", **arrays)
+    assert growth_cache.load("o" * 32) is None
+    arrays["counts"] = np.array([1120, 70, 1, 50], np.int64)
+    np.savez(cache / f"{'o' * 32}.npz", **arrays)
+    assert growth_cache.load("o" * 32)[1].damped_steps == 50  # the same file with the four counts reads
+
+
 def test_a_file_under_another_keys_name_is_not_taken_for_it(cache, tmp_path):
     """A cache file copied onto another key's name (seed 21's growth as seed 20's) was read as
     that key's: maps of seed 21 beside a params.toml of seed 20. Each file holds its own name."""
