@@ -210,11 +210,9 @@ def flutter_share(points: list[np.ndarray] | np.ndarray, period: tuple[float, fl
         d = a - b
         return np.where(wrap > 0, d - np.round(d / safe) * safe, d)
 
-    best = 0.0
-    for anchor in p[np.unique(np.linspace(0, len(p) - 1, min(len(p), 64)).astype(int))]:
-        centre = anchor + np.median(offset(p, anchor), axis=0)
-        best = max(best, float((np.linalg.norm(offset(p, centre), axis=1) <= radius).mean()))
-    return best
+    anchors = p[np.unique(np.linspace(0, len(p) - 1, min(len(p), 64)).astype(int))][:, None]  # (A, 1, 2)
+    centres = anchors + np.median(offset(p[None], anchors), axis=1, keepdims=True)
+    return float((np.linalg.norm(offset(p[None], centres), axis=2) <= radius).mean(axis=1).max())
 
 
 def _ranges(count: int, parts: int) -> list[tuple[int, int]]:
@@ -328,7 +326,7 @@ class GrowthSolver:
         self.damped_steps = 0
         self._stalled = False  # FIRE stalled: the heavier-damped dynamics go on from there
         self._best, self._best_at = float("inf"), 0  # FIRE's smallest residual when it last halved, and when
-        self._hot: list[tuple[int, np.ndarray]] = []  # (FIRE steps, where its fastest vertex was) at each check since
+        self._hot: list[tuple[int, np.ndarray]] = []  # (FIRE steps, where its fastest vertex was) at the checks since, of the last stall_steps
         self.interval = max(1, p.check_interval)
         self._fire = p.settle == Settle.FIRE
         self._dynamics_steps = min(p.settle_after, p.max_steps) if self._fire else p.max_steps
@@ -557,11 +555,11 @@ class GrowthSolver:
             return
         v = self.v.numpy()
         fastest = int(np.argmax(np.einsum("ij,ij->i", v, v)))
+        self._hot = [(n, p) for n, p in self._hot if n > self.fire_steps - c.stall_steps]  # the last stall_steps
         self._hot.append((self.fire_steps, self.x[fastest:fastest + 1].numpy()[0].astype(np.float64)))
         quiet = self.fire_steps - self._best_at
         if quiet < c.stall_steps or quiet < c.stall_fraction * self.fire_steps:
             return
-        self._hot = [(n, p) for n, p in self._hot if n > self.fire_steps - c.stall_steps]
         if flutter_share([p for _, p in self._hot], self.mesh.period, c.stall_radius) >= 0.5:
             self._stalled = True
             self.v.zero_()
